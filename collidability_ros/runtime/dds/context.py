@@ -1,0 +1,192 @@
+"""Process-wide state of the DDS runtime: init/shutdown, the DDS participant, signals.
+
+One :class:`Context` holds one Cyclone DDS participant on domain ``ROS_DOMAIN_ID`` (default
+0), shared by every node of the process (as rmw_cyclonedds does). Unless the user set
+``CYCLONEDDS_URI`` or ``COLLIDABILITY_DDS_LOOPBACK=0``, the participant is restricted to the
+loopback interface with unicast discovery on 127.0.0.1.
+
+Signals (as rclpy Jazzy): SIGINT shuts the context down and raises ``KeyboardInterrupt`` in the
+main thread; SIGTERM shuts it down so that a spinning executor raises
+``ExternalShutdownException``. A helper thread reading the signal wake-up fd triggers the
+context's guard condition, so an executor blocked in a DDS WaitSet wakes at once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+import os
+import select
+import signal
+import sys
+import threading
+from typing import Any
+
+from cyclonedds.core import GuardCondition
+from cyclonedds.domain import DomainParticipant
+
+from collidability_ros.core.exceptions import ConfigError
+
+__all__ = ['Context', 'get_default_context', 'loopback_config', 'domain_id_from_env']
+
+_MAX_PARTICIPANTS = 64
+
+
+def loopback_config() -> str:
+    """Cyclone DDS XML: loopback interface only, unicast discovery over 127.0.0.1."""
+    return (
+        '<CycloneDDS xmlns="https://cdds.io/config"><Domain Id="any"><General>'
+        '<Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces>'
+        '<AllowMulticast>false</AllowMulticast></General><Discovery>'
+        '<ParticipantIndex>auto</ParticipantIndex>'
+        f'<MaxAutoParticipantIndex>{_MAX_PARTICIPANTS}</MaxAutoParticipantIndex>'
+        '<Peers><Peer address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>'
+    )
+
+
+def domain_id_from_env() -> int:
+    """``ROS_DOMAIN_ID`` (0..232), default 0."""
+    raw = os.environ.get('ROS_DOMAIN_ID', '').strip()
+    if not raw:
+        return 0
+    try:
+        value = int(raw)
+    except ValueError:
+        raise ConfigError('ROS_DOMAIN_ID', raw, 'an integer in [0, 232]') from None
+    if not 0 <= value <= 232:
+        raise ConfigError('ROS_DOMAIN_ID', raw, 'an integer in [0, 232]')
+    return value
+
+
+class Context:
+    """Initialization state of the runtime (as ``rclpy.context.Context``)."""
+
+    def __init__(self):
+        self._lock = threading.RLock()
+        self._initialized = False
+        self._shutdown = False
+        self._external = False
+        self._participant: DomainParticipant | None = None
+        self._guard: GuardCondition | None = None
+        self._callbacks: list[Callable[[], None]] = []
+        self.domain_id = 0
+        self.args: Any = None
+        self.argv: list[str] = []
+
+    def init(self, args: list[str] | None = None, *, domain_id: int | None = None) -> None:
+        """Parse ``--ros-args`` of ``args`` (default ``sys.argv``) and mark the context live."""
+        from collidability_ros.runtime.dds import logging as ros_logging
+        from collidability_ros.runtime.dds.arguments import parse_ros_args
+
+        with self._lock:
+            if self._initialized and not self._shutdown:
+                raise RuntimeError('Context.init() must only be called once')
+            self.argv = list(sys.argv if args is None else args)
+            self.args = parse_ros_args(self.argv)
+            ros_logging.initialize(self.args.log_level, self.args.logger_levels)
+            self.domain_id = domain_id_from_env() if domain_id is None else int(domain_id)
+            self._initialized = True
+            self._shutdown = False
+            self._external = False
+
+    def ok(self) -> bool:
+        """True between :meth:`init` and :meth:`shutdown`."""
+        return self._initialized and not self._shutdown
+
+    @property
+    def participant(self) -> DomainParticipant:
+        """The process's DDS participant (created on first use)."""
+        with self._lock:
+            if self._participant is None:
+                if not self.ok():
+                    raise RuntimeError('the context is not initialized or already shut down')
+                loopback = os.environ.get('COLLIDABILITY_DDS_LOOPBACK', '1') != '0'
+                if loopback and not os.environ.get('CYCLONEDDS_URI'):
+                    os.environ['CYCLONEDDS_URI'] = loopback_config()
+                self._participant = DomainParticipant(self.domain_id)
+                self._guard = GuardCondition(self._participant)
+            return self._participant
+
+    @property
+    def guard(self) -> GuardCondition:
+        """Guard condition triggered on shutdown and signals (wakes executors)."""
+        _ = self.participant
+        return self._guard
+
+    def wake(self) -> None:
+        """Trigger the guard condition (wakes a waiting executor)."""
+        if self._guard is not None:
+            self._guard.set(True)
+
+    def on_shutdown(self, callback: Callable[[], None]) -> None:
+        """Call ``callback`` once when the context shuts down."""
+        self._callbacks.append(callback)
+
+    def shutdown(self, *, external: bool = False) -> None:
+        """Shut down; raises RuntimeError if not initialized or already shut down."""
+        with self._lock:
+            if not self.ok():
+                raise RuntimeError('Context must be initialized before it can be shutdown')
+            self._shutdown = True
+            self._external = external
+            callbacks, self._callbacks = self._callbacks, []
+        for callback in callbacks:
+            callback()
+        self.wake()
+
+    def try_shutdown(self) -> None:
+        """Shut down if still live; no error otherwise."""
+        if self.ok():
+            self.shutdown()
+
+    @property
+    def shut_down_externally(self) -> bool:
+        """True if a signal (SIGTERM/SIGINT) shut the context down."""
+        return self._external
+
+
+_default = Context()
+
+
+def get_default_context() -> Context:
+    """The process's default context."""
+    return _default
+
+
+_signals_installed = False
+
+
+def _signal_handler(signum, frame):
+    if _default.ok():
+        _default.shutdown(external=True)
+    if signum == signal.SIGINT:
+        raise KeyboardInterrupt
+
+
+def _wakeup_thread(rfd: int) -> None:
+    while True:
+        try:
+            select.select([rfd], [], [])
+            os.read(rfd, 512)
+        except (OSError, ValueError):
+            return
+        _default.wake()
+
+
+def install_signal_handlers() -> None:
+    """Install SIGINT/SIGTERM handlers (main thread only; no-op elsewhere or if done)."""
+    global _signals_installed
+    if _signals_installed or threading.current_thread() is not threading.main_thread():
+        return
+    rfd, wfd = os.pipe()
+    os.set_blocking(wfd, False)
+    try:
+        signal.set_wakeup_fd(wfd, warn_on_full_buffer=False)
+    except ValueError:
+        os.close(rfd)
+        os.close(wfd)
+        return
+    signal.signal(signal.SIGINT, _signal_handler)
+    signal.signal(signal.SIGTERM, _signal_handler)
+    thread = threading.Thread(target=_wakeup_thread, args=(rfd,), name='dds-signal', daemon=True)
+    thread.start()
+    _signals_installed = True
