@@ -242,6 +242,20 @@ def test_params_file_wildcards_and_node_names_match_as_rclpy(tmp_path):
     assert _values(args, '/robot/arm/controller') == {'everywhere': 1}
 
 
+def test_multi_level_wildcard_before_a_node_name(tmp_path):
+    text = '/**/controller:\n  ros__parameters:\n    x: 1\n'
+    args = parse_ros_args(['p', '--ros-args', '--params-file', _write(tmp_path, 'a.yaml', text)])
+    assert _values(args, '/controller') == {'x': 1}
+    assert _values(args, '/a/b/controller') == {'x': 1}
+    assert _values(args, '/a/b/other') == {}
+
+
+def test_params_file_node_name_with_repeated_slash_is_rejected(tmp_path):
+    path = _write(tmp_path, 'a.yaml', '/a//b:\n  ros__parameters:\n    x: 1\n')
+    with pytest.raises(ConfigError, match='repeated'):
+        parse_params_file(path)
+
+
 def test_params_file_source_is_recorded(tmp_path):
     path = _write(tmp_path, 'w.yaml', WILDCARDS)
     args = parse_ros_args(['p', '--ros-args', '--params-file', path])

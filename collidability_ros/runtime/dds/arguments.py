@@ -664,7 +664,7 @@ def _validate_params_node_name(name: str) -> str | None:
         ns = head + '/'
         if not ns.startswith('/'):
             ns = '/' + ns
-        parts = ns.strip('/').split('/') if ns != '/' else []
+        parts = ns[1:-1].split('/') if ns != '/' else []
         for part in parts:
             if part == '':
                 return 'repeated forward slash'
