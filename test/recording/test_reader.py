@@ -6,7 +6,6 @@ import random
 import struct
 import warnings
 
-from conftest import SYSTEM_TOPICS, TS, cdr
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from mcap.records import Chunk
@@ -14,6 +13,7 @@ from mcap.stream_reader import breakup_chunk
 from mcap.writer import Writer
 import numpy as np
 import pytest
+from recording_helpers import SYSTEM_TOPICS, TS, cdr
 
 from collidability_ros.recording import (
     McapWriter,

@@ -9,9 +9,9 @@ import subprocess
 import sys
 import time
 
-from conftest import SYSTEM_TOPICS, TS, cdr, make_message
 from mcap.reader import make_reader
 import pytest
+from recording_helpers import SYSTEM_TOPICS, TS, cdr, make_message
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2.metadata import parse_qos
 import yaml
@@ -177,7 +177,7 @@ def test_background_flush_when_idle(mcap_path):
 CHILD = """
 import sys, time
 sys.path.insert(0, {test_dir!r})
-from conftest import cdr
+from recording_helpers import cdr
 from collidability_ros.recording import McapWriter
 type_name = 'sensor_msgs/msg/JointState'
 with McapWriter({path!r}, flush_interval_s=0.5) as w:
