@@ -1,0 +1,236 @@
+"""Torque-bounded dynamic redundancy resolution (eq. 53, 55, 62, 63).
+
+With e = x_d - x_e, edot = xdot_d - J θdot and P = I - J^+ J:
+
+    a       = xddot_d + K_v edot + K_p e - Jdot θdot                   (task acceleration)
+    τ_R     = M J^+ a + N                                               (eq. 62)
+    θdot_R  = J^+ J θdot            (θ_R of eq. 46/51/55, reading notes)
+    edot_N  = P g - P θdot                                              (eq. 54)
+    φ_N     = P {gdot + (J^+ Jdot)^T (θdot_R - g) + K_N edot_N}         (eq. 55)
+    τ_N     = M φ_N                                                     (eq. 62)
+    τ       = Sat(τ_R, τ_N)      (eq. 63, with task scaling; N is not scaled)
+
+so that ``|τ_i| <= τ_max_i`` (eq. 61). Away from singularities and without saturation the task
+error obeys ``eddot + K_v edot + K_p e = 0`` and ``edot_N -> 0`` (Proposition 3).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from collidability_ros.core._checks import (
+    joint_vector,
+    positive_vector,
+    set_positive_field,
+    set_pseudoinverse_fields,
+    task_vector,
+)
+from collidability_ros.core.exceptions import ConfigError, InputError
+from collidability_ros.core.pseudoinverse import (
+    DEFAULT_MAX_DAMPING,
+    DEFAULT_SINGULAR_VALUE_THRESHOLD,
+    damped_pseudoinverse,
+)
+from collidability_ros.core.saturation import saturate
+from collidability_ros.core.task import TaskState
+
+__all__ = [
+    'DynamicLawConfig',
+    'DynamicCommand',
+    'SafeTorque',
+    'dynamic_step',
+    'gravity_compensation_with_damping',
+]
+
+
+@dataclass(frozen=True)
+class DynamicLawConfig:
+    """Parameters of the torque-bounded dynamic law.
+
+    Attributes:
+        position_gain_per_s2: K_p [1/s^2] > 0 on the position error e.
+        velocity_gain_per_s: K_v [1/s] > 0 on the velocity error edot.
+        nullspace_gain_per_s: K_N [1/s] > 0 on the null-space velocity error edot_N.
+        torque_limit_nm: τ_max, one bound [N m] > 0 per joint (stored as a tuple).
+        singular_value_threshold: ε [m/rad] > 0 of the damped pseudoinverse.
+        max_damping: λ_max [m/rad] >= 0 of the damped pseudoinverse.
+    """
+
+    position_gain_per_s2: float
+    velocity_gain_per_s: float
+    nullspace_gain_per_s: float
+    torque_limit_nm: tuple[float, ...]
+    singular_value_threshold: float = DEFAULT_SINGULAR_VALUE_THRESHOLD
+    max_damping: float = DEFAULT_MAX_DAMPING
+    _torque_limit: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        """Validate, and keep the limits as a tuple (hashable) and an array (hot path)."""
+        limits = positive_vector('torque_limit_nm', self.torque_limit_nm, '[N m]')
+        object.__setattr__(self, 'torque_limit_nm', tuple(limits.tolist()))
+        object.__setattr__(self, '_torque_limit', limits)
+        set_positive_field(self, 'position_gain_per_s2', '[1/s^2]')
+        set_positive_field(self, 'velocity_gain_per_s', '[1/s]')
+        set_positive_field(self, 'nullspace_gain_per_s', '[1/s]')
+        set_pseudoinverse_fields(self)
+
+    @property
+    def torque_limit(self) -> np.ndarray:
+        """τ_max as a read-only array, shape (n,) [N m]."""
+        return self._torque_limit
+
+
+@dataclass(frozen=True)
+class DynamicCommand:
+    """Output of one step of the dynamic law.
+
+    Attributes:
+        tau: Bounded joint torque command τ, shape (n,) [N m].
+        tau_R: Range-space torque M J^+ a + N before scaling, shape (n,) [N m].
+        tau_N: Null-space torque M φ_N before Sat, shape (n,) [N m].
+        tau_N_applied: The part of it applied, ``null_scale * tau_N`` [N m].
+        task_scale: s in [0, 1]; < 1 when τ_R alone violated a bound (M J^+ a scaled, N not).
+        null_scale: k in [0, 1] of eq. 63.
+        infeasible: True when N(q, v) alone violates a bound (τ is N clipped).
+        saturated: True when s < 1, k < 1 or infeasible.
+        tracking_error: e = x_d - x_e, shape (3,) [m].
+        tracking_error_rate: edot = xdot_d - J θdot, shape (3,) [m/s].
+        task_acceleration: a = xddot_d + K_v edot + K_p e - Jdot θdot, shape (3,) [m/s^2].
+        edot_N: Null-space velocity error (I - J^+ J)(g - θdot), shape (n,) [rad/s].
+        damping: λ of the pseudoinverse [m/rad] (0: exact).
+        sigma_min: Smallest singular value of J [m/rad].
+    """
+
+    tau: np.ndarray
+    tau_R: np.ndarray
+    tau_N: np.ndarray
+    tau_N_applied: np.ndarray
+    task_scale: float
+    null_scale: float
+    infeasible: bool
+    saturated: bool
+    tracking_error: np.ndarray
+    tracking_error_rate: np.ndarray
+    task_acceleration: np.ndarray
+    edot_N: np.ndarray
+    damping: float
+    sigma_min: float
+
+    @property
+    def edot_N_norm(self) -> float:
+        """|edot_N| [rad/s], the Lyapunov-function argument of eq. 58."""
+        return float(np.linalg.norm(self.edot_N))
+
+
+def dynamic_step(
+    cfg: DynamicLawConfig,
+    task: TaskState,
+    x_d: np.ndarray,
+    xdot_d: np.ndarray,
+    xddot_d: np.ndarray,
+    g: np.ndarray,
+    gdot: np.ndarray,
+) -> DynamicCommand:
+    """One step of the torque-bounded dynamic law.
+
+    Args:
+        cfg: Gains and bounds.
+        task: Task state at the current (q, v), computed with dynamics (M and N).
+        x_d: Desired end-effector position in W, shape (3,) [m].
+        xdot_d: Desired end-effector velocity, shape (3,) [m/s].
+        xddot_d: Desired end-effector acceleration, shape (3,) [m/s^2].
+        g: Desired null-space joint velocity g (e.g. α ∇C), shape (n,) [rad/s].
+        gdot: Its time derivative along the motion, shape (n,) [rad/s^2].
+
+    Raises:
+        ConfigError: the number of torque limits is not the number of joints.
+        InputError: an input has the wrong shape or the task state lacks dynamics.
+        NumericalError: a non-finite value reached the saturation.
+    """
+    n = task.J.shape[1]
+    bound = cfg.torque_limit
+    if bound.shape != (n,):
+        raise ConfigError('torque_limit_nm', cfg.torque_limit_nm, f'{n} values')
+    if not task.has_dynamics:
+        raise InputError('task', 'TaskState without M, nle', 'use with_dynamics=True')
+    x_d, xdot_d = task_vector('x_d', x_d), task_vector('xdot_d', xdot_d)
+    xddot_d = task_vector('xddot_d', xddot_d)
+    g, gdot = joint_vector('g', g, n), joint_vector('gdot', gdot, n)
+
+    pinv = damped_pseudoinverse(task.J, cfg.singular_value_threshold, cfg.max_damping)
+    J_pinv, P = pinv.J_pinv, pinv.null_projector
+    e = x_d - task.p_WE
+    edot = xdot_d - task.v_WE
+    a = xddot_d + cfg.velocity_gain_per_s * edot + cfg.position_gain_per_s2 * e - task.Jdot_v
+    tau_R = task.M @ (J_pinv @ a) + task.nle
+
+    qdot_R = J_pinv @ task.v_WE
+    edot_N = P @ (g - task.v)
+    # (J^+ Jdot)^T (θdot_R - g) evaluated as Jdot^T ((J^+)^T (θdot_R - g)): no n x n product.
+    coupling = task.Jdot.T @ (J_pinv.T @ (qdot_R - g))
+    phi_N = P @ (gdot + coupling + cfg.nullspace_gain_per_s * edot_N)
+    tau_N = task.M @ phi_N
+
+    sat = saturate(tau_R, tau_N, bound, bias=task.nle)
+    return DynamicCommand(
+        tau=sat.command,
+        tau_R=tau_R,
+        tau_N=tau_N,
+        tau_N_applied=sat.null_scale * tau_N,
+        task_scale=sat.task_scale,
+        null_scale=sat.null_scale,
+        infeasible=sat.infeasible,
+        saturated=sat.saturated,
+        tracking_error=e,
+        tracking_error_rate=edot,
+        task_acceleration=a,
+        edot_N=edot_N,
+        damping=pinv.damping,
+        sigma_min=pinv.sigma_min,
+    )
+
+
+@dataclass(frozen=True)
+class SafeTorque:
+    """A safe torque command and whether it had to be clipped.
+
+    Attributes:
+        tau: ``G(q) - D θdot`` clipped to the torque bound, shape (n,) [N m].
+        clipped: True when a component hit the bound (gravity cannot be held there).
+    """
+
+    tau: np.ndarray
+    clipped: bool
+
+
+def gravity_compensation_with_damping(
+    model: pin.Model,
+    data: pin.Data,
+    q: np.ndarray,
+    v: np.ndarray,
+    damping_nm_s_per_rad,
+    torque_limit,
+) -> SafeTorque:
+    """Safe fallback torque: hold against gravity and brake, ``τ = G(q) - D θdot``, clipped.
+
+    Args:
+        model: Robot model (its ``gravity`` is the one compensated).
+        data: Workspace owned by the caller; overwritten.
+        q: Joint configuration, shape (nq,) [rad].
+        v: Joint velocity, shape (nv,) [rad/s].
+        damping_nm_s_per_rad: D, scalar or shape (nv,), >= 0 [N m s/rad].
+        torque_limit: Bounds τ_max, scalar or shape (nv,), > 0 [N m].
+    """
+    v = joint_vector('v', v, model.nv)
+    damping = np.broadcast_to(np.asarray(damping_nm_s_per_rad, dtype=float), (model.nv,))
+    limit = np.broadcast_to(np.asarray(torque_limit, dtype=float), (model.nv,))
+    if not (np.isfinite(damping).all() and (damping >= 0.0).all()):
+        raise InputError('damping_nm_s_per_rad', damping_nm_s_per_rad, 'finite values >= 0')
+    if not (limit > 0.0).all():
+        raise InputError('torque_limit', torque_limit, 'values > 0')
+    tau = pin.computeGeneralizedGravity(model, data, np.asarray(q, dtype=float)) - damping * v
+    clipped_tau = np.clip(tau, -limit, limit)
+    return SafeTorque(clipped_tau, bool(np.any(clipped_tau != tau)))

@@ -1,0 +1,146 @@
+"""Velocity-bounded kinematic redundancy resolution (eq. 3, 40, 41).
+
+With task-space feedback on the end-effector position error e = x_d - x_e:
+
+    xdot_cmd = xdot_d + K_p e
+    θdot_R   = J^+ xdot_cmd                     (range space)
+    θdot_N   = (I - J^+ J) g                    (null space; g = α ∇C, or any subtask)
+    θdot     = Sat(θdot_R, θdot_N)              (eq. 41, with task scaling, see saturation)
+
+so that ``|θdot_i| <= θdot_max_i`` (eq. 40). Away from singularities and without saturation
+the closed loop is ``edot = -K_p e``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from collidability_ros.core._checks import (
+    joint_vector,
+    positive_vector,
+    set_positive_field,
+    set_pseudoinverse_fields,
+    task_vector,
+)
+from collidability_ros.core.exceptions import ConfigError
+from collidability_ros.core.pseudoinverse import (
+    DEFAULT_MAX_DAMPING,
+    DEFAULT_SINGULAR_VALUE_THRESHOLD,
+    damped_pseudoinverse,
+)
+from collidability_ros.core.saturation import saturate
+from collidability_ros.core.task import TaskState
+
+__all__ = ['KinematicLawConfig', 'KinematicCommand', 'kinematic_step']
+
+
+@dataclass(frozen=True)
+class KinematicLawConfig:
+    """Parameters of the velocity-bounded kinematic law.
+
+    Attributes:
+        position_gain_per_s: K_p [1/s] > 0, scalar gain on the position error.
+        velocity_limit_rad_s: θdot_max, one bound [rad/s] > 0 per joint (stored as a tuple).
+        singular_value_threshold: ε [m/rad] > 0 of the damped pseudoinverse.
+        max_damping: λ_max [m/rad] >= 0 of the damped pseudoinverse.
+    """
+
+    position_gain_per_s: float
+    velocity_limit_rad_s: tuple[float, ...]
+    singular_value_threshold: float = DEFAULT_SINGULAR_VALUE_THRESHOLD
+    max_damping: float = DEFAULT_MAX_DAMPING
+    _velocity_limit: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        """Validate, and keep the limits as a tuple (hashable) and an array (hot path)."""
+        limits = positive_vector('velocity_limit_rad_s', self.velocity_limit_rad_s, '[rad/s]')
+        object.__setattr__(self, 'velocity_limit_rad_s', tuple(limits.tolist()))
+        object.__setattr__(self, '_velocity_limit', limits)
+        set_positive_field(self, 'position_gain_per_s', '[1/s]')
+        set_pseudoinverse_fields(self)
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        """θdot_max as a read-only array, shape (n,) [rad/s]."""
+        return self._velocity_limit
+
+
+@dataclass(frozen=True)
+class KinematicCommand:
+    """Output of one step of the kinematic law.
+
+    Attributes:
+        qdot: Bounded joint velocity command θdot, shape (n,) [rad/s].
+        qdot_R: Range-space part J^+ xdot_cmd before scaling, shape (n,) [rad/s].
+        qdot_N: Null-space part (I - J^+ J) g before Sat, shape (n,) [rad/s].
+        qdot_N_applied: The part of it applied, ``null_scale * qdot_N`` [rad/s].
+        task_scale: s in [0, 1]; < 1 when θdot_R alone violated a bound.
+        null_scale: k in [0, 1] of eq. 41.
+        saturated: True when s < 1 or k < 1.
+        tracking_error: e = x_d - x_e, shape (3,) [m].
+        xdot_cmd: Task velocity command xdot_d + K_p e, shape (3,) [m/s].
+        damping: λ of the pseudoinverse [m/rad] (0: exact).
+        sigma_min: Smallest singular value of J [m/rad].
+    """
+
+    qdot: np.ndarray
+    qdot_R: np.ndarray
+    qdot_N: np.ndarray
+    qdot_N_applied: np.ndarray
+    task_scale: float
+    null_scale: float
+    saturated: bool
+    tracking_error: np.ndarray
+    xdot_cmd: np.ndarray
+    damping: float
+    sigma_min: float
+
+
+def kinematic_step(
+    cfg: KinematicLawConfig,
+    task: TaskState,
+    x_d: np.ndarray,
+    xdot_d: np.ndarray,
+    g: np.ndarray,
+) -> KinematicCommand:
+    """One step of the velocity-bounded kinematic law.
+
+    Args:
+        cfg: Gains and bounds.
+        task: End-effector task state at the current (q, v) (dynamics not needed).
+        x_d: Desired end-effector position in W, shape (3,) [m].
+        xdot_d: Desired end-effector velocity in W, shape (3,) [m/s].
+        g: Null-space vector g (e.g. α ∇C), shape (n,) [rad/s].
+
+    Raises:
+        ConfigError: the number of velocity limits is not the number of joints.
+        InputError: an input has the wrong shape.
+        NumericalError: a non-finite value reached the saturation.
+    """
+    n = task.J.shape[1]
+    bound = cfg.velocity_limit
+    if bound.shape != (n,):
+        raise ConfigError('velocity_limit_rad_s', cfg.velocity_limit_rad_s, f'{n} values')
+    x_d, xdot_d = task_vector('x_d', x_d), task_vector('xdot_d', xdot_d)
+    g = joint_vector('g', g, n)
+    pinv = damped_pseudoinverse(task.J, cfg.singular_value_threshold, cfg.max_damping)
+    e = x_d - task.p_WE
+    xdot_cmd = xdot_d + cfg.position_gain_per_s * e
+    qdot_R = pinv.J_pinv @ xdot_cmd
+    qdot_N = pinv.null_projector @ g
+    sat = saturate(qdot_R, qdot_N, bound)
+    return KinematicCommand(
+        qdot=sat.command,
+        qdot_R=qdot_R,
+        qdot_N=qdot_N,
+        qdot_N_applied=sat.null_scale * qdot_N,
+        task_scale=sat.task_scale,
+        null_scale=sat.null_scale,
+        saturated=sat.saturated,
+        tracking_error=e,
+        xdot_cmd=xdot_cmd,
+        damping=pinv.damping,
+        sigma_min=pinv.sigma_min,
+    )

@@ -1,0 +1,139 @@
+"""Saturation of a range-space command plus a null-space term (eq. 41 and eq. 63).
+
+The paper commands ``u = r + Sat(z)``: ``r`` is the range-space (primary task) part, ``z`` the
+null-space part, and
+
+    Sat(z) = k z,    k = min(1, min_{z_i != 0} (sgn(z_i) b_i - r_i) / z_i),
+
+the largest step along ``z`` that keeps every ``|u_i| <= b_i``. The formula assumes that ``r``
+alone respects the bound (reading notes): otherwise ``k`` turns negative, reverses the
+null-space term and still violates the bound. Here the primary task is scaled first, as in the
+saturation-in-the-null-space schemes (Flacco, De Luca and Khatib):
+
+1. Task scale s: the largest ``s in [0, 1]`` with ``|β_i + s (r_i - β_i)| <= b_i`` for all i,
+   where β is the part of the command that cannot be scaled (0 for velocities; the bias
+   ``N(q, v)`` for torques). If β alone violates a bound (e.g. gravity exceeds the torque limit)
+   no s works: s = 0, the command is β clipped to the bound and ``infeasible`` is set.
+2. Null scale k: eq. 41/63 applied to the scaled range part ``r_s = β + s (r - β)``, clamped to
+   ``[0, 1]``.
+
+Both steps are the same operation, :func:`max_feasible_step`.
+
+Floating point: the two scales are exact ratios, so the bound can only be missed by rounding of
+``r_s + k z`` (a few ulp of b). The command is clipped to ``[-b, b]`` at the end, so
+``|u_i| <= b_i`` holds exactly; the clip moves a component by at most ``4 eps |b_i|`` (eps is
+the machine epsilon), far below any physical resolution. When ``s == 1`` the range part is
+returned untouched (``r_s`` is ``r`` itself, not ``β + (r - β)``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from collidability_ros.core.exceptions import InputError, NumericalError
+
+__all__ = ['SaturationResult', 'max_feasible_step', 'saturate']
+
+
+@dataclass(frozen=True)
+class SaturationResult:
+    """The bounded command ``u = β + s (r - β) + k z`` and how it was obtained.
+
+    Attributes:
+        command: u, shape (n,), with ``|u_i| <= b_i`` for every i (units of the bound).
+        task_scale: s in [0, 1]; 1 means the primary task is executed unchanged.
+        null_scale: k in [0, 1]; the fraction of the null-space term applied.
+        infeasible: True when the unscalable part β alone violates a bound (s = 0, clipped).
+        saturated: True when anything was scaled or clipped (s < 1, k < 1 or infeasible).
+    """
+
+    command: np.ndarray
+    task_scale: float
+    null_scale: float
+    infeasible: bool
+    saturated: bool
+
+
+def max_feasible_step(base: np.ndarray, direction: np.ndarray, bound: np.ndarray) -> float:
+    """Largest ``k in [0, 1]`` with ``|base_i + k direction_i| <= bound_i`` for all i.
+
+    This is the scale of eq. 41/63, ``min(1, min_{d_i != 0} (sgn(d_i) b_i - base_i) / d_i)``,
+    clamped to [0, 1]: 0 when ``base`` is already on (or beyond) a bound that ``direction``
+    pushes out of. It is exactly 1 when ``base + direction`` is within the bounds (the ratios
+    are then >= 1 in floating point too: rounding is monotonic).
+
+    Args:
+        base: Starting point, shape (n,), assumed inside the bounds.
+        direction: Step direction, shape (n,).
+        bound: Symmetric bounds b > 0, shape (n,).
+    """
+    moving = direction != 0.0
+    d = direction[moving]
+    if d.size == 0:
+        return 1.0
+    k = ((np.copysign(bound[moving], d) - base[moving]) / d).min()
+    if k >= 1.0:
+        return 1.0
+    return float(k) if k > 0.0 else 0.0
+
+
+def saturate(
+    r: np.ndarray,
+    z: np.ndarray,
+    bound: np.ndarray,
+    bias: np.ndarray | None = None,
+) -> SaturationResult:
+    """Bound ``r + z`` componentwise by ``bound``, scaling the task first, then the null term.
+
+    Args:
+        r: Range-space part, shape (n,) (joint velocity [rad/s] or torque [N m]); for torques
+            it includes the bias: ``τ_R = M J^+ a + N``.
+        z: Null-space part, shape (n,), same unit.
+        bound: Bounds b, shape (n,), every entry > 0 (``inf`` for unbounded), same unit.
+        bias: β, the part of r that must not be scaled (``N(q, v)`` for torques); None for 0.
+
+    Returns:
+        The command and the scales (see :class:`SaturationResult`).
+
+    Raises:
+        InputError: shapes differ or a bound is not > 0.
+        NumericalError: r, z or bias is not finite (detected on the command: NaN propagates
+            through the scales and the clip, and an infinite input yields 0 * inf = NaN).
+    """
+    _check_inputs(r, z, bound, bias)
+    if bias is None:
+        s = max_feasible_step(np.zeros_like(r), r, bound)
+        r_s = r if s == 1.0 else s * r
+    elif np.any(np.abs(bias) > bound):
+        return _finite(SaturationResult(_clip(bias, bound), 0.0, 0.0, True, True))
+    else:
+        d = r - bias
+        s = max_feasible_step(bias, d, bound)
+        r_s = r if s == 1.0 else bias + s * d
+    k = max_feasible_step(r_s, z, bound)
+    command = _clip(r_s + k * z, bound)
+    return _finite(SaturationResult(command, s, k, False, s < 1.0 or k < 1.0))
+
+
+def _clip(x: np.ndarray, bound: np.ndarray) -> np.ndarray:
+    """X clipped to [-bound, bound] (np.minimum/np.maximum: faster than np.clip)."""
+    return np.minimum(np.maximum(x, -bound), bound)
+
+
+def _finite(result: SaturationResult) -> SaturationResult:
+    """The result, or NumericalError if its command is not finite."""
+    if not np.isfinite(result.command).all():
+        raise NumericalError(f'non-finite saturated command {result.command}')
+    return result
+
+
+def _check_inputs(r, z, bound, bias) -> None:
+    """Shapes agree and bounds are positive (cheap: n is the number of joints)."""
+    if r.ndim != 1 or r.shape != z.shape or r.shape != bound.shape:
+        raise InputError('r, z, bound', (r.shape, z.shape, bound.shape), 'need equal (n,) shapes')
+    if bias is not None and bias.shape != r.shape:
+        raise InputError('bias', bias.shape, f'expected shape {r.shape}')
+    if not (bound > 0.0).all():
+        raise InputError('bound', bound, 'every bound must be > 0')

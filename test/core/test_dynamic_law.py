@@ -1,0 +1,232 @@
+"""Tests of collidability_ros.core.dynamic_law: identities, Proposition 3, closed-loop tracking.
+
+Closed loop: the law at 1 kHz on the paper arm in the torque-mode plant (same model, gravity
+-9.81 m/s^2 along -z), K_p = 100 /s^2, K_v = 20 /s (critically damped, ω = 10 rad/s),
+K_N = 10 /s, |τ_i| <= 300 N m, start at rest 7 cm off the target, or with a perturbed joint
+velocity. Unsaturated, ``e(t) = (e0 + (ω e0 + edot0) t) exp(-ω t)``: below 1 mm after 0.63 s
+from rest (measured 0.627 s, 0.626 s with the smooth g below); with the perturbed start
+velocity (|edot0| = 1.1 m/s, peak |τ_i| 299.8 N m) 0.831 s (0.832 s with g).
+|edot_N| decays as exp(-K_N t) (Proposition 3), as (1 - K_N dt)^k in discrete time.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from collidability_ros.core.dynamic_law import (
+    DynamicLawConfig,
+    dynamic_step,
+    gravity_compensation_with_damping,
+)
+from collidability_ros.core.exceptions import ConfigError, InputError
+from collidability_ros.core.plant import Plant, PlantConfig
+from collidability_ros.core.task import compute_task_state
+from collidability_ros.core.trajectory import BangBangLine, ConstantVelocityLine
+
+PAPER_ARM = Path(__file__).parents[2] / 'collidability_ros' / 'description' / 'paper_arm.urdf'
+DT = 1e-3
+TAU_MAX = 300.0
+KP, KV, KN = 100.0, 20.0, 10.0
+
+
+def paper_arm():
+    """The paper arm when its URDF is present, else the sample manipulator."""
+    if PAPER_ARM.exists():
+        model = pin.buildModelFromUrdf(str(PAPER_ARM))
+        return model, model.getFrameId('ee'), np.array([0.2, -1.3, 0.3, 2.0])
+    model = pin.buildSampleModelManipulator()
+    return model, model.getFrameId('effector_body'), np.array([0.2, -1.3, 0.3, 2.0, 0.2, 0.1])
+
+
+MODEL, FID, Q_START = paper_arm()
+N_JOINTS = MODEL.nv
+_J0 = pin.computeFrameJacobian(MODEL, MODEL.createData(), Q_START, FID, pin.LOCAL_WORLD_ALIGNED)
+N0 = np.linalg.svd(_J0[:3])[2][-1]  # spans the null space of J at the start
+_RNG = np.random.default_rng(7)
+B = 0.3 * _RNG.normal(size=(N_JOINTS, N_JOINTS)) / np.sqrt(N_JOINTS)
+PHASE = _RNG.uniform(0, 2 * np.pi, N_JOINTS)
+
+
+def smooth_g(q, v, amplitude=0.5):
+    """g(q) = a (n_0 + B sin(q + φ)) [rad/s] and its time derivative a B (cos(q + φ) v)."""
+    return amplitude * (N0 + B @ np.sin(q + PHASE)), amplitude * B @ (np.cos(q + PHASE) * v)
+
+
+def zero_g(q, v):
+    """G = 0, gdot = 0."""
+    return np.zeros(N_JOINTS), np.zeros(N_JOINTS)
+
+
+def config(tau_max=TAU_MAX):
+    """The law's configuration for the tests."""
+    return DynamicLawConfig(KP, KV, KN, (tau_max,) * N_JOINTS)
+
+
+def start_position():
+    """p_WE at Q_START [m]."""
+    data = MODEL.createData()
+    return compute_task_state(MODEL, data, Q_START, np.zeros(N_JOINTS), FID, False).p_WE
+
+
+def run(trajectory, seconds, g_fn=zero_g, v0=None, cfg=None):
+    """Closed loop on the torque-mode plant; returns (times, commands, states)."""
+    cfg = cfg or config()
+    plant = Plant(MODEL, PlantConfig(time_step_s=DT), Q_START, v0, FID)
+    data = MODEL.createData()
+    times, commands, states = [], [], []
+    state = plant.state
+    for _ in range(int(round(seconds / DT))):
+        task = compute_task_state(MODEL, data, state.q, state.v, FID)
+        x_d, xdot_d, xddot_d = trajectory.sample(state.t)
+        g, gdot = g_fn(state.q, state.v)
+        cmd = dynamic_step(cfg, task, x_d, xdot_d, xddot_d, g, gdot)
+        times.append(state.t)
+        commands.append(cmd)
+        state = plant.step(cmd.tau)
+        states.append(state)
+    return np.array(times), commands, states
+
+
+def first_time_below(times, values, level):
+    """First time after which ``values`` stays below ``level`` [s] (inf if never)."""
+    above = np.nonzero(np.asarray(values) >= level)[0]
+    if above.size == 0:
+        return times[0]
+    return times[above[-1] + 1] if above[-1] + 1 < len(times) else np.inf
+
+
+def test_unsaturated_torque_realises_the_task_and_null_space_accelerations():
+    rng = np.random.default_rng(0)
+    data, ref = MODEL.createData(), MODEL.createData()
+    cfg = config(tau_max=1e6)
+    for _ in range(20):
+        q = Q_START + 0.2 * rng.normal(size=N_JOINTS)
+        v = rng.normal(size=N_JOINTS)
+        task = compute_task_state(MODEL, data, q, v, FID)
+        x_d, xdot_d, xddot_d = task.p_WE + 0.01 * rng.normal(size=3), *rng.normal(size=(2, 3))
+        g, gdot = smooth_g(q, v)
+        cmd = dynamic_step(cfg, task, x_d, xdot_d, xddot_d, g, gdot)
+        assert not cmd.saturated and cmd.damping == 0.0
+        a = pin.aba(MODEL, ref, q, v, cmd.tau)
+        # Task: J a + Jdot v = xddot_d + K_v edot + K_p e (eq. 42 and 53).
+        e, edot = x_d - task.p_WE, xdot_d - task.J @ v
+        np.testing.assert_allclose(
+            task.J @ a + task.Jdot_v, xddot_d + KV * edot + KP * e, atol=1e-8
+        )
+        # Null space: (I - J^+ J) a = φ_N, the law of eq. 55 evaluated independently.
+        J_pinv = np.linalg.pinv(task.J)
+        P = np.eye(N_JOINTS) - J_pinv @ task.J
+        edot_N = P @ g - P @ v
+        phi_N = P @ (gdot + (J_pinv @ task.Jdot).T @ (J_pinv @ task.J @ v - g) + KN * edot_N)
+        np.testing.assert_allclose(P @ a, phi_N, atol=1e-8)
+        np.testing.assert_allclose(cmd.edot_N, edot_N, atol=1e-12)
+        np.testing.assert_allclose(cmd.tau, cmd.tau_R + cmd.tau_N, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ('g_fn', 'perturbed', 'settle_s'),
+    [(zero_g, False, 0.66), (smooth_g, False, 0.66), (zero_g, True, 0.9), (smooth_g, True, 0.9)],
+    ids=['g=0', 'g=smooth', 'g=0,v0', 'g=smooth,v0'],
+)
+def test_tracking_error_converges_and_torques_stay_bounded(g_fn, perturbed, settle_s):
+    offset = np.array([0.04, -0.03, 0.05])
+    hold = ConstantVelocityLine(tuple(start_position() + offset), (0.0, 0.0, 0.0), 1.0)
+    v0 = 0.5 * np.random.default_rng(1).normal(size=N_JOINTS) if perturbed else None
+    times, commands, states = run(hold, 1.5, g_fn, v0)
+    errors = [np.linalg.norm(c.tracking_error) for c in commands]
+    assert first_time_below(times, errors, 1e-3) < settle_s
+    # Residual at 1.5 s: 4e-7 m (g = 0), 1.1e-5 m with the ~0.5 rad/s self-motion of g (O(dt)).
+    assert errors[-1] < (1e-4 if g_fn is smooth_g else 1e-5)
+    for cmd, state in zip(commands, states, strict=True):
+        assert np.all(np.abs(cmd.tau) <= TAU_MAX)
+        assert not state.torque_clipped
+
+
+def test_null_space_velocity_error_decays_at_rate_k_n():
+    """Proposition 3: d|edot_N|/dt = -K_N |edot_N| (unsaturated, J J^+ = I).
+
+    At 1 kHz the discrete decay is (1 - K_N dt) per step (the law acts on the state at the
+    start of each step): measured within 0.4 % of it over 0.5 s (2.1 % off exp(-K_N t)).
+    """
+    hold = ConstantVelocityLine(tuple(start_position()), (0.0, 0.0, 0.0), 1.0)
+    v0 = 0.5 * np.random.default_rng(2).normal(size=N_JOINTS)
+    times, commands, _ = run(hold, 0.5, smooth_g, v0)
+    norms = np.array([c.edot_N_norm for c in commands])
+    assert not any(c.saturated for c in commands) and norms[0] > 0.1
+    steps = np.arange(len(norms))
+    np.testing.assert_allclose(norms, norms[0] * (1 - KN * DT) ** steps, rtol=0.01)
+    np.testing.assert_allclose(norms, norms[0] * np.exp(-KN * times), rtol=0.03)
+
+
+def test_large_null_space_vector_saturates_without_breaking_the_bounds():
+    """G of amplitude 8 rad/s along a bang-bang line: Sat active, bound held, task kept.
+
+    Measured: k = 0 at times, task scale >= 0.86, max tracking error 2.9 mm. (At 12 rad/s the
+    self-motion speeds up until N(q, v) alone exceeds the bound: flagged infeasible.)
+    """
+    traj = BangBangLine(tuple(start_position()), (-1.0, 1.0, 0.0), 0.5, 1.0)
+    times, commands, states = run(traj, 1.5, lambda q, v: smooth_g(q, v, amplitude=8.0))
+    assert any(c.null_scale < 1.0 for c in commands)
+    for cmd, state in zip(commands, states, strict=True):
+        assert np.all(np.abs(cmd.tau) <= TAU_MAX)
+        assert 0.0 <= cmd.null_scale <= 1.0 and 0.0 <= cmd.task_scale <= 1.0
+        assert not state.torque_clipped
+    assert max(np.linalg.norm(c.tracking_error) for c in commands) < 1e-2
+
+
+def test_gravity_beyond_the_bound_is_flagged_infeasible():
+    q = np.zeros(MODEL.nq)  # stretched horizontally: G_2 = 10 g (0.5 + 1.5 + 2.5) = 441 N m
+    data = MODEL.createData()
+    task = compute_task_state(MODEL, data, q + 1e-3 * np.arange(MODEL.nq), np.zeros(N_JOINTS), FID)
+    assert np.max(np.abs(task.nle)) > TAU_MAX
+    cmd = dynamic_step(config(), task, task.p_WE, np.zeros(3), np.zeros(3), *zero_g(q, q))
+    assert cmd.infeasible and cmd.saturated and cmd.task_scale == 0.0
+    np.testing.assert_allclose(cmd.tau, np.clip(task.nle, -TAU_MAX, TAU_MAX))
+
+
+def test_gravity_compensation_with_damping_holds_and_brakes():
+    data = MODEL.createData()
+    v = np.full(N_JOINTS, 0.3)
+    safe = gravity_compensation_with_damping(MODEL, data, Q_START, v, 10.0, TAU_MAX)
+    G = pin.computeGeneralizedGravity(MODEL, MODEL.createData(), Q_START)
+    np.testing.assert_allclose(safe.tau, G - 10.0 * v)
+    assert not safe.clipped
+    # With τ = G - D v the kinetic energy obeys dK/dt = -v^T D v: it decreases monotonically.
+    # Measured for D = 100 N m s/rad over 2 s: K from 7.8 J to 0.048 J, no clipping.
+    plant = Plant(MODEL, PlantConfig(), Q_START, v, FID)
+    kinetic = [pin.computeKineticEnergy(MODEL, data, Q_START, v)]
+    for _ in range(2000):
+        s = plant.state
+        safe = gravity_compensation_with_damping(MODEL, data, s.q, s.v, 100.0, TAU_MAX)
+        assert not safe.clipped
+        s = plant.step(safe.tau)
+        kinetic.append(pin.computeKineticEnergy(MODEL, data, s.q, s.v))
+    assert np.all(np.diff(kinetic) < 0.0)
+    assert kinetic[-1] < 0.01 * kinetic[0]
+    heavy = gravity_compensation_with_damping(MODEL, data, np.zeros(MODEL.nq), 0 * v, 1.0, 300.0)
+    assert heavy.clipped and np.all(np.abs(heavy.tau) <= 300.0)
+
+
+def test_configuration_validation_and_inputs():
+    with pytest.raises(ConfigError):
+        DynamicLawConfig(0.0, 1.0, 1.0, (300.0,) * 4)
+    with pytest.raises(ConfigError):
+        DynamicLawConfig(1.0, -1.0, 1.0, (300.0,) * 4)
+    with pytest.raises(ConfigError):
+        DynamicLawConfig(1.0, 1.0, float('inf'), (300.0,) * 4)
+    with pytest.raises(ConfigError):
+        DynamicLawConfig(1.0, 1.0, 1.0, ())
+    cfg = DynamicLawConfig(100, 20, 10, [300] * 4)
+    assert cfg.torque_limit_nm == (300.0,) * 4 and cfg.position_gain_per_s2 == 100.0
+    data = MODEL.createData()
+    kin = compute_task_state(MODEL, data, Q_START, np.zeros(N_JOINTS), FID, False)
+    z3, zn = np.zeros(3), np.zeros(N_JOINTS)
+    with pytest.raises(InputError):
+        dynamic_step(config(), kin, z3, z3, z3, zn, zn)
+    task = compute_task_state(MODEL, data, Q_START, np.zeros(N_JOINTS), FID)
+    with pytest.raises(InputError):
+        dynamic_step(config(), task, z3, z3, z3, zn, np.zeros(N_JOINTS + 1))
+    with pytest.raises(ConfigError):
+        dynamic_step(DynamicLawConfig(1, 1, 1, (1.0,) * (N_JOINTS + 1)), task, z3, z3, z3, zn, zn)

@@ -1,0 +1,142 @@
+"""Property tests of collidability_ros.core.saturation (eq. 41 and eq. 63 with task scaling)."""
+
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pytest
+
+from collidability_ros.core.exceptions import InputError, NumericalError
+from collidability_ros.core.pseudoinverse import damped_pseudoinverse
+from collidability_ros.core.saturation import max_feasible_step, saturate
+
+
+@st.composite
+def problems(draw, biased=False):
+    """(r, z, bound, bias) with random n, magnitudes across several decades."""
+    n = draw(st.integers(1, 9))
+    seed = draw(st.integers(0, 2**31))
+    rng = np.random.default_rng(seed)
+    scale = 10.0 ** draw(st.integers(-2, 3))
+    bound = scale * rng.uniform(0.1, 2.0, n)
+    r = scale * rng.normal(size=n) * 10.0 ** rng.uniform(-2, 1, n)
+    z = scale * rng.normal(size=n) * 10.0 ** rng.uniform(-3, 2)
+    z[rng.random(n) < 0.2] = 0.0
+    bias = scale * rng.normal(size=n) * 10.0 ** rng.uniform(-2, 0.5) if biased else None
+    return r, z, bound, bias
+
+
+@settings(max_examples=3000, deadline=None)
+@given(problem=problems())
+def test_velocity_sat_bounds_always_hold_and_scales_are_in_unit_interval(problem):
+    r, z, bound, _ = problem
+    res = saturate(r, z, bound)
+    assert np.all(np.abs(res.command) <= bound)
+    assert 0.0 <= res.task_scale <= 1.0 and 0.0 <= res.null_scale <= 1.0
+    assert not res.infeasible
+    np.testing.assert_allclose(
+        res.command, res.task_scale * r + res.null_scale * z, rtol=1e-12, atol=1e-12 * bound.max()
+    )
+    assert res.saturated == (res.task_scale < 1.0 or res.null_scale < 1.0)
+
+
+@settings(max_examples=3000, deadline=None)
+@given(problem=problems())
+def test_feasible_task_is_left_intact(problem):
+    r, z, bound, _ = problem
+    r = np.clip(r, -bound, bound)
+    res = saturate(r, z, bound)
+    assert res.task_scale == 1.0
+    r_part = res.command - res.null_scale * z
+    np.testing.assert_allclose(r_part, r, rtol=1e-13, atol=1e-13 * bound.max())
+    if np.all(np.abs(r + z) <= bound):
+        assert res.null_scale == 1.0
+        np.testing.assert_array_equal(res.command, r + z)
+
+
+@settings(max_examples=2000, deadline=None)
+@given(problem=problems())
+def test_null_scale_is_maximal(problem):
+    """A slightly larger null scale (or task scale, when the null term is 0) violates a bound."""
+    r, z, bound, _ = problem
+    res = saturate(r, z, bound)
+    if res.null_scale < 1.0:
+        bigger = res.task_scale * r + (res.null_scale + 1e-6) * z
+        assert np.any(np.abs(bigger) > bound * (1 + 1e-12))
+    if res.task_scale < 1.0:
+        assert np.any(np.abs((res.task_scale + 1e-6) * r) > bound)
+
+
+@settings(max_examples=3000, deadline=None)
+@given(problem=problems(biased=True))
+def test_torque_sat_scales_only_the_scalable_part_and_flags_infeasible_bias(problem):
+    r, z, bound, bias = problem
+    res = saturate(r, z, bound, bias=bias)
+    assert np.all(np.abs(res.command) <= bound)
+    assert 0.0 <= res.task_scale <= 1.0 and 0.0 <= res.null_scale <= 1.0
+    if np.any(np.abs(bias) > bound):
+        assert res.infeasible and res.task_scale == 0.0 and res.null_scale == 0.0
+        np.testing.assert_array_equal(res.command, np.clip(bias, -bound, bound))
+        return
+    assert not res.infeasible
+    expected = bias + res.task_scale * (r - bias) + res.null_scale * z
+    np.testing.assert_allclose(res.command, expected, rtol=1e-10, atol=1e-10 * bound.max())
+    if np.all(np.abs(r) <= bound):
+        assert res.task_scale == 1.0
+        np.testing.assert_allclose(res.command - res.null_scale * z, r, atol=1e-13 * bound.max())
+
+
+@settings(max_examples=2000, deadline=None)
+@given(
+    n=st.integers(3, 8),
+    seed=st.integers(0, 2**31),
+    r_scale=st.floats(0.01, 30.0),
+    g_scale=st.floats(0.01, 300.0),
+)
+def test_saturated_null_term_stays_in_the_null_space(n, seed, r_scale, g_scale):
+    rng = np.random.default_rng(seed)
+    J = rng.normal(size=(3, n))
+    p = damped_pseudoinverse(J)
+    assume(p.damping == 0.0)
+    bound = rng.uniform(0.5, 3.0, n)
+    r = p.J_pinv @ (r_scale * rng.normal(size=3))
+    z = p.null_projector @ (g_scale * rng.normal(size=n))
+    res = saturate(r, z, bound)
+    # J (command - s r) = k J N g = 0: the null-space part never disturbs the task.
+    residual = J @ (res.command - res.task_scale * r)
+    assert np.linalg.norm(residual) <= 1e-9 * (1 + np.linalg.norm(z)) * np.linalg.norm(J)
+    # And the task velocity is the scaled command: J command = s J r.
+    np.testing.assert_allclose(J @ res.command, res.task_scale * (J @ r), atol=1e-8 * g_scale)
+
+
+def test_paper_formula_would_reverse_the_null_term_when_the_task_alone_is_infeasible():
+    r, z, bound = np.array([4.0, 0.0]), np.array([1.0, 1.0]), np.array([3.0, 3.0])
+    k_paper = min(1.0, min((np.sign(z) * bound - r) / z))
+    assert k_paper < 0.0  # eq. 41 as printed: negative scale, |r + k z| = 5 > 3.
+    res = saturate(r, z, bound)
+    assert res.task_scale == pytest.approx(0.75)
+    assert res.null_scale == 0.0
+    np.testing.assert_allclose(res.command, [3.0, 0.0])
+
+
+def test_max_feasible_step_edge_cases():
+    b = np.array([1.0, 2.0])
+    assert max_feasible_step(np.zeros(2), np.zeros(2), b) == 1.0
+    assert max_feasible_step(np.array([1.0, 0.0]), np.array([1.0, 0.0]), b) == 0.0
+    assert max_feasible_step(np.array([1.0, 0.0]), np.array([-1.0, 0.0]), b) == 1.0
+    assert max_feasible_step(np.zeros(2), np.array([0.0, 4.0]), b) == 0.5
+    assert saturate(np.ones(2), np.ones(2), np.array([np.inf, np.inf])).null_scale == 1.0
+
+
+@pytest.mark.filterwarnings('ignore:invalid value encountered:RuntimeWarning')
+def test_invalid_inputs():
+    one = np.ones(3)
+    with pytest.raises(InputError):
+        saturate(one, np.ones(2), one)
+    with pytest.raises(InputError):
+        saturate(one, one, np.array([1.0, 0.0, 1.0]))
+    with pytest.raises(NumericalError):
+        saturate(np.array([np.nan, 0.0, 0.0]), one, one)
+    with pytest.raises(NumericalError):
+        saturate(one * 0.1, np.array([np.inf, 0.0, 0.0]), one)
+    with pytest.raises(NumericalError):
+        saturate(one * 0.1, one, one, bias=np.array([np.nan, 0.0, 0.0]))
