@@ -71,7 +71,28 @@ def clearances(kin: EllipsoidKinematics, obstacles: SphereObstacles) -> Clearanc
             )
             normal[i, j] = result.normal
             nearest[i, j] = result.getNearestPoint1()
+    _replace_failed_penetrations(kin, obstacles, distance, normal, nearest)
     return Clearances(distance, normal, nearest)
+
+
+def _replace_failed_penetrations(kin, obstacles, distance, normal, nearest) -> None:
+    """Deep penetrations where coal's EPA gives up (-DBL_MAX): estimate from the centres.
+
+    The estimate is ``(|Q x_c| - 1) (b + r)``, negative inside the expanded ellipsoid, with the
+    normal along the centre line; only the sign matters that deep.
+    """
+    failed = ~np.isfinite(distance) | (distance < -1e3)
+    if not np.any(failed):
+        return
+    for i, j in zip(*np.nonzero(failed)):
+        x_c = obstacles.p_WO[j] - kin.p_WC[i]
+        r = obstacles.radius[j]
+        semi = np.array([kin.a[i] + r, kin.b[i] + r, kin.b[i] + r])
+        depth = np.linalg.norm(kin.R_WE[i].T @ x_c / semi)
+        distance[i, j] = (depth - 1.0) * (kin.b[i] + r)
+        norm = np.linalg.norm(x_c)
+        normal[i, j] = x_c / norm if norm > 0.0 else np.array([0.0, 0.0, 1.0])
+        nearest[i, j] = kin.p_WC[i]
 
 
 def conventional(

@@ -143,9 +143,20 @@ class RobotModel:
 
     @classmethod
     def from_urdf(
-        cls, urdf_path: str | Path, ee_frame: str, ellipsoids: tuple[LinkEllipsoid, ...] | None
+        cls,
+        urdf_path: str | Path,
+        ee_frame: str,
+        ellipsoids: tuple[LinkEllipsoid, ...] | None,
+        gravity_m_s2: tuple[float, float, float] = (0.0, 0.0, -9.81),
     ) -> RobotModel:
-        """Load a URDF and attach the ellipsoids (fitted between joints when ``None``)."""
+        """Load a URDF and attach the ellipsoids (fitted between joints when ``None``).
+
+        Args:
+            urdf_path: Robot description.
+            ee_frame: Frame whose origin is the end effector of the position task.
+            ellipsoids: Link ellipsoids, or ``None`` to fit them between joint origins.
+            gravity_m_s2: Gravity in W as this model assumes it [m/s^2].
+        """
         path = Path(urdf_path)
         if not path.is_file():
             raise ModelError(f'robot description not found: {path}')
@@ -153,6 +164,7 @@ class RobotModel:
             model = pin.buildModelFromUrdf(str(path))
         except (RuntimeError, ValueError) as err:
             raise ModelError(f'cannot parse URDF {path}: {err}') from err
+        model.gravity = pin.Motion(np.asarray(gravity_m_s2, dtype=float), np.zeros(3))
         if ellipsoids is None:
             ellipsoids = fit_ellipsoid_between_joints(model)
         frame_names = [f.name for f in model.frames]
@@ -195,14 +207,18 @@ class RobotModel:
         """A fresh ``pin.Data`` for this model: each user owns its own."""
         return self.model.createData()
 
-    def ellipsoid_kinematics(self, data: pin.Data, q: np.ndarray) -> EllipsoidKinematics:
+    def ellipsoid_kinematics(
+        self, data: pin.Data, q: np.ndarray, update: bool = True
+    ) -> EllipsoidKinematics:
         """Poses and Jacobians of every link ellipsoid at ``q``.
 
-        Runs ``computeJointJacobians`` (which includes forward kinematics) and
-        ``updateFramePlacements`` on ``data``.
+        Runs ``computeJointJacobians`` (which includes forward kinematics) unless ``update`` is
+        False because ``data`` already holds them for ``q`` (e.g. after ``computeAllTerms``),
+        then ``updateFramePlacements``.
         """
         model = self.model
-        pin.computeJointJacobians(model, data, q)
+        if update:
+            pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
         count = len(self.ellipsoid_frame_ids)
         p_WC = np.empty((count, 3))

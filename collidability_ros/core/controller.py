@@ -1,0 +1,269 @@
+"""The redundancy controller: measure, manipulability and a bounded law, composed per step.
+
+One step at time t from the joint state (q, v) and the obstacle states:
+
+1. end-effector task state (J, Jdot, and M, N for the dynamic law);
+2. the desired motion ``x_d(t), xdot_d(t), xddot_d(t)``;
+3. the obstacle-avoidance measure (collidability or conventional) and its gradient, with
+   ``qdot_d = J^+ xdot_d`` as the collidability measure's predicted motion;
+4. ``g = alpha_measure grad C + alpha_manipulability grad H``;
+5. ``gdot`` by a backward difference of g over the last control period (0 on the first step);
+6. the velocity-bounded kinematic law or the torque-bounded dynamic law.
+
+The controller's only state is what step 5 needs (the previous g and its time), so a step
+depends on the previous one only through ``gdot``; :meth:`RedundancyController.reset` clears it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from .collidability import CollidabilityParams, MeasureResult, collidability, primary_motion
+from .conventional import ConventionalParams, conventional
+from .dynamic_law import (
+    DynamicCommand,
+    DynamicLawConfig,
+    dynamic_step,
+    gravity_compensation_with_damping,
+)
+from .exceptions import ConfigError
+from .kinematic_law import KinematicCommand, KinematicLawConfig, kinematic_step
+from .manipulability import manipulability
+from .obstacles import SphereObstacles
+from .pseudoinverse import damped_pseudoinverse
+from .robot import RobotModel
+from .task import TaskState, compute_task_state
+from .trajectory import BangBangLine, ConstantVelocityLine, EndEffectorTrajectory
+
+__all__ = [
+    'TrajectorySpec',
+    'ControllerConfig',
+    'ControllerOutput',
+    'RedundancyController',
+]
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+LAWS = ('kinematic', 'dynamic')
+MEASURES = ('collidability', 'conventional', 'none')
+
+
+@dataclass(frozen=True)
+class TrajectorySpec:
+    """The desired end-effector motion, before its start point is known.
+
+    Attributes:
+        kind: ``'constant_velocity'`` (``vector`` is the velocity [m/s]) or ``'bang_bang'``
+            (``vector`` is the acceleration of the first half [m/s^2]).
+        vector: Velocity or acceleration in W, shape (3,).
+        duration_s: Motion time [s].
+        start_time_s: Time at which the motion starts [s].
+        start_p_WE: Start point in W [m]; ``None``: where the end effector is at the first step.
+    """
+
+    kind: str
+    vector: tuple[float, float, float]
+    duration_s: float
+    start_time_s: float = 0.0
+    start_p_WE: tuple[float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in ('constant_velocity', 'bang_bang'):
+            raise ConfigError('trajectory.kind', self.kind, "'constant_velocity' or 'bang_bang'")
+
+    def build(self, start_p_WE: np.ndarray) -> EndEffectorTrajectory:
+        """The trajectory starting at ``start_p_WE`` (unless the spec fixes its start)."""
+        start = tuple(self.start_p_WE if self.start_p_WE is not None else start_p_WE)
+        if self.kind == 'constant_velocity':
+            return ConstantVelocityLine(start, self.vector, self.duration_s)
+        magnitude = float(np.linalg.norm(self.vector))
+        return BangBangLine(start, self.vector, magnitude, self.duration_s)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Configuration of the redundancy controller.
+
+    Attributes:
+        law: ``'kinematic'`` (commands qdot [rad/s]) or ``'dynamic'`` (commands tau [N m]).
+        measure: ``'collidability'``, ``'conventional'`` or ``'none'``.
+        alpha_measure: alpha_1, gain on grad C (negative descends C) [rad^2/s per measure unit].
+        alpha_manipulability: alpha_2, gain on grad H (positive ascends H).
+        control_period_s: Control period [s].
+        trajectory: The desired end-effector motion.
+        kinematic: Kinematic-law parameters (needed when ``law == 'kinematic'``).
+        dynamic: Dynamic-law parameters (needed when ``law == 'dynamic'``).
+        collidability: Collidability-measure parameters.
+        conventional: Conventional-measure parameters.
+        safe_damping_nm_s_per_rad: Damping of the safe torque command [N m s/rad].
+    """
+
+    law: str
+    measure: str
+    alpha_measure: float
+    alpha_manipulability: float
+    control_period_s: float
+    trajectory: TrajectorySpec
+    kinematic: KinematicLawConfig | None = None
+    dynamic: DynamicLawConfig | None = None
+    collidability: CollidabilityParams = field(default_factory=CollidabilityParams)
+    conventional: ConventionalParams = field(default_factory=ConventionalParams)
+    safe_damping_nm_s_per_rad: float = 20.0
+
+    def __post_init__(self) -> None:
+        if self.law not in LAWS:
+            raise ConfigError('law', self.law, ' or '.join(LAWS))
+        if self.measure not in MEASURES:
+            raise ConfigError('measure', self.measure, ', '.join(MEASURES))
+        if self.law == 'kinematic' and self.kinematic is None:
+            raise ConfigError('kinematic', None, 'kinematic-law parameters for law kinematic')
+        if self.law == 'dynamic' and self.dynamic is None:
+            raise ConfigError('dynamic', None, 'dynamic-law parameters for law dynamic')
+        if not (np.isfinite(self.control_period_s) and self.control_period_s > 0.0):
+            raise ConfigError('control_period_s', self.control_period_s, 'a number > 0 [s]')
+
+
+@dataclass(frozen=True)
+class ControllerOutput:
+    """Everything one controller step computed (the recorder and the tests read it).
+
+    Attributes:
+        t_s: Control time [s].
+        command: qdot [rad/s] (kinematic) or tau [N m] (dynamic), shape (n,).
+        law: The law's full result.
+        measure: Obstacle measure (value, gradient, per-pair details).
+        manipulability: H and its gradient.
+        g: Null-space vector ``alpha_1 grad C + alpha_2 grad H``, shape (n,).
+        gdot: Its backward-difference derivative, shape (n,).
+        x_d, xdot_d, xddot_d: Desired end-effector motion at t [m, m/s, m/s^2].
+        x_e: End-effector position [m].
+        qdot_N: Null-space joint velocity: applied part of the command (kinematic) or
+            ``(I - J^+ J) v`` of the measured velocity (dynamic) [rad/s].
+    """
+
+    t_s: float
+    command: np.ndarray
+    law: KinematicCommand | DynamicCommand
+    measure: MeasureResult
+    manipulability: MeasureResult
+    g: np.ndarray
+    gdot: np.ndarray
+    x_d: np.ndarray
+    xdot_d: np.ndarray
+    xddot_d: np.ndarray
+    x_e: np.ndarray
+    qdot_N: np.ndarray
+
+    @property
+    def task_scale(self) -> float:
+        """Scale of the primary task in [0, 1]."""
+        return self.law.task_scale
+
+    @property
+    def null_scale(self) -> float:
+        """Scale of the null-space term (Sat) in [0, 1]."""
+        return self.law.null_scale
+
+    @property
+    def damping(self) -> float:
+        """Damping of the pseudoinverse."""
+        return self.law.damping
+
+    @property
+    def infeasible(self) -> bool:
+        """The bias torque alone violated a bound (dynamic law only)."""
+        return bool(getattr(self.law, 'infeasible', False))
+
+
+class RedundancyController:
+    """Runs one law with one measure on a robot model (see the module docstring).
+
+    Args:
+        robot: Robot model with link ellipsoids (the controller owns its ``pin.Data``).
+        config: Controller configuration.
+    """
+
+    def __init__(self, robot: RobotModel, config: ControllerConfig):
+        self.robot = robot
+        self.config = config
+        self._data = robot.create_data()
+        self._trajectory: EndEffectorTrajectory | None = None
+        self._g_prev: np.ndarray | None = None
+        self._t_prev = 0.0
+
+    def reset(self) -> None:
+        """Forget the trajectory start and the gdot history (e.g. after a hand-over)."""
+        self._trajectory = None
+        self._g_prev = None
+
+    @property
+    def trajectory(self) -> EndEffectorTrajectory | None:
+        """The desired trajectory, once anchored by the first step."""
+        return self._trajectory
+
+    def step(
+        self, t_s: float, q: np.ndarray, v: np.ndarray, obstacles: SphereObstacles
+    ) -> ControllerOutput:
+        """One control step at time ``t_s`` [s] (obstacles are predicted to ``t_s``)."""
+        cfg, robot, data = self.config, self.robot, self._data
+        dynamic = cfg.law == 'dynamic'
+        task = compute_task_state(robot.model, data, q, v, robot.ee_frame_id, dynamic)
+        if self._trajectory is None:
+            self._trajectory = cfg.trajectory.build(task.p_WE)
+        x_d, xdot_d, xddot_d = self._trajectory.sample(t_s - cfg.trajectory.start_time_s)
+
+        kin = robot.ellipsoid_kinematics(data, task.q, update=False)
+        J_ang = pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, _LWA)[3:]
+        measure = self._measure(task, J_ang, kin, obstacles.at(t_s), xdot_d)
+        manip = manipulability(task.J, J_ang)
+        g = cfg.alpha_measure * measure.gradient + cfg.alpha_manipulability * manip.gradient
+        gdot = self._gdot(t_s, g)
+
+        if dynamic:
+            law = dynamic_step(cfg.dynamic, task, x_d, xdot_d, xddot_d, g, gdot)
+            command = law.tau
+            pinv = damped_pseudoinverse(task.J)
+            qdot_N = pinv.null_projector @ task.v
+        else:
+            law = kinematic_step(cfg.kinematic, task, x_d, xdot_d, g)
+            command = law.qdot
+            qdot_N = law.qdot_N_applied
+        return ControllerOutput(
+            t_s, command, law, measure, manip, g, gdot, x_d, xdot_d, xddot_d, task.p_WE, qdot_N
+        )
+
+    def safe_command(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Zero velocity (kinematic law), or gravity compensation with damping (dynamic)."""
+        if self.config.law == 'kinematic':
+            return np.zeros(self.robot.nv)
+        safe = gravity_compensation_with_damping(
+            self.robot.model,
+            self._data,
+            q,
+            v,
+            self.config.safe_damping_nm_s_per_rad,
+            self.config.dynamic.torque_limit,
+        )
+        return safe.tau
+
+    def _measure(self, task: TaskState, J_ang, kin, obstacles, xdot_d) -> MeasureResult:
+        cfg = self.config
+        if cfg.measure == 'conventional':
+            return conventional(kin, obstacles, cfg.conventional)
+        if cfg.measure == 'none':
+            return MeasureResult(0.0, np.zeros(self.robot.nv))
+        law_cfg = cfg.kinematic if cfg.law == 'kinematic' else cfg.dynamic
+        pinv = damped_pseudoinverse(task.J, law_cfg.singular_value_threshold, law_cfg.max_damping)
+        exact = cfg.collidability.gradient == 'exact'
+        motion = primary_motion(task.J, J_ang, xdot_d, pinv.damping, with_derivative=exact)
+        return collidability(kin, obstacles, motion, cfg.collidability)
+
+    def _gdot(self, t_s: float, g: np.ndarray) -> np.ndarray:
+        if self._g_prev is None or t_s <= self._t_prev:
+            gdot = np.zeros_like(g)
+        else:
+            gdot = (g - self._g_prev) / (t_s - self._t_prev)
+        self._g_prev, self._t_prev = g, t_s
+        return gdot
