@@ -21,7 +21,7 @@ import sys
 import threading
 from typing import Any
 
-from cyclonedds.core import GuardCondition
+from cyclonedds.core import DDSException, GuardCondition
 from cyclonedds.domain import DomainParticipant
 
 from collidability_ros.core.exceptions import ConfigError
@@ -84,6 +84,8 @@ class Context:
             self.args = parse_ros_args(self.argv)
             ros_logging.initialize(self.args.log_level, self.args.logger_levels)
             self.domain_id = domain_id_from_env() if domain_id is None else int(domain_id)
+            self._participant = None  # a new participant (maybe another domain) per init
+            self._guard = None
             self._initialized = True
             self._shutdown = False
             self._external = False
@@ -114,8 +116,12 @@ class Context:
 
     def wake(self) -> None:
         """Trigger the guard condition (wakes a waiting executor)."""
-        if self._guard is not None:
-            self._guard.set(True)
+        guard = self._guard
+        if guard is not None:
+            try:
+                guard.set(True)
+            except DDSException:  # deleted together with its participant
+                pass
 
     def on_shutdown(self, callback: Callable[[], None]) -> None:
         """Call ``callback`` once when the context shuts down."""

@@ -44,6 +44,7 @@ class SingleThreadedExecutor:
         self._context = context or get_default_context()
         self._nodes: list = []
         self._waitset: WaitSet | None = None
+        self._participant = None
         self._attached: dict[int, object] = {}
         self._is_shutdown = False
 
@@ -80,11 +81,19 @@ class SingleThreadedExecutor:
         self.wake()
         return True
 
+    def _detach(self, subscription) -> None:
+        """Detach a subscription's ReadCondition before its reader is deleted."""
+        if self._attached.pop(id(subscription), None) is not None and self._waitset is not None:
+            self._waitset.detach(subscription.read_condition)
+
     def _sync(self) -> list:
         """Attach the ReadConditions of all current subscriptions; return the subscriptions."""
-        if self._waitset is None:
-            self._waitset = WaitSet(self._context.participant)
+        participant = self._context.participant
+        if self._waitset is None or self._participant is not participant:
+            # first use, or the context was re-initialized with a new participant
+            self._waitset, self._participant = WaitSet(participant), participant
             self._waitset.attach(self._context.guard)
+            self._attached = {}
         subs = [s for node in self._nodes for s in node.subscriptions]
         wanted = {id(s): s for s in subs}
         for key in list(self._attached):

@@ -23,6 +23,7 @@ from __future__ import annotations
 from collections.abc import Callable
 import dataclasses
 from functools import cache
+import struct
 import types as _pytypes
 from typing import Any
 
@@ -35,6 +36,7 @@ from collidability_ros.runtime.dds._cdr import PRIMITIVES, FieldType, generate_c
 
 __all__ = [
     'RosMessage',
+    'is_message',
     'USED_TYPES',
     'get_message',
     'get_module',
@@ -169,8 +171,12 @@ def _default(ros_type: str, fname: str, ftype: FieldType) -> dataclasses.Field:
     return dataclasses.field(default_factory=lambda: [cls() for _ in range(n)])
 
 
-class RosMessage(IdlStruct):
-    """Base of the generated message classes: plain-CDR codec instead of cyclonedds' own.
+class RosMessage:
+    """Mixin of the generated message classes: plain-CDR codec instead of cyclonedds' own.
+
+    Neither an IdlStruct nor a base class: cyclonedds would publish any base as an XTypes base
+    type, and type matching with other DDS programs would fail. Its methods are copied onto each
+    generated class; use :func:`is_message` to test for a message.
 
     ``serialize()`` returns CDR bytes with the 4-byte encapsulation header (XCDR1 little
     endian); ``deserialize(data)`` accepts such bytes (either byte order). These override the
@@ -221,7 +227,7 @@ def get_message(ros_type: str) -> type:
     fields = _fields_of(ros_type)
     consts, _ = _store.fielddefs[ros_type]
     name = ros_type.rsplit('/', 1)[1]
-    bases = (RosMessage,)
+    bases = (IdlStruct,)
     namespace = IdlMeta.__prepare__(name, bases, typename=dds_type_name(ros_type))
     for fname, ftype in fields:
         namespace['__annotations__'][fname] = _idl_annotation(ftype)
@@ -230,6 +236,8 @@ def get_message(ros_type: str) -> type:
     namespace['__qualname__'] = name
     cls = dataclasses.dataclass(IdlMeta(name, bases, namespace))
     cls.__ros_type__ = ros_type
+    for method in ('serialize', 'deserialize', 'get_fields_and_field_types'):
+        setattr(cls, method, RosMessage.__dict__[method])
     for cname, ctype, cvalue in consts:
         if ctype == 'byte' and isinstance(cvalue, int):
             cvalue = bytes([cvalue])
@@ -241,6 +249,11 @@ def get_message(ros_type: str) -> type:
 @cache
 def _codec(ros_type: str, endian: str):
     return generate_codec(ros_type, _fields_of, get_message, endian)
+
+
+def is_message(obj: Any) -> bool:
+    """True for an instance of a generated message class."""
+    return bool(getattr(type(obj), '__ros_type__', '')) and isinstance(obj, IdlStruct)
 
 
 def ros_type_of(msg_or_cls: Any) -> str:
@@ -274,7 +287,7 @@ def deserialize_message(data: bytes | bytearray | memoryview, msg_type: type) ->
     endian = '<' if data[1] == 1 else '>'
     try:
         return _codec(ros_type_of(msg_type), endian)[1](data, 4)[0]
-    except (IndexError, ValueError, UnicodeDecodeError, TypeError) as exc:
+    except (IndexError, ValueError, UnicodeDecodeError, TypeError, struct.error) as exc:
         raise InputError('data', f'{len(data)} bytes', f'cannot decode {msg_type}: {exc}') from exc
 
 

@@ -81,6 +81,11 @@ class Publisher:
         if ret < 0:
             raise RuntimeError(f'DDS write failed on {self.topic_name} (code {ret})')
 
+    @property
+    def dds_topic_name(self) -> str:
+        """DDS topic name, e.g. ``'rt/arm/joint_states'``."""
+        return dds_topic_name(self.topic_name)
+
     def get_subscription_count(self) -> int:
         """Number of matched DDS readers."""
         return len(self._writer.get_matched_subscriptions())
@@ -109,6 +114,15 @@ class Subscription:
     def topic(self) -> str:
         """Fully qualified ROS topic name."""
         return self.topic_name
+
+    @property
+    def dds_topic_name(self) -> str:
+        """DDS topic name, e.g. ``'rt/arm/joint_states'``."""
+        return dds_topic_name(self.topic_name)
+
+    def get_publisher_count(self) -> int:
+        """Number of matched DDS writers."""
+        return len(self._reader.get_matched_publications())
 
     def _take_and_dispatch(self) -> int:
         samples = ddspy_take(self._ref, _ANY, _TAKE_MAX)
@@ -206,6 +220,11 @@ class Timer:
     def destroy(self) -> None:
         """Cancel for good."""
         self._canceled = True
+
+
+def _delete_entity(entity) -> None:
+    """Delete a cyclonedds entity now (cyclonedds only offers deletion on garbage collection)."""
+    entity.__del__()
 
 
 def _merge_args(global_args, local_args):
@@ -369,7 +388,7 @@ class Node:
         if publisher not in self.publishers:
             return False
         self.publishers.remove(publisher)
-        publisher._writer._delete()
+        _delete_entity(publisher._writer)
         return True
 
     def destroy_subscription(self, subscription: Subscription) -> bool:
@@ -377,6 +396,10 @@ class Node:
         if subscription not in self.subscriptions:
             return False
         self.subscriptions.remove(subscription)
+        if self.executor is not None:
+            self.executor._detach(subscription)
+        _delete_entity(subscription.read_condition)
+        _delete_entity(subscription._reader)
         self._context.wake()
         return True
 
@@ -392,7 +415,8 @@ class Node:
         """Delete all entities of the node."""
         for pub in list(self.publishers):
             self.destroy_publisher(pub)
-        self.subscriptions.clear()
+        for sub in list(self.subscriptions):
+            self.destroy_subscription(sub)
         for timer in list(self.timers):
             self.destroy_timer(timer)
         if self.executor is not None:

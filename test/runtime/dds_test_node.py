@@ -1,0 +1,61 @@
+"""Small nodes on the facade, run as subprocesses by the DDS runtime tests.
+
+``python test/runtime/dds_test_node.py MODE [--ros-args ...]`` with MODE:
+
+* ``talker``: publishes ``sensor_msgs/JointState`` on ``joint_states`` every 10 ms [wall].
+* ``sim_ticker``: a 0.1 s timer publishing ``std_msgs/String`` ``'<ROS time [ns]>'`` on ``tick``
+  (start it with ``-p use_sim_time:=true``).
+* ``spinner``: only spins (for signal tests).
+
+Prints ``READY`` once its entities exist; exits 0 on SIGINT/SIGTERM.
+"""
+
+import sys
+
+from collidability_ros.runtime import ExternalShutdownException, Node, rclpy
+from collidability_ros.runtime.msgs import JointState, String
+
+__all__ = ['main']
+
+
+def _talker(node: Node) -> None:
+    pub = node.create_publisher(JointState, 'joint_states', 10)
+    count = [0]
+
+    def tick() -> None:
+        count[0] += 1
+        msg = JointState(name=['j1', 'j2'], position=[0.5, float(count[0])])
+        msg.header.stamp = node.get_clock().now().to_msg()
+        msg.header.frame_id = node.get_fully_qualified_name()
+        pub.publish(msg)
+
+    node.create_timer(0.01, tick)
+
+
+def _sim_ticker(node: Node) -> None:
+    pub = node.create_publisher(String, 'tick', 100)
+
+    def tick() -> None:
+        pub.publish(String(data=str(node.get_clock().now().nanoseconds)))
+
+    node.create_timer(0.1, tick)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the node of ``argv[1]`` until shutdown."""
+    argv = sys.argv if argv is None else argv
+    try:
+        with rclpy.init(args=argv):
+            node = Node('test_node')
+            {'talker': _talker, 'sim_ticker': _sim_ticker, 'spinner': lambda n: None}[argv[1]](
+                node
+            )
+            print('READY', flush=True)
+            rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
