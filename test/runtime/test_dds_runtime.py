@@ -25,6 +25,7 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 import pytest
 
+from collidability_ros.runtime import create_raw_subscription, deserialize_message
 from collidability_ros.runtime.dds import rclpy
 from collidability_ros.runtime.dds.context import loopback_config
 from collidability_ros.runtime.dds.interfaces import get_message
@@ -264,9 +265,12 @@ def test_pub_sub_timer_and_parameters_in_process(ros, domain_id):
     assert node.get_parameter('use_sim_time').value is False
     assert node.declare_parameter('rate_hz', 100.0).value == 100.0
     assert node.has_parameter('rate_hz') and not node.has_parameter('nope')
-    received, raw = [], []
+    received, raw, stamped = [], [], []
     node.create_subscription(JointState, 'joint_states', received.append, 10)
     node.create_subscription(JointState, 'joint_states', raw.append, 10, raw=True)
+    create_raw_subscription(
+        node, JointState, 'joint_states', lambda data, t: stamped.append((data, t)), 10
+    )
     pub = node.create_publisher(JointState, 'joint_states', 10)
     fired = []
     timer = node.create_timer(0.01, lambda: fired.append(time.monotonic_ns()))
@@ -276,6 +280,8 @@ def test_pub_sub_timer_and_parameters_in_process(ros, domain_id):
         pub.publish(msg)
         rclpy.spin_once(node, timeout_sec=0.05)
     assert received[0] == msg and raw[0][:2] == b'\x00\x01'
+    data, t_recv = stamped[0]
+    assert deserialize_message(data, JointState) == msg and t_recv > 1_600_000_000 * 10**9
     assert len(fired) >= 5
     node.destroy_timer(timer)
     assert node.get_clock().now().nanoseconds > 1_600_000_000 * 10**9
