@@ -11,7 +11,15 @@ With e = x_d - x_e, edot = xdot_d - J θdot and P = I - J^+ J:
     τ       = Sat(τ_R, τ_N)      (eq. 63, with task scaling; N is not scaled)
 
 so that ``|τ_i| <= τ_max_i`` (eq. 61). Away from singularities and without saturation the task
-error obeys ``eddot + K_v edot + K_p e = 0`` and ``edot_N -> 0`` (Proposition 3).
+error obeys ``eddot + K_v edot + K_p e = 0`` and ``|edot_N|`` decays as ``exp(-K_N t)``
+(Proposition 3, scalar K_N). Both need ``J J^+ = I``: where the pseudoinverse is damped
+(σ_min < ε, see :mod:`~collidability_ros.core.pseudoinverse`) the task is under-realised along
+the weak direction and P leaks into it, so neither statement holds exactly there.
+
+Torque saturation and self-motion speed: the bias N(q, v) is never scaled. A large g makes the
+self-motion fast, its Coriolis and centrifugal torques grow, and N(q, v) alone can exceed the
+bound (``infeasible``): the law then outputs N clipped and cannot track. Keep g bounded
+(measured on the paper arm: 8 rad/s saturates k but keeps the task; 12 rad/s does not).
 """
 
 from __future__ import annotations

@@ -2,9 +2,10 @@
 
 Closed loop: the law at 1 kHz on the paper arm in the velocity-mode plant (exact velocity
 tracking), K_p = 10 /s, |θdot_i| <= 3 rad/s. Unsaturated, the error obeys edot = -K_p e, so a
-7 cm initial error needs ln(0.07 / 1e-3) / K_p = 0.426 s to fall below 1 mm; measured 0.425 s
-(0.428 s with the smooth null-space vector g below, self-motion ~1 rad/s). A 65 cm error starts
-with the task velocity scaled to 0.65 (bound active) and is below 1 mm after 0.656 s.
+7 cm initial error needs ln(0.07 / 1e-3) / K_p = 0.426 s to fall below 1 mm; measured 0.424 s
+(the discrete loop contracts by 1 - K_p dt per step), 0.427 s with the smooth null-space vector
+g below (self-motion ~1 rad/s). A 65 cm error starts with the task velocity scaled to 0.65
+(bound active) and is below 1 mm after 0.655 s.
 """
 
 from pathlib import Path
@@ -76,8 +77,8 @@ def run(trajectory, seconds, g_of_q=None, cfg=None):
         x_d, xdot_d, _ = trajectory.sample(state.t)
         g = np.zeros(N_JOINTS) if g_of_q is None else g_of_q(state.q)
         cmd = kinematic_step(cfg, task, x_d, xdot_d, g)
-        state = plant.step(cmd.qdot)
         times.append(state.t)
+        state = plant.step(cmd.qdot)
         errors.append(np.linalg.norm(cmd.tracking_error))
         commands.append(cmd)
     return np.array(times), np.array(errors), commands
