@@ -84,7 +84,7 @@ def _replace_failed_penetrations(kin, obstacles, distance, normal, nearest) -> N
     failed = ~np.isfinite(distance) | (distance < -1e3)
     if not np.any(failed):
         return
-    for i, j in zip(*np.nonzero(failed)):
+    for i, j in zip(*np.nonzero(failed), strict=True):
         x_c = obstacles.p_WO[j] - kin.p_WC[i]
         r = obstacles.radius[j]
         semi = np.array([kin.a[i] + r, kin.b[i] + r, kin.b[i] + r])

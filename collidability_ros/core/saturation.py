@@ -118,7 +118,7 @@ def saturate(
 
 
 def _clip(x: np.ndarray, bound: np.ndarray) -> np.ndarray:
-    """X clipped to [-bound, bound] (np.minimum/np.maximum: faster than np.clip)."""
+    """Clip x to [-bound, bound] (np.minimum/np.maximum: faster than np.clip)."""
     return np.minimum(np.maximum(x, -bound), bound)
 
 

@@ -1,0 +1,466 @@
+"""The parameters of the three nodes: names, types, defaults, units, ranges, in one table.
+
+The same table serves the nodes (each :class:`ParamSpec` becomes a ``declare_parameter`` with a
+descriptor) and the in-process simulator (which validates a ROS 2 parameter file section
+against it). Values are typed as ROS 2 types them: a double parameter needs a floating-point
+value (``1.0``, not ``1``), as rclpy requires.
+
+Per-item data use nested names under a list of item names, as ROS 2 parameters are scalars and
+flat arrays only: ``obstacles.names: [a, b]`` then ``obstacles.a.radius_m``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+import math
+from typing import Any
+
+from .exceptions import ConfigError
+
+__all__ = [
+    'ParamSpec',
+    'NodeSchema',
+    'TRACKER',
+    'CONTROLLER',
+    'PLANT',
+    'SCHEMAS',
+    'ROBOT_ITEMS',
+    'flatten',
+]
+
+TYPES = ('bool', 'int', 'double', 'string', 'double_array', 'string_array')
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter.
+
+    Attributes:
+        name: Dotted name, e.g. ``kinematic.position_gain_per_s``; ``{item}`` in a per-item spec.
+        type: One of ``bool, int, double, string, double_array, string_array``.
+        default: Default value (of that type).
+        description: What it is, with its unit.
+        choices: Allowed strings (string parameters).
+        min_value: Lower bound (numbers; every element of a double array).
+        max_value: Upper bound.
+        exclusive_min: The lower bound itself is not allowed.
+        length: Required array length, or ``None``.
+    """
+
+    name: str
+    type: str
+    default: Any
+    description: str
+    choices: tuple[str, ...] = ()
+    min_value: float | None = None
+    max_value: float | None = None
+    exclusive_min: bool = False
+    length: int | None = None
+
+    def allowed(self) -> str:
+        """Human-readable statement of what is allowed."""
+        parts = [self.type.replace('_', ' ')]
+        if self.choices:
+            parts = ['one of ' + ', '.join(repr(c) for c in self.choices)]
+        if self.length is not None:
+            parts.append(f'of length {self.length}')
+        if self.min_value is not None:
+            parts.append(('> ' if self.exclusive_min else '>= ') + f'{self.min_value:g}')
+        if self.max_value is not None:
+            parts.append(f'<= {self.max_value:g}')
+        return ' '.join(parts)
+
+    def validate(self, value: Any, name: str | None = None, source: str | None = None) -> Any:
+        """The value, checked against type, choices, range and length; else ConfigError."""
+        name = name or self.name
+
+        def fail() -> ConfigError:
+            return ConfigError(name, value, self.allowed(), source)
+
+        if self.type == 'bool':
+            if not isinstance(value, bool):
+                raise fail()
+            return value
+        if self.type == 'int':
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise fail()
+            self._check_range(value, fail)
+            return value
+        if self.type == 'double':
+            if isinstance(value, bool) or not isinstance(value, float):
+                raise fail()
+            self._check_range(value, fail)
+            return value
+        if self.type == 'string':
+            if not isinstance(value, str) or (self.choices and value not in self.choices):
+                raise fail()
+            return value
+        if not isinstance(value, list | tuple) or not value:
+            raise fail()
+        if self.length is not None and len(value) != self.length:
+            raise fail()
+        if self.type == 'string_array':
+            if not all(isinstance(v, str) and v for v in value):
+                raise fail()
+            return tuple(value)
+        if not all(isinstance(v, float) for v in value):
+            raise fail()
+        for v in value:
+            self._check_range(v, fail)
+        return tuple(value)
+
+    def _check_range(self, v: float, fail) -> None:
+        if isinstance(v, float) and not math.isfinite(v):
+            raise fail()
+        if self.min_value is not None:
+            if v < self.min_value or (self.exclusive_min and v == self.min_value):
+                raise fail()
+        if self.max_value is not None and v > self.max_value:
+            raise fail()
+
+
+@dataclass(frozen=True)
+class NodeSchema:
+    """The parameters of one node: fixed ones and per-item groups.
+
+    Attributes:
+        node: Node name (section name in parameter files).
+        params: Fixed parameters.
+        items: Per-item groups: ``(list parameter name, specs with {item} in their names)``.
+    """
+
+    node: str
+    params: tuple[ParamSpec, ...]
+    items: tuple[tuple[str, tuple[ParamSpec, ...]], ...] = ()
+
+    def spec(self, name: str) -> ParamSpec:
+        """The spec of a fixed parameter."""
+        for spec in self.params:
+            if spec.name == name:
+                return spec
+        raise KeyError(name)
+
+    def item_specs(self, values: Mapping[str, Any]) -> list[tuple[str, ParamSpec]]:
+        """(concrete name, spec) of every per-item parameter for the item names in ``values``."""
+        out = []
+        for list_name, specs in self.items:
+            for item in values.get(list_name, ()):
+                for spec in specs:
+                    out.append((spec.name.replace('{item}', item), spec))
+        return out
+
+    def resolve(self, given: Mapping[str, Any], source: str | None = None) -> dict[str, Any]:
+        """Defaults overridden by ``given``; unknown names and bad values raise ConfigError."""
+        values: dict[str, Any] = {}
+        for spec in self.params:
+            raw = given.get(spec.name, spec.default)
+            values[spec.name] = spec.validate(raw, source=source)
+        known = {spec.name for spec in self.params} | {'use_sim_time'}
+        for name, spec in self.item_specs(values):
+            if name not in given and spec.default is None:
+                raise ConfigError(name, None, f'required: {spec.description}', source)
+            values[name] = spec.validate(given.get(name, spec.default), name, source)
+            known.add(name)
+        unknown = sorted(set(given) - known)
+        if unknown:
+            raise ConfigError(
+                f'{self.node}.{unknown[0]}', given[unknown[0]], 'a known parameter name', source
+            )
+        return values
+
+
+def flatten(mapping: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
+    """Nested dicts to dotted names, as rcl reads parameter files."""
+    out: dict[str, Any] = {}
+    for key, value in mapping.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, Mapping):
+            out.update(flatten(value, name + '.'))
+        else:
+            out[name] = value
+    return out
+
+
+def _vec3(name: str, default, description: str) -> ParamSpec:
+    return ParamSpec(name, 'double_array', default, description, length=3)
+
+
+def _positive(name: str, default: float, description: str, **kw) -> ParamSpec:
+    return ParamSpec(name, 'double', default, description, min_value=0.0, exclusive_min=True, **kw)
+
+
+_ROBOT = (
+    ParamSpec(
+        'robot.urdf',
+        'string',
+        'paper_arm',
+        "Robot description: 'paper_arm' (shipped) or a URDF file path.",
+    ),
+    ParamSpec('robot.ee_frame', 'string', 'ee', 'Frame whose origin is the end effector.'),
+    _vec3('robot.gravity_m_s2', [0.0, 0.0, 0.0], 'Gravity in the world frame [m/s^2].'),
+    ParamSpec(
+        'robot.ellipsoids.fit',
+        'string',
+        'explicit',
+        "Link ellipsoids: 'explicit' (robot.ellipsoids.<name>.*), 'joints' (fitted between "
+        "joint origins) or 'collision' (fitted to the URDF collision geometry).",
+        choices=('explicit', 'joints', 'collision'),
+    ),
+    _positive('robot.ellipsoids.fit_radius_m', 0.05, "Link radius for fit 'joints' [m]."),
+    ParamSpec(
+        'robot.ellipsoids.names',
+        'string_array',
+        ['link1', 'link2', 'link3', 'link4'],
+        "Names of the explicit link ellipsoids (fit 'explicit').",
+    ),
+)
+ROBOT_ITEMS = (
+    'robot.ellipsoids.names',
+    (
+        ParamSpec('robot.ellipsoids.{item}.frame', 'string', None, 'Link frame it moves with.'),
+        _vec3('robot.ellipsoids.{item}.center_m', None, 'Centre in the link frame [m].'),
+        _vec3('robot.ellipsoids.{item}.axis', [1.0, 0.0, 0.0], 'Long axis in the link frame.'),
+        ParamSpec(
+            'robot.ellipsoids.{item}.semi_axes_m',
+            'double_array',
+            None,
+            'Semi-axes [a along, b across] [m].',
+            min_value=0.0,
+            exclusive_min=True,
+            length=2,
+        ),
+    ),
+)
+_TIMING = ParamSpec(
+    'timing.mode',
+    'string',
+    'realtime',
+    "'realtime' (wall-clock timers) or 'lockstep' (simulated time, plant waits for commands).",
+    choices=('realtime', 'lockstep'),
+)
+
+TRACKER = NodeSchema(
+    'obstacle_tracker',
+    (
+        ParamSpec(
+            'source',
+            'string',
+            'scripted',
+            "'scripted' (uniform motion from parameters) or 'detections' (Kalman-filtered "
+            'SPHERE markers on obstacle_detections).',
+            choices=('scripted', 'detections'),
+        ),
+        _positive('publish_rate_hz', 100.0, 'Rate of the obstacles MarkerArray [Hz].'),
+        ParamSpec('frame_id', 'string', 'world', 'Frame of the published obstacle states.'),
+        ParamSpec('obstacles.names', 'string_array', ['obstacle'], 'Scripted obstacle names.'),
+        ParamSpec(
+            'noise.position_stddev_m',
+            'double',
+            0.0,
+            'Gaussian noise added to scripted positions [m].',
+            min_value=0.0,
+        ),
+        ParamSpec('noise.seed', 'int', 0, 'Seed of the measurement noise.', min_value=0),
+        _positive(
+            'kalman.process_accel_stddev_m_s2',
+            1.0,
+            'Constant-velocity filter: white-acceleration standard deviation [m/s^2].',
+        ),
+        _positive(
+            'kalman.measurement_stddev_m', 0.01, 'Detection position standard deviation [m].'
+        ),
+        _positive(
+            'kalman.initial_velocity_stddev_m_s', 1.0, 'Initial velocity uncertainty [m/s].'
+        ),
+        _positive('kalman.track_timeout_s', 1.0, 'Drop a track without detections for [s].'),
+    ),
+    (
+        (
+            'obstacles.names',
+            (
+                _vec3('obstacles.{item}.position_m', None, 'Centre at time 0 [m].'),
+                _vec3('obstacles.{item}.velocity_m_s', [0.0, 0.0, 0.0], 'Velocity [m/s].'),
+                _positive('obstacles.{item}.radius_m', None, 'Radius [m].'),
+            ),
+        ),
+    ),
+)
+
+CONTROLLER = NodeSchema(
+    'redundancy_controller',
+    _ROBOT
+    + (
+        ParamSpec(
+            'law',
+            'string',
+            'kinematic',
+            "'kinematic' (velocity-bounded, commands joint velocity) or 'dynamic' "
+            '(torque-bounded, commands joint effort).',
+            choices=('kinematic', 'dynamic'),
+        ),
+        ParamSpec(
+            'measure',
+            'string',
+            'collidability',
+            "Obstacle measure in the null space: 'collidability', 'conventional' (inverse "
+            "minimum distance) or 'none'.",
+            choices=('collidability', 'conventional', 'none'),
+        ),
+        _positive('control_rate_hz', 1000.0, 'Control rate [Hz].'),
+        ParamSpec('alpha_measure', 'double', -0.4, 'alpha_1: gain on grad C (< 0 descends C).'),
+        ParamSpec('alpha_manipulability', 'double', 0.1, 'alpha_2: gain on grad H (> 0 ascends).'),
+        ParamSpec(
+            'collidability.phi_max_rad',
+            'double',
+            1.2,
+            'Spline width beyond the collision cone [rad], in (0, pi/2).',
+            min_value=0.0,
+            exclusive_min=True,
+            max_value=1.5707,
+        ),
+        _positive('collidability.distance_floor_m', 1e-3, 'Distance smoothing floor [m].'),
+        _positive('collidability.still_speed_m_s', 1e-3, 'Fade-out speed of still pairs [m/s].'),
+        ParamSpec(
+            'collidability.gradient',
+            'string',
+            'exact',
+            "'exact' (matches finite differences) or 'paper' (eq. 35-39).",
+            choices=('exact', 'paper'),
+        ),
+        _positive('conventional.distance_floor_m', 1e-3, 'Distance smoothing floor [m].'),
+        _positive('kinematic.position_gain_per_s', 20.0, 'K_p of the kinematic law [1/s].'),
+        ParamSpec(
+            'kinematic.velocity_limit_rad_s',
+            'double_array',
+            [3.0],
+            'Joint velocity bounds [rad/s] (one value, or one per joint).',
+            min_value=0.0,
+            exclusive_min=True,
+        ),
+        _positive('dynamic.position_gain_per_s2', 400.0, 'K_p of the dynamic law [1/s^2].'),
+        _positive('dynamic.velocity_gain_per_s', 40.0, 'K_v of the dynamic law [1/s].'),
+        _positive('dynamic.nullspace_gain_per_s', 20.0, 'K_N of the dynamic law [1/s].'),
+        ParamSpec(
+            'dynamic.torque_limit_nm',
+            'double_array',
+            [300.0],
+            'Joint torque bounds [N m] (one value, or one per joint).',
+            min_value=0.0,
+            exclusive_min=True,
+        ),
+        _positive(
+            'pseudoinverse.singular_value_threshold',
+            0.05,
+            'Damping starts below this smallest singular value of J [m/rad].',
+        ),
+        ParamSpec(
+            'pseudoinverse.max_damping',
+            'double',
+            0.05,
+            'Damping at a singularity [m/rad] (0 disables).',
+            min_value=0.0,
+        ),
+        ParamSpec(
+            'trajectory.kind',
+            'string',
+            'constant_velocity',
+            "'constant_velocity' or 'bang_bang' (rest to rest).",
+            choices=('constant_velocity', 'bang_bang'),
+        ),
+        _vec3(
+            'trajectory.vector',
+            [-1.0, 1.0, 0.0],
+            'End-effector velocity [m/s] (constant_velocity) or first-half acceleration '
+            '[m/s^2] (bang_bang), world frame.',
+        ),
+        _positive('trajectory.duration_s', 2.0, 'Duration of the motion [s].'),
+        ParamSpec('trajectory.start_time_s', 'double', 0.0, 'Start time of the motion [s].'),
+        ParamSpec(
+            'trajectory.start_at_current',
+            'bool',
+            True,
+            'Start at the end-effector position of the first joint state (else start_m).',
+        ),
+        _vec3('trajectory.start_m', [0.0, 0.0, 0.0], 'Start point in world [m].'),
+        ParamSpec(
+            'safe_damping_nm_s_per_rad',
+            'double',
+            20.0,
+            'Damping of the safe torque command [N m s/rad].',
+            min_value=0.0,
+        ),
+        _positive('joint_state_timeout_s', 0.1, 'Joint states older than this are stale [s].'),
+        _positive('obstacle_timeout_s', 0.5, 'Obstacle states older than this are stale [s].'),
+        _positive('diagnostics_rate_hz', 1.0, 'Rate of diagnostics [Hz].'),
+        _TIMING,
+    ),
+    (ROBOT_ITEMS,),
+)
+
+PLANT = NodeSchema(
+    'simulated_plant',
+    _ROBOT
+    + (
+        ParamSpec(
+            'mode',
+            'string',
+            'velocity',
+            "'velocity' (joint_command.velocity) or 'torque' (joint_command.effort).",
+            choices=('velocity', 'torque'),
+        ),
+        _positive('rate_hz', 1000.0, 'Integration rate [Hz].'),
+        _positive(
+            'joint_state_rate_hz',
+            1000.0,
+            'Rate of joint_states [Hz]; in lockstep the plant waits for a command after each.',
+        ),
+        ParamSpec('initial_position_rad', 'double_array', [0.0], 'Initial joint positions [rad].'),
+        ParamSpec(
+            'initial_velocity_rad_s',
+            'double_array',
+            [0.0],
+            'Initial joint velocities [rad/s] (one value, or one per joint).',
+        ),
+        ParamSpec(
+            'joint_damping_nm_s_per_rad',
+            'double',
+            0.0,
+            'Viscous joint damping [N m s/rad].',
+            min_value=0.0,
+        ),
+        ParamSpec(
+            'torque_limit_nm',
+            'double_array',
+            [300.0],
+            'Actuator torque bounds [N m] (one value, or one per joint).',
+            min_value=0.0,
+            exclusive_min=True,
+        ),
+        ParamSpec(
+            'velocity_limit_rad_s',
+            'double_array',
+            [3.0],
+            'Joint velocity bounds [rad/s] (one value, or one per joint).',
+            min_value=0.0,
+            exclusive_min=True,
+        ),
+        _positive('command_timeout_s', 0.05, 'Commands older than this are replaced [s].'),
+        ParamSpec(
+            'safe_damping_nm_s_per_rad',
+            'double',
+            20.0,
+            'Damping of the watchdog torque [N m s/rad].',
+            min_value=0.0,
+        ),
+        _positive('markers_rate_hz', 30.0, 'Rate of robot_markers [Hz].'),
+        _positive('lockstep_timeout_s', 2.0, 'Lockstep: longest wait for a command [s].'),
+        ParamSpec(
+            'duration_s', 'double', 0.0, 'Run length [s]; 0 runs until stopped.', min_value=0.0
+        ),
+        _TIMING,
+    ),
+    (ROBOT_ITEMS,),
+)
+
+SCHEMAS = {schema.node: schema for schema in (TRACKER, CONTROLLER, PLANT)}

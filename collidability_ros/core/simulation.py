@@ -1,0 +1,160 @@
+"""In-process simulation: tracker, controller and plant composed deterministically.
+
+The runner reproduces the nodes' lockstep mode exactly: time is counted in integer
+nanoseconds; at each joint-state tick the controller gets the plant state and the latest
+tracker sample (predicted to the tick), and its command is held by the plant until the next
+tick. The tracker samples at its own rate. The result is sampled at the joint-state ticks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from .config import Scenario
+from .controller import ControllerOutput, RedundancyController
+from .conventional import clearances
+from .exceptions import ConfigError
+from .obstacles import SphereObstacles
+from .plant import Plant, PlantState
+from .run_result import RunInfo, RunResult
+from .tracking import ScriptedSource
+
+__all__ = ['simulate', 'chain_points', 'period_ns']
+
+
+def period_ns(rate_hz: float) -> int:
+    """A rate [Hz] as a whole period in nanoseconds."""
+    return int(round(1e9 / rate_hz))
+
+
+def chain_points(robot, data: pin.Data, q: np.ndarray) -> np.ndarray:
+    """Joint origins and the end effector in world [m], shape (n + 2, 3), base first."""
+    pin.framesForwardKinematics(robot.model, data, q)
+    points = [np.zeros(3)] + [
+        data.oMi[j].translation.copy() for j in range(1, robot.model.njoints)
+    ]
+    points.append(data.oMf[robot.ee_frame_id].translation.copy())
+    return np.array(points)
+
+
+class _Recorder:
+    """Accumulates the per-tick arrays of a :class:`RunResult`."""
+
+    def __init__(self) -> None:
+        self.rows: dict[str, list] = {}
+
+    def add(self, **values) -> None:
+        for key, value in values.items():
+            self.rows.setdefault(key, []).append(value)
+
+    def array(self, key: str) -> np.ndarray:
+        return np.array(self.rows[key])
+
+
+def simulate(
+    scenario: Scenario,
+    duration_s: float | None = None,
+    on_tick: Callable[[ControllerOutput, PlantState, SphereObstacles], None] | None = None,
+) -> RunResult:
+    """Run a scenario in process and return its time series.
+
+    Args:
+        scenario: Loaded parameter file.
+        duration_s: Simulated time [s]; defaults to the plant's ``duration_s``.
+        on_tick: Called after every controller step (e.g. by the MCAP writer).
+    """
+    ps, cs, ts = scenario.plant, scenario.controller, scenario.tracker
+    duration_s = ps.duration_s if duration_s is None else duration_s
+    if not duration_s > 0.0:
+        raise ConfigError('simulated_plant.duration_s', duration_s, 'a duration > 0 [s]')
+    if ts.source != 'scripted':
+        raise ConfigError('obstacle_tracker.source', ts.source, "'scripted' in simulation")
+    plant_ns = period_ns(1.0 / ps.plant.time_step_s)
+    tick_ns = plant_ns * ps.steps_per_joint_state
+    tracker_ns = period_ns(ts.publish_rate_hz)
+    ticks = int(round(duration_s * 1e9)) // tick_ns + 1
+
+    plant = Plant(ps.robot.model, ps.plant, ps.q0, ps.v0, ps.robot.ee_frame)
+    controller = RedundancyController(cs.robot, cs.controller)
+    source = ScriptedSource(ts.scripted, ts.noise_stddev_m, ts.noise_seed)
+    draw = ps.robot.create_data()
+    rec = _Recorder()
+    next_sample_ns, latest = 0, None
+    for k in range(ticks):
+        t_ns = k * tick_ns
+        while next_sample_ns <= t_ns:
+            latest = source.sample(next_sample_ns * 1e-9)
+            next_sample_ns += tracker_ns
+        state = plant.state
+        start = time.perf_counter_ns()
+        out = controller.step(t_ns * 1e-9, state.q, state.v, latest)
+        step_us = (time.perf_counter_ns() - start) * 1e-3
+        for _ in range(ps.steps_per_joint_state):
+            after = plant.step(out.command)
+        obstacles = latest.at(t_ns * 1e-9)
+        kin = ps.robot.ellipsoid_kinematics(draw, state.q)
+        rec.add(
+            t_s=t_ns * 1e-9,
+            q=state.q,
+            qdot=state.v,
+            tau=after.tau_applied,
+            command=out.command,
+            qdot_N=out.qdot_N,
+            x_d=out.x_d,
+            x_e=out.x_e,
+            obstacle_p_W=obstacles.p_WO,
+            obstacle_v_W=obstacles.v_WO,
+            measure_value=out.measure.value,
+            manipulability=out.manipulability.value,
+            pair_region=_pairs(out, 'region', kin, obstacles),
+            pair_distance_m=_pairs(out, 'predicted_distance_m', kin, obstacles),
+            clearance_m=clearances(kin, obstacles).distance_m,
+            task_scale=out.task_scale,
+            null_scale=out.null_scale,
+            damping=out.damping,
+            infeasible=out.infeasible,
+            chain_W=chain_points(ps.robot, draw, state.q),
+            p_WC=kin.p_WC,
+            R_WE=kin.R_WE,
+            controller_step_us=step_us,
+        )
+        if on_tick is not None:
+            on_tick(out, state, obstacles)
+    return _result(scenario, rec)
+
+
+def _pairs(out: ControllerOutput, name: str, kin, obstacles) -> np.ndarray:
+    if out.measure.pairs is None:
+        return np.zeros((len(kin.a), obstacles.count))
+    return getattr(out.measure.pairs, name)
+
+
+def _result(scenario: Scenario, rec: _Recorder) -> RunResult:
+    cs, ps, ts = scenario.controller, scenario.plant, scenario.tracker
+    law = cs.controller.law
+    limits = cs.controller.kinematic if law == 'kinematic' else cs.controller.dynamic
+    info = RunInfo(
+        name=scenario.name,
+        law=law,
+        measure=cs.controller.measure,
+        joint_names=cs.robot.joint_names,
+        link_names=tuple(e.name for e in cs.robot.ellipsoids),
+        obstacle_names=ts.scripted.names,
+        velocity_limit_rad_s=tuple(ps.plant.velocity_limit_rad_s or ()),
+        torque_limit_nm=tuple(limits.torque_limit_nm) if law == 'dynamic' else (),
+        control_period_s=ps.plant.time_step_s * ps.steps_per_joint_state,
+    )
+    if law == 'kinematic':
+        info = RunInfo(**{**info.__dict__, 'velocity_limit_rad_s': limits.velocity_limit_rad_s})
+    semi = np.column_stack([cs.robot.a, cs.robot.b])
+    arrays = {key: rec.array(key) for key in rec.rows}
+    return RunResult(
+        info=info,
+        obstacle_radius_m=ts.scripted.radius,
+        semi_axes_m=semi,
+        **arrays,
+    )
