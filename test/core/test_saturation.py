@@ -37,6 +37,9 @@ def test_velocity_sat_bounds_always_hold_and_scales_are_in_unit_interval(problem
         res.command, res.task_scale * r + res.null_scale * z, rtol=1e-12, atol=1e-12 * bound.max()
     )
     assert res.saturated == (res.task_scale < 1.0 or res.null_scale < 1.0)
+    # The final clip only removes rounding: at most 4 eps |b_i| (module docstring).
+    unclipped = res.task_scale * r + res.null_scale * z
+    assert np.all(np.abs(res.command - unclipped) <= 4 * np.finfo(float).eps * bound)
 
 
 @settings(max_examples=3000, deadline=None)

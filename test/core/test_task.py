@@ -10,6 +10,10 @@ from collidability_ros.core.exceptions import InputError, ModelError
 from collidability_ros.core.task import TaskState, compute_task_state
 
 PAPER_ARM = Path(__file__).parents[2] / 'collidability_ros' / 'description' / 'paper_arm.urdf'
+PANDA = (
+    Path(pin.__file__).parents[4]
+    / 'share/example-robot-data/robots/panda_description/urdf/panda.urdf'
+)
 LWA = pin.LOCAL_WORLD_ALIGNED
 
 
@@ -21,6 +25,9 @@ def models():
         out.append(('paper_arm', arm, arm.getFrameId('ee')))
     sample = pin.buildSampleModelManipulator()
     out.append(('sample', sample, sample.getFrameId('effector_body')))
+    if PANDA.exists():
+        panda = pin.buildModelFromUrdf(str(PANDA))
+        out.append(('panda', panda, panda.getFrameId('panda_hand_tcp')))
     return out
 
 
