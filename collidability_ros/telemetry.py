@@ -1,0 +1,102 @@
+"""Layout of the controller's per-step telemetry (``~/telemetry``, std_msgs/Float64MultiArray).
+
+Pure Python: packs a :class:`~collidability_ros.core.controller.ControllerOutput` into a flat
+list of floats plus block labels, and unpacks it, so that the node, the in-process simulator's
+recording and the report share one definition. Blocks, in order (``layout.dim[k].label`` is
+the block name, ``layout.dim[k].size`` its length):
+
+- ``scalars`` (:data:`SCALARS`): time [s], measure value, manipulability H, null-space speed
+  ``|qdot_N|`` [rad/s], task scale, null scale, pseudoinverse damping, infeasible (0/1),
+  controller step time [us];
+- ``qdot_N`` (n): null-space joint velocity [rad/s];
+- ``pair_region`` (L x N, row-major by link): collidability region codes
+  (:class:`~collidability_ros.core.collidability.Region`);
+- ``pair_distance_m`` (L x N): predicted distance per pair [m].
+
+The first dimension's ``stride`` holds L (links) and the second's N (obstacles) is implied by
+``size / L`` of the pair blocks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .core.exceptions import InputError
+
+__all__ = ['SCALARS', 'Telemetry', 'pack', 'unpack']
+
+SCALARS = (
+    't_s',
+    'measure_value',
+    'manipulability',
+    'nullspace_speed_rad_s',
+    'task_scale',
+    'null_scale',
+    'damping',
+    'infeasible',
+    'controller_step_us',
+)
+BLOCKS = ('scalars', 'qdot_N', 'pair_region', 'pair_distance_m')
+
+
+@dataclass(frozen=True)
+class Telemetry:
+    """One decoded telemetry sample.
+
+    Attributes:
+        scalars: Values named by :data:`SCALARS`.
+        qdot_N: Null-space joint velocity [rad/s], (n,).
+        pair_region: Region codes, (L, N).
+        pair_distance_m: Predicted distances [m], (L, N).
+    """
+
+    scalars: dict[str, float]
+    qdot_N: np.ndarray
+    pair_region: np.ndarray
+    pair_distance_m: np.ndarray
+
+
+def pack(output, step_us: float, n_links: int) -> tuple[list[tuple[str, int, int]], list[float]]:
+    """``(dims, data)`` for a controller output: dims are ``(label, size, stride)``."""
+    pairs = output.measure.pairs
+    if pairs is None:
+        region = distance = np.zeros((n_links, 0))
+    else:
+        region, distance = pairs.region, pairs.predicted_distance_m
+    scalars = [
+        output.t_s,
+        output.measure.value,
+        output.manipulability.value,
+        float(np.linalg.norm(output.qdot_N)),
+        output.task_scale,
+        output.null_scale,
+        output.damping,
+        float(output.infeasible),
+        step_us,
+    ]
+    blocks = [scalars, list(output.qdot_N), region.ravel().tolist(), distance.ravel().tolist()]
+    dims = [(label, len(b), n_links) for label, b in zip(BLOCKS, blocks, strict=True)]
+    return dims, [float(x) for b in blocks for x in b]
+
+
+def unpack(dims: list[tuple[str, int, int]], data: list[float]) -> Telemetry:
+    """Inverse of :func:`pack`; a wrong layout raises InputError naming what is wrong."""
+    labels = tuple(d[0] for d in dims)
+    if labels != BLOCKS:
+        raise InputError('telemetry.layout.dim', labels, f'expected blocks {BLOCKS}')
+    sizes = [d[1] for d in dims]
+    if sum(sizes) != len(data) or sizes[0] != len(SCALARS):
+        raise InputError('telemetry.data', len(data), f'expected {sum(sizes)} values')
+    n_links = dims[0][2]
+    values = np.asarray(data, dtype=float)
+    edges = np.cumsum([0] + sizes)
+    parts = [values[edges[k] : edges[k + 1]] for k in range(len(BLOCKS))]
+    n_obs = sizes[2] // n_links if n_links else 0
+    return Telemetry(
+        scalars=dict(zip(SCALARS, parts[0].tolist(), strict=True)),
+        qdot_N=parts[1],
+        pair_region=parts[2].reshape(n_links, n_obs).astype(np.int8),
+        pair_distance_m=parts[3].reshape(n_links, n_obs),
+    )
