@@ -40,6 +40,7 @@ from collidability_ros.core.exceptions import ConfigError, InputError
 from collidability_ros.core.pseudoinverse import (
     DEFAULT_MAX_DAMPING,
     DEFAULT_SINGULAR_VALUE_THRESHOLD,
+    DampedPseudoinverse,
     damped_pseudoinverse,
 )
 from collidability_ros.core.saturation import saturate
@@ -108,6 +109,8 @@ class DynamicCommand:
         tracking_error_rate: edot = xdot_d - J θdot, shape (3,) [m/s].
         task_acceleration: a = xddot_d + K_v edot + K_p e - Jdot θdot, shape (3,) [m/s^2].
         edot_N: Null-space velocity error (I - J^+ J)(g - θdot), shape (n,) [rad/s].
+        qdot_N: Null-space (self-motion) velocity θdot_N = (I - J^+ J) θdot of the measured
+            state (eq. 54), shape (n,) [rad/s].
         damping: λ of the pseudoinverse [m/rad] (0: exact).
         sigma_min: Smallest singular value of J [m/rad].
     """
@@ -124,6 +127,7 @@ class DynamicCommand:
     tracking_error_rate: np.ndarray
     task_acceleration: np.ndarray
     edot_N: np.ndarray
+    qdot_N: np.ndarray
     damping: float
     sigma_min: float
 
@@ -141,6 +145,7 @@ def dynamic_step(
     xddot_d: np.ndarray,
     g: np.ndarray,
     gdot: np.ndarray,
+    pinv: DampedPseudoinverse | None = None,
 ) -> DynamicCommand:
     """One step of the torque-bounded dynamic law.
 
@@ -152,6 +157,8 @@ def dynamic_step(
         xddot_d: Desired end-effector acceleration, shape (3,) [m/s^2].
         g: Desired null-space joint velocity g (e.g. α ∇C), shape (n,) [rad/s].
         gdot: Its time derivative along the motion, shape (n,) [rad/s^2].
+        pinv: J^+ of ``task.J`` if the caller already has it (computed with the parameters of
+            ``cfg``); computed here when None.
 
     Raises:
         ConfigError: the number of torque limits is not the number of joints.
@@ -168,7 +175,10 @@ def dynamic_step(
     xddot_d = task_vector('xddot_d', xddot_d)
     g, gdot = joint_vector('g', g, n), joint_vector('gdot', gdot, n)
 
-    pinv = damped_pseudoinverse(task.J, cfg.singular_value_threshold, cfg.max_damping)
+    if pinv is None:
+        pinv = damped_pseudoinverse(task.J, cfg.singular_value_threshold, cfg.max_damping)
+    elif pinv.J_pinv.shape != task.J.T.shape:
+        raise InputError('pinv', pinv.J_pinv.shape, f'J^+ of shape {task.J.T.shape}')
     J_pinv, P = pinv.J_pinv, pinv.null_projector
     e = x_d - task.p_WE
     edot = xdot_d - task.v_WE
@@ -176,7 +186,8 @@ def dynamic_step(
     tau_R = task.M @ (J_pinv @ a) + task.nle
 
     qdot_R = J_pinv @ task.v_WE
-    edot_N = P @ (g - task.v)
+    qdot_N = P @ task.v
+    edot_N = P @ g - qdot_N
     # (J^+ Jdot)^T (θdot_R - g) evaluated as Jdot^T ((J^+)^T (θdot_R - g)): no n x n product.
     coupling = task.Jdot.T @ (J_pinv.T @ (qdot_R - g))
     phi_N = P @ (gdot + coupling + cfg.nullspace_gain_per_s * edot_N)
@@ -196,6 +207,7 @@ def dynamic_step(
         tracking_error_rate=edot,
         task_acceleration=a,
         edot_N=edot_N,
+        qdot_N=qdot_N,
         damping=pinv.damping,
         sigma_min=pinv.sigma_min,
     )

@@ -24,10 +24,11 @@ from collidability_ros.core._checks import (
     set_pseudoinverse_fields,
     task_vector,
 )
-from collidability_ros.core.exceptions import ConfigError
+from collidability_ros.core.exceptions import ConfigError, InputError
 from collidability_ros.core.pseudoinverse import (
     DEFAULT_MAX_DAMPING,
     DEFAULT_SINGULAR_VALUE_THRESHOLD,
+    DampedPseudoinverse,
     damped_pseudoinverse,
 )
 from collidability_ros.core.saturation import saturate
@@ -104,6 +105,7 @@ def kinematic_step(
     x_d: np.ndarray,
     xdot_d: np.ndarray,
     g: np.ndarray,
+    pinv: DampedPseudoinverse | None = None,
 ) -> KinematicCommand:
     """One step of the velocity-bounded kinematic law.
 
@@ -113,6 +115,8 @@ def kinematic_step(
         x_d: Desired end-effector position in W, shape (3,) [m].
         xdot_d: Desired end-effector velocity in W, shape (3,) [m/s].
         g: Null-space vector g (e.g. α ∇C), shape (n,) [rad/s].
+        pinv: J^+ of ``task.J`` if the caller already has it (computed with the parameters of
+            ``cfg``); computed here when None.
 
     Raises:
         ConfigError: the number of velocity limits is not the number of joints.
@@ -125,7 +129,10 @@ def kinematic_step(
         raise ConfigError('velocity_limit_rad_s', cfg.velocity_limit_rad_s, f'{n} values')
     x_d, xdot_d = task_vector('x_d', x_d), task_vector('xdot_d', xdot_d)
     g = joint_vector('g', g, n)
-    pinv = damped_pseudoinverse(task.J, cfg.singular_value_threshold, cfg.max_damping)
+    if pinv is None:
+        pinv = damped_pseudoinverse(task.J, cfg.singular_value_threshold, cfg.max_damping)
+    elif pinv.J_pinv.shape != task.J.T.shape:
+        raise InputError('pinv', pinv.J_pinv.shape, f'J^+ of shape {task.J.T.shape}')
     e = x_d - task.p_WE
     xdot_cmd = xdot_d + cfg.position_gain_per_s * e
     qdot_R = pinv.J_pinv @ xdot_cmd

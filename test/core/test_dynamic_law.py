@@ -22,6 +22,7 @@ from collidability_ros.core.dynamic_law import (
 )
 from collidability_ros.core.exceptions import ConfigError, InputError
 from collidability_ros.core.plant import Plant, PlantConfig
+from collidability_ros.core.pseudoinverse import damped_pseudoinverse
 from collidability_ros.core.task import compute_task_state
 from collidability_ros.core.trajectory import BangBangLine, ConstantVelocityLine
 
@@ -122,6 +123,10 @@ def test_unsaturated_torque_realises_the_task_and_null_space_accelerations():
         phi_N = P @ (gdot + (J_pinv @ task.Jdot).T @ (J_pinv @ task.J @ v - g) + KN * edot_N)
         np.testing.assert_allclose(P @ a, phi_N, atol=1e-8)
         np.testing.assert_allclose(cmd.edot_N, edot_N, atol=1e-12)
+        np.testing.assert_allclose(cmd.qdot_N, P @ v, atol=1e-12)
+        pinv = damped_pseudoinverse(task.J)
+        again = dynamic_step(cfg, task, x_d, xdot_d, xddot_d, g, gdot, pinv)
+        np.testing.assert_array_equal(again.tau, cmd.tau)
         np.testing.assert_allclose(cmd.tau, cmd.tau_R + cmd.tau_N, atol=1e-9)
 
 

@@ -17,6 +17,7 @@ import pytest
 from collidability_ros.core.exceptions import ConfigError, InputError
 from collidability_ros.core.kinematic_law import KinematicLawConfig, kinematic_step
 from collidability_ros.core.plant import Plant, PlantConfig
+from collidability_ros.core.pseudoinverse import damped_pseudoinverse
 from collidability_ros.core.task import compute_task_state
 from collidability_ros.core.trajectory import ConstantVelocityLine
 
@@ -163,6 +164,18 @@ def test_undamped_unsaturated_step_realises_the_commanded_task_velocity():
         )
         np.testing.assert_allclose(task.J @ cmd.qdot_N, 0.0, atol=1e-10)
         np.testing.assert_allclose(cmd.qdot, cmd.qdot_R + cmd.qdot_N_applied, atol=1e-12)
+
+
+def test_a_precomputed_pseudoinverse_gives_the_same_command():
+    data = MODEL.createData()
+    task = compute_task_state(MODEL, data, Q_START, np.zeros(N_JOINTS), FID, False)
+    cfg, g = config(), smooth_g(Q_START)
+    x_d = task.p_WE + 0.01
+    pinv = damped_pseudoinverse(task.J, cfg.singular_value_threshold, cfg.max_damping)
+    mine = kinematic_step(cfg, task, x_d, np.zeros(3), g, pinv)
+    np.testing.assert_array_equal(mine.qdot, kinematic_step(cfg, task, x_d, np.zeros(3), g).qdot)
+    with pytest.raises(InputError):
+        kinematic_step(cfg, task, x_d, np.zeros(3), g, damped_pseudoinverse(np.eye(3, 5)))
 
 
 def test_configuration_validation_and_input_shapes():
