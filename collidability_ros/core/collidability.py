@@ -42,7 +42,7 @@ from enum import IntEnum
 import numpy as np
 
 from .exceptions import ConfigError, NumericalError
-from .hessian import point_hessian
+from .hessian import cross, hessian_along_left, jacobian_derivative_along
 from .obstacles import SphereObstacles
 from .robot import EllipsoidKinematics
 
@@ -168,19 +168,18 @@ def primary_motion(
     n = J.shape[1]
     if not with_derivative:
         return PrimaryMotion(qdot_d, np.zeros((n, n)))
-    H = point_hessian(J, J_ang)  # H[r, i, k] = d J[r, i] / d q_k
-    B = np.einsum('rik,i->rk', H, qdot_d)  # d(J v)/dq at v = qdot_d
-    Y = np.einsum('r,rik->ik', y, H)  # d(J^T y)/dq at fixed y
+    B = jacobian_derivative_along(J, J_ang, qdot_d)  # d(J v)/dq at v = qdot_d
+    Y = hessian_along_left(J, J_ang, y)  # d(J^T y)/dq at fixed y
     dqdot = Y - J.T @ np.linalg.solve(A, B + J @ Y)
     return PrimaryMotion(qdot_d, dqdot)
 
 
 def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    return np.einsum('...i,...i->...', x, y)
+    return (x * y).sum(axis=-1)
 
 
 def _norm(x: np.ndarray) -> np.ndarray:
-    return np.sqrt(_dot(x, x))
+    return np.sqrt((x * x).sum(axis=-1))
 
 
 def collidability(
@@ -204,36 +203,44 @@ def collidability(
         pairs = PairDetails(empty.astype(np.int8), empty, empty, empty)
         return MeasureResult(0.0, np.zeros(nv), pairs)
 
-    # Pair geometry in world, then in the ellipsoid frames (L, N, 3).
-    r = obstacles.radius[None, :]
-    semi = np.stack(
-        np.broadcast_arrays(kin.a[:, None] + r, kin.b[:, None] + r, kin.b[:, None] + r), axis=-1
-    )
-    inv_semi = 1.0 / semi
+    # Pair geometry in world, then in the ellipsoid frames, flattened to P = L N pairs.
+    r = obstacles.radius[None, :, None]
+    semi = np.empty((n_links, n_obs, 3))
+    semi[..., 0:1] = kin.a[:, None, None] + r
+    semi[..., 1:] = kin.b[:, None, None] + r
     x_c = obstacles.p_WO[None, :, :] - kin.p_WC[:, None, :]
     v_link = kin.J_lin @ motion.qdot_d  # (L, 3)
     v_c = obstacles.v_WO[None, :, :] - v_link[:, None, :]
     R = kin.R_WE
-    u = np.einsum('lki,lnk->lni', R, x_c) * inv_semi
-    w = np.einsum('lki,lnk->lni', R, v_c) * inv_semi
+    u = (x_c @ R) / semi  # x_c @ R = R^T x_c per pair
+    w = (v_c @ R) / semi
 
-    f = _pair_function(u, w, semi, params)
+    shape = (n_links * n_obs, 3)
+    f = _pair_function(
+        u.reshape(shape), w.reshape(shape), semi.reshape(shape), params, params.gradient
+    )
 
-    # Back to world frame: gradients with respect to x_c and v_c.
-    gx_W = np.einsum('lik,lnk->lni', R, f.dc_du * inv_semi)
-    gv_W = np.einsum('lik,lnk->lni', R, f.dc_dw * inv_semi)
+    # Back to world frame: gradients with respect to x_c and v_c (R d/dx_L, per pair).
+    gx_W = (f.dc_du.reshape(u.shape) / semi) @ np.swapaxes(R, 1, 2)
+    gv_W = (f.dc_dw.reshape(u.shape) / semi) @ np.swapaxes(R, 1, 2)
 
     if params.gradient == 'exact':
         gradient = _exact_gradient(kin, motion, x_c, v_c, gx_W, gv_W)
     else:
         gradient = _paper_gradient(kin, R, semi, f, gx_W)
-    pairs = PairDetails(f.region, f.value, f.distance, f.phi)
+    grid = (n_links, n_obs)
+    pairs = PairDetails(
+        f.region.reshape(grid),
+        f.value.reshape(grid),
+        f.distance.reshape(grid),
+        f.phi.reshape(grid),
+    )
     return MeasureResult(float(f.value.sum()), gradient, pairs)
 
 
 @dataclass(frozen=True)
 class _PairFunction:
-    """Per-pair value and partial derivatives in normalised coordinates."""
+    """Per-pair value and partial derivatives in normalised coordinates, shapes (P,), (P, 3)."""
 
     value: np.ndarray
     dc_du: np.ndarray
@@ -242,135 +249,145 @@ class _PairFunction:
     distance: np.ndarray
     phi: np.ndarray
     # Paper-gradient ingredients: link contact point (normalised) and the vector it moves along.
-    u_point: np.ndarray
-    paper_direction: np.ndarray
-    paper_scale: np.ndarray
+    u_point: np.ndarray | None
+    paper_direction: np.ndarray | None
+    paper_scale: np.ndarray | None
+
+
+def _floored(d: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """``1/sqrt(d^2 + eps^2)`` and its derivative with respect to d."""
+    inv = 1.0 / np.sqrt(d * d + eps * eps)
+    return inv, -d * inv**3
 
 
 def _pair_function(
-    u: np.ndarray, w: np.ndarray, semi: np.ndarray, params: CollidabilityParams
+    u: np.ndarray, w: np.ndarray, semi: np.ndarray, params: CollidabilityParams, mode: str
 ) -> _PairFunction:
-    """c(u, w) for every pair with its partials; all regions computed, then selected."""
+    """c(u, w) and its partials for every pair; each region is computed on its pairs only."""
     eps = params.distance_floor_m
-    c_max = 1.0 / eps
     phi_max = params.phi_max_rad
+    count = len(u)
 
     n_raw = _norm(u)
     contact = n_raw <= 1.0
     n = np.maximum(n_raw, 1.0 + 1e-9)
     rho = np.sqrt(n * n - 1.0)
-    u_hat = u / n[..., None]
+    u_hat = u / n[:, None]
     w_norm = _norm(w)
     w_safe = np.maximum(w_norm, _TINY)
-    w_hat = w / w_safe[..., None]
-    s = _dot(w_hat, u)
-    gamma = np.clip(s / n, -1.0, 1.0)
+    w_hat = w / w_safe[:, None]
+    gamma = np.clip(_dot(w_hat, u_hat), -1.0, 1.0)
     sin_beta = np.sqrt(np.maximum(1.0 - gamma * gamma, 0.0))
-    beta = np.arctan2(sin_beta, -gamma)
     sin_alpha = 1.0 / n
-    cos_alpha = rho / n
-    alpha = np.arcsin(sin_alpha)
-    phi = beta - alpha
-    in_cone = phi <= 0.0
-    in_spline = (phi > 0.0) & (phi <= phi_max)
+    phi = np.arctan2(sin_beta, -gamma) - np.arcsin(sin_alpha)
+    in_cone = (phi <= 0.0) & ~contact
+    in_spline = (phi > 0.0) & (phi <= phi_max) & ~contact
 
-    def project(g: np.ndarray) -> np.ndarray:
+    value = np.zeros(count)
+    dc_du = np.zeros((count, 3))
+    dc_dw = np.zeros((count, 3))
+    distance = np.zeros(count)
+    region = np.full(count, Region.FAR, dtype=np.int8)
+    paper = mode == 'paper'
+    u_point = np.zeros((count, 3)) if paper else None
+    paper_direction = np.zeros((count, 3)) if paper else None
+    paper_scale = np.zeros(count) if paper else None
+
+    def project(g, wh, ws):
         """Gradient with respect to w_hat -> with respect to w."""
-        return (g - _dot(g, w_hat)[..., None] * w_hat) / w_safe[..., None]
+        return (g - _dot(g, wh)[:, None] * wh) / ws[:, None]
 
-    def floored(d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        inv = 1.0 / np.sqrt(d * d + eps * eps)
-        return inv, -d * inv**3
+    idx = np.flatnonzero(in_cone)
+    if idx.size:
+        # Cone: first root of |u + t w|^2 = 1; distance along the ray in metres.
+        uc, wh, ws, sc, rc = u[idx], w_hat[idx], w_safe[idx], semi[idx], rho[idx]
+        s = _dot(wh, uc)
+        sq = np.sqrt(np.maximum(s * s - rc * rc, 0.0))
+        sq_safe = np.maximum(sq, params.sqrt_floor)[:, None]
+        tau = -s - sq
+        m = np.maximum(_norm(sc * wh), _TINY)
+        d = tau * m
+        c, dc_dd = _floored(d, eps)
+        dtau_du = -wh - (s[:, None] * wh - uc) / sq_safe
+        dtau_dwh = -uc - s[:, None] * uc / sq_safe
+        dd_dwh = m[:, None] * dtau_dwh + tau[:, None] * (sc * sc * wh / m[:, None])
+        value[idx] = c
+        dc_du[idx] = dc_dd[:, None] * m[:, None] * dtau_du
+        dc_dw[idx] = dc_dd[:, None] * project(dd_dwh, wh, ws)
+        distance[idx] = d
+        region[idx] = Region.CONE
+        if paper:
+            u_point[idx] = uc + tau[:, None] * wh
+            paper_direction[idx] = wh
+            paper_scale[idx] = dc_dd
 
-    # Cone: first root of |u + t w|^2 = 1, distance along the ray in metres.
-    sq = np.sqrt(np.maximum(s * s - rho * rho, 0.0))
-    sq_safe = np.maximum(sq, params.sqrt_floor)[..., None]
-    tau = -s - sq
-    m_cone = np.maximum(_norm(semi * w_hat), _TINY)
-    d_cone = tau * m_cone
-    c_cone, dc_dd_cone = floored(d_cone)
-    dtau_du = -w_hat - (s[..., None] * w_hat - u) / sq_safe
-    dtau_dwh = -u - s[..., None] * u / sq_safe
-    dm_dwh = semi * semi * w_hat / m_cone[..., None]
-    dd_du_cone = m_cone[..., None] * dtau_du
-    dd_dw_cone = project(m_cone[..., None] * dtau_dwh + tau[..., None] * dm_dwh)
-
-    # Spline: grazing ray at angle alpha from -u, in the plane of (u, w).
-    z = w_hat - gamma[..., None] * u_hat
-    sin_beta_safe = np.maximum(sin_beta, _TINY)[..., None]
-    e_hat = z / sin_beta_safe
-    wb = -cos_alpha[..., None] * u_hat + sin_alpha[..., None] * e_hat
-    m_b = np.maximum(_norm(semi * wb), _TINY)
-    d_b = rho * m_b
-    g0, dg0_dd = floored(d_b)
-    sp = np.clip(phi / phi_max, 0.0, 1.0)
-    h = 1.0 - 3.0 * sp**2 + 2.0 * sp**3
-    dh_dphi = (-6.0 * sp + 6.0 * sp**2) / phi_max
-    rho_safe = np.maximum(rho, 1e-9)[..., None]
-    dalpha_du = -u_hat / (n[..., None] * rho_safe)
-    dphi_du = e_hat / n[..., None] - dalpha_du
-    dphi_dw = (u_hat - gamma[..., None] * w_hat) / (w_safe[..., None] * sin_beta_safe)
-    mu = semi * semi * wb / m_b[..., None]
-    mu_e = _dot(mu, e_hat)
-    nu = (mu - mu_e[..., None] * e_hat) / sin_beta_safe
-    P_mu = mu - _dot(mu, u_hat)[..., None] * u_hat
-    P_nu = nu - _dot(nu, u_hat)[..., None] * u_hat
-    coef_alpha = sin_alpha * _dot(mu, u_hat) + cos_alpha * mu_e
-    n3 = n[..., None]
-    dmb_du = (
-        coef_alpha[..., None] * dalpha_du
-        - cos_alpha[..., None] * P_mu / n3
-        + sin_alpha[..., None]
-        * (-_dot(nu, u_hat)[..., None] * z / n3 - gamma[..., None] * P_nu / n3)
-    )
-    dmb_dw = project(sin_alpha[..., None] * P_nu)
-    ddb_du = m_b[..., None] * u / rho_safe + rho[..., None] * dmb_du
-    ddb_dw = rho[..., None] * dmb_dw
-    c_spline = g0 * h
-    dc_du_spline = (g0 * dh_dphi)[..., None] * dphi_du + (h * dg0_dd)[..., None] * ddb_du
-    dc_dw_spline = (g0 * dh_dphi)[..., None] * dphi_dw + (h * dg0_dd)[..., None] * ddb_dw
-
-    # Select by region.
-    value = np.where(in_cone, c_cone, np.where(in_spline, c_spline, 0.0))
-    dc_du = np.where(
-        in_cone[..., None],
-        dc_dd_cone[..., None] * dd_du_cone,
-        np.where(in_spline[..., None], dc_du_spline, 0.0),
-    )
-    dc_dw = np.where(
-        in_cone[..., None],
-        dc_dd_cone[..., None] * dd_dw_cone,
-        np.where(in_spline[..., None], dc_dw_spline, 0.0),
-    )
-    distance = np.where(in_cone, d_cone, d_b)
-    region = np.where(in_cone, Region.CONE, np.where(in_spline, Region.SPLINE, Region.FAR))
+    idx = np.flatnonzero(in_spline | (~in_cone & ~contact & paper))
+    idx = np.flatnonzero(in_spline) if not paper else idx
+    if idx.size:
+        # Spline: grazing ray at angle alpha from -u, in the plane of (u, w).
+        uh, wh, ws, sc = u_hat[idx], w_hat[idx], w_safe[idx], semi[idx]
+        nn, rr, ga, sb = n[idx, None], rho[idx, None], gamma[idx, None], sin_beta[idx, None]
+        sin_a, cos_a = 1.0 / nn, rr / nn
+        sb_safe = np.maximum(sb, _TINY)
+        z = wh - ga * uh
+        e_hat = z / sb_safe
+        wb = -cos_a * uh + sin_a * e_hat
+        m_b = np.maximum(_norm(sc * wb), _TINY)[:, None]
+        d_b = rr * m_b
+        g0, dg0_dd = _floored(d_b, eps)
+        sp = np.clip(phi[idx, None] / phi_max, 0.0, 1.0)
+        h = 1.0 - 3.0 * sp**2 + 2.0 * sp**3
+        dh_dphi = (-6.0 * sp + 6.0 * sp**2) / phi_max
+        rr_safe = np.maximum(rr, 1e-9)
+        dalpha_du = -uh / (nn * rr_safe)
+        dphi_du = e_hat / nn - dalpha_du
+        dphi_dw = (uh - ga * wh) / (ws[:, None] * sb_safe)
+        mu = sc * sc * wb / m_b
+        mu_u, mu_e = _dot(mu, uh)[:, None], _dot(mu, e_hat)[:, None]
+        nu = (mu - mu_e * e_hat) / sb_safe
+        nu_u = _dot(nu, uh)[:, None]
+        P_mu, P_nu = mu - mu_u * uh, nu - nu_u * uh
+        dmb_du = (sin_a * mu_u + cos_a * mu_e) * dalpha_du - cos_a * P_mu / nn
+        dmb_du -= sin_a * (nu_u * z + ga * P_nu) / nn
+        dmb_dw = project(sin_a * P_nu, wh, ws)
+        ddb_du = m_b * u[idx] / rr_safe + rr * dmb_du
+        keep = in_spline[idx]
+        value[idx] = np.where(keep, (g0 * h)[:, 0], 0.0)
+        grad_u = g0 * dh_dphi * dphi_du + h * dg0_dd * ddb_du
+        grad_w = g0 * dh_dphi * dphi_dw + h * dg0_dd * rr * dmb_dw
+        dc_du[idx] = np.where(keep[:, None], grad_u, 0.0)
+        dc_dw[idx] = np.where(keep[:, None], grad_w, 0.0)
+        distance[idx] = d_b[:, 0]
+        region[idx] = np.where(keep, Region.SPLINE, Region.FAR)
+        if paper:
+            u_point[idx] = u[idx] + rr * wb
+            cos_phi = _dot(wh, wb)[:, None]
+            sin_phi = np.maximum(np.sin(np.maximum(phi[idx, None], 0.0)), 1e-9)
+            paper_direction[idx] = -(wh - cos_phi * wb) / (rr_safe * sin_phi)
+            paper_scale[idx] = np.where(keep, (g0 * dh_dphi)[:, 0], 0.0)
 
     # Still: fade out with a smoothstep of the relative speed |v_c| = |semi * w|.
     speed = _norm(semi * w)
-    x = np.clip(speed / params.still_speed_m_s, 0.0, 1.0)
-    weight = x * x * (3.0 - 2.0 * x)
-    dweight_dspeed = 6.0 * x * (1.0 - x) / params.still_speed_m_s
-    dspeed_dw = semi * semi * w / np.maximum(speed, _TINY)[..., None]
-    dc_dw = weight[..., None] * dc_dw + (value * dweight_dspeed)[..., None] * dspeed_dw
-    dc_du = weight[..., None] * dc_du
-    value = weight * value
-    region = np.where(weight < 1.0, Region.STILL, region)
+    slow = np.flatnonzero((speed < params.still_speed_m_s) & ~contact)
+    if slow.size:
+        x = speed[slow] / params.still_speed_m_s
+        weight = x * x * (3.0 - 2.0 * x)
+        dweight = 6.0 * x * (1.0 - x) / params.still_speed_m_s
+        dspeed_dw = semi[slow] ** 2 * w[slow] / np.maximum(speed[slow], _TINY)[:, None]
+        dc_dw[slow] = weight[:, None] * dc_dw[slow] + (value[slow] * dweight)[:, None] * dspeed_dw
+        dc_du[slow] *= weight[:, None]
+        value[slow] *= weight
+        region[slow] = Region.STILL
+        if paper:
+            paper_scale[slow] *= weight
 
-    # Contact: obstacle centre inside the expanded ellipsoid.
-    u_dir = u / np.maximum(n_raw, _TINY)[..., None]
-    value = np.where(contact, c_max * (2.0 - n_raw), value)
-    dc_du = np.where(contact[..., None], -c_max * u_dir, dc_du)
-    dc_dw = np.where(contact[..., None], 0.0, dc_dw)
-    region = np.where(contact, Region.CONTACT, region).astype(np.int8)
-    distance = np.where(contact, 0.0, distance)
-
-    # Paper gradient (eq. 35-39): contact point on the link and the direction it is pushed.
-    u_point = np.where(in_cone[..., None], u + tau[..., None] * w_hat, u + rho[..., None] * wb)
-    cos_phi = _dot(w_hat, wb)
-    sin_phi = np.maximum(np.sin(np.maximum(phi, 0.0)), 1e-9)
-    spline_dir = -(w_hat - cos_phi[..., None] * wb) / (rho_safe * sin_phi[..., None])
-    paper_direction = np.where(in_cone[..., None], w_hat, spline_dir)
-    paper_scale = weight * np.where(in_cone, dc_dd_cone, np.where(in_spline, g0 * dh_dphi, 0.0))
+    # Contact: obstacle centre inside the expanded ellipsoid; push apart whatever the motion.
+    idx = np.flatnonzero(contact)
+    if idx.size:
+        c_max = 1.0 / eps
+        value[idx] = c_max * (2.0 - n_raw[idx])
+        dc_du[idx] = -c_max * u[idx] / np.maximum(n_raw[idx], _TINY)[:, None]
+        region[idx] = Region.CONTACT
     return _PairFunction(
         value, dc_du, dc_dw, region, distance, phi, u_point, paper_direction, paper_scale
     )
@@ -387,10 +404,9 @@ def _exact_gradient(
     """Chain rule through x_c, v_c and the ellipsoid axes; sums over obstacles first."""
     GX = gx_W.sum(axis=1)  # (L, 3)
     GV = gv_W.sum(axis=1)
-    torque_like = (np.cross(x_c, gx_W) + np.cross(v_c, gv_W)).sum(axis=1)
+    torque_like = (cross(x_c, gx_W) + cross(v_c, gv_W)).sum(axis=1)
     J_lin, J_ang = kin.J_lin, kin.J_ang
-    H = point_hessian(J_lin, J_ang)  # (L, 3, n, n)
-    A = np.einsum('lrik,i->lrk', H, motion.qdot_d)  # d(J_lin_i qdot_d)/dq
+    A = jacobian_derivative_along(J_lin, J_ang, motion.qdot_d)  # d(J_lin_i qdot_d)/dq
     grad = -np.einsum('lrk,lr->k', J_lin, GX)
     grad -= np.einsum('lrk,lr->k', J_ang, torque_like)
     grad -= np.einsum('lrk,lr->k', A, GV)
@@ -406,20 +422,26 @@ def _paper_gradient(
     gx_W: np.ndarray,
 ) -> np.ndarray:
     """Eq. 35-39: move only the predicted (or boundary) contact point with the link."""
+    grid = semi.shape
+    u_point = f.u_point.reshape(grid)
+    direction = f.paper_direction.reshape(grid)
+    region = f.region.reshape(grid[:2])
     # Point on the link ellipsoid (the link's own semi-axes) in world, relative to its centre.
-    semi_link = np.stack(np.broadcast_arrays(kin.a[:, None], kin.b[:, None], kin.b[:, None]), -1)
-    semi_link = np.broadcast_to(semi_link, semi.shape)
-    r_point = np.einsum('lik,lnk->lni', R, semi_link * f.u_point)
-    in_cone = (f.region == Region.CONE)[..., None]
+    semi_link = np.empty(grid)
+    semi_link[..., 0] = kin.a[:, None]
+    semi_link[..., 1:] = kin.b[:, None, None]
+    Rt = np.swapaxes(R, 1, 2)
+    r_point = (semi_link * u_point) @ Rt
+    in_cone = (region == Region.CONE)[..., None]
     # Cone: the distance grows along v_c (world); spline: eq. 39's d(phi)/d(point), Q^T applied.
-    v_dir = np.einsum('lik,lnk->lni', R, semi * f.paper_direction)
+    v_dir = (semi * direction) @ Rt
     v_dir /= np.maximum(_norm(v_dir), _TINY)[..., None]
-    phi_dir = np.einsum('lik,lnk->lni', R, f.paper_direction / semi)
+    phi_dir = (direction / semi) @ Rt
     direction_W = np.where(in_cone, v_dir, phi_dir)
-    g_point = f.paper_scale[..., None] * direction_W
-    contact = f.region == Region.CONTACT
-    g_point = np.where(contact[..., None], -gx_W, g_point)
-    r_point = np.where(contact[..., None], 0.0, r_point)
+    g_point = f.paper_scale.reshape(grid[:2])[..., None] * direction_W
+    contact = (region == Region.CONTACT)[..., None]
+    g_point = np.where(contact, -gx_W, g_point)
+    r_point = np.where(contact, 0.0, r_point)
     G = g_point.sum(axis=1)
-    T = np.cross(r_point, g_point).sum(axis=1)
+    T = cross(r_point, g_point).sum(axis=1)
     return np.einsum('lrk,lr->k', kin.J_lin, G) + np.einsum('lrk,lr->k', kin.J_ang, T)

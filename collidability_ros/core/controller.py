@@ -216,20 +216,19 @@ class RedundancyController:
 
         kin = robot.ellipsoid_kinematics(data, task.q, update=False)
         J_ang = pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, _LWA)[3:]
-        measure = self._measure(task, J_ang, kin, obstacles.at(t_s), xdot_d)
+        law_cfg = cfg.dynamic if dynamic else cfg.kinematic
+        pinv = damped_pseudoinverse(task.J, law_cfg.singular_value_threshold, law_cfg.max_damping)
+        measure = self._measure(task, J_ang, kin, obstacles.at(t_s), xdot_d, pinv.damping)
         manip = manipulability(task.J, J_ang)
         g = cfg.alpha_measure * measure.gradient + cfg.alpha_manipulability * manip.gradient
         gdot = self._gdot(t_s, g)
 
         if dynamic:
-            law = dynamic_step(cfg.dynamic, task, x_d, xdot_d, xddot_d, g, gdot)
-            command = law.tau
-            pinv = damped_pseudoinverse(task.J)
-            qdot_N = pinv.null_projector @ task.v
+            law = dynamic_step(cfg.dynamic, task, x_d, xdot_d, xddot_d, g, gdot, pinv)
+            command, qdot_N = law.tau, law.qdot_N
         else:
-            law = kinematic_step(cfg.kinematic, task, x_d, xdot_d, g)
-            command = law.qdot
-            qdot_N = law.qdot_N_applied
+            law = kinematic_step(cfg.kinematic, task, x_d, xdot_d, g, pinv)
+            command, qdot_N = law.qdot, law.qdot_N_applied
         return ControllerOutput(
             t_s, command, law, measure, manip, g, gdot, x_d, xdot_d, xddot_d, task.p_WE, qdot_N
         )
@@ -248,16 +247,14 @@ class RedundancyController:
         )
         return safe.tau
 
-    def _measure(self, task: TaskState, J_ang, kin, obstacles, xdot_d) -> MeasureResult:
+    def _measure(self, task: TaskState, J_ang, kin, obstacles, xdot_d, damping) -> MeasureResult:
         cfg = self.config
         if cfg.measure == 'conventional':
             return conventional(kin, obstacles, cfg.conventional)
         if cfg.measure == 'none':
             return MeasureResult(0.0, np.zeros(self.robot.nv))
-        law_cfg = cfg.kinematic if cfg.law == 'kinematic' else cfg.dynamic
-        pinv = damped_pseudoinverse(task.J, law_cfg.singular_value_threshold, law_cfg.max_damping)
         exact = cfg.collidability.gradient == 'exact'
-        motion = primary_motion(task.J, J_ang, xdot_d, pinv.damping, with_derivative=exact)
+        motion = primary_motion(task.J, J_ang, xdot_d, damping, with_derivative=exact)
         return collidability(kin, obstacles, motion, cfg.collidability)
 
     def _gdot(self, t_s: float, g: np.ndarray) -> np.ndarray:

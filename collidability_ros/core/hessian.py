@@ -9,6 +9,9 @@ with respect to ``q_k`` gives, with ``l = min(j, k)`` and ``h = max(j, k)`` in c
 where ``omega_l`` is column l of the body's angular Jacobian (``z_l`` for a revolute joint, zero
 for a prismatic one). The tensor is symmetric in (j, k), as the Hessian of p(q) must be.
 Pinocchio orders joints so that ancestors have smaller indices, so index order is chain order.
+
+The contractions the measures need are computed in O(n) with cumulative sums instead of
+forming the (3, n, n) tensor; :func:`point_hessian` forms it (for tests and small problems).
 """
 
 from __future__ import annotations
@@ -17,7 +20,18 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ['point_hessian']
+__all__ = ['cross', 'point_hessian', 'jacobian_derivative_along', 'hessian_along_left']
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product along the last axis (faster than ``np.cross`` on small arrays)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a1 * b2 - a2 * b1
+    out[..., 1] = a2 * b0 - a0 * b2
+    out[..., 2] = a0 * b1 - a1 * b0
+    return out
 
 
 @lru_cache(maxsize=32)
@@ -37,4 +51,27 @@ def point_hessian(J_lin: np.ndarray, J_ang: np.ndarray) -> np.ndarray:
         ``H[..., :, j, k] = d J_lin[..., :, j] / d q_k``.
     """
     lo, hi = _index_pairs(J_lin.shape[-1])
-    return np.cross(J_ang[..., :, lo], J_lin[..., :, hi], axis=-3)
+    omega = np.moveaxis(J_ang[..., :, lo], -3, -1)
+    lin = np.moveaxis(J_lin[..., :, hi], -3, -1)
+    return np.moveaxis(cross(omega, lin), -1, -3)
+
+
+def jacobian_derivative_along(J_lin: np.ndarray, J_ang: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``d (J_lin(q) v) / d q`` at fixed v, shape (..., 3, n).
+
+    Column k is ``W_k x J_k + omega_k x V_k`` with ``W_k = sum_{j <= k} v_j omega_j`` and
+    ``V_k = sum_{j > k} v_j J_j``.
+    """
+    Jl = np.swapaxes(J_lin, -1, -2)  # (..., n, 3)
+    Ja = np.swapaxes(J_ang, -1, -2)
+    W = np.cumsum(Ja * v[:, None], axis=-2)
+    weighted = Jl * v[:, None]
+    V = np.sum(weighted, axis=-2, keepdims=True) - np.cumsum(weighted, axis=-2)
+    return np.swapaxes(cross(W, Jl) + cross(Ja, V), -1, -2)
+
+
+def hessian_along_left(J_lin: np.ndarray, J_ang: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``Y[j, k] = y . d J_lin[:, j] / d q_k`` for one point, shape (n, n), symmetric."""
+    M = cross(y, J_ang.T) @ J_lin  # M[l, h] = (y x omega_l) . J_h
+    upper = np.triu(M)
+    return upper + np.triu(M, 1).T

@@ -60,13 +60,19 @@ class SphereObstacles:
 
     def at(self, t_s: float) -> SphereObstacles:
         """The same spheres predicted to time ``t_s`` [s] by uniform motion."""
-        return SphereObstacles(
-            self.p_WO + (t_s - self.stamp_s) * self.v_WO,
-            self.v_WO,
-            self.radius,
-            t_s,
-            self.names,
-        )
+        if not np.isfinite(t_s):
+            raise InputError('t_s', t_s, 'not finite')
+        # Already validated: build the prediction without re-checking every array.
+        predicted = object.__new__(SphereObstacles)
+        for name, value in (
+            ('p_WO', self.p_WO + (t_s - self.stamp_s) * self.v_WO),
+            ('v_WO', self.v_WO),
+            ('radius', self.radius),
+            ('stamp_s', float(t_s)),
+            ('names', self.names),
+        ):
+            object.__setattr__(predicted, name, value)
+        return predicted
 
     @classmethod
     def empty(cls) -> SphereObstacles:
