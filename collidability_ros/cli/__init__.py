@@ -1,0 +1,1 @@
+"""Console scripts of collidability_ros."""

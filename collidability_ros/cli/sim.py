@@ -1,0 +1,160 @@
+r"""``collidability_sim``: run a scenario in process and write metrics, time series and figures.
+
+Examples::
+
+    collidability_sim config/paper_kinematic.yaml --out out/kinematic
+    collidability_sim config/paper_dynamic.yaml --measure collidability \
+        --measure conventional --out out/dynamic
+    collidability_sim config/paper_kinematic.yaml --out out/tuned \
+        -p redundancy_controller.alpha_measure:=-0.3
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+import sys
+import time
+
+import yaml
+
+from ..core.config import load_scenario
+from ..core.exceptions import CollidabilityError, ConfigError
+from ..core.metrics import compute_metrics
+from ..core.params import SCHEMAS
+from ..core.simulation import simulate
+
+__all__ = ['main', 'build_parser', 'parse_overrides', 'format_table']
+
+MEASURES = ('collidability', 'conventional', 'none')
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command-line interface."""
+    parser = argparse.ArgumentParser(
+        prog='collidability_sim',
+        description='Run a scenario (a ROS 2 parameter file with obstacle_tracker, '
+        'redundancy_controller and simulated_plant sections) in process, deterministically, '
+        'and write metrics.json, timeseries.npz and figures.',
+    )
+    parser.add_argument('scenario', type=Path, help='ROS 2 parameter file of the scenario')
+    parser.add_argument('--out', type=Path, required=True, help='output directory')
+    parser.add_argument(
+        '--measure',
+        action='append',
+        choices=MEASURES,
+        help="obstacle measure (default: the file's); repeat to run and compare several",
+    )
+    parser.add_argument(
+        '--gradient', choices=('exact', 'paper'), help='collidability gradient (default: file)'
+    )
+    parser.add_argument(
+        '--duration', type=float, help='simulated time [s] (default: simulated_plant.duration_s)'
+    )
+    parser.add_argument(
+        '-p',
+        '--param',
+        action='append',
+        default=[],
+        metavar='NODE.NAME:=VALUE',
+        help='override a parameter, e.g. redundancy_controller.alpha_measure:=-0.3 '
+        '(value parsed as YAML, as ros2 -p does)',
+    )
+    parser.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
+    parser.add_argument('--no-animation', action='store_true', help='skip the GIF animation')
+    parser.add_argument('--quiet', action='store_true', help='print only the final table')
+    return parser
+
+
+def parse_overrides(items: list[str]) -> dict[str, dict]:
+    """``node.name:=value`` strings to ``{node: {name: value}}``."""
+    overrides: dict[str, dict] = {}
+    for item in items:
+        key, sep, text = item.partition(':=')
+        node, dot, name = key.partition('.')
+        if not sep or not dot or node not in SCHEMAS:
+            raise ConfigError(
+                '-p', item, f'NODE.NAME:=VALUE with NODE one of {", ".join(SCHEMAS)}'
+            )
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as err:
+            raise ConfigError(key, text, f'a YAML value ({err})') from err
+        overrides.setdefault(node, {})[name] = value
+    return overrides
+
+
+def format_table(rows: dict[str, dict]) -> str:
+    """A Markdown table with one column per run and one row per metric."""
+    names = list(rows)
+    keys = list(next(iter(rows.values())))
+    lines = ['| metric | ' + ' | '.join(names) + ' |', '|---|' + '---|' * len(names)]
+    for key in keys:
+        cells = []
+        for name in names:
+            value = rows[name][key]
+            cells.append(str(value) if isinstance(value, bool) else f'{value:.4g}')
+        lines.append(f'| {key} | ' + ' | '.join(cells) + ' |')
+    return '\n'.join(lines)
+
+
+def _run(args, measure: str | None, out: Path, overrides: dict) -> tuple[dict, object]:
+    node_overrides = {node: dict(values) for node, values in overrides.items()}
+    ctrl = node_overrides.setdefault('redundancy_controller', {})
+    if measure is not None:
+        ctrl['measure'] = measure
+    if args.gradient is not None:
+        ctrl['collidability.gradient'] = args.gradient
+    scenario = load_scenario(args.scenario, node_overrides)
+    started = time.perf_counter()
+    result = simulate(scenario, args.duration)
+    wall = time.perf_counter() - started
+    metrics = compute_metrics(result).as_dict()
+    out.mkdir(parents=True, exist_ok=True)
+    (out / 'metrics.json').write_text(json.dumps(metrics, indent=2) + '\n')
+    result.save(out / 'timeseries.npz')
+    if not args.no_figures:
+        from ..plots import write_figures
+
+        write_figures(result, out)
+    if not args.no_animation:
+        from ..plots import write_animation
+
+        write_animation(result, out / 'animation.gif')
+    if not args.quiet:
+        label = result.info.measure
+        print(
+            f'[collidability_sim] {scenario.name} / {label}: {result.ticks} ticks in '
+            f'{wall:.1f} s wall, outputs in {out}'
+        )
+    return metrics, result
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the process exit status."""
+    args = build_parser().parse_args(argv)
+    try:
+        overrides = parse_overrides(args.param)
+        measures = args.measure or [None]
+        rows, results = {}, {}
+        for measure in measures:
+            out = args.out if len(measures) == 1 else args.out / measure
+            metrics, result = _run(args, measure, out, overrides)
+            rows[result.info.measure] = metrics
+            results[result.info.measure] = result
+        if len(results) > 1 and not args.no_figures:
+            from ..plots import write_comparison
+
+            write_comparison(results, args.out)
+        table = format_table(rows)
+        (args.out / 'comparison.md').write_text(table + '\n')
+        print(table)
+    except CollidabilityError as err:
+        print(f'collidability_sim: error: {err}', file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
