@@ -347,9 +347,10 @@ def load_scenario(path: str | Path, overrides: dict[str, dict[str, Any]] | None 
     unknown = sorted(set(k.lstrip('/') for k in document) - set(SCHEMAS))
     if unknown:
         raise ConfigError(unknown[0], '...', 'one of ' + ', '.join(SCHEMAS), source)
+    sections = {schema.node: _section(document, schema, source) for schema in SCHEMAS.values()}
     values = {}
     for schema in (TRACKER, CONTROLLER, PLANT):
-        given = _section(document, schema, source)
+        given = sections[schema.node]
         given.update((overrides or {}).get(schema.node, {}))
         values[schema.node] = schema.resolve(given, source)
     controller = controller_settings(values[CONTROLLER.node])

@@ -21,6 +21,15 @@ class CollidabilityError(Exception):
     """Base class of every error raised by collidability_ros."""
 
 
+def _plain(value: Any) -> Any:
+    """Numpy values as plain Python ones, so that messages read ``[0.0, 1.0]``."""
+    if hasattr(value, 'tolist'):
+        return value.tolist()
+    if isinstance(value, list | tuple):
+        return type(value)(_plain(v) for v in value)
+    return value
+
+
 class ConfigError(CollidabilityError):
     """A configuration value (YAML or ROS parameter) is unknown or invalid.
 
@@ -32,7 +41,7 @@ class ConfigError(CollidabilityError):
 
     def __init__(self, name: str, value: Any, allowed: str, source: str | None = None):
         self.name = name
-        self.value = value
+        self.value = value = _plain(value)
         self.allowed = allowed
         self.source = source
         where = f' in {source}' if source else ''
@@ -62,6 +71,6 @@ class InputError(CollidabilityError):
 
     def __init__(self, field: str, value: Any, problem: str):
         self.field = field
-        self.value = value
+        self.value = value = _plain(value)
         self.problem = problem
         super().__init__(f'{field}: {problem} (got {value!r})')
