@@ -45,7 +45,7 @@ def finite_difference(q, obstacles, xdot_d, params=PARAMS):
 
 
 def far_from_region_boundaries(result, params=PARAMS, margin=1e-3):
-    """Finite differences across a region boundary measure a kink, not the gradient."""
+    """No pair within ``margin`` [rad] of the cone boundary or of phi_max."""
     phi = result.pairs.miss_angle_rad
     return bool(np.all(np.abs(phi) > margin) and np.all(np.abs(phi - params.phi_max_rad) > margin))
 
@@ -62,12 +62,15 @@ def aimed_obstacles(rng, q, count=3):
 @pytest.mark.parametrize('seed', range(40))
 def test_exact_gradient_matches_finite_differences(seed):
     rng = np.random.default_rng(seed)
-    q = pin.randomConfiguration(ROBOT.model)
-    obstacles = aimed_obstacles(rng, q)
-    xdot_d = rng.normal(0, 0.5, 3)
-    result = evaluate(q, obstacles, xdot_d)
-    if not far_from_region_boundaries(result):
-        pytest.skip('random draw lies on a region boundary, where c is only continuous')
+    # Finite differences across a region boundary measure a kink: redraw such scenes.
+    for _ in range(20):
+        q = rng.uniform(-np.pi, np.pi, ROBOT.nq)
+        obstacles = aimed_obstacles(rng, q)
+        xdot_d = rng.normal(0, 0.5, 3)
+        result = evaluate(q, obstacles, xdot_d)
+        if far_from_region_boundaries(result):
+            break
+    assert far_from_region_boundaries(result)
     fd = finite_difference(q, obstacles, xdot_d)
     assert np.all(np.abs(fd - result.gradient) <= FD_TOL * (1.0 + np.abs(fd).max()))
 
@@ -77,7 +80,7 @@ def test_gradient_test_population_covers_cone_and_spline():
     regions = []
     for seed in range(40):
         rng = np.random.default_rng(seed)
-        q = pin.randomConfiguration(ROBOT.model)
+        q = rng.uniform(-np.pi, np.pi, ROBOT.nq)
         regions.append(evaluate(q, aimed_obstacles(rng, q), rng.normal(0, 0.5, 3)).pairs.region)
     counts = np.bincount(np.concatenate([r.ravel() for r in regions]), minlength=5)
     assert counts[Region.CONE] > 20 and counts[Region.SPLINE] > 20
@@ -204,7 +207,7 @@ def test_paper_gradient_points_like_exact_on_average():
     cosines = []
     for seed in range(60):
         rng = np.random.default_rng(1000 + seed)
-        q = pin.randomConfiguration(ROBOT.model)
+        q = rng.uniform(-np.pi, np.pi, ROBOT.nq)
         obstacles = aimed_obstacles(rng, q)
         xdot_d = rng.normal(0, 0.5, 3)
         exact = evaluate(q, obstacles, xdot_d).gradient

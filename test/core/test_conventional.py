@@ -23,7 +23,7 @@ def evaluate(q, obstacles):
 @pytest.mark.parametrize('seed', range(20))
 def test_gradient_matches_finite_differences(seed):
     rng = np.random.default_rng(seed)
-    q = pin.randomConfiguration(ROBOT.model)
+    q = rng.uniform(-np.pi, np.pi, ROBOT.nq)
     obstacles = SphereObstacles(rng.uniform(-2.5, 2.5, (3, 3)), np.zeros((3, 3)), [0.2, 0.3, 0.1])
     result = evaluate(q, obstacles)
     if np.any(result.pairs.predicted_distance_m <= 0.0):

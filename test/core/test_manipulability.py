@@ -19,8 +19,7 @@ def jacobian(q):
 
 @pytest.mark.parametrize('seed', range(20))
 def test_gradient_matches_finite_differences(seed):
-    np.random.seed(seed)
-    q = pin.randomConfiguration(ROBOT.model)
+    q = np.random.default_rng(seed).uniform(-np.pi, np.pi, ROBOT.nq)
     J = jacobian(q)
     result = manipulability(J[:3], J[3:])
     singular_values = np.linalg.svd(J[:3], compute_uv=False)

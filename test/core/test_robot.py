@@ -31,7 +31,7 @@ def test_paper_arm_matches_the_paper():
 
 
 def test_ellipsoid_centre_jacobian_matches_finite_differences():
-    q = pin.randomConfiguration(ROBOT.model)
+    q = np.random.default_rng(7).uniform(-np.pi, np.pi, ROBOT.nq)
     kin = ROBOT.ellipsoid_kinematics(ROBOT.create_data(), q)
     step = 1e-7
     for k in range(ROBOT.nv):
