@@ -16,7 +16,7 @@ Files that are not MCAP, or whose channels are not ``ros2msg``/``cdr`` ROS 2 typ
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 import heapq
 import os
@@ -168,6 +168,7 @@ class RecordingInfo:
         library: MCAP header ``library`` string.
         bag_metadata: The rosbag2 ``serialized_metadata`` (parsed YAML), None if absent.
         recovery: None for a complete file, else what could be recovered.
+        metadata: Every MCAP metadata record, by name (str -> str; the last one of a name wins).
     """
 
     path: str
@@ -179,6 +180,7 @@ class RecordingInfo:
     library: str
     bag_metadata: dict | None
     recovery: RecoveryInfo | None
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
 
     @property
     def complete(self) -> bool:
@@ -217,11 +219,11 @@ def _check_schema(name: str, encoding: str, text: str) -> str | None:
         return f'schema {name!r} is not in the Jazzy type store and does not parse ({first})'
     known = set(types) | set(jazzy_typestore().fielddefs)
     for _, fields in types.values():
-        for field, (node, arg) in fields:
+        for field_name, (node, arg) in fields:
             if node in (Nodetype.ARRAY, Nodetype.SEQUENCE):
                 node, arg = arg[0]
             if node == Nodetype.NAME and arg not in known:
-                return f'schema {name!r}: field {field!r} has undefined type {arg!r}'
+                return f'schema {name!r}: field {field_name!r} has undefined type {arg!r}'
     return None
 
 
@@ -394,6 +396,7 @@ class _StreamScan:
         self.end_ns: int | None = None
         self.library = ''
         self.bag_metadata: dict | None = None
+        self.metadata: dict[str, dict[str, str]] = {}
         self.complete = False
         self.good_offset = 0
         self.problem = ''
@@ -410,6 +413,7 @@ class _StreamScan:
                 self.channels.add_channel(rec)
             elif isinstance(rec, Metadata):
                 self.bag_metadata = _parse_bag_metadata(rec) or self.bag_metadata
+                self.metadata[rec.name] = dict(rec.metadata)
             elif hasattr(rec, 'library'):
                 self.library = rec.library
 
@@ -507,8 +511,10 @@ def inspect_recording(
                 for cid in sorted(summary.channels):
                     channels.add_channel(summary.channels[cid])
                 bag = None
+                metadata: dict[str, dict[str, str]] = {}
                 for record in reader.iter_metadata():
                     bag = _parse_bag_metadata(record) or bag
+                    metadata[record.name] = dict(record.metadata)
                 library = reader.get_header().library
             except _DECODE_ERRORS as exc:
                 raise RecordingError(f'corrupt MCAP summary: {exc}', path) from None
@@ -525,6 +531,7 @@ def inspect_recording(
                 library,
                 bag,
                 None,
+                metadata,
             )
         scan = _StreamScan(path, f, size, prog)
         if has_magic:
@@ -543,6 +550,7 @@ def inspect_recording(
             scan.library,
             scan.bag_metadata,
             scan.recovery(),
+            scan.metadata,
         )
 
 

@@ -215,6 +215,26 @@ class McapWriter:
                 ):
                     self._flush_locked(log_time_ns)
 
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """Write an MCAP metadata record ``name`` (str -> str) now, and flush the file.
+
+        Written outside chunks, so a killed recorder keeps it; ``rosbag2`` is reserved for the
+        bag metadata that :meth:`close` writes.
+
+        Raises:
+            InputError: Reserved or empty name, or non-string keys/values.
+            RecordingError: The writer is closed.
+        """
+        if not isinstance(name, str) or not name or name == 'rosbag2':
+            raise InputError('name', name, "must be a non-empty string other than 'rosbag2'")
+        if not all(isinstance(k, str) and isinstance(v, str) for k, v in data.items()):
+            raise InputError('data', data, 'must map str to str')
+        with self._lock:
+            if self._closed:
+                raise RecordingError('add_metadata after close()', self.path)
+            self._mcap.add_metadata(name, dict(data))
+            self._file.flush()
+
     def flush(self, fsync: bool | None = None) -> None:
         """Close the current chunk and hand everything written so far to the OS.
 

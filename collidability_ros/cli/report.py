@@ -1,0 +1,163 @@
+"""``collidability_report RUN.mcap [--compare OTHER.mcap] --out DIR``: figures and metrics.
+
+Rebuilds the run's :class:`~collidability_ros.core.run_result.RunResult` from the recording
+(:func:`~collidability_ros.recording.rebuild.run_result_from_recording`) and writes what
+``collidability_sim`` writes for an in-process run: the figures of
+:func:`~collidability_ros.plots.write_figures` and ``metrics.json``
+(:func:`~collidability_ros.core.metrics.compute_metrics`). With ``--compare``, the other run's
+files go to ``DIR/<label>/``, the norm comparisons to ``DIR`` and a side-by-side metrics table
+to ``DIR/comparison.md`` (also printed).
+
+An unfinished recording (killed recorder) is read up to its last complete chunk, with a warning
+saying how much was recovered. A file that is not MCAP, has unknown schemas or lacks what a
+report needs gives one error line naming the file and the problem, and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+import sys
+import warnings
+
+from collidability_ros.core.exceptions import CollidabilityError
+from collidability_ros.core.metrics import RunMetrics, compute_metrics
+from collidability_ros.core.run_result import RunResult
+
+__all__ = ['main', 'comparison_table', 'write_report']
+
+PROG = 'collidability_report'
+EXIT_ERROR = 2
+
+
+class _Progress:
+    """``reading FILE: NN%`` on stderr (in place on a terminal, else every 25 %)."""
+
+    def __init__(self, path: Path, enabled: bool):
+        self.path, self.enabled = path, enabled
+        self.tty = sys.stderr.isatty()
+        self.shown = -1
+
+    def __call__(self, fraction: float) -> None:
+        if not self.enabled:
+            return
+        pct = int(fraction * 100)
+        step = 1 if self.tty else 25
+        if pct // step == self.shown // step and pct < 100:
+            return
+        if pct == self.shown:
+            return
+        self.shown = pct
+        end = '\r' if self.tty and pct < 100 else '\n'
+        print(f'reading {self.path.name}: {pct:3d}%', end=end, file=sys.stderr, flush=True)
+
+
+def _rebuild(path: Path, progress: bool) -> RunResult:
+    from collidability_ros.recording.rebuild import run_result_from_recording
+
+    def recovered(info) -> None:
+        print(f'{PROG}: warning: {info}', file=sys.stderr, flush=True)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        return run_result_from_recording(path, _Progress(path, progress), on_recovery=recovered)
+
+
+def write_report(
+    result: RunResult, out_dir: Path, *, figures: bool = True, animation: bool = True
+) -> list[Path]:
+    """What ``collidability_sim`` writes for one run, into ``out_dir``; the files written.
+
+    ``metrics.json``, ``timeseries.npz``, the figures and ``animation.gif``.
+    """
+    out_dir.mkdir(parents=True, exist_ok=True)
+    metrics = out_dir / 'metrics.json'
+    metrics.write_text(json.dumps(compute_metrics(result).as_dict(), indent=2) + '\n')
+    result.save(out_dir / 'timeseries.npz')
+    paths = [metrics, out_dir / 'timeseries.npz']
+    if figures:
+        from collidability_ros.plots import write_figures
+
+        paths += write_figures(result, out_dir)
+    if animation:
+        from collidability_ros.plots import write_animation
+
+        paths.append(write_animation(result, out_dir / 'animation.gif'))
+    return paths
+
+
+def _fmt(value) -> str:
+    if isinstance(value, bool):
+        return 'yes' if value else 'no'
+    return f'{value:.6g}'
+
+
+def comparison_table(metrics: dict[str, RunMetrics]) -> str:
+    """Markdown table: one row per metric, one column per run (plus B - A for two runs)."""
+    labels = list(metrics)
+    rows = {label: m.as_dict() for label, m in metrics.items()}
+    two = len(labels) == 2
+    header = ['metric', *labels] + ([f'{labels[1]} - {labels[0]}'] if two else [])
+    lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
+    for key in rows[labels[0]]:
+        cells = [key] + [_fmt(rows[label][key]) for label in labels]
+        if two:
+            a, b = rows[labels[0]][key], rows[labels[1]][key]
+            cells.append('' if isinstance(a, bool) else _fmt(b - a))
+        lines.append('| ' + ' | '.join(cells) + ' |')
+    return '\n'.join(lines) + '\n'
+
+
+def _labels(a: Path, b: Path) -> tuple[str, str]:
+    if a.stem != b.stem:
+        return a.stem, b.stem
+    return f'{a.parent.name or "a"}_{a.stem}', f'{b.parent.name or "b"}_{b.stem}'
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the report; exit status 0, or 2 with one error line."""
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split('\n')[0])
+    parser.add_argument('run', type=Path, help='recording (.mcap) of the run')
+    parser.add_argument('--compare', type=Path, help='second recording to compare with')
+    parser.add_argument('--out', type=Path, required=True, help='output directory')
+    parser.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
+    parser.add_argument('--no-animation', action='store_true', help='skip the GIF animation')
+    parser.add_argument('--quiet', action='store_true', help='no progress output')
+    args = parser.parse_args(argv)
+    current = args.run
+    try:
+        result = _rebuild(current, not args.quiet)
+        options = {'figures': not args.no_figures, 'animation': not args.no_animation}
+        written = write_report(result, args.out, **options)
+        if args.compare is not None:
+            current = args.compare
+            other = _rebuild(current, not args.quiet)
+            label_a, label_b = _labels(args.run, args.compare)
+            written += write_report(other, args.out / label_b, **options)
+            if options['figures']:
+                from collidability_ros.plots import write_comparison
+
+                written += write_comparison({label_a: result, label_b: other}, args.out)
+            table = comparison_table(
+                {label_a: compute_metrics(result), label_b: compute_metrics(other)}
+            )
+            (args.out / 'comparison.md').write_text(table)
+            written.append(args.out / 'comparison.md')
+            print(table, end='')
+    except CollidabilityError as err:
+        text = str(err)
+        if str(current) not in text:
+            text = f'{current}: {text}'
+        print(f'{PROG}: error: {text}', file=sys.stderr)
+        return EXIT_ERROR
+    except OSError as err:
+        print(f'{PROG}: error: {err.filename or current}: {err.strerror}', file=sys.stderr)
+        return EXIT_ERROR
+    if not args.quiet:
+        print(f'wrote {len(written)} files to {args.out}', file=sys.stderr)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

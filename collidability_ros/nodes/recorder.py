@@ -1,0 +1,132 @@
+"""``recorder``: records topics (raw CDR) into one rosbag2-compatible MCAP file.
+
+Parameters: ``output_path`` (required; never overwritten), ``topics`` (``name`` of a system
+topic, or ``name:pkg/msg/Type``; default every system topic, ``/clock`` included),
+``scenario_file`` (the run's parameter file, stored in the ``collidability_ros`` metadata for
+the report), ``queue_depth``, ``compression``, ``chunk_size_bytes``, ``flush_interval_s``,
+``fsync``. log_time = receive time on the node clock (simulated with ``use_sim_time``),
+publish_time = header stamp when the message has one. SIGINT/SIGTERM finish the file (summary,
+indexes) and exit 0; a SIGKILL loses at most ``flush_interval_s`` of data.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from collidability_ros.core.exceptions import CollidabilityError, ConfigError
+from collidability_ros.recording import McapWriter, QosProfile
+from collidability_ros.recording.conversions import header_stamp_ns
+from collidability_ros.recording.system import (
+    DEFAULT_TOPICS,
+    SCENARIO_METADATA,
+    parse_topic_spec,
+    scenario_metadata,
+)
+from collidability_ros.runtime import (
+    ExternalShutdownException,
+    Node,
+    ParameterDescriptor,
+    QoSProfile,
+    ReliabilityPolicy,
+    create_raw_subscription,
+    get_message_class,
+    rclpy,
+)
+
+__all__ = ['Recorder', 'main']
+
+_PARAMS = (
+    ('output_path', '', 'Output .mcap file (required; must not exist).'),
+    ('topics', list(DEFAULT_TOPICS), "Topics: 'name' (system topic) or 'name:pkg/msg/Type'."),
+    ('scenario_file', '', 'Parameter file of the run, stored in the recording (optional).'),
+    ('queue_depth', 1000, 'Subscription history depth per topic [messages].'),
+    ('compression', 'zstd', "Chunk compression: 'zstd', 'lz4' or 'none'."),
+    ('chunk_size_bytes', 1024 * 1024, 'Close a chunk above this uncompressed size [bytes].'),
+    ('flush_interval_s', 0.5, 'Flush at least this often [s]: the SIGKILL loss bound.'),
+    ('fsync', False, 'fsync at each flush (survive OS crashes, not only a killed recorder).'),
+)
+
+
+class Recorder(Node):
+    """Subscribes raw to each topic and appends what arrives to a :class:`McapWriter`."""
+
+    def __init__(self):
+        super().__init__('recorder')
+        p = {
+            name: self.declare_parameter(
+                name, default, ParameterDescriptor(description=text, read_only=True)
+            ).value
+            for name, default, text in _PARAMS
+        }
+        if not p['output_path']:
+            raise ConfigError('recorder.output_path', '', 'a path of a new .mcap file')
+        if p['queue_depth'] < 1:
+            raise ConfigError('recorder.queue_depth', p['queue_depth'], 'an integer >= 1')
+        specs = [parse_topic_spec(t) for t in p['topics']]
+        meta = None
+        if p['scenario_file']:
+            meta = scenario_metadata(p['scenario_file'], source='recorder')
+        self.writer = McapWriter(
+            p['output_path'],
+            compression=p['compression'],
+            chunk_size=p['chunk_size_bytes'],
+            flush_interval_s=p['flush_interval_s'],
+            fsync=p['fsync'],
+        )
+        if meta is not None:
+            self.writer.add_metadata(SCENARIO_METADATA, meta)
+        for spec in specs:
+            topic = self.resolve_topic_name(spec.name)
+            self.writer.add_topic(topic, spec.type_name, spec.qos)
+            best_effort = spec.qos.reliability == 'best_effort'
+            qos = QoSProfile(
+                depth=p['queue_depth'],
+                reliability=ReliabilityPolicy.BEST_EFFORT
+                if best_effort
+                else ReliabilityPolicy.RELIABLE,
+            )
+            callback = self._writer_for(topic, spec.type_name, spec.qos)
+            cls = get_message_class(spec.type_name)
+            create_raw_subscription(self, cls, topic, callback, qos)
+        self.get_logger().info(f'recording {len(specs)} topics to {p["output_path"]}')
+
+    def _writer_for(self, topic: str, type_name: str, qos: QosProfile):
+        write = self.writer.write
+
+        def on_message(data: bytes, recv_ns: int) -> None:
+            stamp = header_stamp_ns(type_name, data)
+            write(topic, type_name, data, recv_ns, stamp if stamp else recv_ns, qos)
+
+        return on_message
+
+    def close(self) -> None:
+        """Finish the file (idempotent)."""
+        if not self.writer.closed:
+            self.writer.close()
+            self.get_logger().info(
+                f'wrote {self.writer.message_count} messages to {self.writer.path}'
+            )
+
+
+def main(args: list[str] | None = None) -> int:
+    """Record until SIGINT/SIGTERM; exit 0, or 2 on an invalid parameter."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = Recorder()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except CollidabilityError as err:
+        print(f'[FATAL] [recorder]: {err}', file=sys.stderr, flush=True)
+        return 2
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,295 @@
+"""Rebuild a run's :class:`~collidability_ros.core.run_result.RunResult` from its recording.
+
+One plotting and metrics code path for both sources: figures and ``metrics.json`` come from a
+RunResult, built in process by :func:`~collidability_ros.core.simulation.simulate` or here from
+an MCAP file written by the recorder node or by ``collidability_sim``.
+
+Ticks are the joint-state stamps that the controller answered: a ``joint_states`` message, the
+``joint_command`` with the same header stamp and the telemetry sample of that time. Fields come
+from recorded quantities only:
+
+* ``q``, ``qdot``: the joint state; ``command``: the joint command (velocity or effort by law);
+* ``tau``: the torque applied over the hold after the tick = ``effort`` of the next joint state
+  (for the last tick, or a plant that reports no effort, the plant model of the parameter file
+  re-steps the recorded state under the recorded command);
+* ``x_d``: ``ee_target``; ``qdot_N``, measure, manipulability, scales, damping, pair regions
+  and predicted distances, controller step time: telemetry;
+* obstacles: the latest ``obstacles`` state stamped at or before the tick, predicted to the tick
+  (centre, ARROW velocity, radius = scale / 2);
+* ``x_e``, chain, ellipsoid poses: forward kinematics of ``q`` on the parameter file's model;
+  ``clearance_m``: :func:`~collidability_ros.core.conventional.clearances` (coal, exact);
+* run info (law, measure, names, limits, period): the parameter file stored in the
+  ``collidability_ros`` metadata record.
+
+Ticks after the run's duration (when it is set) are dropped, so a node run and
+``collidability_sim`` on the same file cover the same ticks.
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections.abc import Callable
+import dataclasses
+import os
+from pathlib import Path
+import warnings
+
+import numpy as np
+import pinocchio as pin
+
+from collidability_ros.core.config import Scenario
+from collidability_ros.core.conventional import clearances
+from collidability_ros.core.exceptions import CollidabilityError
+from collidability_ros.core.obstacles import SphereObstacles
+from collidability_ros.core.plant import Plant
+from collidability_ros.core.run_result import RunResult
+from collidability_ros.core.simulation import _Recorder, _result, chain_points, period_ns
+from collidability_ros.recording import conversions as cv
+from collidability_ros.recording.errors import RecordingError, RecoveryWarning
+from collidability_ros.recording.reader import (
+    RecordingInfo,
+    RecoveryInfo,
+    inspect_recording,
+    read_recording,
+    recording_typestore,
+)
+from collidability_ros.recording.system import SCENARIO_METADATA, scenario_from_metadata
+
+__all__ = ['run_result_from_recording', 'scenario_of_recording', 'WALL_CLOCK_NS']
+
+WALL_CLOCK_NS = 10**15
+"""Stamps above this [ns] (about 11.6 days) are wall-clock time: ticks are then re-based to 0."""
+
+_ROLES = {
+    'joint_states': 'sensor_msgs/msg/JointState',
+    'joint_command': 'sensor_msgs/msg/JointState',
+    'telemetry': 'std_msgs/msg/Float64MultiArray',
+    'ee_target': 'geometry_msgs/msg/PointStamped',
+    'obstacles': 'visualization_msgs/msg/MarkerArray',
+}
+
+
+def scenario_of_recording(info: RecordingInfo) -> Scenario:
+    """The scenario stored in a recording's ``collidability_ros`` metadata.
+
+    Raises:
+        RecordingError: No such metadata (record with ``scenario_file``), or it does not load.
+    """
+    meta = info.metadata.get(SCENARIO_METADATA)
+    if meta is None:
+        raise RecordingError(
+            f'no {SCENARIO_METADATA!r} metadata record: the run cannot be rebuilt without its '
+            'parameter file (recorder parameter scenario_file)',
+            info.path,
+        )
+    return scenario_from_metadata(meta, info.path)
+
+
+def _channels(info: RecordingInfo) -> dict[str, str]:
+    """Topic of each role (a name ending in ``/<role>``, of the expected type)."""
+    topics = {}
+    for role, type_name in _ROLES.items():
+        found = [
+            c.topic
+            for c in info.channels
+            if c.type_name == type_name and (c.topic == '/' + role or c.topic.endswith('/' + role))
+        ]
+        if role == 'telemetry':
+            found = [t for t in found if t.endswith('redundancy_controller/telemetry')] or found
+        if len(found) > 1:
+            raise RecordingError(
+                f'several {role} topics ({", ".join(found)}); cannot tell which is the run',
+                info.path,
+            )
+        if not found:
+            raise RecordingError(f'no {role} topic ({type_name}) in the recording', info.path)
+        topics[role] = found[0]
+    return topics
+
+
+class _Series:
+    """Decoded messages of each role, keyed by stamp [ns]."""
+
+    def __init__(self) -> None:
+        self.states: dict[int, object] = {}
+        self.commands: dict[int, object] = {}
+        self.targets: dict[int, np.ndarray] = {}
+        self.telemetry: dict[int, object] = {}
+        self.obstacles: list[tuple[int, SphereObstacles]] = []
+
+
+def _read(path, info, topics, progress) -> _Series:
+    store = recording_typestore(info)
+    role_of = {topic: role for role, topic in topics.items()}
+    series = _Series()
+    for record in read_recording(path, topics=list(role_of), progress=progress):
+        role = role_of[record.topic]
+        try:
+            msg = store.deserialize_cdr(record.data, record.type_name)
+        except Exception as exc:  # noqa: BLE001 - rosbags raises assorted errors on bad bytes
+            raise RecordingError(
+                f'message on {record.topic} at {record.log_time_ns} ns does not decode as '
+                f'{record.type_name}: {exc}',
+                path,
+            ) from None
+        if role == 'telemetry':
+            try:
+                sample = cv.telemetry_from_msg(msg)
+            except CollidabilityError as exc:
+                raise RecordingError(f'telemetry on {record.topic}: {exc}', path) from None
+            series.telemetry[round(sample.scalars['t_s'] * 1e9)] = sample
+        elif role == 'obstacles':
+            state = cv.obstacles_from_markers(msg)
+            if state is not None:
+                series.obstacles.append((round(state.stamp_s * 1e9), state))
+        else:
+            stamp = cv.stamp_to_ns(msg.header.stamp)
+            if role == 'joint_states':
+                series.states[stamp] = msg
+            elif role == 'joint_command':
+                series.commands[stamp] = msg
+            else:
+                series.targets[stamp] = np.array([msg.point.x, msg.point.y, msg.point.z])
+    series.obstacles.sort(key=lambda item: item[0])
+    return series
+
+
+def _nearest(table: dict[int, object], keys: list[int], t_ns: int, tolerance_ns: int):
+    """Entry at ``t_ns``, else the nearest within ``tolerance_ns`` (float-rounded stamps)."""
+    if t_ns in table:
+        return table[t_ns]
+    i = bisect.bisect_left(keys, t_ns)
+    best = min(keys[max(i - 1, 0) : i + 1], key=lambda k: abs(k - t_ns), default=None)
+    if best is not None and abs(best - t_ns) <= tolerance_ns:
+        return table[best]
+    return None
+
+
+def _predict(stamp_ns: int, state: SphereObstacles, t_ns: int, t0_ns: int) -> SphereObstacles:
+    """``state`` predicted to ``t_ns`` as the simulator does (wall-clock stamps: re-based)."""
+    if not t0_ns:
+        return state.at(t_ns * 1e-9)
+    rebased = dataclasses.replace(state, stamp_s=(stamp_ns - t0_ns) * 1e-9)
+    return rebased.at((t_ns - t0_ns) * 1e-9)
+
+
+def _applied_torque(plant: Plant, q, v, command, steps: int) -> np.ndarray:
+    plant.reset(q, v)
+    after = None
+    for _ in range(steps):
+        after = plant.step(command)
+    return after.tau_applied
+
+
+def run_result_from_recording(
+    path: str | os.PathLike[str],
+    progress: Callable[[float], None] | None = None,
+    *,
+    on_recovery: Callable[[RecoveryInfo], None] | None = None,
+) -> RunResult:
+    """The :class:`RunResult` of a recorded run (see the module docstring for each field).
+
+    Args:
+        path: The ``.mcap`` file (complete, or unfinished: read up to its last complete chunk,
+            with a :class:`~collidability_ros.recording.errors.RecoveryWarning`).
+        progress: Called with the fraction [0, 1] of the file read.
+        on_recovery: Called with what was recovered when the file is unfinished.
+
+    Raises:
+        RecordingError: Not an MCAP file, unknown schema, no parameter metadata, missing topics,
+            undecodable messages, or no tick with a joint state, command and telemetry.
+    """
+    path = Path(path)
+    info = inspect_recording(path)
+    if info.file_bytes == 0:
+        raise RecordingError('empty file (0 bytes), not a recording', path)
+    if info.recovery is not None and info.recovery.messages == 0:
+        raise RecordingError(f'no message recoverable ({info.recovery.problem})', path)
+    if info.recovery is not None:
+        warnings.warn(RecoveryWarning(str(info.recovery)), stacklevel=2)
+        if on_recovery is not None:
+            on_recovery(info.recovery)
+    scenario = scenario_of_recording(info)
+    topics = _channels(info)
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')  # reported through ``info.recovery`` above
+        series = _read(path, info, topics, progress)
+    ps, cs = scenario.plant, scenario.controller
+    tick_ns = period_ns(1.0 / ps.plant.time_step_s) * ps.steps_per_joint_state
+    telemetry_keys = sorted(series.telemetry)
+    ticks = []
+    for stamp in sorted(set(series.states) & set(series.commands) & set(series.targets)):
+        sample = _nearest(series.telemetry, telemetry_keys, stamp, tick_ns // 4)
+        if sample is not None:
+            ticks.append((stamp, sample))
+    if not ticks:
+        raise RecordingError(
+            'no control tick: no joint_states stamp with a matching joint_command, ee_target '
+            'and telemetry sample',
+            path,
+        )
+    if not series.obstacles:
+        raise RecordingError(f'no obstacle state on {topics["obstacles"]}', path)
+    t0_ns = ticks[0][0] if ticks[0][0] >= WALL_CLOCK_NS else 0
+    duration_s = info.metadata[SCENARIO_METADATA].get('duration_s') or ''
+    duration_ns = round(float(duration_s) * 1e9) if duration_s else round(ps.duration_s * 1e9)
+    if duration_ns > 0:
+        ticks = [(s, tel) for s, tel in ticks if s - t0_ns <= duration_ns]
+
+    field = 'velocity' if cs.controller.law == 'kinematic' else 'effort'
+    state_stamps = sorted(series.states)
+    obstacle_stamps = [s for s, _ in series.obstacles]
+    plant = Plant(ps.robot.model, ps.plant, ps.q0, ps.v0, ps.robot.ee_frame)
+    draw, control = ps.robot.create_data(), cs.robot.create_data()
+    ee_frame = cs.robot.ee_frame_id
+    n_links = len(cs.robot.ellipsoids)
+    rec = _Recorder()
+    radius = None
+    for stamp, tel in ticks:
+        js, cmd = series.states[stamp], series.commands[stamp]
+        q = np.array(js.position, dtype=float)
+        v = np.array(js.velocity, dtype=float)
+        command = np.array(getattr(cmd, field), dtype=float)
+        i = bisect.bisect_right(state_stamps, stamp)
+        effort = series.states[state_stamps[i]].effort if i < len(state_stamps) else ()
+        if len(effort) == len(v):
+            tau = np.array(effort, dtype=float)
+        else:
+            tau = _applied_torque(plant, q, v, command, ps.steps_per_joint_state)
+        j = max(bisect.bisect_right(obstacle_stamps, stamp) - 1, 0)
+        obstacles = _predict(*series.obstacles[j], stamp, t0_ns)
+        radius = obstacles.radius
+        kin = ps.robot.ellipsoid_kinematics(draw, q)
+        pin.framesForwardKinematics(cs.robot.model, control, q)
+        region, distance = tel.pair_region, tel.pair_distance_m
+        if region.shape != (n_links, obstacles.count):
+            region = np.zeros((n_links, obstacles.count), dtype=np.int8)
+            distance = np.zeros((n_links, obstacles.count))
+        s = tel.scalars
+        rec.add(
+            t_s=(stamp - t0_ns) * 1e-9,
+            q=q,
+            qdot=v,
+            tau=tau,
+            command=command,
+            qdot_N=tel.qdot_N,
+            x_d=series.targets[stamp],
+            x_e=control.oMf[ee_frame].translation.copy(),
+            obstacle_p_W=obstacles.p_WO,
+            obstacle_v_W=obstacles.v_WO,
+            measure_value=s['measure_value'],
+            manipulability=s['manipulability'],
+            pair_region=region,
+            pair_distance_m=distance,
+            clearance_m=clearances(kin, obstacles).distance_m,
+            task_scale=s['task_scale'],
+            null_scale=s['null_scale'],
+            damping=s['damping'],
+            infeasible=bool(s['infeasible']),
+            chain_W=chain_points(ps.robot, draw, q),
+            p_WC=kin.p_WC,
+            R_WE=kin.R_WE,
+            controller_step_us=s['controller_step_us'],
+        )
+    result = _result(scenario, rec)
+    return dataclasses.replace(result, obstacle_radius_m=np.asarray(radius, dtype=float))

@@ -1,0 +1,160 @@
+"""MCAP recording of an in-process simulation, in the layout the recorder node writes.
+
+:class:`SimulationRecorder` is an ``on_tick`` callback for
+:func:`~collidability_ros.core.simulation.simulate`: at each control tick it serialises the
+messages the three nodes would publish in lockstep mode, with the same stamps, and writes them
+with log time = publish time = simulated time (as a recorder with ``use_sim_time`` logs them):
+
+* ``obstacles`` at the tracker's own ticks (stamp = sample time, the same samples the simulator
+  uses: same source, seed and schedule);
+* ``/clock``, ``joint_states`` (effort = torque applied in the step before the state),
+  ``redundancy_controller/telemetry``, ``ee_target`` and ``joint_command`` at every tick;
+* ``robot_markers`` at the plant's ``markers_rate_hz`` and ``diagnostics`` at the controller's
+  ``diagnostics_rate_hz`` (optional).
+
+The file's ``collidability_ros`` metadata holds the parameter file and the resolved parameter
+values, so :func:`~collidability_ros.recording.rebuild.run_result_from_recording` reproduces
+the run's :class:`~collidability_ros.core.run_result.RunResult`.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from collidability_ros.core.config import Scenario
+from collidability_ros.core.run_result import RunResult
+from collidability_ros.core.simulation import period_ns, simulate
+from collidability_ros.core.tracking import ScriptedSource
+from collidability_ros.recording import conversions as cv
+from collidability_ros.recording.system import SCENARIO_METADATA, SYSTEM_TOPICS, scenario_metadata
+from collidability_ros.recording.writer import McapWriter
+
+__all__ = ['SimulationRecorder', 'record_simulation', 'plain_values']
+
+
+def plain_values(values):
+    """Resolved parameter values as plain YAML-serialisable Python (tuples -> lists)."""
+    if isinstance(values, dict):
+        return {str(k): plain_values(v) for k, v in values.items()}
+    if isinstance(values, list | tuple | np.ndarray):
+        return [plain_values(v) for v in values]
+    if isinstance(values, np.generic):
+        return values.item()
+    return values
+
+
+def _next_due(due_ns: int, period: int, t_ns: int) -> int:
+    """Next deadline of a timer that fired at ``t_ns`` (missed periods skipped, rcl-like)."""
+    return due_ns + period * (1 + (t_ns - due_ns) // period)
+
+
+class SimulationRecorder:
+    """``on_tick`` callback of :func:`simulate` writing the nodes' topics to an MCAP file.
+
+    Args:
+        path: Output ``.mcap`` (must not exist).
+        scenario: The scenario being simulated.
+        duration_s: Simulated duration [s] (stored in the metadata; default the file's).
+        robot_markers: Also write ``robot_markers`` (link ellipsoids) at ``markers_rate_hz``.
+        diagnostics: Also write ``diagnostics`` at the controller's ``diagnostics_rate_hz``.
+        namespace: Namespace of the relative topic names.
+        **writer_options: Passed to :class:`McapWriter` (compression, chunk_size, ...).
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        scenario: Scenario,
+        *,
+        duration_s: float | None = None,
+        robot_markers: bool = True,
+        diagnostics: bool = True,
+        namespace: str = '/',
+        **writer_options,
+    ):
+        from collidability_ros.runtime import serialize_message  # needs a runtime
+
+        self._serialize = serialize_message
+        self.scenario = scenario
+        ps, cs, ts = scenario.plant, scenario.controller, scenario.tracker
+        self._ns = '/' + namespace.strip('/') + '/' if namespace.strip('/') else '/'
+        self._law = cs.controller.law
+        self._names = cs.robot.joint_names
+        self._frame = ts.frame_id
+        self._n_links = len(cs.robot.ellipsoids)
+        self._robot = ps.robot
+        self._draw = ps.robot.create_data() if robot_markers else None
+        self._tick_ns = period_ns(1.0 / ps.plant.time_step_s) * ps.steps_per_joint_state
+        self._tracker_ns = period_ns(ts.publish_rate_hz)
+        self._markers_ns = period_ns(ps.markers_rate_hz) if robot_markers else None
+        self._diag_ns = period_ns(cs.diagnostics_rate_hz) if diagnostics else None
+        self._source = ScriptedSource(ts.scripted, ts.noise_stddev_m, ts.noise_seed)
+        self._next_sample_ns = self._next_markers_ns = self._next_diag_ns = 0
+        self._k = 0
+        self.writer = McapWriter(path, **writer_options)
+        meta = scenario_metadata(
+            scenario.path,
+            source='collidability_sim',
+            overrides=plain_values(scenario.values),
+            duration_s=duration_s,
+        )
+        self.writer.add_metadata(SCENARIO_METADATA, meta)
+
+    def _write(self, name: str, msg, t_ns: int) -> None:
+        spec = SYSTEM_TOPICS[name]
+        topic = name if name.startswith('/') else self._ns + name
+        self.writer.write(topic, spec.type_name, self._serialize(msg), t_ns, t_ns, spec.qos)
+
+    def __call__(self, out, state, obstacles) -> None:
+        """Write the messages of one control tick (the ``on_tick`` signature)."""
+        t_ns = self._k * self._tick_ns
+        self._k += 1
+        while self._next_sample_ns <= t_ns:
+            sample = self._source.sample(self._next_sample_ns * 1e-9)
+            msg = cv.obstacle_markers_msg(sample, self._next_sample_ns, self._frame)
+            self._write('obstacles', msg, self._next_sample_ns)
+            self._next_sample_ns += self._tracker_ns
+        self._write('/clock', cv.clock_msg(t_ns), t_ns)
+        js = cv.joint_state_msg(t_ns, self._names, state.q, state.v, state.tau_applied)
+        self._write('joint_states', js, t_ns)
+        step_us = float(getattr(out, 'step_us', float('nan')))
+        self._write(
+            'redundancy_controller/telemetry', cv.telemetry_msg(out, step_us, self._n_links), t_ns
+        )
+        self._write('ee_target', cv.ee_target_msg(t_ns, out.x_d, self._frame), t_ns)
+        cmd = cv.joint_command_msg(t_ns, self._names, out.command, self._law)
+        self._write('joint_command', cmd, t_ns)
+        if self._markers_ns is not None and t_ns >= self._next_markers_ns:
+            kin = self._robot.ellipsoid_kinematics(self._draw, state.q)
+            self._write('robot_markers', cv.robot_markers_msg(kin, t_ns, self._frame), t_ns)
+            self._next_markers_ns = _next_due(self._next_markers_ns, self._markers_ns, t_ns)
+        if self._diag_ns is not None and t_ns >= self._next_diag_ns:
+            scaling = out.task_scale < 1.0 or out.null_scale < 1.0
+            values = {'task_scale': f'{out.task_scale:.6g}', 'null_scale': f'{out.null_scale:.6g}'}
+            text = 'saturating or scaling the task' if scaling else 'ok'
+            msg = cv.diagnostics_msg(t_ns, 'redundancy_controller', int(scaling), text, values)
+            self._write('diagnostics', msg, t_ns)
+            self._next_diag_ns = _next_due(self._next_diag_ns, self._diag_ns, t_ns)
+
+    def close(self) -> None:
+        """Finish the file (summary, indexes)."""
+        self.writer.close()
+
+    def __enter__(self) -> SimulationRecorder:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()
+
+
+def record_simulation(
+    scenario: Scenario,
+    path: str | os.PathLike[str],
+    duration_s: float | None = None,
+    **options,
+) -> RunResult:
+    """Simulate ``scenario`` in process, recording it to ``path``; return the run's result."""
+    with SimulationRecorder(path, scenario, duration_s=duration_s, **options) as rec:
+        return simulate(scenario, duration_s, on_tick=rec)

@@ -1,0 +1,106 @@
+"""Rebuilding a RunResult from a recording: a sim recording reproduces the in-process result."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from collidability_ros.core.config import load_scenario
+from collidability_ros.core.metrics import compute_metrics
+from collidability_ros.recording import McapWriter, RecordingError, RecoveryWarning
+from collidability_ros.recording.rebuild import run_result_from_recording
+from collidability_ros.recording.sim_bag import record_simulation
+
+CONFIG = Path(__file__).resolve().parents[2] / 'config'
+WALL_TIME_METRICS = {'controller_step_us_median'}  # wall-clock, differs between any two runs
+
+
+def assert_metrics_equal(a, b, rtol: float = 1e-9) -> None:
+    """Every deterministic metric equal to ``rtol`` (NaN equals NaN)."""
+    da, db = a.as_dict(), b.as_dict()
+    assert da.keys() == db.keys()
+    for key in da.keys() - WALL_TIME_METRICS:
+        x, y = da[key], db[key]
+        if isinstance(x, bool):
+            assert x == y, key
+        elif math.isnan(x):
+            assert math.isnan(y), key
+        else:
+            assert y == pytest.approx(x, rel=rtol, abs=1e-12), key
+
+
+@pytest.fixture(scope='module', params=['paper_kinematic', 'paper_dynamic'])
+def sim_run(request, tmp_path_factory):
+    """(scenario, in-process result, its recording) for a short run of a paper scenario."""
+    scenario = load_scenario(CONFIG / f'{request.param}.yaml')
+    path = tmp_path_factory.mktemp('sim') / f'{request.param}.mcap'
+    result = record_simulation(scenario, path, duration_s=0.3)
+    return scenario, result, path
+
+
+def test_rebuild_reproduces_every_series_of_the_simulation(sim_run):
+    _, sim, path = sim_run
+    rebuilt = run_result_from_recording(path)
+    assert rebuilt.info == sim.info
+    assert rebuilt.ticks == sim.ticks
+    for field in dataclasses.fields(sim):
+        if field.name in ('info', 'controller_step_us'):
+            continue
+        expected = np.asarray(getattr(sim, field.name))
+        got = np.asarray(getattr(rebuilt, field.name))
+        assert got.shape == expected.shape, field.name
+        if expected.dtype.kind in 'biu':
+            np.testing.assert_array_equal(got, expected, err_msg=field.name)
+        else:
+            # The obstacle velocity goes over the wire as an arrow end point (p + v 1 s).
+            np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12, err_msg=field.name)
+
+
+def test_metrics_of_the_recording_equal_those_of_the_simulation(sim_run):
+    _, sim, path = sim_run
+    assert_metrics_equal(compute_metrics(sim), compute_metrics(run_result_from_recording(path)))
+
+
+def test_progress_is_reported_up_to_one(sim_run):
+    seen = []
+    run_result_from_recording(sim_run[2], seen.append)
+    assert seen and seen[-1] == 1.0
+    assert all(0.0 <= a <= b <= 1.0 for a, b in zip(seen, seen[1:], strict=False))
+
+
+def test_truncated_recording_rebuilds_a_prefix_with_a_warning(tmp_path):
+    scenario = load_scenario(CONFIG / 'paper_kinematic.yaml')
+    path = tmp_path / 'run.mcap'
+    sim = record_simulation(scenario, path, duration_s=0.3, flush_interval_s=0.02)
+    data = path.read_bytes()
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(data[: len(data) // 2])
+    recovered = []
+    with pytest.warns(RecoveryWarning, match='recovered'):
+        rebuilt = run_result_from_recording(cut, on_recovery=recovered.append)
+    assert len(recovered) == 1 and recovered[0].messages > 0
+    assert 0 < rebuilt.ticks < sim.ticks
+    k = rebuilt.ticks
+    np.testing.assert_array_equal(rebuilt.q, sim.q[:k])
+    np.testing.assert_array_equal(rebuilt.command, sim.command[:k])
+    np.testing.assert_array_equal(rebuilt.t_s, sim.t_s[:k])
+
+
+def test_recording_without_scenario_metadata_is_a_clear_error(tmp_path):
+    path = tmp_path / 'bare.mcap'
+    with McapWriter(path):
+        pass
+    with pytest.raises(RecordingError, match='collidability_ros.*scenario_file') as err:
+        run_result_from_recording(path)
+    assert str(path) in str(err.value)
+
+
+def test_not_an_mcap_file_is_a_recording_error(tmp_path):
+    path = tmp_path / 'x.mcap'
+    path.write_text('hello')
+    with pytest.raises(RecordingError, match='not an MCAP file'):
+        run_result_from_recording(path)
