@@ -7,17 +7,11 @@ output, matched subscriptions and file contents, with timeouts; never on sleeps.
 
 from __future__ import annotations
 
-import itertools
 import json
-import os
-from pathlib import Path
-import queue
 import signal
-import subprocess
-import sys
-import threading
 import time
 
+from node_helpers import CONFIG, counts, publisher, recorder, wait_for
 import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_types_from_msg
@@ -30,109 +24,17 @@ from collidability_ros.recording import (
 )
 from collidability_ros.recording.conversions import header_stamp_ns
 from collidability_ros.recording.system import DEFAULT_TOPICS
-from collidability_ros.runtime.dds.context import loopback_config
-
-REPO = Path(__file__).resolve().parents[2]
-PUBLISHER = str(Path(__file__).with_name('system_publisher.py'))
-CONFIG = REPO / 'config' / 'paper_kinematic.yaml'
-_counter = itertools.count()
-
-
-class Proc:
-    """A subprocess whose output lines are queued."""
-
-    def __init__(self, args: list[str], domain: int):
-        env = dict(
-            os.environ,
-            ROS_DOMAIN_ID=str(domain),
-            PYTHONPATH=str(REPO),
-            CYCLONEDDS_URI=os.environ.get('CYCLONEDDS_URI', loopback_config()),
-        )
-        self.proc = subprocess.Popen(
-            args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
-        )
-        self.lines: queue.Queue[str] = queue.Queue()
-        self.output: list[str] = []
-        threading.Thread(target=self._pump, daemon=True).start()
-
-    def _pump(self) -> None:
-        for line in self.proc.stdout:
-            self.output.append(line)
-            self.lines.put(line.strip())
-
-    def wait_line(self, predicate, timeout: float = 30.0) -> str:
-        deadline = time.monotonic() + timeout
-        while True:
-            remaining = deadline - time.monotonic()
-            try:
-                line = self.lines.get(timeout=max(remaining, 0.001))
-            except queue.Empty:
-                raise AssertionError(f'timed out; output:\n{"".join(self.output)}') from None
-            if predicate(line):
-                return line
-
-    def signal(self, sig: int, timeout: float = 30.0) -> int:
-        self.proc.send_signal(sig)
-        return self.proc.wait(timeout=timeout)
-
-    def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait()
-
-
-@pytest.fixture
-def procs():
-    started: list[Proc] = []
-
-    def start(args: list[str], domain: int) -> Proc:
-        p = Proc(args, domain)
-        started.append(p)
-        return p
-
-    yield start
-    for p in started:
-        p.stop()
-
-
-@pytest.fixture
-def domain():
-    return (os.getpid() * 11 + next(_counter)) % 200 + 20
-
-
-def _recorder(procs, domain, path, *params):
-    args = [sys.executable, '-m', 'collidability_ros.nodes.recorder', '--ros-args']
-    args += ['-p', f'output_path:={path}', *(x for p in params for x in ('-p', p))]
-    return procs(args, domain)
-
-
-def _publisher(procs, domain, *args):
-    return procs([sys.executable, PUBLISHER, '--wait-subscribers', *args], domain)
-
-
-def _counts(path) -> dict[str, int]:
-    return {c.topic: c.message_count for c in inspect_recording(path).channels}
-
-
-def _wait_for(condition, timeout: float = 30.0, what: str = 'condition'):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = condition()
-        if value:
-            return value
-        time.sleep(0.05)  # polling interval of a condition with a deadline, not a synchronisation
-    raise AssertionError(f'timed out waiting for {what}')
 
 
 def test_sigterm_leaves_a_complete_file_that_rosbags_reads_entirely(procs, domain, tmp_path):
     path = tmp_path / 'run.mcap'
-    rec = _recorder(procs, domain, path, f'scenario_file:={CONFIG}')
+    rec = recorder(procs, domain, path, f'scenario_file:={CONFIG}')
     rec.wait_line(lambda line: 'recording' in line)
-    pub = _publisher(procs, domain, '--rate', '200', '--seconds', '2', '--report', '0')
+    pub = publisher(procs, domain, '--rate', '200', '--seconds', '2', '--report', '0')
     sent = json.loads(pub.wait_line(lambda line: line.startswith('{'), timeout=60))['sent']
     assert pub.proc.wait(timeout=30) == 0
     # Everything sent reaches the file (the writer flushes every 0.5 s): then stop it.
-    _wait_for(lambda: all(_counts(path).get(t, 0) == n for t, n in sent.items()), what='all')
+    wait_for(lambda: all(counts(path).get(t, 0) == n for t, n in sent.items()), what='all')
     assert rec.signal(signal.SIGTERM) == 0, ''.join(rec.output)
 
     info = inspect_recording(path)
@@ -145,13 +47,13 @@ def test_sigterm_leaves_a_complete_file_that_rosbags_reads_entirely(procs, domai
     for channel in info.channels:  # every schema parses as a ROS 2 message definition
         assert channel.type_name in get_types_from_msg(channel.schema_text, channel.type_name)
 
-    counts: dict[str, int] = {}
+    decoded: dict[str, int] = {}
     with AnyReader([path]) as reader:  # an independent reader deserialises every message
         for connection, _, raw in reader.messages():
             msg = reader.deserialize(raw, connection.msgtype)
             assert msg is not None
-            counts[connection.topic] = counts.get(connection.topic, 0) + 1
-    assert counts == sent
+            decoded[connection.topic] = decoded.get(connection.topic, 0) + 1
+    assert decoded == sent
 
     for record in read_recording(path):
         stamp = header_stamp_ns(record.type_name, record.data)
@@ -160,9 +62,9 @@ def test_sigterm_leaves_a_complete_file_that_rosbags_reads_entirely(procs, domai
 
 def test_sigkill_loses_at_most_the_last_second(procs, domain, tmp_path):
     path = tmp_path / 'killed.mcap'
-    rec = _recorder(procs, domain, path)
+    rec = recorder(procs, domain, path)
     rec.wait_line(lambda line: 'recording' in line)
-    pub = _publisher(procs, domain, '--rate', '200', '--report', '100')
+    pub = publisher(procs, domain, '--rate', '200', '--report', '100')
     pub.wait_line(lambda line: line == 'SENT 600', timeout=60)  # 3 s of traffic
     rec.proc.send_signal(signal.SIGKILL)
     killed_ns = time.time_ns()
