@@ -19,6 +19,8 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- Compiled kernels of the measures (core/_kernels.py); pip: numba, see constraints.txt. -->
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- Pinocchio (pip `pin`), mcap and rosbags come from PyPI: see requirements.txt. -->

@@ -11,7 +11,8 @@ for a prismatic one). The tensor is symmetric in (j, k), as the Hessian of p(q) 
 Pinocchio orders joints so that ancestors have smaller indices, so index order is chain order.
 
 The contractions the measures need are computed in O(n) with cumulative sums instead of
-forming the (3, n, n) tensor; :func:`point_hessian` forms it (for tests and small problems).
+forming the (3, n, n) tensor, in compiled loops (:mod:`._kernels`, which the measures call
+directly); :func:`point_hessian` forms the tensor with numpy (for tests and small problems).
 """
 
 from __future__ import annotations
@@ -19,6 +20,9 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+
+from ._compiled import as_kernel_array as _c
+from ._compiled import kernels
 
 __all__ = ['cross', 'point_hessian', 'jacobian_derivative_along', 'hessian_along_left']
 
@@ -62,16 +66,26 @@ def jacobian_derivative_along(J_lin: np.ndarray, J_ang: np.ndarray, v: np.ndarra
     Column k is ``W_k x J_k + omega_k x V_k`` with ``W_k = sum_{j <= k} v_j omega_j`` and
     ``V_k = sum_{j > k} v_j J_j``.
     """
-    Jl = np.swapaxes(J_lin, -1, -2)  # (..., n, 3)
-    Ja = np.swapaxes(J_ang, -1, -2)
-    W = np.cumsum(Ja * v[:, None], axis=-2)
-    weighted = Jl * v[:, None]
-    V = np.sum(weighted, axis=-2, keepdims=True) - np.cumsum(weighted, axis=-2)
-    return np.swapaxes(cross(W, Jl) + cross(Ja, V), -1, -2)
+    shape = np.broadcast_shapes(J_lin.shape, J_ang.shape)
+    n = shape[-1]
+    Jl, Ja = (_c(np.broadcast_to(x, shape)) for x in (J_lin, J_ang))
+    out = np.empty(shape)
+    kernels().jacobian_derivative_along(
+        Jl.reshape(-1, 3, n),
+        Ja.reshape(-1, 3, n),
+        _c(v),
+        out.reshape(-1, 3, n),
+    )
+    return out
 
 
 def hessian_along_left(J_lin: np.ndarray, J_ang: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``Y[j, k] = y . d J_lin[:, j] / d q_k`` for one point, shape (n, n), symmetric."""
-    M = cross(y, J_ang.T) @ J_lin  # M[l, h] = (y x omega_l) . J_h
-    upper = np.triu(M)
-    return upper + np.triu(M, 1).T
+    """``Y[j, k] = y . d J_lin[:, j] / d q_k`` for one point, shape (n, n), symmetric.
+
+    ``Y[j, k] = (y x omega_l) . J_h`` with ``l = min(j, k)``, ``h = max(j, k)``.
+    """
+    n = J_lin.shape[-1]
+    out = np.empty((n, n))
+    Jl, Ja, y = (_c(x) for x in (J_lin, J_ang, y))
+    kernels().hessian_along_left(Jl, Ja, y, out)
+    return out

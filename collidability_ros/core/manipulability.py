@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._compiled import as_kernel_array as _c
+from ._compiled import kernels
 from .collidability import MeasureResult
-from .hessian import cross
 
 __all__ = ['manipulability']
 
@@ -17,20 +18,16 @@ def manipulability(J: np.ndarray, J_ang: np.ndarray) -> MeasureResult:
     ``dJ_i/dq_k = omega_min(i,k) x J_max(i,k)`` (see :mod:`.hessian`) this is
     ``J_k . sum_{i<=k} (G_i x omega_i) + omega_k . sum_{i>k} (J_i x G_i)``, O(n).
     At an exact singularity (``H = 0``) the gradient does not exist; it is returned as zero.
+    Compiled in :func:`._kernels.manipulability` (numpy needed ~40 µs, mostly call overhead).
 
     Args:
         J: Translational Jacobian of the end effector, world axes, shape (3, n).
         J_ang: Angular Jacobian of the end-effector body, world axes, shape (3, n).
     """
-    A = J @ J.T
-    det = float(np.linalg.det(A))
-    if det <= 0.0:
-        return MeasureResult(0.0, np.zeros(J.shape[1]))
-    H_value = np.sqrt(det)
-    G = np.linalg.solve(A, J).T  # (n, 3)
-    Jc, Wc = J.T, J_ang.T
-    lower = np.cumsum(cross(G, Wc), axis=0)
-    after = cross(Jc, G)
-    upper = after.sum(axis=0) - np.cumsum(after, axis=0)
-    gradient = H_value * ((Jc * lower).sum(axis=1) + (Wc * upper).sum(axis=1))
-    return MeasureResult(float(H_value), gradient)
+    gradient = np.empty(J.shape[1])
+    try:
+        value = kernels().manipulability(J, J_ang, gradient)
+    except TypeError:
+        J, J_ang = _c(J), _c(J_ang)
+        value = kernels().manipulability(J, J_ang, gradient)
+    return MeasureResult(value, gradient)

@@ -1,0 +1,557 @@
+"""Compiled kernels of the measures (Numba): the only implementation of their maths.
+
+Why compiled: a controller step evaluates a few hundred link-obstacle pairs (Panda with 64
+spheres: 512) and contracts chain Hessians, with ~40 scalar operations per pair per formula.
+Vectorised numpy spends almost all of that time in per-call overhead of ~150 tiny array
+operations (~1 µs each, whatever the pair count); a compiled loop over pairs costs ~0.1 µs a
+pair and one dispatch (~1 µs) a call. Measured on the paper arm (4 links, 2 obstacles), the
+measure went from ~300 µs to a few µs (see ``bench/bench_controller.py``).
+
+The public modules (:mod:`.collidability`, :mod:`.hessian`, :mod:`.manipulability`,
+:mod:`.pseudoinverse`) keep their documented formulas, validation and result types; they call
+these kernels, which are written as plain scalar loops over the same expressions (3-vectors as
+tuples, so nothing is allocated per pair). The tests compare them with straightforward numpy
+references written in the test files.
+
+Conventions: every kernel takes C-contiguous float64 arrays and writes its array results into
+output arrays the caller allocates; the signatures are explicit, so a mismatching argument
+raises ``TypeError`` instead of compiling a new specialisation in the middle of a control loop
+(the wrappers convert such arguments and retry). Floating point follows IEEE (no fastmath) and
+numpy's error model (division by zero gives inf/nan, no exception).
+
+Compilation and cache: the kernels are compiled at the first import of this module (the
+public modules import it lazily, at their first call, so processes that only read
+configuration never load Numba) and cached on disk (``cache=True``): in ``__pycache__`` next to
+this file when that directory is writable, otherwise in the user-wide cache
+(``$XDG_CACHE_HOME/numba`` or ``~/.cache/numba``); set ``NUMBA_CACHE_DIR`` to choose the
+directory explicitly (e.g. for an installed, read-only package run by a user without a home).
+Measured on this machine: compiling all kernels ~10 s once; importing from the cache ~0.4 s
+(most of it importing Numba itself); see ``bench/results_controller.json``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import float64, int8, njit, types
+import numpy as np
+
+__all__ = [
+    'REGION_FAR',
+    'REGION_SPLINE',
+    'REGION_CONE',
+    'REGION_CONTACT',
+    'REGION_STILL',
+    'collidability_pairs',
+    'primary_motion',
+    'jacobian_derivative_along',
+    'hessian_along_left',
+    'manipulability',
+]
+
+# Region codes (must equal collidability.Region).
+REGION_FAR = 0
+REGION_SPLINE = 1
+REGION_CONE = 2
+REGION_CONTACT = 3
+REGION_STILL = 4
+
+_TINY = 1e-12
+_OPTIONS = {'cache': True, 'nogil': True, 'error_model': 'numpy'}
+
+_M = float64[:, ::1]
+_T3 = float64[:, :, ::1]
+_V = float64[::1]
+
+
+def _helper(function):
+    """A small function compiled into its callers (not cached on its own)."""
+    return njit(nogil=True, error_model='numpy')(function)
+
+
+# --- 3-vectors as tuples ------------------------------------------------------------------------
+
+
+@_helper
+def _add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@_helper
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@_helper
+def _scl(s, a):
+    return (s * a[0], s * a[1], s * a[2])
+
+
+@_helper
+def _div(a, s):
+    return (a[0] / s, a[1] / s, a[2] / s)
+
+
+@_helper
+def _mul(a, b):
+    return (a[0] * b[0], a[1] * b[1], a[2] * b[2])
+
+
+@_helper
+def _ediv(a, b):
+    return (a[0] / b[0], a[1] / b[1], a[2] / b[2])
+
+
+@_helper
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@_helper
+def _norm(a):
+    return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
+
+
+@_helper
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@_helper
+def _rot(R, x):
+    """R x."""
+    return (
+        R[0, 0] * x[0] + R[0, 1] * x[1] + R[0, 2] * x[2],
+        R[1, 0] * x[0] + R[1, 1] * x[1] + R[1, 2] * x[2],
+        R[2, 0] * x[0] + R[2, 1] * x[1] + R[2, 2] * x[2],
+    )
+
+
+@_helper
+def _rot_t(R, x):
+    """R^T x."""
+    return (
+        R[0, 0] * x[0] + R[1, 0] * x[1] + R[2, 0] * x[2],
+        R[0, 1] * x[0] + R[1, 1] * x[1] + R[2, 1] * x[2],
+        R[0, 2] * x[0] + R[1, 2] * x[1] + R[2, 2] * x[2],
+    )
+
+
+@_helper
+def _col(M, k):
+    """Column k of a (3, n) matrix."""
+    return (M[0, k], M[1, k], M[2, k])
+
+
+@_helper
+def _project(g, wh, ws):
+    """Gradient with respect to w_hat -> with respect to w (w = ws w_hat)."""
+    return _div(_sub(g, _scl(_dot(g, wh), wh)), ws)
+
+
+@_helper
+def _floored(d, eps):
+    """``1/sqrt(d^2 + eps^2)`` and its derivative with respect to d."""
+    inv = 1.0 / math.sqrt(d * d + eps * eps)
+    return inv, -d * inv * inv * inv
+
+
+# --- the per-pair function of the collidability measure ----------------------------------------
+
+
+@_helper
+def pair_function(u, w, semi, phi_max, eps, still_speed, sqrt_floor, paper):
+    """c(u, w) of one pair in normalised coordinates, see :mod:`.collidability`.
+
+    Returns ``(value, dc_du, dc_dw, region, distance, phi, u_point, paper_direction,
+    paper_scale)``; the last three are the paper-gradient ingredients (zero unless ``paper``).
+    """
+    zero = (0.0, 0.0, 0.0)
+    n_raw = _norm(u)
+    contact = n_raw <= 1.0
+    n = max(n_raw, 1.0 + 1e-9)
+    rho = math.sqrt(n * n - 1.0)
+    u_hat = _div(u, n)
+    w_safe = max(_norm(w), _TINY)
+    w_hat = _div(w, w_safe)
+    gamma = min(max(_dot(w_hat, u_hat), -1.0), 1.0)
+    sin_beta = math.sqrt(max(1.0 - gamma * gamma, 0.0))
+    phi = math.atan2(sin_beta, -gamma) - math.asin(1.0 / n)
+    in_cone = phi <= 0.0 and not contact
+    in_spline = phi > 0.0 and phi <= phi_max and not contact
+
+    value = 0.0
+    dc_du = zero
+    dc_dw = zero
+    distance = 0.0
+    region = REGION_FAR
+    u_point = zero
+    paper_direction = zero
+    paper_scale = 0.0
+    wh, ws, sc = w_hat, w_safe, semi
+    sc2 = _mul(sc, sc)
+
+    if in_cone:
+        # Cone: first root of |u + t w|^2 = 1; distance along the ray in metres.
+        s = _dot(wh, u)
+        sq = math.sqrt(max(s * s - rho * rho, 0.0))
+        sq_safe = max(sq, sqrt_floor)
+        tau = -s - sq
+        m = max(_norm(_mul(sc, wh)), _TINY)
+        d = tau * m
+        c, dc_dd = _floored(d, eps)
+        dtau_du = _sub(_scl(-1.0, wh), _div(_sub(_scl(s, wh), u), sq_safe))
+        dtau_dwh = _sub(_scl(-1.0, u), _div(_scl(s, u), sq_safe))
+        dd_dwh = _add(_scl(m, dtau_dwh), _scl(tau, _div(_mul(sc2, wh), m)))
+        value = c
+        dc_du = _scl(dc_dd * m, dtau_du)
+        dc_dw = _scl(dc_dd, _project(dd_dwh, wh, ws))
+        distance = d
+        region = REGION_CONE
+        if paper:
+            u_point = _add(u, _scl(tau, wh))
+            paper_direction = wh
+            paper_scale = dc_dd
+    elif in_spline or (paper and not contact):
+        # Spline: grazing ray at angle alpha from -u, in the plane of (u, w). With the paper
+        # gradient it is also evaluated beyond phi_max (value 0) for the boundary point.
+        uh, nn, rr, ga = u_hat, n, rho, gamma
+        sin_a, cos_a = 1.0 / nn, rr / nn
+        sb_safe = max(sin_beta, _TINY)
+        z = _sub(wh, _scl(ga, uh))
+        e_hat = _div(z, sb_safe)
+        wb = _add(_scl(-cos_a, uh), _scl(sin_a, e_hat))
+        m_b = max(_norm(_mul(sc, wb)), _TINY)
+        d_b = rr * m_b
+        g0, dg0_dd = _floored(d_b, eps)
+        sp = min(max(phi / phi_max, 0.0), 1.0)
+        h = 1.0 - 3.0 * sp * sp + 2.0 * sp * sp * sp
+        dh_dphi = (-6.0 * sp + 6.0 * sp * sp) / phi_max
+        rr_safe = max(rr, 1e-9)
+        dalpha_du = _div(_scl(-1.0, uh), nn * rr_safe)
+        dphi_du = _sub(_div(e_hat, nn), dalpha_du)
+        dphi_dw = _div(_sub(uh, _scl(ga, wh)), ws * sb_safe)
+        mu = _div(_mul(sc2, wb), m_b)
+        mu_u, mu_e = _dot(mu, uh), _dot(mu, e_hat)
+        nu = _div(_sub(mu, _scl(mu_e, e_hat)), sb_safe)
+        nu_u = _dot(nu, uh)
+        P_mu = _sub(mu, _scl(mu_u, uh))
+        P_nu = _sub(nu, _scl(nu_u, uh))
+        dmb_du = _sub(_scl(sin_a * mu_u + cos_a * mu_e, dalpha_du), _div(_scl(cos_a, P_mu), nn))
+        dmb_du = _sub(dmb_du, _div(_scl(sin_a, _add(_scl(nu_u, z), _scl(ga, P_nu))), nn))
+        dmb_dw = _project(_scl(sin_a, P_nu), wh, ws)
+        ddb_du = _add(_div(_scl(m_b, u), rr_safe), _scl(rr, dmb_du))
+        if in_spline:
+            value = g0 * h
+            dc_du = _add(_scl(g0 * dh_dphi, dphi_du), _scl(h * dg0_dd, ddb_du))
+            dc_dw = _add(_scl(g0 * dh_dphi, dphi_dw), _scl(h * dg0_dd * rr, dmb_dw))
+            region = REGION_SPLINE
+        distance = d_b
+        if paper:
+            u_point = _add(u, _scl(rr, wb))
+            cos_phi = _dot(wh, wb)
+            sin_phi = max(math.sin(max(phi, 0.0)), 1e-9)
+            paper_direction = _div(_sub(wh, _scl(cos_phi, wb)), -(rr_safe * sin_phi))
+            paper_scale = g0 * dh_dphi if in_spline else 0.0
+
+    if contact:
+        # Obstacle centre inside the expanded ellipsoid; push apart whatever the motion.
+        c_max = 1.0 / eps
+        value = c_max * (2.0 - n_raw)
+        dc_du = _div(_scl(-c_max, u), max(n_raw, _TINY))
+        region = REGION_CONTACT
+    else:
+        # Still: fade out with a smoothstep of the relative speed |v_c| = |semi * w|.
+        speed = _norm(_mul(semi, w))
+        if speed < still_speed:
+            x = speed / still_speed
+            weight = x * x * (3.0 - 2.0 * x)
+            dweight = 6.0 * x * (1.0 - x) / still_speed
+            dspeed_dw = _div(_mul(sc2, w), max(speed, _TINY))
+            dc_dw = _add(_scl(weight, dc_dw), _scl(value * dweight, dspeed_dw))
+            dc_du = _scl(weight, dc_du)
+            value *= weight
+            region = REGION_STILL
+            paper_scale *= weight
+    return value, dc_du, dc_dw, region, distance, phi, u_point, paper_direction, paper_scale
+
+
+@njit(
+    float64(
+        _M, _T3, _T3, _T3, _V, _V, _M, _M, _V, _V, _M,
+        float64, float64, float64, float64, types.boolean,
+        _V, _M, int8[:, ::1], _M, _M,
+    ),
+    **_OPTIONS,
+)  # fmt: skip
+def collidability_pairs(
+    p_WC, R_WE, J_lin, J_ang, a, b, p_WO, v_WO, radius, qdot_d, dqdot_d_dq,
+    phi_max, eps, still_speed, sqrt_floor, paper,
+    gradient, value, region, distance, phi,
+):  # fmt: skip
+    """``C = sum_ij c_ij`` (returned) and its gradient (``'exact'`` or ``'paper'``) into outputs.
+
+    Inputs as in :func:`.collidability.collidability`: link centres (L, 3), axes (L, 3, 3),
+    Jacobians (L, 3, n), semi-axes (L,), obstacle centres, velocities (N, 3) and radii (N,),
+    ``qdot_d`` (n,) and its derivative (n, n). Outputs: ``gradient`` (n,) and the per-pair
+    ``value``, ``region``, ``distance`` and ``phi``, each (L, N).
+    """
+    n_links, n_obs, nv = p_WC.shape[0], p_WO.shape[0], J_lin.shape[2]
+    total = 0.0
+    for k in range(nv):
+        gradient[k] = 0.0
+    JGV = np.zeros(nv)  # sum_i J_lin_i^T GV_i (exact gradient)
+    for i in range(n_links):
+        R = R_WE[i]
+        Jl, Ja = J_lin[i], J_ang[i]
+        p_C = (p_WC[i, 0], p_WC[i, 1], p_WC[i, 2])
+        v_link = (0.0, 0.0, 0.0)
+        for k in range(nv):
+            v_link = _add(v_link, _scl(qdot_d[k], _col(Jl, k)))
+        semi_link = (a[i], b[i], b[i])
+        GX = GV = TQ = (0.0, 0.0, 0.0)  # exact: sums over obstacles
+        G = T = (0.0, 0.0, 0.0)  # paper: force and torque at the link centre
+        for j in range(n_obs):
+            r = radius[j]
+            semi = (a[i] + r, b[i] + r, b[i] + r)
+            x_c = _sub((p_WO[j, 0], p_WO[j, 1], p_WO[j, 2]), p_C)
+            v_c = _sub((v_WO[j, 0], v_WO[j, 1], v_WO[j, 2]), v_link)
+            u = _ediv(_rot_t(R, x_c), semi)
+            w = _ediv(_rot_t(R, v_c), semi)
+            c, dc_du, dc_dw, reg, dist, ph, u_point, direction, scale = pair_function(
+                u, w, semi, phi_max, eps, still_speed, sqrt_floor, paper
+            )
+            value[i, j] = c
+            region[i, j] = reg
+            distance[i, j] = dist
+            phi[i, j] = ph
+            total += c
+            # Back to world frame: gradients with respect to x_c and v_c.
+            gx_W = _rot(R, _ediv(dc_du, semi))
+            if not paper:
+                gv_W = _rot(R, _ediv(dc_dw, semi))
+                GX = _add(GX, gx_W)
+                GV = _add(GV, gv_W)
+                TQ = _add(TQ, _add(_cross(x_c, gx_W), _cross(v_c, gv_W)))
+            elif reg == REGION_CONTACT:
+                G = _sub(G, gx_W)
+            else:
+                # Eq. 35-39: move only the predicted (or boundary) contact point with the link.
+                r_point = _rot(R, _mul(semi_link, u_point))
+                if reg == REGION_CONE:
+                    v_dir = _rot(R, _mul(semi, direction))
+                    direction_W = _div(v_dir, max(_norm(v_dir), _TINY))
+                else:
+                    direction_W = _rot(R, _ediv(direction, semi))
+                g_point = _scl(scale, direction_W)
+                G = _add(G, g_point)
+                T = _add(T, _cross(r_point, g_point))
+        if paper:
+            for k in range(nv):
+                gradient[k] += _dot(_col(Jl, k), G) + _dot(_col(Ja, k), T)
+            continue
+        # Exact: chain rule through x_c, v_c and the ellipsoid axes. With A_i = d(J_lin_i
+        # qdot_d)/dq, column k is W_k x J_k + omega_k x V_k (see .hessian).
+        W = (0.0, 0.0, 0.0)
+        V = (0.0, 0.0, 0.0)
+        for k in range(nv):
+            V = _add(V, _scl(qdot_d[k], _col(Jl, k)))
+        for k in range(nv):
+            Jk, wk = _col(Jl, k), _col(Ja, k)
+            W = _add(W, _scl(qdot_d[k], wk))
+            V = _sub(V, _scl(qdot_d[k], Jk))
+            A_k = _add(_cross(W, Jk), _cross(wk, V))
+            gradient[k] -= _dot(Jk, GX) + _dot(wk, TQ) + _dot(A_k, GV)
+            JGV[k] += _dot(Jk, GV)
+    if not paper:
+        for k in range(nv):
+            acc = 0.0
+            for m in range(nv):
+                acc += dqdot_d_dq[m, k] * JGV[m]
+            gradient[k] -= acc
+    return total
+
+
+# --- chain Hessian contractions ----------------------------------------------------------------
+
+
+@njit(types.void(_T3, _T3, _V, _T3), **_OPTIONS)
+def jacobian_derivative_along(J_lin, J_ang, v, out):
+    """``out[b] = d (J_lin[b] v) / d q``: column k is ``W_k x J_k + omega_k x V_k``."""
+    nv = J_lin.shape[2]
+    for b in range(J_lin.shape[0]):
+        Jl, Ja = J_lin[b], J_ang[b]
+        W = (0.0, 0.0, 0.0)
+        V = (0.0, 0.0, 0.0)
+        for k in range(nv):
+            V = _add(V, _scl(v[k], _col(Jl, k)))
+        for k in range(nv):
+            Jk, wk = _col(Jl, k), _col(Ja, k)
+            W = _add(W, _scl(v[k], wk))
+            V = _sub(V, _scl(v[k], Jk))
+            col = _add(_cross(W, Jk), _cross(wk, V))
+            out[b, 0, k] = col[0]
+            out[b, 1, k] = col[1]
+            out[b, 2, k] = col[2]
+
+
+@njit(types.void(_M, _M, _V, _M), **_OPTIONS)
+def hessian_along_left(J_lin, J_ang, y, out):
+    """``out[j, k] = y . d J_lin[:, j] / d q_k = (y x omega_l) . J_h``, l = min, h = max."""
+    nv = J_lin.shape[1]
+    yv = (y[0], y[1], y[2])
+    for low in range(nv):
+        yw = _cross(yv, _col(J_ang, low))
+        for high in range(low, nv):
+            x = _dot(yw, _col(J_lin, high))
+            out[low, high] = x
+            out[high, low] = x
+
+
+# --- small dense linear algebra (m = 3) ----------------------------------------------------------
+
+
+@_helper
+def _lu_factor(A, piv):
+    """In-place LU with partial pivoting (as LAPACK getrf); False on an exactly zero pivot."""
+    m = A.shape[0]
+    ok = True
+    for k in range(m):
+        p = k
+        big = abs(A[k, k])
+        for i in range(k + 1, m):
+            if abs(A[i, k]) > big:
+                big = abs(A[i, k])
+                p = i
+        piv[k] = p
+        if p != k:
+            for j in range(m):
+                A[k, j], A[p, j] = A[p, j], A[k, j]
+        if A[k, k] == 0.0:
+            ok = False
+            continue
+        for i in range(k + 1, m):
+            f = A[i, k] / A[k, k]
+            A[i, k] = f
+            for j in range(k + 1, m):
+                A[i, j] -= f * A[k, j]
+    return ok
+
+
+@_helper
+def _lu_solve(LU, piv, B):
+    """Solve in place ``A X = B`` (B is m x k) with the factors of :func:`_lu_factor`."""
+    m, cols = B.shape
+    for k in range(m):
+        p = piv[k]
+        if p != k:
+            for j in range(cols):
+                B[k, j], B[p, j] = B[p, j], B[k, j]
+    for j in range(cols):
+        for i in range(1, m):
+            acc = B[i, j]
+            for t in range(i):
+                acc -= LU[i, t] * B[t, j]
+            B[i, j] = acc
+        for i in range(m - 1, -1, -1):
+            acc = B[i, j]
+            for t in range(i + 1, m):
+                acc -= LU[i, t] * B[t, j]
+            B[i, j] = acc / LU[i, i]
+
+
+@_helper
+def _gram(J, damping2):
+    """``J J^T + damping^2 I``."""
+    m, nv = J.shape
+    A = np.empty((m, m))
+    for r in range(m):
+        for c in range(r, m):
+            acc = 0.0
+            for k in range(nv):
+                acc += J[r, k] * J[c, k]
+            A[r, c] = acc
+            A[c, r] = acc
+        A[r, r] += damping2
+    return A
+
+
+@njit(types.boolean(_M, _M, _V, float64, types.boolean, _V, _M), **_OPTIONS)
+def primary_motion(J, J_ang, xdot_d, damping, with_derivative, qdot_d, dqdot_d_dq):
+    """``qdot_d = J^+ xdot_d`` and ``d qdot_d / d q`` into the outputs; False if singular.
+
+    ``J^+ = J^T A^-1`` with ``A = J J^T + damping^2 I``;
+    ``d qdot_d/dq = Y - J^T A^-1 (B + J Y)`` with ``B = d(J v)/dq`` at ``v = qdot_d`` and
+    ``Y = d(J^T y)/dq`` at ``y = A^-1 xdot_d`` (the damping held constant).
+    """
+    m, nv = J.shape
+    A = _gram(J, damping * damping)
+    piv = np.empty(m, dtype=np.int64)
+    if not _lu_factor(A, piv):
+        return False
+    y = np.empty((m, 1))
+    for r in range(m):
+        y[r, 0] = xdot_d[r]
+    _lu_solve(A, piv, y)
+    for k in range(nv):
+        acc = 0.0
+        for r in range(m):
+            acc += J[r, k] * y[r, 0]
+        qdot_d[k] = acc
+    if not with_derivative:
+        dqdot_d_dq[:, :] = 0.0
+        return True
+    B = np.empty((1, m, nv))
+    jacobian_derivative_along(J.reshape((1, m, nv)), J_ang.reshape((1, m, nv)), qdot_d, B)
+    Y = dqdot_d_dq  # Y first, then Y - J^T X in place
+    hessian_along_left(J, J_ang, y[:, 0].copy(), Y)
+    X = B[0]
+    for r in range(m):
+        for k in range(nv):
+            acc = X[r, k]
+            for t in range(nv):
+                acc += J[r, t] * Y[t, k]
+            X[r, k] = acc
+    _lu_solve(A, piv, X)
+    for t in range(nv):
+        for k in range(nv):
+            acc = 0.0
+            for r in range(m):
+                acc += J[r, t] * X[r, k]
+            Y[t, k] -= acc
+    return True
+
+
+@njit(float64(_M, _M, _V), **_OPTIONS)
+def manipulability(J, J_ang, gradient):
+    """``H = sqrt(det(J J^T))`` (returned) and ``dH/dq`` into ``gradient``; 0, 0 if det <= 0.
+
+    ``dH/dq_k = H (J_k . sum_{i<=k} G_i x omega_i + omega_k . sum_{i>k} J_i x G_i)`` with
+    ``G = (J J^T)^-1 J``.
+    """
+    m, nv = J.shape
+    A = _gram(J, 0.0)
+    piv = np.empty(m, dtype=np.int64)
+    gradient[:] = 0.0
+    if not _lu_factor(A, piv):
+        return 0.0
+    det = 1.0
+    for r in range(m):
+        det *= A[r, r]
+        if piv[r] != r:
+            det = -det
+    if not det > 0.0:
+        return 0.0
+    H = math.sqrt(det)
+    G = J.copy()
+    _lu_solve(A, piv, G)
+    upper = (0.0, 0.0, 0.0)
+    for k in range(nv):
+        upper = _add(upper, _cross(_col(J, k), _col(G, k)))
+    lower = (0.0, 0.0, 0.0)
+    for k in range(nv):
+        Jk, wk, Gk = _col(J, k), _col(J_ang, k), _col(G, k)
+        lower = _add(lower, _cross(Gk, wk))
+        upper = _sub(upper, _cross(Jk, Gk))
+        gradient[k] = H * (_dot(Jk, lower) + _dot(wk, upper))
+    return H
