@@ -47,6 +47,8 @@ __all__ = [
     'jacobian_derivative_along',
     'hessian_along_left',
     'manipulability',
+    'damping_from_sigma_min',
+    'damped_pseudoinverse',
 ]
 
 # Region codes (must equal collidability.Region).
@@ -555,3 +557,97 @@ def manipulability(J, J_ang, gradient):
         upper = _sub(upper, _cross(Jk, Gk))
         gradient[k] = H * (_dot(Jk, lower) + _dot(wk, upper))
     return H
+
+
+# --- damped pseudoinverse (one-sided Jacobi SVD) -------------------------------------------------
+
+
+@njit(float64(float64, float64, float64), **_OPTIONS)
+def damping_from_sigma_min(sigma_min, threshold, max_damping):
+    """λ = λ_max sqrt(1 - (σ_min/ε)²) for σ_min < ε, else 0 (see :mod:`.pseudoinverse`)."""
+    if sigma_min >= threshold:
+        return 0.0
+    ratio = sigma_min / threshold
+    return max_damping * math.sqrt(1.0 - ratio * ratio)
+
+
+@njit(float64(_M, float64, float64, _M, _M, _V), **_OPTIONS)
+def damped_pseudoinverse(J, threshold, max_damping, J_pinv, null_projector, sigma):
+    """``J^+ = V diag(σ/(σ²+λ²)) U^T`` and ``I - J^+ J`` into the outputs; returns λ.
+
+    The SVD is one-sided Jacobi (Hestenes) on the m rows of J (m <= n): plane rotations
+    ``A <- G^T A``, ``U <- U G`` until the rows of A are orthogonal to working precision; then
+    ``J = U A``, ``σ_i = |A_i|`` and ``V^T`` has rows ``A_i / σ_i``, so that
+    ``J^+ = sum_i A_i^T U_i^T / (σ_i² + λ²)`` (no division by σ_i: rank-deficient rows are
+    exactly zero). Jacobi is accurate to a few ulp in each singular value; for m = 3 it
+    converges in 3-6 sweeps. Returns -1.0 when J is rank deficient and damping is disabled,
+    -2.0 when J is not finite.
+    """
+    m, n = J.shape
+    A = J.copy()
+    U = np.eye(m)
+    for _sweep in range(100):
+        rotated = False
+        for p in range(m - 1):
+            for q in range(p + 1, m):
+                alpha = beta = gamma = 0.0
+                for k in range(n):
+                    alpha += A[p, k] * A[p, k]
+                    beta += A[q, k] * A[q, k]
+                    gamma += A[p, k] * A[q, k]
+                if gamma == 0.0 or abs(gamma) <= 1e-15 * math.sqrt(alpha * beta):
+                    continue
+                rotated = True
+                zeta = (beta - alpha) / (2.0 * gamma)
+                t = math.copysign(1.0, zeta) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                s = c * t
+                for k in range(n):
+                    ap, aq = A[p, k], A[q, k]
+                    A[p, k] = c * ap - s * aq
+                    A[q, k] = s * ap + c * aq
+                for k in range(m):
+                    up, uq = U[k, p], U[k, q]
+                    U[k, p] = c * up - s * uq
+                    U[k, q] = s * up + c * uq
+        if not rotated:
+            break
+    # Singular values in decreasing order (selection sort of the row norms).
+    order = np.arange(m)
+    norms = np.empty(m)
+    for i in range(m):
+        acc = 0.0
+        for k in range(n):
+            acc += A[i, k] * A[i, k]
+        norms[i] = math.sqrt(acc)
+    for i in range(m):
+        best = i
+        for j in range(i + 1, m):
+            if norms[order[j]] > norms[order[best]]:
+                best = j
+        order[i], order[best] = order[best], order[i]
+        sigma[i] = norms[order[i]]
+    if not math.isfinite(sigma[0] + sigma[m - 1]):
+        return -2.0
+    sigma_min = sigma[m - 1]
+    lam = damping_from_sigma_min(sigma_min, threshold, max_damping)
+    if lam == 0.0 and sigma_min == 0.0:
+        return -1.0
+    lam2 = lam * lam
+    for k in range(n):
+        for r in range(m):
+            J_pinv[k, r] = 0.0
+    for i in range(m):
+        row = order[i]
+        scale = 1.0 / (sigma[i] * sigma[i] + lam2)
+        for k in range(n):
+            a_k = A[row, k] * scale
+            for r in range(m):
+                J_pinv[k, r] += a_k * U[r, row]
+    for k in range(n):
+        for c in range(n):
+            acc = 0.0
+            for r in range(m):
+                acc += J_pinv[k, r] * J[r, c]
+            null_projector[k, c] = (1.0 if k == c else 0.0) - acc
+    return lam

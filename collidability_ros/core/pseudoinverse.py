@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from collidability_ros.core._compiled import as_kernel_array, kernels
 from collidability_ros.core.exceptions import ConfigError, InputError
 
 __all__ = [
@@ -88,10 +89,7 @@ class DampedPseudoinverse:
 
 def damping_from_sigma_min(sigma_min: float, threshold: float, max_damping: float) -> float:
     """λ [m/rad] for a smallest singular value σ_min (see the module docstring)."""
-    if sigma_min >= threshold:
-        return 0.0
-    ratio = sigma_min / threshold
-    return max_damping * float(np.sqrt(1.0 - ratio * ratio))
+    return kernels().damping_from_sigma_min(float(sigma_min), float(threshold), float(max_damping))
 
 
 def damped_pseudoinverse(
@@ -100,6 +98,9 @@ def damped_pseudoinverse(
     max_damping: float = DEFAULT_MAX_DAMPING,
 ) -> DampedPseudoinverse:
     """Damped pseudoinverse ``J^+ = J^T (J J^T + λ² I)^{-1}`` of an m x n Jacobian (m <= n).
+
+    Computed from a one-sided Jacobi SVD in one compiled call
+    (:func:`._kernels.damped_pseudoinverse`; numpy's SVD alone cost ~9 µs of call overhead).
 
     Args:
         J: Task Jacobian, shape (m, n), m <= n.
@@ -115,11 +116,17 @@ def damped_pseudoinverse(
         raise ConfigError('max_damping', max_damping, 'a number >= 0 [m/rad]')
     if J.ndim != 2 or J.shape[0] > J.shape[1]:
         raise InputError('J', J.shape, 'expected an m x n matrix with m <= n')
-    U, sigma, Vt = np.linalg.svd(J, full_matrices=False)
-    sigma_min = float(sigma[-1])
-    lam = damping_from_sigma_min(sigma_min, threshold, max_damping)
-    if lam == 0.0 and sigma_min == 0.0:
+    m, n = J.shape
+    J_pinv, null_projector, sigma = np.empty((n, m)), np.empty((n, n)), np.empty(m)
+    outputs = (J_pinv, null_projector, sigma)
+    limits = (float(threshold), float(max_damping))
+    try:
+        lam = kernels().damped_pseudoinverse(J, *limits, *outputs)
+    except TypeError:
+        J = as_kernel_array(J)
+        lam = kernels().damped_pseudoinverse(J, *limits, *outputs)
+    if lam == -2.0:
+        raise InputError('J', J, 'not finite')
+    if lam < 0.0:
         raise InputError('J', J, 'rank deficient and damping disabled (max_damping == 0)')
-    J_pinv = (Vt.T * (sigma / (sigma * sigma + lam * lam))) @ U.T
-    null_projector = np.eye(J.shape[1]) - J_pinv @ J
-    return DampedPseudoinverse(J_pinv, null_projector, lam, sigma_min, sigma)
+    return DampedPseudoinverse(J_pinv, null_projector, lam, float(sigma[-1]), sigma)

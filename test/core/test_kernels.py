@@ -24,6 +24,7 @@ from collidability_ros.core.hessian import (
 )
 from collidability_ros.core.manipulability import manipulability
 from collidability_ros.core.obstacles import SphereObstacles
+from collidability_ros.core.pseudoinverse import damped_pseudoinverse
 from collidability_ros.core.robot import RobotModel, paper_arm_urdf_path
 
 PANDA_URDF = (
@@ -267,3 +268,14 @@ def test_non_contiguous_and_integer_inputs_are_accepted():
         manipulability(J, J_ang).value
         == manipulability(np.ascontiguousarray(J), 1.0 * J_ang).value
     )
+
+
+def test_jacobi_singular_values_match_lapack():
+    rng = np.random.default_rng(13)
+    for m, n in ((1, 3), (2, 2), (3, 3), (3, 7), (3, 9), (6, 7)):
+        for scale in (1.0, 1e-6):
+            J = rng.normal(size=(m, n)) * np.r_[1.0, np.full(m - 1, scale)][:, None]
+            p = damped_pseudoinverse(J, threshold=1e-9, max_damping=1e-9)
+            want = np.linalg.svd(J, compute_uv=False)
+            np.testing.assert_allclose(p.singular_values, want, rtol=1e-12)
+            np.testing.assert_allclose(p.J_pinv, np.linalg.pinv(J), rtol=1e-8, atol=1e-10)
