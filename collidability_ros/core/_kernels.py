@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 
-from numba import float64, int8, njit, types
+from numba import float64, int8, int64, njit, types
 import numpy as np
 
 __all__ = [
@@ -49,6 +49,8 @@ __all__ = [
     'manipulability',
     'damping_from_sigma_min',
     'damped_pseudoinverse',
+    'max_feasible_step',
+    'saturate',
 ]
 
 # Region codes (must equal collidability.Region).
@@ -61,9 +63,13 @@ REGION_STILL = 4
 _TINY = 1e-12
 _OPTIONS = {'cache': True, 'nogil': True, 'error_model': 'numpy'}
 
+# Outputs (writeable) and inputs (read-only types, which accept writeable arrays too).
 _M = float64[:, ::1]
 _T3 = float64[:, :, ::1]
 _V = float64[::1]
+_IM = types.Array(float64, 2, 'C', readonly=True)
+_IT3 = types.Array(float64, 3, 'C', readonly=True)
+_IV = types.Array(float64, 1, 'C', readonly=True)
 
 
 def _helper(function):
@@ -280,7 +286,7 @@ def pair_function(u, w, semi, phi_max, eps, still_speed, sqrt_floor, paper):
 
 @njit(
     float64(
-        _M, _T3, _T3, _T3, _V, _V, _M, _M, _V, _V, _M,
+        _IM, _IT3, _IT3, _IT3, _IV, _IV, _IM, _IM, _IV, _IV, _IM,
         float64, float64, float64, float64, types.boolean,
         _V, _M, int8[:, ::1], _M, _M,
     ),
@@ -377,7 +383,7 @@ def collidability_pairs(
 # --- chain Hessian contractions ----------------------------------------------------------------
 
 
-@njit(types.void(_T3, _T3, _V, _T3), **_OPTIONS)
+@njit(types.void(_IT3, _IT3, _IV, _T3), **_OPTIONS)
 def jacobian_derivative_along(J_lin, J_ang, v, out):
     """``out[b] = d (J_lin[b] v) / d q``: column k is ``W_k x J_k + omega_k x V_k``."""
     nv = J_lin.shape[2]
@@ -397,7 +403,7 @@ def jacobian_derivative_along(J_lin, J_ang, v, out):
             out[b, 2, k] = col[2]
 
 
-@njit(types.void(_M, _M, _V, _M), **_OPTIONS)
+@njit(types.void(_IM, _IM, _IV, _M), **_OPTIONS)
 def hessian_along_left(J_lin, J_ang, y, out):
     """``out[j, k] = y . d J_lin[:, j] / d q_k = (y x omega_l) . J_h``, l = min, h = max."""
     nv = J_lin.shape[1]
@@ -478,7 +484,7 @@ def _gram(J, damping2):
     return A
 
 
-@njit(types.boolean(_M, _M, _V, float64, types.boolean, _V, _M), **_OPTIONS)
+@njit(types.boolean(_IM, _IM, _IV, float64, types.boolean, _V, _M), **_OPTIONS)
 def primary_motion(J, J_ang, xdot_d, damping, with_derivative, qdot_d, dqdot_d_dq):
     """``qdot_d = J^+ xdot_d`` and ``d qdot_d / d q`` into the outputs; False if singular.
 
@@ -524,7 +530,7 @@ def primary_motion(J, J_ang, xdot_d, damping, with_derivative, qdot_d, dqdot_d_d
     return True
 
 
-@njit(float64(_M, _M, _V), **_OPTIONS)
+@njit(float64(_IM, _IM, _V), **_OPTIONS)
 def manipulability(J, J_ang, gradient):
     """``H = sqrt(det(J J^T))`` (returned) and ``dH/dq`` into ``gradient``; 0, 0 if det <= 0.
 
@@ -571,7 +577,7 @@ def damping_from_sigma_min(sigma_min, threshold, max_damping):
     return max_damping * math.sqrt(1.0 - ratio * ratio)
 
 
-@njit(float64(_M, float64, float64, _M, _M, _V), **_OPTIONS)
+@njit(float64(_IM, float64, float64, _M, _M, _V), **_OPTIONS)
 def damped_pseudoinverse(J, threshold, max_damping, J_pinv, null_projector, sigma):
     """``J^+ = V diag(σ/(σ²+λ²)) U^T`` and ``I - J^+ J`` into the outputs; returns λ.
 
@@ -651,3 +657,88 @@ def damped_pseudoinverse(J, threshold, max_damping, J_pinv, null_projector, sigm
                 acc += J_pinv[k, r] * J[r, c]
             null_projector[k, c] = (1.0 if k == c else 0.0) - acc
     return lam
+
+
+# --- saturation (eq. 41 and 63 with task scaling) ------------------------------------------------
+
+
+@njit(float64(_IV, _IV, _IV), **_OPTIONS)
+def max_feasible_step(base, direction, bound):
+    """Largest ``k in [0, 1]`` with ``|base_i + k direction_i| <= bound_i`` (see .saturation).
+
+    A NaN ratio gives 0 (as the minimum of ratios containing NaN would).
+    """
+    k = math.inf
+    moving = False
+    for i in range(direction.shape[0]):
+        d = direction[i]
+        if d != 0.0:
+            moving = True
+            ratio = (math.copysign(bound[i], d) - base[i]) / d
+            if math.isnan(ratio):
+                return 0.0
+            if ratio < k:
+                k = ratio
+    if not moving or k >= 1.0:
+        return 1.0
+    return k if k > 0.0 else 0.0
+
+
+@_helper
+def _clip(x, bound):
+    """Clip x to [-bound, bound]; NaN stays NaN."""
+    if x > bound:
+        return bound
+    if x < -bound:
+        return -bound
+    return x
+
+
+SATURATION_OK = 0
+SATURATION_INFEASIBLE = 1
+SATURATION_NOT_FINITE = 2
+SATURATION_BAD_BOUND = 3
+
+
+@njit(types.Tuple((float64, float64, int64))(_IV, _IV, _IV, _IV, types.boolean, _V), **_OPTIONS)
+def saturate(r, z, bound, bias, has_bias, command):
+    """``command = clip(r_s + k z)`` with task scale s and null scale k (see .saturation).
+
+    Returns ``(s, k, status)``, status one of the ``SATURATION_*`` codes: infeasible (the bias
+    alone violates a bound; command is the bias clipped, s = k = 0), not finite (command), or a
+    bound that is not > 0 (nothing computed).
+    """
+    n = r.shape[0]
+    for i in range(n):
+        if not bound[i] > 0.0:
+            return 0.0, 0.0, SATURATION_BAD_BOUND
+    r_s = np.empty(n)
+    if not has_bias:
+        s = max_feasible_step(np.zeros(n), r, bound)
+        for i in range(n):
+            r_s[i] = r[i] if s == 1.0 else s * r[i]
+    else:
+        infeasible = False
+        for i in range(n):
+            if abs(bias[i]) > bound[i]:
+                infeasible = True
+        if infeasible:
+            status = SATURATION_INFEASIBLE
+            for i in range(n):
+                command[i] = _clip(bias[i], bound[i])
+                if not math.isfinite(command[i]):
+                    status = SATURATION_NOT_FINITE
+            return 0.0, 0.0, status
+        d = np.empty(n)
+        for i in range(n):
+            d[i] = r[i] - bias[i]
+        s = max_feasible_step(bias, d, bound)
+        for i in range(n):
+            r_s[i] = r[i] if s == 1.0 else bias[i] + s * d[i]
+    k = max_feasible_step(r_s, z, bound)
+    status = SATURATION_OK
+    for i in range(n):
+        command[i] = _clip(r_s[i] + k * z[i], bound[i])
+        if not math.isfinite(command[i]):
+            status = SATURATION_NOT_FINITE
+    return s, k, status

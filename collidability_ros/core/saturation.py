@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from collidability_ros.core._compiled import as_kernel_array, kernels
 from collidability_ros.core.exceptions import InputError, NumericalError
 
 __all__ = ['SaturationResult', 'max_feasible_step', 'saturate']
@@ -69,14 +70,11 @@ def max_feasible_step(base: np.ndarray, direction: np.ndarray, bound: np.ndarray
         direction: Step direction, shape (n,).
         bound: Symmetric bounds b > 0, shape (n,).
     """
-    moving = direction != 0.0
-    d = direction[moving]
-    if d.size == 0:
-        return 1.0
-    k = ((np.copysign(bound[moving], d) - base[moving]) / d).min()
-    if k >= 1.0:
-        return 1.0
-    return float(k) if k > 0.0 else 0.0
+    args = (base, direction, bound)
+    try:
+        return kernels().max_feasible_step(*args)
+    except TypeError:
+        return kernels().max_feasible_step(*(as_kernel_array(x) for x in args))
 
 
 def saturate(
@@ -86,6 +84,9 @@ def saturate(
     bias: np.ndarray | None = None,
 ) -> SaturationResult:
     """Bound ``r + z`` componentwise by ``bound``, scaling the task first, then the null term.
+
+    Both steps and the final clip run in one compiled call (:func:`._kernels.saturate`; the
+    numpy version spent ~15 µs in per-operation overhead for n = 7).
 
     Args:
         r: Range-space part, shape (n,) (joint velocity [rad/s] or torque [N m]); for torques
@@ -103,37 +104,25 @@ def saturate(
             through the scales and the clip, and an infinite input yields 0 * inf = NaN).
     """
     _check_inputs(r, z, bound, bias)
-    if bias is None:
-        s = max_feasible_step(np.zeros_like(r), r, bound)
-        r_s = r if s == 1.0 else s * r
-    elif np.any(np.abs(bias) > bound):
-        return _finite(SaturationResult(_clip(bias, bound), 0.0, 0.0, True, True))
-    else:
-        d = r - bias
-        s = max_feasible_step(bias, d, bound)
-        r_s = r if s == 1.0 else bias + s * d
-    k = max_feasible_step(r_s, z, bound)
-    command = _clip(r_s + k * z, bound)
-    return _finite(SaturationResult(command, s, k, False, s < 1.0 or k < 1.0))
-
-
-def _clip(x: np.ndarray, bound: np.ndarray) -> np.ndarray:
-    """Clip x to [-bound, bound] (np.minimum/np.maximum: faster than np.clip)."""
-    return np.minimum(np.maximum(x, -bound), bound)
-
-
-def _finite(result: SaturationResult) -> SaturationResult:
-    """The result, or NumericalError if its command is not finite."""
-    if not np.isfinite(result.command).all():
-        raise NumericalError(f'non-finite saturated command {result.command}')
-    return result
+    command = np.empty(r.shape)
+    args = (r, z, bound, r if bias is None else bias)
+    try:
+        s, k, status = kernels().saturate(*args, bias is not None, command)
+    except TypeError:
+        args = tuple(as_kernel_array(x) for x in args)
+        s, k, status = kernels().saturate(*args, bias is not None, command)
+    if status == kernels().SATURATION_BAD_BOUND:
+        raise InputError('bound', bound, 'every bound must be > 0')
+    if status == kernels().SATURATION_NOT_FINITE:
+        raise NumericalError(f'non-finite saturated command {command}')
+    if status == kernels().SATURATION_INFEASIBLE:
+        return SaturationResult(command, 0.0, 0.0, True, True)
+    return SaturationResult(command, s, k, False, s < 1.0 or k < 1.0)
 
 
 def _check_inputs(r, z, bound, bias) -> None:
-    """Shapes agree and bounds are positive (cheap: n is the number of joints)."""
+    """Shapes agree (cheap: n is the number of joints); bounds are checked in the kernel."""
     if r.ndim != 1 or r.shape != z.shape or r.shape != bound.shape:
         raise InputError('r, z, bound', (r.shape, z.shape, bound.shape), 'need equal (n,) shapes')
     if bias is not None and bias.shape != r.shape:
         raise InputError('bias', bias.shape, f'expected shape {r.shape}')
-    if not (bound > 0.0).all():
-        raise InputError('bound', bound, 'every bound must be > 0')
