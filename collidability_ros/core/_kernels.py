@@ -51,6 +51,7 @@ __all__ = [
     'damped_pseudoinverse',
     'max_feasible_step',
     'saturate',
+    'all_finite',
 ]
 
 # Region codes (must equal collidability.Region).
@@ -742,3 +743,12 @@ def saturate(r, z, bound, bias, has_bias, command):
         if not math.isfinite(command[i]):
             status = SATURATION_NOT_FINITE
     return s, k, status
+
+
+@njit(types.boolean(_IV), **_OPTIONS)
+def all_finite(x):
+    """True when every entry of x is finite (``np.isfinite(x).all()`` without its overhead)."""
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return False
+    return True

@@ -220,18 +220,16 @@ class RobotModel:
         if update:
             pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
-        count = len(self.ellipsoid_frame_ids)
-        p_WC = np.empty((count, 3))
-        R_WE = np.empty((count, 3, 3))
-        J_lin = np.empty((count, 3, model.nv))
-        J_ang = np.empty((count, 3, model.nv))
-        for k, frame_id in enumerate(self.ellipsoid_frame_ids):
-            oMf = data.oMf[frame_id]
-            p_WC[k] = oMf.translation
-            R_WE[k] = oMf.rotation
-            J = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)
-            J_lin[k] = J[:3]
-            J_ang[k] = J[3:]
+        # One 4x4 pose and one 6 x n Jacobian per ellipsoid, split once for all (fewer copies).
+        ids = self.ellipsoid_frame_ids
+        H_WE = np.empty((len(ids), 4, 4))
+        J = np.empty((len(ids), 6, model.nv))
+        oMf, frame_jacobian = data.oMf, pin.getFrameJacobian
+        for k, frame_id in enumerate(ids):
+            H_WE[k] = oMf[frame_id].np
+            J[k] = frame_jacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)
+        p_WC, R_WE = H_WE[:, :3, 3].copy(), H_WE[:, :3, :3].copy()
+        J_lin, J_ang = J[:, :3].copy(), J[:, 3:].copy()
         return EllipsoidKinematics(p_WC, R_WE, J_lin, J_ang, self.a, self.b)
 
     def neutral(self) -> np.ndarray:

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from collidability_ros.core._compiled import kernels
 from collidability_ros.core.exceptions import InputError, ModelError
 
 __all__ = ['TaskState', 'compute_task_state']
@@ -115,8 +116,9 @@ def _checked_state(model: pin.Model, q: np.ndarray, v: np.ndarray):
     """Copies of q and v as float arrays of the model's sizes, finite."""
     q = np.array(q, dtype=float)
     v = np.array(v, dtype=float)
-    if q.shape != (model.nq,) or not np.isfinite(q).all():
+    all_finite = kernels().all_finite  # np.isfinite(x).all() costs ~2 µs on 7 values
+    if q.shape != (model.nq,) or not all_finite(q):
         raise InputError('q', q, f'expected {model.nq} finite values')
-    if v.shape != (model.nv,) or not np.isfinite(v).all():
+    if v.shape != (model.nv,) or not all_finite(v):
         raise InputError('v', v, f'expected {model.nv} finite values')
     return q, v
