@@ -1,0 +1,63 @@
+"""What the three nodes share: QoS profiles, the Jazzy ``main`` skeleton, a clock helper.
+
+:func:`run` is ``main`` as in ros2/examples on Jazzy: ``rclpy.init(args=args)``, construct,
+spin, and ``destroy_node()`` + ``rclpy.try_shutdown()`` in ``finally``. KeyboardInterrupt
+(SIGINT), ExternalShutdownException (SIGTERM) and a finished run exit 0; an invalid
+configuration exits 2 after one fatal log line.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from collidability_ros.core.exceptions import ConfigError
+from collidability_ros.nodes.parameters import FatalConfigError
+from collidability_ros.runtime import (
+    DurabilityPolicy,
+    ExternalShutdownException,
+    Node,
+    QoSProfile,
+    ReliabilityPolicy,
+    rclpy,
+)
+
+__all__ = ['RELIABLE', 'CLOCK_QOS', 'RunComplete', 'now_ns', 'run', 'EXIT_CONFIG']
+
+#: Commands and states: reliable, volatile, keep last 10.
+RELIABLE = QoSProfile(
+    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
+)
+#: ``/clock`` as rclpy's TimeSource subscribes to it (a reliable writer matches it too).
+CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+#: Exit status of a node with an invalid configuration.
+EXIT_CONFIG = 2
+
+
+class RunComplete(Exception):  # noqa: N818 - a signal, not an error
+    """Raised from a callback when a node has finished its run (e.g. the plant's duration)."""
+
+
+def now_ns(node: Node) -> int:
+    """The node clock's time [ns] (ROS time: ``/clock`` with ``use_sim_time``)."""
+    return node.get_clock().now().nanoseconds
+
+
+def run(node_class: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
+    """Init, construct ``node_class()``, spin until shutdown; the process exit status."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_class()
+        rclpy.spin(node)
+    except FatalConfigError:
+        return EXIT_CONFIG
+    except ConfigError as err:  # raised before the node could log it (e.g. by the runtime)
+        rclpy.logging.get_logger(name).fatal(str(err))
+        return EXIT_CONFIG
+    except (KeyboardInterrupt, ExternalShutdownException, RunComplete):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

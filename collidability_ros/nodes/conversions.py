@@ -1,0 +1,365 @@
+"""Messages to and from core types, with the validation the nodes need.
+
+Every parser raises :class:`~collidability_ros.core.exceptions.InputError` naming the field and
+the problem (unknown joint names, missing joints, wrong lengths, NaN/Inf, empty arrays, stamps
+from the future); the nodes log it and fall back to a safe command, never crash.
+
+Times are integer nanoseconds (``stamp_ns``) everywhere here, so that seconds derived from them
+(``ns * 1e-9``) are exactly those of the in-process simulator.
+
+Obstacle states on the wire (``visualization_msgs/MarkerArray``): per sphere j a SPHERE marker
+(ns ``obstacles``, id j, stamp = time of the state, ``pose.position`` = centre, scale =
+diameter, ``text`` = name) and an ARROW marker (ns ``obstacle_velocities``, id j, points =
+[centre, centre + velocity x 1 s]). A MarkerArray with a single stamped DELETEALL marker means
+"no obstacles at that time"; a MarkerArray without markers carries no time and is rejected.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from collidability_ros import telemetry
+from collidability_ros.core.controller import ControllerOutput
+from collidability_ros.core.exceptions import InputError
+from collidability_ros.core.obstacles import SphereObstacles
+from collidability_ros.core.robot import EllipsoidKinematics
+from collidability_ros.runtime.msgs import (
+    ColorRGBA,
+    DiagnosticArray,
+    DiagnosticStatus,
+    Float64MultiArray,
+    JointState,
+    KeyValue,
+    Marker,
+    MarkerArray,
+    MultiArrayDimension,
+    MultiArrayLayout,
+    Point,
+    PointStamped,
+    Time,
+)
+
+__all__ = [
+    'OBSTACLE_NS',
+    'VELOCITY_NS',
+    'LINK_NS',
+    'WORLD_FRAME',
+    'stamp_ns',
+    'time_msg',
+    'JointOrder',
+    'joint_state_msg',
+    'parse_joint_state',
+    'command_msg',
+    'parse_command',
+    'markers_to_spheres',
+    'spheres_to_markers',
+    'ellipsoid_markers',
+    'ee_target_msg',
+    'telemetry_msg',
+    'diagnostic_status',
+    'diagnostic_array',
+    'format_value',
+    'check_stamp',
+]
+
+OBSTACLE_NS = 'obstacles'
+VELOCITY_NS = 'obstacle_velocities'
+LINK_NS = 'links'
+WORLD_FRAME = 'world'
+_NS_PER_S = 1_000_000_000
+
+
+def stamp_ns(stamp) -> int:
+    """A ``builtin_interfaces/Time`` as integer nanoseconds."""
+    return int(stamp.sec) * _NS_PER_S + int(stamp.nanosec)
+
+
+def time_msg(t_ns: int) -> Time:
+    """Integer nanoseconds as a ``builtin_interfaces/Time``."""
+    return Time(sec=int(t_ns // _NS_PER_S), nanosec=int(t_ns % _NS_PER_S))
+
+
+def check_stamp(field: str, t_ns: int, now_ns: int | None, tolerance_s: float) -> None:
+    """InputError if ``t_ns`` is more than ``tolerance_s`` ahead of ``now_ns`` (None: no check)."""
+    if now_ns is None:
+        return
+    ahead_s = (t_ns - now_ns) * 1e-9
+    if ahead_s > tolerance_s:
+        raise InputError(
+            field, t_ns * 1e-9, f'stamp {ahead_s:.3f} s in the future (tolerance {tolerance_s} s)'
+        )
+
+
+def _finite(field: str, values: Sequence[float], count: int) -> np.ndarray:
+    if len(values) != count:
+        raise InputError(field, len(values), f'expected {count} values, one per name')
+    x = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(x)):
+        raise InputError(field, x.tolist(), 'NaN or Inf')
+    return x
+
+
+class JointOrder:
+    """Maps named joint arrays to the model's joint order (one-DoF joints).
+
+    Args:
+        names: The model's joint names in configuration order.
+    """
+
+    def __init__(self, names: Sequence[str]):
+        self.names = tuple(names)
+        self._index = {n: i for i, n in enumerate(self.names)}
+
+    def reorder(self, topic: str, names: Sequence[str], arrays: dict[str, Sequence[float]]):
+        """Arrays by field name, each reordered to the model's order.
+
+        Raises:
+            InputError: empty, duplicate, unknown or missing names; wrong lengths; NaN/Inf.
+        """
+        names = list(names)
+        if not names:
+            raise InputError(f'{topic}.name', names, 'empty joint name array')
+        if len(set(names)) != len(names):
+            raise InputError(f'{topic}.name', names, 'duplicate joint names')
+        unknown = [n for n in names if n not in self._index]
+        if unknown:
+            raise InputError(
+                f'{topic}.name', unknown, f'unknown joint names; the model has {list(self.names)}'
+            )
+        missing = [n for n in self.names if n not in names]
+        if missing:
+            raise InputError(f'{topic}.name', names, f'missing joints {missing}')
+        order = [names.index(n) for n in self.names]
+        out = {}
+        for field, values in arrays.items():
+            x = _finite(f'{topic}.{field}', values, len(names))
+            out[field] = x[order]
+        return out
+
+
+def joint_state_msg(
+    order: JointOrder, t_ns: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray
+) -> JointState:
+    """``sensor_msgs/JointState`` of the plant: position, velocity and effort in model order."""
+    msg = JointState(
+        name=list(order.names), position=q.tolist(), velocity=v.tolist(), effort=tau.tolist()
+    )
+    msg.header.stamp = time_msg(t_ns)
+    return msg
+
+
+def parse_joint_state(
+    order: JointOrder, msg: JointState, now_ns: int | None, tolerance_s: float
+) -> tuple[int, np.ndarray, np.ndarray]:
+    """``(stamp_ns, q, v)`` of a ``joint_states`` message, validated (see :class:`JointOrder`)."""
+    t_ns = stamp_ns(msg.header.stamp)
+    check_stamp('joint_states.header.stamp', t_ns, now_ns, tolerance_s)
+    arrays = order.reorder(
+        'joint_states', msg.name, {'position': msg.position, 'velocity': msg.velocity}
+    )
+    return t_ns, arrays['position'], arrays['velocity']
+
+
+def command_msg(order: JointOrder, t_ns: int, command: np.ndarray, law: str) -> JointState:
+    """``joint_command``: ``velocity`` (kinematic law) or ``effort`` (dynamic), stamped ``t_ns``.
+
+    ``t_ns`` is the stamp of the ``joint_states`` the command answers.
+    """
+    msg = JointState(name=list(order.names))
+    if law == 'kinematic':
+        msg.velocity = command.tolist()
+    else:
+        msg.effort = command.tolist()
+    msg.header.stamp = time_msg(t_ns)
+    return msg
+
+
+def parse_command(order: JointOrder, msg: JointState, mode: str) -> tuple[int, np.ndarray]:
+    """``(stamp_ns, command)`` of a ``joint_command``: velocity or effort by plant mode."""
+    field = 'velocity' if mode == 'velocity' else 'effort'
+    arrays = order.reorder('joint_command', msg.name, {field: getattr(msg, field)})
+    return stamp_ns(msg.header.stamp), arrays[field]
+
+
+def _color(r: float, g: float, b: float, a: float) -> ColorRGBA:
+    return ColorRGBA(r=r, g=g, b=b, a=a)
+
+
+def _point(p: Iterable[float]) -> Point:
+    x, y, z = (float(c) for c in p)
+    return Point(x=x, y=y, z=z)
+
+
+def spheres_to_markers(obstacles: SphereObstacles, t_ns: int, frame_id: str) -> MarkerArray:
+    """Obstacle states at ``t_ns`` as SPHERE + ARROW marker pairs (see the module docstring)."""
+    stamp = time_msg(t_ns)
+    markers = []
+    if obstacles.count == 0:
+        marker = Marker(ns=OBSTACLE_NS, action=Marker.DELETEALL)
+        marker.header.stamp, marker.header.frame_id = stamp, frame_id
+        return MarkerArray(markers=[marker])
+    for j in range(obstacles.count):
+        p, v, r = obstacles.p_WO[j], obstacles.v_WO[j], float(obstacles.radius[j])
+        sphere = Marker(ns=OBSTACLE_NS, id=j, type=Marker.SPHERE, action=Marker.ADD)
+        sphere.header.stamp, sphere.header.frame_id = stamp, frame_id
+        sphere.pose.position = _point(p)
+        sphere.scale.x = sphere.scale.y = sphere.scale.z = 2.0 * r
+        sphere.color = _color(0.9, 0.3, 0.2, 0.6)
+        sphere.text = obstacles.names[j]
+        arrow = Marker(ns=VELOCITY_NS, id=j, type=Marker.ARROW, action=Marker.ADD)
+        arrow.header.stamp, arrow.header.frame_id = stamp, frame_id
+        arrow.points = [_point(p), _point(p + v)]
+        arrow.scale.x, arrow.scale.y = 0.02, 0.05
+        arrow.color = _color(0.9, 0.6, 0.1, 0.9)
+        markers += [sphere, arrow]
+    return MarkerArray(markers=markers)
+
+
+def _xyz(p) -> np.ndarray:
+    return np.array([p.x, p.y, p.z], dtype=float)
+
+
+def markers_to_spheres(
+    msg: MarkerArray,
+    now_ns: int | None,
+    tolerance_s: float,
+    *,
+    topic: str = 'obstacles',
+    frame_id: str = WORLD_FRAME,
+    require_velocity: bool = True,
+) -> tuple[int, SphereObstacles]:
+    """``(stamp_ns, spheres)`` of an obstacle MarkerArray; ``spheres.stamp_s`` is 0.
+
+    All spheres are brought to the newest stamp among them by uniform motion. With
+    ``require_velocity`` False (detections), ARROW markers are ignored and velocities are 0.
+
+    Raises:
+        InputError: no markers, wrong frame, bad scale, NaN/Inf, a sphere without its arrow,
+            an arrow not starting at its centre, a stamp from the future.
+    """
+    if not msg.markers:
+        raise InputError(f'{topic}.markers', [], 'empty MarkerArray (no obstacles and no stamp)')
+    spheres: dict[int, Marker] = {}
+    arrows: dict[int, Marker] = {}
+    clear_ns = None
+    for m in msg.markers:
+        if m.header.frame_id not in (frame_id, ''):
+            raise InputError(
+                f'{topic}.header.frame_id', m.header.frame_id, f'expected {frame_id!r}'
+            )
+        if m.action == Marker.DELETEALL:
+            clear_ns = stamp_ns(m.header.stamp)
+        elif m.action == Marker.ADD and m.type == Marker.SPHERE:
+            spheres[m.id] = m
+        elif m.action == Marker.ADD and m.type == Marker.ARROW and m.ns == VELOCITY_NS:
+            arrows[m.id] = m
+    if not spheres:
+        if clear_ns is None:
+            raise InputError(f'{topic}.markers', len(msg.markers), 'no SPHERE marker')
+        check_stamp(f'{topic}.header.stamp', clear_ns, now_ns, tolerance_s)
+        return clear_ns, SphereObstacles.empty()
+    ids = sorted(spheres)
+    stamps = [stamp_ns(spheres[j].header.stamp) for j in ids]
+    t_ns = max(stamps)
+    check_stamp(f'{topic}.header.stamp', t_ns, now_ns, tolerance_s)
+    p, v, r, names = [], [], [], []
+    for j, s_ns in zip(ids, stamps, strict=True):
+        m = spheres[j]
+        field = f'{topic}[{m.ns}/{j}]'
+        centre = _xyz(m.pose.position)
+        scale = _xyz(m.scale)
+        if not (np.all(np.isfinite(centre)) and np.all(np.isfinite(scale))):
+            raise InputError(f'{field}.pose/scale', (centre.tolist(), scale.tolist()), 'NaN/Inf')
+        if not (scale[0] > 0.0 and np.allclose(scale, scale[0], rtol=1e-9, atol=0.0)):
+            raise InputError(f'{field}.scale', scale.tolist(), 'expected equal diameters > 0')
+        velocity = np.zeros(3)
+        if require_velocity:
+            arrow = arrows.get(j)
+            if arrow is None:
+                raise InputError(field, j, f'no ARROW marker (ns {VELOCITY_NS!r}) with this id')
+            if len(arrow.points) != 2:
+                raise InputError(
+                    f'{topic}[{VELOCITY_NS}/{j}].points', len(arrow.points), 'expected 2 points'
+                )
+            start, end = _xyz(arrow.points[0]), _xyz(arrow.points[1])
+            if not (np.all(np.isfinite(start)) and np.all(np.isfinite(end))):
+                raise InputError(f'{topic}[{VELOCITY_NS}/{j}].points', end.tolist(), 'NaN/Inf')
+            if not np.allclose(start, centre, rtol=0.0, atol=1e-9):
+                raise InputError(
+                    f'{topic}[{VELOCITY_NS}/{j}].points[0]',
+                    start.tolist(),
+                    f'arrow does not start at the sphere centre {centre.tolist()}',
+                )
+            velocity = end - start
+        # Bring every sphere to the newest stamp (uniform motion).
+        p.append(centre + (t_ns - s_ns) * 1e-9 * velocity)
+        v.append(velocity)
+        r.append(0.5 * scale[0])
+        names.append(m.text or f'{m.ns}/{j}')
+    return t_ns, SphereObstacles(p, v, r, 0.0, tuple(names))
+
+
+def ellipsoid_markers(kin: EllipsoidKinematics, t_ns: int, names: Sequence[str]) -> MarkerArray:
+    """Link ellipsoids as SPHERE markers scaled (2a, 2b, 2b), oriented by ``R_WE``, in world."""
+    stamp = time_msg(t_ns)
+    markers = []
+    for i in range(len(kin.a)):
+        m = Marker(ns=LINK_NS, id=i, type=Marker.SPHERE, action=Marker.ADD, text=names[i])
+        m.header.stamp, m.header.frame_id = stamp, WORLD_FRAME
+        m.pose.position = _point(kin.p_WC[i])
+        quat = pin.Quaternion(kin.R_WE[i])
+        o = m.pose.orientation
+        o.x, o.y, o.z, o.w = float(quat.x), float(quat.y), float(quat.z), float(quat.w)
+        m.scale.x, m.scale.y, m.scale.z = 2.0 * kin.a[i], 2.0 * kin.b[i], 2.0 * kin.b[i]
+        m.color = _color(0.3, 0.5, 0.9, 0.7)
+        markers.append(m)
+    return MarkerArray(markers=markers)
+
+
+def ee_target_msg(out: ControllerOutput, t_ns: int) -> PointStamped:
+    """Desired end-effector position ``x_d`` in world at ``t_ns``."""
+    msg = PointStamped(point=_point(out.x_d))
+    msg.header.stamp, msg.header.frame_id = time_msg(t_ns), WORLD_FRAME
+    return msg
+
+
+def telemetry_msg(out: ControllerOutput, step_us: float, n_links: int) -> Float64MultiArray:
+    """Telemetry of one step, in the layout of :mod:`collidability_ros.telemetry`."""
+    dims, data = telemetry.pack(out, step_us, n_links)
+    layout = MultiArrayLayout(
+        dim=[MultiArrayDimension(label=lb, size=sz, stride=st) for lb, sz, st in dims],
+        data_offset=0,
+    )
+    return Float64MultiArray(layout=layout, data=data)
+
+
+_LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN}
+_LEVELS.update(ERROR=DiagnosticStatus.ERROR, STALE=DiagnosticStatus.STALE)
+
+
+def diagnostic_status(
+    name: str, level: str, message: str, values: dict[str, object], hardware_id: str = ''
+) -> DiagnosticStatus:
+    """One status; ``level`` is ``'OK'``, ``'WARN'``, ``'ERROR'`` or ``'STALE'``."""
+    pairs = [KeyValue(key=k, value=format_value(v)) for k, v in values.items()]
+    return DiagnosticStatus(
+        level=_LEVELS[level], name=name, message=message, hardware_id=hardware_id, values=pairs
+    )
+
+
+def diagnostic_array(t_ns: int, statuses: list[DiagnosticStatus]) -> DiagnosticArray:
+    """A ``diagnostic_msgs/DiagnosticArray`` stamped ``t_ns``."""
+    msg = DiagnosticArray(status=statuses)
+    msg.header.stamp = time_msg(t_ns)
+    return msg
+
+
+def format_value(value: object) -> str:
+    """A diagnostics value as text (floats with 6 significant digits)."""
+    if isinstance(value, float):
+        return f'{value:.6g}' if math.isfinite(value) else str(value)
+    return str(value)

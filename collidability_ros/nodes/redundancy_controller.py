@@ -1,0 +1,231 @@
+"""``redundancy_controller``: the bounded law with an obstacle measure, as a node.
+
+Subscribes ``joint_states`` and ``obstacles``; publishes ``joint_command`` (velocity or effort in
+the model's joint order, stamped with the ``joint_states`` stamp it answers), ``ee_target``,
+``~/telemetry`` (layout: :mod:`collidability_ros.telemetry`) and ``diagnostics``.
+
+- ``timing.mode: realtime``: a wall-clock timer at ``control_rate_hz`` runs the law on the
+  latest joint state and obstacle state (latest message wins). Control time is counted from the
+  first joint state the controller acts on, so the trajectory starts where the arm is.
+- ``timing.mode: lockstep``: every ``joint_states`` is answered at once (an already answered
+  stamp gets the same command again); control time is the stamp itself. Without an obstacle
+  state the controller does not answer (the plant re-publishes until it does).
+
+Obstacles are predicted to the control time from their stamped state and velocity. Malformed
+input (NaN/Inf, wrong lengths, unknown or missing joints, empty arrays, future stamps) and
+stale input (older than ``joint_state_timeout_s`` / ``obstacle_timeout_s``) are logged as a
+throttled warning naming the problem, and the safe command (zero velocity, or gravity
+compensation with damping) is published until valid input returns.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+from collidability_ros.core.config import ControllerSettings, controller_settings
+from collidability_ros.core.controller import RedundancyController
+from collidability_ros.core.exceptions import InputError, NumericalError
+from collidability_ros.core.obstacles import SphereObstacles
+from collidability_ros.core.params import CONTROLLER
+from collidability_ros.nodes import conversions as conv
+from collidability_ros.nodes.common import RELIABLE, now_ns, run
+from collidability_ros.nodes.parameters import load_settings
+from collidability_ros.runtime import Node
+from collidability_ros.runtime.msgs import (
+    DiagnosticArray,
+    Float64MultiArray,
+    JointState,
+    MarkerArray,
+    PointStamped,
+)
+
+__all__ = ['RedundancyControllerNode', 'main']
+
+
+class RedundancyControllerNode(Node):
+    """See the module docstring."""
+
+    def __init__(self):
+        super().__init__(CONTROLLER.node)
+        self.settings: ControllerSettings = load_settings(self, CONTROLLER, controller_settings)
+        s = self.settings
+        self._lockstep = s.timing_mode == 'lockstep'
+        self._law = s.controller.law
+        self._order = conv.JointOrder(s.robot.joint_names)
+        self._controller = RedundancyController(s.robot, s.controller)
+        self._n_links = len(s.robot.ellipsoids)
+        # Latest inputs: (stamp_ns, q, v) and (stamp_ns, spheres), and their current problems.
+        self._state: tuple[int, np.ndarray, np.ndarray] | None = None
+        self._obstacles: tuple[int, SphereObstacles] | None = None
+        self._problems: dict[str, str] = {}
+        self._epoch_ns: int | None = 0 if self._lockstep else None
+        self._answered: tuple[int, JointState] | None = None
+        self._acted_on: int | None = None
+        self._stats = {'steps': 0, 'safe': 0, 'scaled': 0, 'step_us_max': 0.0}
+
+        self._cmd_pub = self.create_publisher(JointState, 'joint_command', RELIABLE)
+        self._target_pub = self.create_publisher(PointStamped, 'ee_target', 10)
+        self._telemetry_pub = self.create_publisher(Float64MultiArray, '~/telemetry', 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_states, RELIABLE)
+        self.create_subscription(MarkerArray, 'obstacles', self._on_obstacles, RELIABLE)
+        if not self._lockstep:
+            self.create_timer(1.0 / self._rate_hz, self._on_timer)
+        self.create_timer(1.0 / s.diagnostics_rate_hz, self._publish_diagnostics)
+        self.get_logger().info(
+            f'{self._law} law, {s.controller.measure} measure, {s.timing_mode} at '
+            f'{self._rate_hz:g} Hz'
+        )
+
+    @property
+    def _rate_hz(self) -> float:
+        return 1.0 / self.settings.controller.control_period_s
+
+    # -- inputs ----------------------------------------------------------------------------------
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        try:
+            t_ns, q, v = conv.parse_joint_state(
+                self._order, msg, now_ns(self), self.settings.joint_state_timeout_s
+            )
+        except InputError as err:
+            self._problem('joint_states', f'malformed joint_states: {err}')
+            if self._lockstep:
+                self._answer_safe(conv.stamp_ns(msg.header.stamp))
+            return
+        self._problems.pop('joint_states', None)
+        self._state = (t_ns, q, v)
+        if self._lockstep:
+            self._answer(t_ns)
+
+    def _on_obstacles(self, msg: MarkerArray) -> None:
+        try:
+            self._obstacles = conv.markers_to_spheres(
+                msg, now_ns(self), self.settings.obstacle_timeout_s
+            )
+        except InputError as err:
+            self._problem('obstacles', f'malformed obstacles: {err}')
+            self._obstacles = None
+            return
+        self._problems.pop('obstacles', None)
+
+    def _problem(self, key: str, text: str) -> None:
+        self._problems[key] = text
+        self.get_logger().warning(
+            f'{text}; publishing the safe command until valid input returns',
+            throttle_duration_sec=1.0,
+        )
+
+    # -- control ---------------------------------------------------------------------------------
+
+    def _on_timer(self) -> None:
+        if self._state is None:
+            return
+        t_ns = self._state[0]
+        age_s = (now_ns(self) - t_ns) * 1e-9
+        if age_s > self.settings.joint_state_timeout_s:
+            self._problem(
+                'joint_states_stale',
+                f'stale joint_states: {age_s:.3f} s old '
+                f'(joint_state_timeout_s {self.settings.joint_state_timeout_s})',
+            )
+            self._answer_safe(t_ns)
+            return
+        self._problems.pop('joint_states_stale', None)
+        if t_ns != self._acted_on or self._problems:
+            self._answer(t_ns)
+
+    def _answer(self, t_ns: int) -> None:
+        """Publish the command for the joint state stamped ``t_ns`` (the latest one)."""
+        if self._answered is not None and self._answered[0] == t_ns and self._lockstep:
+            self._cmd_pub.publish(self._answered[1])
+            return
+        if self._obstacles is None:
+            if 'obstacles' in self._problems or not self._lockstep:
+                self._problem('obstacles', self._problems.get('obstacles', 'no obstacles yet'))
+                self._answer_safe(t_ns)
+            return
+        obs_ns, spheres = self._obstacles
+        age_s = (t_ns - obs_ns) * 1e-9
+        if age_s > self.settings.obstacle_timeout_s:
+            self._problem(
+                'obstacles_stale',
+                f'stale obstacles: {age_s:.3f} s old at the control time '
+                f'(obstacle_timeout_s {self.settings.obstacle_timeout_s})',
+            )
+            self._answer_safe(t_ns)
+            return
+        self._problems.pop('obstacles_stale', None)
+        if any(k.startswith('joint_states') for k in self._problems):  # last state is bad
+            self._answer_safe(t_ns)
+            return
+        if self._epoch_ns is None:
+            self._epoch_ns = t_ns
+        _, q, v = self._state
+        t_s = (t_ns - self._epoch_ns) * 1e-9
+        predicted = SphereObstacles(
+            spheres.p_WO, spheres.v_WO, spheres.radius, (obs_ns - self._epoch_ns) * 1e-9
+        )
+        start = time.perf_counter_ns()
+        try:
+            out = self._controller.step(t_s, q, v, predicted)
+        except (InputError, NumericalError) as err:
+            self._problem('control', f'control step failed: {err}')
+            self._answer_safe(t_ns)
+            return
+        step_us = (time.perf_counter_ns() - start) * 1e-3
+        self._problems.pop('control', None)
+        cmd = conv.command_msg(self._order, t_ns, out.command, self._law)
+        self._cmd_pub.publish(cmd)
+        self._answered, self._acted_on = (t_ns, cmd), t_ns
+        self._target_pub.publish(conv.ee_target_msg(out, t_ns))
+        self._telemetry_pub.publish(conv.telemetry_msg(out, step_us, self._n_links))
+        st = self._stats
+        st['steps'] += 1
+        st['scaled'] += int(out.task_scale < 1.0 or out.null_scale < 1.0)
+        st['step_us_max'] = max(st['step_us_max'], step_us)
+
+    def _answer_safe(self, t_ns: int) -> None:
+        """Safe command (zero velocity / gravity compensation with damping), stamped ``t_ns``."""
+        self._acted_on = t_ns
+        if self._law == 'kinematic':
+            command = np.zeros(self.settings.robot.nv)
+        elif self._state is not None:
+            command = self._controller.safe_command(self._state[1], self._state[2])
+        else:
+            return  # no joint state to compensate gravity at: the plant's watchdog holds
+        cmd = conv.command_msg(self._order, t_ns, command, self._law)
+        self._cmd_pub.publish(cmd)
+        self._answered = (t_ns, cmd)
+        self._stats['safe'] += 1
+
+    # -- diagnostics -----------------------------------------------------------------------------
+
+    def _publish_diagnostics(self) -> None:
+        st = self._stats
+        if self._problems:
+            level, message = 'ERROR', '; '.join(self._problems.values())
+        elif st['scaled']:
+            level, message = 'WARN', 'saturating: task or null-space motion scaled'
+        elif self._state is None:
+            level, message = 'OK', 'waiting for joint_states'
+        else:
+            level, message = 'OK', 'tracking'
+        values = dict(st, law=self._law, measure=self.settings.controller.measure)
+        status = conv.diagnostic_status(
+            f'{self.get_name()}: control', level, message, values, self.get_name()
+        )
+        self._diag_pub.publish(conv.diagnostic_array(now_ns(self), [status]))
+        st.update(steps=0, safe=0, scaled=0, step_us_max=0.0)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the node until SIGINT/SIGTERM."""
+    return run(RedundancyControllerNode, CONTROLLER.node, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,157 @@
+"""Helpers of the multi-process tests of the three nodes (tracker, controller, plant).
+
+- :class:`NodeProc`: one node executable (the console script in the venv, or ``python -m``
+  when the script is missing) with its output lines queued;
+- :class:`Observer`: a node of our runtime in the test process that records topics and
+  publishes test input; ``spin_until`` waits on a condition with a timeout (never a sleep);
+- :func:`system_domain`: a ROS_DOMAIN_ID per test.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Callable
+import itertools
+import os
+from pathlib import Path
+import queue
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from typing import Any
+
+from collidability_ros.runtime import HistoryPolicy, Node, QoSProfile, ReliabilityPolicy, rclpy
+from collidability_ros.runtime.dds.context import loopback_config
+
+REPO = Path(__file__).resolve().parents[2]
+CONFIG_DIR = REPO / 'config'
+KINEMATIC = CONFIG_DIR / 'paper_kinematic.yaml'
+DYNAMIC = CONFIG_DIR / 'paper_dynamic.yaml'
+MODULES = {
+    'obstacle_tracker': 'collidability_ros.nodes.obstacle_tracker',
+    'redundancy_controller': 'collidability_ros.nodes.redundancy_controller',
+    'simulated_plant': 'collidability_ros.nodes.simulated_plant',
+}
+KEEP_ALL = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
+_counter = itertools.count()
+
+
+def system_domain() -> int:
+    """A ROS_DOMAIN_ID for one test (pid and counter; other suites use other mixes)."""
+    return (os.getpid() * 13 + 7 * next(_counter)) % 190 + 30
+
+
+def executable(name: str) -> list[str]:
+    """Command of a node: its console script next to this Python, else ``python -m``."""
+    script = Path(sys.executable).with_name(name)
+    if script.is_file():
+        return [str(script)]
+    return [sys.executable, '-m', MODULES[name]]
+
+
+class NodeProc:
+    """A node subprocess: ``NodeProc(name, domain, params_file, '-p', 'x:=1', ...)``."""
+
+    def __init__(self, name: str, domain: int, *ros_args: str | Path, env: dict | None = None):
+        self.name = name
+        args = executable(name) + ['--ros-args', *(str(a) for a in ros_args)]
+        environment = dict(
+            os.environ,
+            ROS_DOMAIN_ID=str(domain),
+            CYCLONEDDS_URI=os.environ.get('CYCLONEDDS_URI', loopback_config()),
+            PYTHONUNBUFFERED='1',
+            **(env or {}),
+        )
+        self.proc = subprocess.Popen(
+            args, env=environment, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        )
+        self.lines: queue.Queue[str] = queue.Queue()
+        self.output: list[str] = []
+        threading.Thread(target=self._pump, daemon=True).start()
+
+    def _pump(self) -> None:
+        for line in self.proc.stdout:
+            self.output.append(line)
+            self.lines.put(line.rstrip('\n'))
+
+    @property
+    def text(self) -> str:
+        """Everything the process printed so far."""
+        return ''.join(self.output)
+
+    def wait_line(self, pattern: str, timeout: float = 30.0) -> str:
+        """The next output line matching the regex ``pattern``."""
+        deadline = time.monotonic() + timeout
+        while True:
+            remaining = deadline - time.monotonic()
+            try:
+                line = self.lines.get(timeout=max(remaining, 0.001))
+            except queue.Empty:
+                raise AssertionError(
+                    f'{self.name}: no line matching {pattern!r} within {timeout} s; output:\n'
+                    f'{self.text}'
+                ) from None
+            if re.search(pattern, line):
+                return line
+
+    def wait(self, timeout: float = 60.0) -> int:
+        """Exit status (waits up to ``timeout``)."""
+        try:
+            return self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            raise AssertionError(f'{self.name} still running; output:\n{self.text}') from None
+
+    def signal(self, sig: int = signal.SIGINT, timeout: float = 30.0) -> int:
+        """Send ``sig`` and return the exit status."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+        return self.wait(timeout)
+
+    def kill(self) -> None:
+        """SIGKILL if still running (teardown)."""
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+
+class Observer:
+    """Our runtime in the test process: records topics, publishes test input.
+
+    ``received[topic]`` lists the messages in arrival order.
+    """
+
+    def __init__(self, domain: int, name: str = 'observer'):
+        rclpy.init(args=[name], domain_id=domain)
+        self.node = Node(name)
+        self.received: dict[str, list[Any]] = defaultdict(list)
+
+    def record(self, msg_type: type, topic: str, qos: QoSProfile | int = KEEP_ALL) -> list:
+        """Start recording ``topic``; returns its (live) list of messages."""
+        store = self.received[topic]
+        self.node.create_subscription(msg_type, topic, store.append, qos)
+        return store
+
+    def publisher(self, msg_type: type, topic: str, qos: QoSProfile | int = 10):
+        """A publisher of the observer node."""
+        return self.node.create_publisher(msg_type, topic, qos)
+
+    def spin_until(
+        self, condition: Callable[[], Any], timeout: float = 30.0, what: str = 'condition'
+    ):
+        """Spin until ``condition()`` is truthy; return its value (AssertionError on timeout)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            value = condition()
+            if value:
+                return value
+            if time.monotonic() > deadline:
+                raise AssertionError(f'timed out after {timeout} s waiting for {what}')
+            rclpy.spin_once(self.node, timeout_sec=0.02)
+
+    def close(self) -> None:
+        """Destroy the node and shut the runtime down."""
+        self.node.destroy_node()
+        rclpy.try_shutdown()
