@@ -5,7 +5,8 @@ spheres: 512) and contracts chain Hessians, with ~40 scalar operations per pair 
 Vectorised numpy spends almost all of that time in per-call overhead of ~150 tiny array
 operations (~1 µs each, whatever the pair count); a compiled loop over pairs costs ~0.1 µs a
 pair and one dispatch (~1 µs) a call. Measured on the paper arm (4 links, 2 obstacles), the
-measure went from ~300 µs to a few µs (see ``bench/bench_controller.py``).
+measure went from ~300 µs to ~5 µs and a whole controller step from ~620 µs to ~70 µs
+(``bench/bench_controller.py``).
 
 The public modules (:mod:`.collidability`, :mod:`.hessian`, :mod:`.manipulability`,
 :mod:`.pseudoinverse`) keep their documented formulas, validation and result types; they call
@@ -20,13 +21,16 @@ raises ``TypeError`` instead of compiling a new specialisation in the middle of 
 numpy's error model (division by zero gives inf/nan, no exception).
 
 Compilation and cache: the kernels are compiled at the first import of this module (the
-public modules import it lazily, at their first call, so processes that only read
-configuration never load Numba) and cached on disk (``cache=True``): in ``__pycache__`` next to
-this file when that directory is writable, otherwise in the user-wide cache
-(``$XDG_CACHE_HOME/numba`` or ``~/.cache/numba``); set ``NUMBA_CACHE_DIR`` to choose the
-directory explicitly (e.g. for an installed, read-only package run by a user without a home).
-Measured on this machine: compiling all kernels ~10 s once; importing from the cache ~0.4 s
-(most of it importing Numba itself); see ``bench/results_controller.json``.
+public modules import it lazily, at their first call, through :mod:`._compiled`, so processes
+that only read configuration never load Numba) and cached on disk (``cache=True``): in
+``__pycache__`` next to this file when that directory is writable (a colcon install owned by
+its user, an editable checkout), otherwise in the user-wide cache (``$XDG_CACHE_HOME/numba`` or
+``~/.cache/numba``); when neither is writable :mod:`._compiled` sets ``NUMBA_CACHE_DIR`` to a
+per-user directory under the temporary directory. Set ``NUMBA_CACHE_DIR`` to choose it
+explicitly. Measured on this 2-core machine: compiling all kernels ~7 s once (per Python and
+Numba version); a fresh process importing the controller and evaluating a first measure from
+the cache ~0.5 s, of which ~0.15 s is importing Numba and ~0.1-0.15 s loading the kernels
+(``first_use`` in ``bench/results_controller.json``).
 """
 
 from __future__ import annotations
