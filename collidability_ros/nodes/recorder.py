@@ -4,14 +4,18 @@ Parameters: ``output_path`` (required; never overwritten), ``topics`` (``name`` 
 topic, or ``name:pkg/msg/Type``; default every system topic, ``/clock`` included),
 ``scenario_file`` (the run's parameter file, stored in the ``collidability_ros`` metadata for
 the report), ``queue_depth``, ``compression``, ``chunk_size_bytes``, ``flush_interval_s``,
-``fsync``. log_time = receive time on the node clock (simulated with ``use_sim_time``),
-publish_time = header stamp when the message has one. SIGINT/SIGTERM finish the file (summary,
-indexes) and exit 0; a SIGKILL loses at most ``flush_interval_s`` of data.
+``fsync``, ``batch_period_s``. log_time = receive time on the node clock (simulated with
+``use_sim_time``), publish_time = header stamp when the message has one. On the DDS runtime
+messages are taken in batches every ``batch_period_s`` (for CPU), which is then the resolution
+of log_time. SIGINT/SIGTERM finish the file (summary, indexes) and exit 0; a SIGKILL loses at
+most ``flush_interval_s`` of data.
 """
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 
 from collidability_ros.core.exceptions import CollidabilityError, ConfigError
 from collidability_ros.recording import McapWriter, QosProfile
@@ -23,6 +27,7 @@ from collidability_ros.recording.system import (
     scenario_metadata,
 )
 from collidability_ros.runtime import (
+    RUNTIME,
     ExternalShutdownException,
     Node,
     ParameterDescriptor,
@@ -44,6 +49,7 @@ _PARAMS = (
     ('chunk_size_bytes', 1024 * 1024, 'Close a chunk above this uncompressed size [bytes].'),
     ('flush_interval_s', 0.5, 'Flush at least this often [s]: the SIGKILL loss bound.'),
     ('fsync', False, 'fsync at each flush (survive OS crashes, not only a killed recorder).'),
+    ('batch_period_s', 0.005, 'Take arrived messages at most this often [s] (0: on arrival).'),
 )
 
 
@@ -62,6 +68,9 @@ class Recorder(Node):
             raise ConfigError('recorder.output_path', '', 'a path of a new .mcap file')
         if p['queue_depth'] < 1:
             raise ConfigError('recorder.queue_depth', p['queue_depth'], 'an integer >= 1')
+        if not 0.0 <= p['batch_period_s'] <= 0.1:
+            raise ConfigError('recorder.batch_period_s', p['batch_period_s'], '0 to 0.1 [s]')
+        self.batch_period_s = p['batch_period_s']
         specs = [parse_topic_spec(t) for t in p['topics']]
         meta = None
         if p['scenario_file']:
@@ -99,6 +108,31 @@ class Recorder(Node):
 
         return on_message
 
+    def spin(self) -> None:
+        """Spin until SIGINT/SIGTERM, taking what arrived every ``batch_period_s``.
+
+        On the DDS runtime one ``spin_once`` takes every sample that has arrived, so waking up
+        once per batch instead of once per message costs far less CPU (messages wait in the
+        reader history, ``queue_depth`` deep); the signals only end the loop, and a last
+        ``spin_once`` takes what arrived before them. rclpy's ``spin_once`` runs a single
+        callback, so there the node simply spins.
+        """
+        if RUNTIME != 'dds' or self.batch_period_s == 0.0:
+            rclpy.spin(self)
+            return
+        stop = threading.Event()
+        signals = (signal.SIGINT, signal.SIGTERM)
+        handlers = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in signals}
+        try:
+            while not stop.is_set() and rclpy.ok():
+                rclpy.spin_once(self, timeout_sec=0.0)
+                stop.wait(self.batch_period_s)
+            if rclpy.ok():
+                rclpy.spin_once(self, timeout_sec=0.0)
+        finally:
+            for sig, handler in handlers.items():
+                signal.signal(sig, handler)
+
     def close(self) -> None:
         """Finish the file (idempotent)."""
         if not self.writer.closed:
@@ -114,7 +148,7 @@ def main(args: list[str] | None = None) -> int:
     node = None
     try:
         node = Recorder()
-        rclpy.spin(node)
+        node.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except CollidabilityError as err:
