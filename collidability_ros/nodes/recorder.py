@@ -19,13 +19,13 @@ import threading
 
 from collidability_ros.core.exceptions import CollidabilityError, ConfigError
 from collidability_ros.recording import McapWriter, QosProfile
-from collidability_ros.recording.conversions import header_stamp_ns
 from collidability_ros.recording.system import (
     DEFAULT_TOPICS,
     SCENARIO_METADATA,
     parse_topic_spec,
     scenario_metadata,
 )
+from collidability_ros.recording.wire import header_stamp_ns
 from collidability_ros.runtime import (
     RUNTIME,
     ExternalShutdownException,

@@ -24,8 +24,8 @@ import warnings
 
 from collidability_ros.core.exceptions import CollidabilityError
 from collidability_ros.recording import inspect_recording, read_recording
-from collidability_ros.recording.conversions import clock_msg
 from collidability_ros.recording.qos import QosProfile
+from collidability_ros.recording.wire import clock_msg
 from collidability_ros.runtime import (
     DurabilityPolicy,
     ExternalShutdownException,

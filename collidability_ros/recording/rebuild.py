@@ -44,7 +44,6 @@ from collidability_ros.core.obstacles import SphereObstacles
 from collidability_ros.core.plant import Plant
 from collidability_ros.core.run_result import RunResult
 from collidability_ros.core.simulation import _Recorder, _result, chain_points, period_ns
-from collidability_ros.recording import conversions as cv
 from collidability_ros.recording.errors import RecordingError, RecoveryWarning
 from collidability_ros.recording.reader import (
     RecordingInfo,
@@ -54,6 +53,7 @@ from collidability_ros.recording.reader import (
     recording_typestore,
 )
 from collidability_ros.recording.system import SCENARIO_METADATA, scenario_from_metadata
+from collidability_ros.recording.wire import telemetry_from_msg
 
 __all__ = ['run_result_from_recording', 'scenario_of_recording', 'WALL_CLOCK_NS']
 
@@ -118,7 +118,9 @@ class _Series:
         self.obstacles: list[tuple[int, SphereObstacles]] = []
 
 
-def _read(path, info, topics, progress) -> _Series:
+def _read(path, info, topics, frame_id, progress) -> _Series:
+    from collidability_ros.nodes import conversions as conv  # the nodes' own parsers
+
     store = recording_typestore(info)
     role_of = {topic: role for role, topic in topics.items()}
     series = _Series()
@@ -134,16 +136,20 @@ def _read(path, info, topics, progress) -> _Series:
             ) from None
         if role == 'telemetry':
             try:
-                sample = cv.telemetry_from_msg(msg)
+                sample = telemetry_from_msg(msg)
             except CollidabilityError as exc:
                 raise RecordingError(f'telemetry on {record.topic}: {exc}', path) from None
             series.telemetry[round(sample.scalars['t_s'] * 1e9)] = sample
         elif role == 'obstacles':
-            state = cv.obstacles_from_markers(msg)
-            if state is not None:
-                series.obstacles.append((round(state.stamp_s * 1e9), state))
+            try:
+                stamp, state = conv.markers_to_spheres(msg, None, 0.0, frame_id=frame_id)
+            except CollidabilityError as exc:
+                raise RecordingError(f'obstacles on {record.topic}: {exc}', path) from None
+            if state.count:
+                state = dataclasses.replace(state, stamp_s=stamp * 1e-9)
+                series.obstacles.append((stamp, state))
         else:
-            stamp = cv.stamp_to_ns(msg.header.stamp)
+            stamp = conv.stamp_ns(msg.header.stamp)
             if role == 'joint_states':
                 series.states[stamp] = msg
             elif role == 'joint_command':
@@ -171,6 +177,28 @@ def _predict(stamp_ns: int, state: SphereObstacles, t_ns: int, t0_ns: int) -> Sp
         return state.at(t_ns * 1e-9)
     rebased = dataclasses.replace(state, stamp_s=(stamp_ns - t0_ns) * 1e-9)
     return rebased.at((t_ns - t0_ns) * 1e-9)
+
+
+def _telemetry_shift(series: _Series, tolerance_ns: int, probe: int = 50) -> int:
+    """Offset [ns] from telemetry time to stamps: 0, or the controller's epoch.
+
+    The controller's telemetry time is ``stamp - epoch`` with epoch its first answered stamp
+    (0 with simulated time, the first wall-clock stamp otherwise). The shift that matches most
+    of the first telemetry samples to command stamps wins.
+    """
+    commands = sorted(series.commands)
+    samples = sorted(series.telemetry)[:probe]
+    if not commands or not samples:
+        return 0
+
+    def matches(shift: int) -> int:
+        return sum(
+            _nearest(series.commands, commands, t + shift, tolerance_ns) is not None
+            for t in samples
+        )
+
+    candidates = [0] + [c - samples[0] for c in commands[:probe]]
+    return max(candidates, key=lambda c: (matches(c), c == 0))
 
 
 def _applied_torque(plant: Plant, q, v, command, steps: int) -> np.ndarray:
@@ -213,13 +241,15 @@ def run_result_from_recording(
     topics = _channels(info)
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')  # reported through ``info.recovery`` above
-        series = _read(path, info, topics, progress)
+        series = _read(path, info, topics, scenario.tracker.frame_id, progress)
     ps, cs = scenario.plant, scenario.controller
     tick_ns = period_ns(1.0 / ps.plant.time_step_s) * ps.steps_per_joint_state
-    telemetry_keys = sorted(series.telemetry)
+    shift = _telemetry_shift(series, tick_ns // 4)
+    telemetry = {t + shift: sample for t, sample in series.telemetry.items()}
+    telemetry_keys = sorted(telemetry)
     ticks = []
     for stamp in sorted(set(series.states) & set(series.commands) & set(series.targets)):
-        sample = _nearest(series.telemetry, telemetry_keys, stamp, tick_ns // 4)
+        sample = _nearest(telemetry, telemetry_keys, stamp, tick_ns // 4)
         if sample is not None:
             ticks.append((stamp, sample))
     if not ticks:

@@ -27,8 +27,8 @@ from collidability_ros.core.config import Scenario
 from collidability_ros.core.run_result import RunResult
 from collidability_ros.core.simulation import period_ns, simulate
 from collidability_ros.core.tracking import ScriptedSource
-from collidability_ros.recording import conversions as cv
 from collidability_ros.recording.system import SCENARIO_METADATA, SYSTEM_TOPICS, scenario_metadata
+from collidability_ros.recording.wire import clock_msg
 from collidability_ros.recording.writer import McapWriter
 
 __all__ = ['SimulationRecorder', 'record_simulation', 'plain_values']
@@ -74,24 +74,30 @@ class SimulationRecorder:
         namespace: str = '/',
         **writer_options,
     ):
-        from collidability_ros.runtime import serialize_message  # needs a runtime
+        from collidability_ros.nodes import conversions as conv  # needs a runtime
+        from collidability_ros.runtime import serialize_message
 
-        self._serialize = serialize_message
+        self._conv, self._serialize = conv, serialize_message
         self.scenario = scenario
         ps, cs, ts = scenario.plant, scenario.controller, scenario.tracker
         self._ns = '/' + namespace.strip('/') + '/' if namespace.strip('/') else '/'
         self._law = cs.controller.law
-        self._names = cs.robot.joint_names
+        self._order = conv.JointOrder(cs.robot.joint_names)
         self._frame = ts.frame_id
         self._n_links = len(cs.robot.ellipsoids)
+        self._links = tuple(e.name for e in ps.robot.ellipsoids)
         self._robot = ps.robot
         self._draw = ps.robot.create_data() if robot_markers else None
         self._tick_ns = period_ns(1.0 / ps.plant.time_step_s) * ps.steps_per_joint_state
         self._tracker_ns = period_ns(ts.publish_rate_hz)
-        self._markers_ns = period_ns(ps.markers_rate_hz) if robot_markers else None
-        self._diag_ns = period_ns(cs.diagnostics_rate_hz) if diagnostics else None
         self._source = ScriptedSource(ts.scripted, ts.noise_stddev_m, ts.noise_seed)
-        self._next_sample_ns = self._next_markers_ns = self._next_diag_ns = 0
+        self._next_sample_ns = 0
+        # Timers fire first one period after the start, as rcl timers do.
+        self._markers_ns = period_ns(ps.markers_rate_hz) if robot_markers else None
+        self._next_markers_ns = self._markers_ns or 0
+        self._diag_ns = period_ns(cs.diagnostics_rate_hz) if diagnostics else None
+        self._next_diag_ns = self._diag_ns or 0
+        self._stats = {'steps': 0, 'safe': 0, 'scaled': 0, 'step_us_max': 0.0}
         self._k = 0
         self.writer = McapWriter(path, **writer_options)
         meta = scenario_metadata(
@@ -109,34 +115,46 @@ class SimulationRecorder:
 
     def __call__(self, out, state, obstacles) -> None:
         """Write the messages of one control tick (the ``on_tick`` signature)."""
+        conv = self._conv
         t_ns = self._k * self._tick_ns
         self._k += 1
-        while self._next_sample_ns <= t_ns:
+        while self._next_sample_ns <= t_ns:  # the tracker's samples, as simulate() takes them
             sample = self._source.sample(self._next_sample_ns * 1e-9)
-            msg = cv.obstacle_markers_msg(sample, self._next_sample_ns, self._frame)
+            msg = conv.spheres_to_markers(sample, self._next_sample_ns, self._frame)
             self._write('obstacles', msg, self._next_sample_ns)
             self._next_sample_ns += self._tracker_ns
-        self._write('/clock', cv.clock_msg(t_ns), t_ns)
-        js = cv.joint_state_msg(t_ns, self._names, state.q, state.v, state.tau_applied)
+        self._write('/clock', clock_msg(t_ns), t_ns)
+        js = conv.joint_state_msg(self._order, t_ns, state.q, state.v, state.tau_applied)
         self._write('joint_states', js, t_ns)
-        step_us = float(getattr(out, 'step_us', float('nan')))
-        self._write(
-            'redundancy_controller/telemetry', cv.telemetry_msg(out, step_us, self._n_links), t_ns
-        )
-        self._write('ee_target', cv.ee_target_msg(t_ns, out.x_d, self._frame), t_ns)
-        cmd = cv.joint_command_msg(t_ns, self._names, out.command, self._law)
+        cmd = conv.command_msg(self._order, t_ns, out.command, self._law)
         self._write('joint_command', cmd, t_ns)
+        self._write('ee_target', conv.ee_target_msg(out, t_ns), t_ns)
+        step_us = float(getattr(out, 'step_us', float('nan')))
+        telemetry = conv.telemetry_msg(out, step_us, self._n_links)
+        self._write('redundancy_controller/telemetry', telemetry, t_ns)
+        st = self._stats
+        st['steps'] += 1
+        st['scaled'] += int(out.task_scale < 1.0 or out.null_scale < 1.0)
         if self._markers_ns is not None and t_ns >= self._next_markers_ns:
             kin = self._robot.ellipsoid_kinematics(self._draw, state.q)
-            self._write('robot_markers', cv.robot_markers_msg(kin, t_ns, self._frame), t_ns)
+            self._write('robot_markers', conv.ellipsoid_markers(kin, t_ns, self._links), t_ns)
             self._next_markers_ns = _next_due(self._next_markers_ns, self._markers_ns, t_ns)
         if self._diag_ns is not None and t_ns >= self._next_diag_ns:
-            scaling = out.task_scale < 1.0 or out.null_scale < 1.0
-            values = {'task_scale': f'{out.task_scale:.6g}', 'null_scale': f'{out.null_scale:.6g}'}
-            text = 'saturating or scaling the task' if scaling else 'ok'
-            msg = cv.diagnostics_msg(t_ns, 'redundancy_controller', int(scaling), text, values)
-            self._write('diagnostics', msg, t_ns)
+            self._write('diagnostics', self._diagnostics(t_ns), t_ns)
             self._next_diag_ns = _next_due(self._next_diag_ns, self._diag_ns, t_ns)
+
+    def _diagnostics(self, t_ns: int):
+        """The controller's diagnostics as its node reports them (counts since the last)."""
+        conv, st = self._conv, self._stats
+        if st['scaled']:
+            level, message = 'WARN', 'saturating: task or null-space motion scaled'
+        else:
+            level, message = 'OK', 'tracking'
+        values = dict(st, law=self._law, measure=self.scenario.controller.controller.measure)
+        name = 'redundancy_controller'
+        status = conv.diagnostic_status(f'{name}: control', level, message, values, name)
+        st.update(steps=0, safe=0, scaled=0, step_us_max=0.0)
+        return conv.diagnostic_array(t_ns, [status])
 
     def close(self) -> None:
         """Finish the file (summary, indexes)."""

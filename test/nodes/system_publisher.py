@@ -22,7 +22,8 @@ import time
 import numpy as np
 
 from collidability_ros.core.obstacles import SphereObstacles
-from collidability_ros.recording import conversions as cv
+from collidability_ros.nodes import conversions as conv
+from collidability_ros.recording.wire import clock_msg
 from collidability_ros.runtime import ExternalShutdownException, Node, rclpy
 from collidability_ros.runtime.msgs import Clock as ClockMsg
 from collidability_ros.runtime.msgs import (
@@ -39,6 +40,8 @@ from collidability_ros.runtime.msgs import (
 __all__ = ['main']
 
 NAMES = ['joint1', 'joint2', 'joint3', 'joint4']
+ORDER = conv.JointOrder(NAMES)
+LINKS = ('link1', 'link2', 'link3', 'link4')
 SPHERES = SphereObstacles([[2.6, -0.5, 0.2], [0.1, -1.9, 0.2]], [[-0.6, 0, 0], [0, -0.1, 0]],
                           [0.25, 0.25], 0.0, ('oncoming', 'receding'))  # fmt: skip
 
@@ -50,6 +53,13 @@ class _Kin:
     R_WE = np.repeat(np.eye(3)[None], 4, axis=0)
     a = np.full(4, 0.6)
     b = np.full(4, 0.1)
+
+
+class _Target:
+    """What ``ee_target_msg`` reads of a controller output: ``x_d``."""
+
+    def __init__(self, k: int):
+        self.x_d = np.array([1.0, 0.5, float(k)])
 
 
 def _telemetry(k: int) -> Float64MultiArray:
@@ -109,23 +119,25 @@ def main(argv: list[str] | None = None) -> int:
                 state['first'] = state['first'] or wall_ns
                 state['last'] = wall_ns
                 q = np.array([float(k), 0.1, 0.2, 0.3])
-                publish('/clock', cv.clock_msg(sim_ns))
-                publish('joint_states', cv.joint_state_msg(t_ns, NAMES, q, q * 0.1, q * 2.0))
+                publish('/clock', clock_msg(sim_ns))
+                publish('joint_states', conv.joint_state_msg(ORDER, t_ns, q, q * 0.1, q * 2.0))
                 publish('redundancy_controller/telemetry', _telemetry(k))
-                publish('ee_target', cv.ee_target_msg(t_ns, [1.0, 0.5, float(k)]))
-                publish('joint_command', cv.joint_command_msg(t_ns, NAMES, q, 'kinematic'))
+                publish('ee_target', conv.ee_target_msg(_Target(k), t_ns))
+                publish('joint_command', conv.command_msg(ORDER, t_ns, q, 'kinematic'))
                 if k % 10 == 0:
-                    publish('obstacles', cv.obstacle_markers_msg(SPHERES.at(k / args.rate), t_ns))
+                    spheres = SPHERES.at(k / args.rate)
+                    publish('obstacles', conv.spheres_to_markers(spheres, t_ns, 'world'))
                 if k % 33 == 0:
-                    publish('robot_markers', cv.robot_markers_msg(_Kin, t_ns))
+                    publish('robot_markers', conv.ellipsoid_markers(_Kin, t_ns, LINKS))
                 if k % 100 == 0:
                     msg = WrenchStamped()
-                    msg.header.stamp = cv.time_msg(t_ns)
+                    msg.header.stamp = conv.time_msg(t_ns)
                     msg.wrench.force.x = float(k)
                     publish('external_wrench', msg)
                 if k % 1000 == 0:
                     values = {'tick': str(k)}
-                    publish('diagnostics', cv.diagnostics_msg(t_ns, 'publisher', 0, 'ok', values))
+                    status = conv.diagnostic_status('publisher', 'OK', 'ok', values)
+                    publish('diagnostics', conv.diagnostic_array(t_ns, [status]))
                 state['k'] = k + 1
                 if args.report and state['k'] % args.report == 0:
                     print(f'SENT {state["k"]}', flush=True)

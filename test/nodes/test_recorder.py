@@ -22,8 +22,8 @@ from collidability_ros.recording import (
     inspect_recording,
     read_recording,
 )
-from collidability_ros.recording.conversions import header_stamp_ns
 from collidability_ros.recording.system import DEFAULT_TOPICS
+from collidability_ros.recording.wire import header_stamp_ns
 
 
 def test_sigterm_leaves_a_complete_file_that_rosbags_reads_entirely(procs, domain, tmp_path):

@@ -104,3 +104,49 @@ def test_not_an_mcap_file_is_a_recording_error(tmp_path):
     path.write_text('hello')
     with pytest.raises(RecordingError, match='not an MCAP file'):
         run_result_from_recording(path)
+
+
+def _shifted_copy(src: Path, dst: Path, offset_ns: int) -> None:
+    """``src`` as a realtime run records it: stamps and log times + ``offset_ns``.
+
+    Telemetry time stays relative to the controller's first step, as the controller sends it.
+    """
+    from collidability_ros.recording import deserialize, inspect_recording, read_recording
+    from collidability_ros.recording.schemas import jazzy_typestore
+
+    store = jazzy_typestore()
+    Time = store.types['builtin_interfaces/msg/Time']
+
+    def shift(stamp):
+        t = stamp.sec * 10**9 + stamp.nanosec + offset_ns
+        return Time(sec=t // 10**9, nanosec=t % 10**9)
+
+    info = inspect_recording(src)
+    with McapWriter(dst) as out:
+        for name, meta in info.metadata.items():
+            if name != 'rosbag2':
+                out.add_metadata(name, meta)
+        for r in read_recording(src):
+            msg = deserialize(r)
+            if hasattr(msg, 'header'):
+                msg.header.stamp = shift(msg.header.stamp)
+            elif hasattr(msg, 'markers'):
+                for m in msg.markers:
+                    m.header.stamp = shift(m.header.stamp)
+            elif hasattr(msg, 'clock'):
+                msg.clock = shift(msg.clock)
+            data = bytes(store.serialize_cdr(msg, r.type_name))
+            out.write(r.topic, r.type_name, data, r.log_time_ns + offset_ns, None, r.qos)
+
+
+def test_wall_clock_stamps_are_rebased_and_telemetry_matched_to_the_epoch(sim_run, tmp_path):
+    _, sim, path = sim_run
+    shifted = tmp_path / 'realtime.mcap'
+    _shifted_copy(path, shifted, 1_700_000_000_123_456_789)
+    rebuilt = run_result_from_recording(shifted)
+    assert rebuilt.ticks == sim.ticks
+    np.testing.assert_allclose(rebuilt.t_s, sim.t_s, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(rebuilt.q, sim.q)
+    np.testing.assert_array_equal(rebuilt.task_scale, sim.task_scale)
+    np.testing.assert_allclose(rebuilt.clearance_m, sim.clearance_m, rtol=0, atol=1e-9)
+    assert_metrics_equal(compute_metrics(sim), compute_metrics(rebuilt), rtol=1e-7)
