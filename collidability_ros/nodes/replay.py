@@ -12,7 +12,10 @@ Options: ``--rate R`` (speed factor), ``--loop``, ``--start-offset S`` (skip the
 [s] of the recording), ``--topics T [T ...]`` (only these; relative names are taken from
 ``/``), ``--wait-subscribers`` (start once every publisher has a matched subscriber),
 ``--delay S`` (wall seconds to wait before the first message, for discovery), ``--linger S``
-(wall seconds before exiting, so that reliable subscribers get the last messages).
+(wall seconds before exiting, so that reliable subscribers get the last messages),
+``--lockstep`` (no pacing: after each ``joint_states`` wait for the ``joint_command`` with its
+stamp, re-publishing it every 50 ms meanwhile, as the lockstep plant does; for replaying a
+recorded trajectory into a controller in lockstep mode) and ``--lockstep-timeout S``.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ import warnings
 from collidability_ros.core.exceptions import CollidabilityError
 from collidability_ros.recording import inspect_recording, read_recording
 from collidability_ros.recording.qos import QosProfile
-from collidability_ros.recording.wire import clock_msg
+from collidability_ros.recording.wire import clock_msg, header_stamp_ns
 from collidability_ros.runtime import (
     DurabilityPolicy,
     ExternalShutdownException,
@@ -36,11 +39,13 @@ from collidability_ros.runtime import (
     get_message_class,
     rclpy,
 )
-from collidability_ros.runtime.msgs import Clock
+from collidability_ros.runtime.msgs import Clock, JointState
 
 __all__ = ['Replay', 'build_parser', 'main']
 
 _TICK_S = 0.05  # longest uninterrupted wait [s]: shutdown is noticed at least this often
+_REPUBLISH_S = 0.05  # lockstep: re-publish an unanswered joint state this often [s]
+_STATE_TYPE = 'sensor_msgs/msg/JointState'
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -58,6 +63,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--delay', type=float, default=0.0, help='wall delay before start [s]')
     parser.add_argument(
         '--linger', type=float, default=0.5, help='wall time to let the last messages go [s]'
+    )
+    parser.add_argument(
+        '--lockstep',
+        action='store_true',
+        help='after each joint_states, wait for the joint_command with its stamp (no pacing)',
+    )
+    parser.add_argument(
+        '--lockstep-timeout', type=float, default=5.0, help='wait per joint_states [s]'
     )
     return parser
 
@@ -110,6 +123,34 @@ class Replay(Node):
             clock_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
             self.clock_pub = self.create_publisher(Clock, '/clock', clock_qos)
         self.published = 0
+        self._answered: set[int] = set()
+        self.lockstep_timeouts = 0
+        if args.lockstep:
+            self.create_subscription(
+                JointState, 'joint_command', self._on_command, QoSProfile(depth=100)
+            )
+
+    def _on_command(self, msg) -> None:
+        self._answered.add(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+
+    def _await_answer(self, pub, record) -> bool:
+        """Lockstep: re-publish ``record`` every 50 ms until its command arrives (or timeout)."""
+        stamp = header_stamp_ns(record.type_name, record.data)
+        start = last = time.monotonic()
+        while rclpy.ok() and stamp not in self._answered:
+            now = time.monotonic()
+            if now - start > self._options.lockstep_timeout:
+                self.lockstep_timeouts += 1
+                self.get_logger().warning(
+                    f'lockstep: no joint_command for {record.topic} stamped {stamp} ns within '
+                    f'{self._options.lockstep_timeout:g} s; going on'
+                )
+                return True
+            if now - last >= _REPUBLISH_S:
+                pub.publish(record.data)
+                last = now
+            rclpy.spin_once(self, timeout_sec=_TICK_S / 5)
+        return rclpy.ok()
 
     def wait_for_subscribers(self) -> None:
         """Return once every publisher has a matched subscription (or on shutdown)."""
@@ -138,13 +179,18 @@ class Replay(Node):
                 if record.log_time_ns < start_ns or record.topic not in self.publishers_by_topic:
                     continue
                 due = wall0_ns + round((record.log_time_ns - start_ns) / args.rate)
-                if not self._sleep_until(due):
+                if not args.lockstep and not self._sleep_until(due):
                     return False
                 if self.clock_pub is not None and record.log_time_ns != last_clock:
                     self.clock_pub.publish(clock_msg(record.log_time_ns))
                     last_clock = record.log_time_ns
-                self.publishers_by_topic[record.topic].publish(record.data)
+                pub = self.publishers_by_topic[record.topic]
+                pub.publish(record.data)
                 self.published += 1
+                lockstep = args.lockstep and record.type_name == _STATE_TYPE
+                if lockstep and record.topic.endswith('/joint_states'):
+                    if not self._await_answer(pub, record):
+                        return False
         return True
 
     def run(self) -> None:
@@ -159,7 +205,10 @@ class Replay(Node):
         )
         while self.play_once() and self._options.loop:
             pass
-        self.get_logger().info(f'published {self.published} messages')
+        timeouts = ''
+        if self._options.lockstep:
+            timeouts = f', {self.lockstep_timeouts} lockstep timeouts'
+        self.get_logger().info(f'published {self.published} messages{timeouts}')
         self._sleep_until(time.monotonic_ns() + round(self._options.linger * 1e9))
 
 

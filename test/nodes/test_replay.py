@@ -125,3 +125,42 @@ def test_truncated_recording_replays_its_readable_part_with_a_warning(tmp_path, 
     assert proc.returncode == 0, proc.stderr
     text = proc.stdout + proc.stderr
     assert 'recording incomplete' in text and 'recovered' in text
+
+
+def _commands(path) -> dict[int, list[float]]:
+    out = {}
+    for record in read_recording(path, topics=['/joint_command']):
+        msg = deserialize(record)
+        out[msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = list(msg.velocity)
+    return out
+
+
+def test_recorded_trajectory_replayed_into_a_fresh_controller_gives_the_same_commands(
+    procs, domain, tmp_path, sim_recording
+):
+    from system_helpers import NodeProc
+
+    out = tmp_path / 'controller.mcap'
+    topics = "topics:=['joint_command', 'ee_target', 'redundancy_controller/telemetry']"
+    rec = recorder(procs, domain, out, topics, 'use_sim_time:=true')
+    rec.wait_line(lambda line: 'recording' in line)
+    controller = NodeProc(
+        'redundancy_controller', domain, '--params-file', CONFIG, '-p', 'use_sim_time:=true'
+    )
+    try:
+        controller.wait_line('lockstep at')
+        args = [str(sim_recording), '--topics', 'joint_states', 'obstacles', '--lockstep']
+        rep = _replay(procs, domain, *args)
+        line = rep.wait_line(lambda text: 'published' in text, timeout=120)
+        assert '0 lockstep timeouts' in line
+        assert rep.proc.wait(timeout=30) == 0
+        original = _commands(sim_recording)
+        wait_for(lambda: counts(out).get('/joint_command', 0) >= len(original), what='commands')
+        assert controller.signal(signal.SIGINT) == 0
+    finally:
+        controller.kill()
+    assert rec.signal(signal.SIGINT) == 0
+    replayed = _commands(out)
+    assert sorted(replayed) == sorted(original)
+    for stamp, command in original.items():
+        assert replayed[stamp] == pytest.approx(command, rel=0, abs=1e-9), stamp
