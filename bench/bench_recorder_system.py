@@ -35,6 +35,7 @@ import threading
 import time
 
 from collidability_ros.recording import inspect_recording, read_recording
+from collidability_ros.recording.wire import header_stamp_ns
 from collidability_ros.runtime.dds.context import loopback_config
 
 HERE = Path(__file__).resolve().parent
@@ -146,13 +147,88 @@ def run(rate_hz: float, seconds: float, domain: int) -> dict:
         }
 
 
+def run_nodes(config: Path, seconds: float, domain: int) -> dict:
+    """The recorder recording the three nodes in lockstep (``seconds`` simulated)."""
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(domain),
+        PYTHONPATH=str(REPO),
+        CYCLONEDDS_URI=os.environ.get('CYCLONEDDS_URI', loopback_config()),
+    )
+
+    def node(name: str, *ros_args: str) -> _Proc:
+        module = f'collidability_ros.nodes.{name}'
+        return _Proc([sys.executable, '-m', module, '--ros-args', *ros_args], env)
+
+    sim = ('--params-file', str(config), '-p', 'use_sim_time:=true')
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / 'nodes.mcap'
+        out = ('-p', f'output_path:={path}', '-p', f'scenario_file:={config}')
+        rec = node('recorder', *sim, *out)
+        rec.wait_line(lambda line: 'recording' in line)
+        tracker = node('obstacle_tracker', *sim)
+        duration = ('-p', f'duration_s:={seconds}')
+        plant = node('simulated_plant', '--params-file', str(config), *duration)
+        controller = node('redundancy_controller', *sim)
+        controller.wait_line(lambda line: 'lockstep at' in line, 120)  # the run starts now
+        cpu0, wall0 = _cpu_s(rec.proc.pid), time.monotonic()
+        finished = plant.wait_line(lambda line: 'finished' in line, seconds * 20 + 120)
+        cpu1, wall1 = _cpu_s(rec.proc.pid), time.monotonic()
+        plant.proc.wait(timeout=30)
+        ticks = int(round(seconds * 1000)) + 1
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            counts = {c.topic: c.message_count for c in inspect_recording(path).channels}
+            if counts.get('/joint_command', 0) >= ticks:
+                break
+            time.sleep(0.1)
+        for p in (controller, tracker, rec):
+            p.proc.send_signal(signal.SIGINT)
+            p.proc.wait(timeout=30)
+        info = inspect_recording(path)
+        recorded = {c.topic: c.message_count for c in info.channels}
+        stamps = {t: set() for t in ('/joint_states', '/joint_command', '/ee_target')}
+        payload = 0
+        for r in read_recording(path):
+            payload += len(r.data)
+            if r.topic in stamps:
+                stamps[r.topic].add(header_stamp_ns(r.type_name, r.data))
+        window_s = wall1 - wall0
+        return {
+            'config': config.name,
+            'simulated_s': seconds,
+            'plant': finished.split('] ', 2)[-1],
+            'real_time_factor': float(finished.split('real-time factor ')[1].split(')')[0]),
+            'ticks': ticks,
+            'ticks_recorded': {t: len(v) for t, v in stamps.items()},
+            'complete_file': info.complete,
+            'recorded': recorded,
+            'messages_per_s': sum(recorded.values()) / window_s,
+            'mb_per_s': payload / window_s / 1e6,
+            'recorder_cpu_share': (cpu1 - cpu0) / window_s,
+            'wall_s': window_s,
+        }
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--rate', type=float, nargs='+', default=[1000.0])
     parser.add_argument('--seconds', type=float, default=20.0)
     parser.add_argument('--out', type=Path, default=HERE / 'results_recorder_system.json')
+    parser.add_argument(
+        '--nodes',
+        type=Path,
+        nargs='*',
+        default=[REPO / 'config' / 'paper_kinematic.yaml', REPO / 'config' / 'paper_dynamic.yaml'],
+        help='also record the three nodes in lockstep on these files',
+    )
+    parser.add_argument('--nodes-seconds', type=float, default=2.5, help='simulated [s]')
     args = parser.parse_args()
     rows = [run(r, args.seconds, 40 + (os.getpid() + k) % 150) for k, r in enumerate(args.rate)]
+    nodes = [
+        run_nodes(c, args.nodes_seconds, 40 + (os.getpid() + 7 + k) % 150)
+        for k, c in enumerate(args.nodes)
+    ]
     results = {
         'machine': {
             'python': platform.python_version(),
@@ -160,6 +236,7 @@ def main() -> int:
             'runtime': os.environ.get('COLLIDABILITY_RUNTIME', 'auto'),
         },
         'runs': rows,
+        'nodes': nodes,
     }
     args.out.write_text(json.dumps(results, indent=2) + '\n')
     print('| rate [Hz] | achieved [Hz] | msgs sent | dropped | msg/s | MB/s | recorder CPU |')
@@ -170,6 +247,17 @@ def main() -> int:
             f'{sum(r["sent"].values())} | {sum(r["dropped"].values())} | '
             f'{r["messages_per_s"]:.0f} | {r["mb_per_s"]:.2f} | '
             f'{100 * r["recorder_cpu_share"]:.1f} % |'
+        )
+    if nodes:
+        print()
+        print('| run | ticks | states / commands in file | msg/s | recorder CPU | RTF |')
+        print('|---|---|---|---|---|---|')
+    for r in nodes:
+        rec = r['ticks_recorded']
+        print(
+            f'| {r["config"]} | {r["ticks"]} | {rec["/joint_states"]} / {rec["/joint_command"]} | '
+            f'{r["messages_per_s"]:.0f} | {100 * r["recorder_cpu_share"]:.1f} % | '
+            f'{r["real_time_factor"]:.2f} |'
         )
     print(f'results in {args.out}')
     return 0
