@@ -3,12 +3,13 @@
 Parameters: ``output_path`` (required; never overwritten), ``topics`` (``name`` of a system
 topic, or ``name:pkg/msg/Type``; default every system topic, ``/clock`` included),
 ``scenario_file`` (the run's parameter file, stored in the ``collidability_ros`` metadata for
-the report), ``queue_depth``, ``compression``, ``chunk_size_bytes``, ``flush_interval_s``,
-``fsync``, ``batch_period_s``. log_time = receive time on the node clock (simulated with
-``use_sim_time``), publish_time = header stamp when the message has one. On the DDS runtime
-messages are taken in batches every ``batch_period_s`` (for CPU), which is then the resolution
-of log_time. SIGINT/SIGTERM finish the file (summary, indexes) and exit 0; a SIGKILL loses at
-most ``flush_interval_s`` of data.
+the report) and ``scenario_overrides`` (the ``-p`` overrides the nodes ran with, as
+``node.name:=value`` items like ``collidability_sim -p``), ``queue_depth``, ``compression``,
+``chunk_size_bytes``, ``flush_interval_s``, ``fsync``, ``batch_period_s``. log_time = receive
+time on the node clock (simulated with ``use_sim_time``), publish_time = header stamp when the
+message has one. On the DDS runtime messages are taken in batches every ``batch_period_s``
+(for CPU), which is then the resolution of log_time. SIGINT/SIGTERM finish the file (summary,
+indexes) and exit 0; a SIGKILL loses at most ``flush_interval_s`` of data.
 """
 
 from __future__ import annotations
@@ -44,6 +45,11 @@ _PARAMS = (
     ('output_path', '', 'Output .mcap file (required; must not exist).'),
     ('topics', list(DEFAULT_TOPICS), "Topics: 'name' (system topic) or 'name:pkg/msg/Type'."),
     ('scenario_file', '', 'Parameter file of the run, stored in the recording (optional).'),
+    (
+        'scenario_overrides',
+        [''],
+        "Overrides the nodes ran with on top of scenario_file: 'node.name:=value' items.",
+    ),
     ('queue_depth', 1000, 'Subscription history depth per topic [messages].'),
     ('compression', 'zstd', "Chunk compression: 'zstd', 'lz4' or 'none'."),
     ('chunk_size_bytes', 1024 * 1024, 'Close a chunk above this uncompressed size [bytes].'),
@@ -51,6 +57,16 @@ _PARAMS = (
     ('fsync', False, 'fsync at each flush (survive OS crashes, not only a killed recorder).'),
     ('batch_period_s', 0.005, 'Take arrived messages at most this often [s] (0: on arrival).'),
 )
+
+
+def _checked_metadata(scenario_file: str, overrides: list[str]) -> dict[str, str]:
+    """The scenario metadata, once the file with its overrides has loaded (fail early)."""
+    from collidability_ros.cli.sim import parse_overrides  # collidability_sim's -p syntax
+    from collidability_ros.core.config import load_scenario
+
+    values = parse_overrides(overrides)
+    load_scenario(scenario_file, values)
+    return scenario_metadata(scenario_file, source='recorder', overrides=values)
 
 
 class Recorder(Node):
@@ -73,8 +89,11 @@ class Recorder(Node):
         self.batch_period_s = p['batch_period_s']
         specs = [parse_topic_spec(t) for t in p['topics']]
         meta = None
+        overrides = [item for item in p['scenario_overrides'] if item.strip()]
         if p['scenario_file']:
-            meta = scenario_metadata(p['scenario_file'], source='recorder')
+            meta = _checked_metadata(p['scenario_file'], overrides)
+        elif overrides:
+            raise ConfigError('recorder.scenario_overrides', overrides, 'a scenario_file too')
         self.writer = McapWriter(
             p['output_path'],
             compression=p['compression'],

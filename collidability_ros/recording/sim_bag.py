@@ -113,8 +113,12 @@ class SimulationRecorder:
         topic = name if name.startswith('/') else self._ns + name
         self.writer.write(topic, spec.type_name, self._serialize(msg), t_ns, t_ns, spec.qos)
 
-    def __call__(self, out, state, obstacles) -> None:
-        """Write the messages of one control tick (the ``on_tick`` signature)."""
+    def __call__(self, out, state, obstacles, step_us: float | None = None) -> None:
+        """Write the messages of one control tick (the ``on_tick`` signature).
+
+        ``step_us``: wall time of the controller step [us] for the telemetry, when the caller
+        measures it (``simulate()`` does not pass it yet: NaN).
+        """
         conv = self._conv
         t_ns = self._k * self._tick_ns
         self._k += 1
@@ -129,7 +133,7 @@ class SimulationRecorder:
         cmd = conv.command_msg(self._order, t_ns, out.command, self._law)
         self._write('joint_command', cmd, t_ns)
         self._write('ee_target', conv.ee_target_msg(out, t_ns), t_ns)
-        step_us = float(getattr(out, 'step_us', float('nan')))
+        step_us = float('nan') if step_us is None else float(step_us)
         telemetry = conv.telemetry_msg(out, step_us, self._n_links)
         self._write('redundancy_controller/telemetry', telemetry, t_ns)
         st = self._stats

@@ -2,9 +2,11 @@
 
 Per paper file: the recorder (``use_sim_time``, the file as ``scenario_file``) is started
 first, then tracker, plant and controller in lockstep for 0.5 s simulated; the recorder is
-stopped last with SIGINT. The recording opens with ``rosbags`` (every message of every channel
-deserialised, every schema parses), and ``collidability_report`` on it gives the metrics of
-``collidability_sim`` (``simulate()``) on the same file.
+stopped last with SIGINT. One run overrides the controller's measure with ``-p`` and tells the
+recorder (``scenario_overrides``), so that the report rebuilds that run. The recording opens
+with ``rosbags`` (every message of every channel deserialised, every schema parses), and
+``collidability_report`` on it gives the metrics of ``collidability_sim`` (``simulate()``) on
+the same file.
 """
 
 from __future__ import annotations
@@ -27,16 +29,29 @@ from collidability_ros.recording import inspect_recording
 from collidability_ros.recording.rebuild import run_result_from_recording
 
 DURATION_S = 0.5
-CONFIGS = {'kinematic': KINEMATIC, 'dynamic': DYNAMIC}
+CONFIGS = {'kinematic': KINEMATIC, 'dynamic': DYNAMIC, 'dynamic_conventional': DYNAMIC}
+MEASURE = {'dynamic_conventional': 'conventional'}
 WALL_TIME_METRICS = {'controller_step_us_median'}
 
 
-def record_lockstep_run(config, path, duration_s: float) -> dict[str, int]:
-    """Run the nodes in lockstep with the recorder; return the exit codes."""
+def record_lockstep_run(config, path, duration_s: float, measure=None) -> dict[str, int]:
+    """Run the nodes in lockstep with the recorder; return the exit codes.
+
+    ``measure``: run the controller with ``-p measure:=...`` (and tell the recorder).
+    """
     domain = system_domain()
     sim = ('--params-file', config, '-p', 'use_sim_time:=true')
+    extra = ('-p', f'measure:={measure}') if measure else ()
+    told = f"scenario_overrides:=['redundancy_controller.measure:={measure}']" if measure else ''
     recorder = NodeProc(
-        'recorder', domain, *sim, '-p', f'output_path:={path}', '-p', f'scenario_file:={config}'
+        'recorder',
+        domain,
+        *sim,
+        '-p',
+        f'output_path:={path}',
+        '-p',
+        f'scenario_file:={config}',
+        *(('-p', told) if told else ()),
     )
     procs = [recorder]
     try:
@@ -48,7 +63,7 @@ def record_lockstep_run(config, path, duration_s: float) -> dict[str, int]:
         # The waiting plant re-publishes its first state: once it is in the file, the recorder
         # has matched the plant; then the controller starts the run.
         wait_for(lambda: counts(path).get('/joint_states', 0) > 0, 60, 'the first state')
-        controller = NodeProc('redundancy_controller', domain, *sim)
+        controller = NodeProc('redundancy_controller', domain, *sim, *extra)
         procs.append(controller)
         codes = {'simulated_plant': plant.wait(120)}
         ticks = int(round(duration_s * 1e9)) // 1_000_000 + 1
@@ -67,8 +82,10 @@ def recordings(tmp_path_factory):
     out = {}
     for name, config in CONFIGS.items():
         path = tmp_path_factory.mktemp('nodes') / f'{name}.mcap'
-        codes = record_lockstep_run(config, path, DURATION_S)
-        out[name] = (path, codes, simulate(load_scenario(config), DURATION_S))
+        measure = MEASURE.get(name)
+        codes = record_lockstep_run(config, path, DURATION_S, measure)
+        overrides = {'redundancy_controller': {'measure': measure}} if measure else None
+        out[name] = (path, codes, simulate(load_scenario(config, overrides), DURATION_S))
     return out
 
 
