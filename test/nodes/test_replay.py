@@ -164,3 +164,18 @@ def test_recorded_trajectory_replayed_into_a_fresh_controller_gives_the_same_com
     assert sorted(replayed) == sorted(original)
     for stamp, command in original.items():
         assert replayed[stamp] == pytest.approx(command, rel=0, abs=1e-9), stamp
+
+
+def test_loop_replays_again_until_sigint(procs, domain, tmp_path, sim_recording):
+    out = tmp_path / 'loop.mcap'
+    rec = recorder(procs, domain, out, "topics:=['joint_states']")
+    rec.wait_line(lambda line: 'recording' in line)
+    n = len(list(read_recording(sim_recording, topics=['/joint_states'])))
+    args = [str(sim_recording), '--topics', 'joint_states', '--rate', '4', '--loop']
+    rep = _replay(procs, domain, *args)
+    wait_for(lambda: counts(out).get('/joint_states', 0) >= 2 * n + 1, 60, 'a second pass')
+    assert rep.signal(signal.SIGINT) == 0, ''.join(rep.output)
+    assert rec.signal(signal.SIGINT) == 0
+    stamps = [deserialize(r).header.stamp for r in read_recording(out, topics=['/joint_states'])]
+    ns = [s.sec * 10**9 + s.nanosec for s in stamps]
+    assert ns[:n] == ns[n : 2 * n]  # the second pass starts again at the beginning
