@@ -1,0 +1,154 @@
+#!/usr/bin/env bash
+# Start obstacle_tracker, redundancy_controller and simulated_plant as separate processes
+# (launch-free), configured by one ROS 2 parameter file.
+#
+#   scripts/run_nodes.sh CONFIG [--mode lockstep|realtime] [--duration S] [--record FILE.mcap]
+#                               [--measure collidability|conventional|none]
+#
+# With `ros2` on PATH (a sourced colcon install) the nodes start with
+# `ros2 run collidability_ros <node>`, else with the console scripts that scripts/setup_env.sh
+# installs in .venv. Overrides go to the nodes that own them: --mode -> timing.mode
+# (controller, plant; lockstep also sets use_sim_time for tracker, controller and recorder),
+# --duration -> simulated_plant.duration_s, --measure -> redundancy_controller.measure.
+# --record starts the MCAP recorder first and stops it last (SIGINT, so it finishes the file).
+# Logs go to a temporary directory printed at start. Every node is stopped on exit, Ctrl-C or
+# the failure of any; the exit status is non-zero if any node failed. With a duration the
+# script returns when the plant has finished.
+set -euo pipefail
+repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+
+usage() {
+  sed -n '5,6p' "${BASH_SOURCE[0]}" | sed 's/^# *//' >&2
+  exit 2
+}
+[ $# -ge 1 ] || usage
+config="$1"
+shift
+mode='' duration='' record='' measure=''
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --mode) mode="${2:?--mode needs lockstep or realtime}"; shift 2 ;;
+    --duration) duration="${2:?--duration needs seconds}"; shift 2 ;;
+    --record) record="${2:?--record needs a file}"; shift 2 ;;
+    --measure) measure="${2:?--measure needs a measure}"; shift 2 ;;
+    -h|--help) usage ;;
+    *) echo "[run_nodes] unknown argument: $1" >&2; usage ;;
+  esac
+done
+[ -f "$config" ] || { echo "[run_nodes] no such parameter file: $config" >&2; exit 2; }
+config="$(cd "$(dirname "$config")" && pwd)/$(basename "$config")"
+case "$mode" in ''|lockstep|realtime) ;; *) echo "[run_nodes] --mode: lockstep or realtime" >&2; exit 2 ;; esac
+if [ -n "$duration" ]; then
+  # ROS parameters are typed: a double needs a decimal point.
+  [[ "$duration" =~ ^[0-9]+([.][0-9]*)?$ ]] || { echo "[run_nodes] --duration: seconds" >&2; exit 2; }
+  [[ "$duration" == *.* ]] || duration="$duration.0"
+fi
+
+if command -v ros2 >/dev/null 2>&1 && ros2 pkg prefix collidability_ros >/dev/null 2>&1; then
+  launcher=(ros2 run collidability_ros)
+  has_recorder() { ros2 pkg executables collidability_ros | grep -qw recorder; }
+else
+  [ -x "$repo/.venv/bin/python" ] && export PATH="$repo/.venv/bin:$PATH"
+  command -v simulated_plant >/dev/null 2>&1 || {
+    echo "[run_nodes] node executables not found: run 'source scripts/setup_env.sh' first" >&2
+    exit 2
+  }
+  launcher=()
+  has_recorder() {
+    command -v recorder >/dev/null 2>&1 &&
+      "$(dirname "$(command -v recorder)")/python" -c 'import collidability_ros.nodes.recorder' \
+        >/dev/null 2>&1
+  }
+fi
+if [ -n "$record" ] && ! has_recorder; then
+  echo "[run_nodes] --record needs the 'recorder' node (collidability_ros.nodes.recorder)," \
+    "which is not installed here" >&2
+  exit 2
+fi
+
+if [ -z "$mode" ]; then  # the file's own mode decides use_sim_time
+  mode="$("${PYTHON:-python3}" - "$config" 2>/dev/null <<'PY' || true
+import sys
+from collidability_ros.core.config import load_scenario
+print(load_scenario(sys.argv[1]).plant.timing_mode)
+PY
+)"
+  mode="${mode:-realtime}"
+fi
+tracker=() controller=(-p "timing.mode:=$mode") plant=(-p "timing.mode:=$mode") recorder=()
+if [ "$mode" = lockstep ]; then
+  tracker+=(-p use_sim_time:=true)
+  controller+=(-p use_sim_time:=true)
+  recorder+=(-p use_sim_time:=true)
+fi
+[ -n "$duration" ] && plant+=(-p "duration_s:=$duration")
+[ -n "$measure" ] && controller+=(-p "measure:=$measure")
+
+logs="$(mktemp -d -t collidability_nodes.XXXXXX)"
+echo "[run_nodes] $(basename "$config"), $mode mode; logs in $logs"
+detach=''
+command -v setsid >/dev/null 2>&1 && detach=setsid
+declare -A pids=()
+start() {  # start NAME ARGS...: one node, its output in $logs/NAME.log
+  local name="$1"
+  shift
+  # Own session: a Ctrl-C reaches the script only, which then stops each node once.
+  $detach "${launcher[@]}" "$name" --ros-args --params-file "$config" "$@" \
+    >"$logs/$name.log" 2>&1 &
+  pids[$name]=$!
+  echo "[run_nodes] started $name (pid ${pids[$name]})"
+}
+
+failed=0
+stop_one() {  # stop_one NAME SIGNAL TIMEOUT_S: signal, wait, SIGKILL if it does not exit
+  local name="$1" sig="$2" timeout="$3" pid="${pids[$1]:-}" status=0 i
+  [ -n "$pid" ] || return 0
+  kill -s "$sig" "$pid" 2>/dev/null || true
+  for ((i = 0; i < timeout * 10; i++)); do
+    kill -0 "$pid" 2>/dev/null || break
+    sleep 0.1
+  done
+  kill -0 "$pid" 2>/dev/null && { echo "[run_nodes] $name did not stop: SIGKILL" >&2; kill -9 "$pid"; }
+  wait "$pid" 2>/dev/null || status=$?
+  unset "pids[$name]"
+  if [ "$status" -ne 0 ]; then
+    echo "[run_nodes] $name exited with status $status (log: $logs/$name.log)" >&2
+    failed=1
+  fi
+}
+cleanup() {
+  trap - EXIT INT TERM
+  local name
+  for name in simulated_plant redundancy_controller obstacle_tracker; do
+    stop_one "$name" INT 10
+  done
+  stop_one recorder INT 30
+  [ "$failed" -eq 0 ] && echo "[run_nodes] all nodes stopped cleanly" || \
+    echo "[run_nodes] some node failed; logs in $logs" >&2
+  exit "$failed"
+}
+trap cleanup EXIT
+trap 'echo "[run_nodes] interrupted"; cleanup' INT TERM
+
+[ -n "$record" ] && start recorder -p "output_path:=$record" -p "scenario_file:=$config" \
+  "${recorder[@]}"
+start obstacle_tracker "${tracker[@]}"
+start redundancy_controller "${controller[@]}"
+start simulated_plant "${plant[@]}"
+
+# Wait for the first node to exit: the plant finishing its duration_s is the normal end.
+while :; do
+  status=0
+  wait -n -p exited "${pids[@]}" || status=$?
+  [ -n "${exited:-}" ] || continue
+  for name in "${!pids[@]}"; do [ "${pids[$name]}" = "$exited" ] && break; done
+  unset "pids[$name]"
+  if [ "$name" = simulated_plant ] && [ "$status" -eq 0 ]; then
+    echo "[run_nodes] simulated_plant finished: $(tail -n 1 "$logs/simulated_plant.log")"
+  else
+    echo "[run_nodes] $name exited with status $status (log: $logs/$name.log)" >&2
+    tail -n 5 "$logs/$name.log" >&2
+    failed=1
+  fi
+  break
+done
