@@ -36,7 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog='collidability_sim',
         description='Run a scenario (a ROS 2 parameter file with obstacle_tracker, '
         'redundancy_controller and simulated_plant sections) in process, deterministically, '
-        'and write metrics.json, timeseries.npz and figures.',
+        'and write metrics.json, timeseries.npz, run.mcap, figures and an animation.',
     )
     parser.add_argument('scenario', type=Path, help='ROS 2 parameter file of the scenario')
     parser.add_argument('--out', type=Path, required=True, help='output directory')
@@ -60,6 +60,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar='NODE.NAME:=VALUE',
         help='override a parameter, e.g. redundancy_controller.alpha_measure:=-0.3 '
         '(value parsed as YAML, as ros2 -p does)',
+    )
+    parser.add_argument(
+        '--no-record',
+        action='store_true',
+        help='do not write run.mcap (the recording in rosbag2 layout that collidability_report, '
+        'replay and ros2 bag read)',
     )
     parser.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
     parser.add_argument('--no-animation', action='store_true', help='skip the GIF animation')
@@ -107,11 +113,18 @@ def _run(args, measure: str | None, out: Path, overrides: dict) -> tuple[dict, o
     if args.gradient is not None:
         ctrl['collidability.gradient'] = args.gradient
     scenario = load_scenario(args.scenario, node_overrides)
+    out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    result = simulate(scenario, args.duration)
+    if args.no_record:
+        result = simulate(scenario, args.duration)
+    else:
+        from ..recording.sim_bag import record_simulation
+
+        bag = out / 'run.mcap'
+        bag.unlink(missing_ok=True)
+        result = record_simulation(scenario, bag, args.duration)
     wall = time.perf_counter() - started
     metrics = compute_metrics(result).as_dict()
-    out.mkdir(parents=True, exist_ok=True)
     (out / 'metrics.json').write_text(json.dumps(metrics, indent=2) + '\n')
     result.save(out / 'timeseries.npz')
     if not args.no_figures:

@@ -23,7 +23,7 @@ from .plant import Plant, PlantState
 from .run_result import RunInfo, RunResult
 from .tracking import ScriptedSource
 
-__all__ = ['simulate', 'chain_points', 'period_ns']
+__all__ = ['simulate', 'chain_points', 'period_ns', 'TickRecorder', 'build_run_result']
 
 
 def period_ns(rate_hz: float) -> int:
@@ -41,8 +41,8 @@ def chain_points(robot, data: pin.Data, q: np.ndarray) -> np.ndarray:
     return np.array(points)
 
 
-class _Recorder:
-    """Accumulates the per-tick arrays of a :class:`RunResult`."""
+class TickRecorder:
+    """Accumulates the per-tick arrays of a :class:`RunResult` (simulator and rebuild share it)."""
 
     def __init__(self) -> None:
         self.rows: dict[str, list] = {}
@@ -58,14 +58,16 @@ class _Recorder:
 def simulate(
     scenario: Scenario,
     duration_s: float | None = None,
-    on_tick: Callable[[ControllerOutput, PlantState, SphereObstacles], None] | None = None,
+    on_tick: Callable[[ControllerOutput, PlantState, SphereObstacles, float], None] | None = None,
 ) -> RunResult:
     """Run a scenario in process and return its time series.
 
     Args:
         scenario: Loaded parameter file.
         duration_s: Simulated time [s]; defaults to the plant's ``duration_s``.
-        on_tick: Called after every controller step (e.g. by the MCAP writer).
+        on_tick: Called after every controller step with the output, the plant state it saw,
+            the obstacles predicted to the tick and the step's wall time [us] (e.g. by the
+            MCAP recorder).
     """
     ps, cs, ts = scenario.plant, scenario.controller, scenario.tracker
     duration_s = ps.duration_s if duration_s is None else duration_s
@@ -82,7 +84,7 @@ def simulate(
     controller = RedundancyController(cs.robot, cs.controller)
     source = ScriptedSource(ts.scripted, ts.noise_stddev_m, ts.noise_seed)
     draw = ps.robot.create_data()
-    rec = _Recorder()
+    rec = TickRecorder()
     next_sample_ns, latest = 0, None
     for k in range(ticks):
         t_ns = k * tick_ns
@@ -123,8 +125,8 @@ def simulate(
             controller_step_us=step_us,
         )
         if on_tick is not None:
-            on_tick(out, state, obstacles)
-    return _result(scenario, rec)
+            on_tick(out, state, obstacles, step_us)
+    return build_run_result(scenario, rec)
 
 
 def _pairs(out: ControllerOutput, name: str, kin, obstacles) -> np.ndarray:
@@ -133,7 +135,8 @@ def _pairs(out: ControllerOutput, name: str, kin, obstacles) -> np.ndarray:
     return getattr(out.measure.pairs, name)
 
 
-def _result(scenario: Scenario, rec: _Recorder) -> RunResult:
+def build_run_result(scenario: Scenario, rec: TickRecorder) -> RunResult:
+    """The :class:`RunResult` of the ticks in ``rec``, with the scenario's names and bounds."""
     cs, ps, ts = scenario.controller, scenario.plant, scenario.tracker
     law = cs.controller.law
     limits = cs.controller.kinematic if law == 'kinematic' else cs.controller.dynamic

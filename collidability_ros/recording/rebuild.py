@@ -43,7 +43,12 @@ from collidability_ros.core.exceptions import CollidabilityError
 from collidability_ros.core.obstacles import SphereObstacles
 from collidability_ros.core.plant import Plant
 from collidability_ros.core.run_result import RunResult
-from collidability_ros.core.simulation import _Recorder, _result, chain_points, period_ns
+from collidability_ros.core.simulation import (
+    TickRecorder,
+    build_run_result,
+    chain_points,
+    period_ns,
+)
 from collidability_ros.recording.errors import RecordingError, RecoveryWarning
 from collidability_ros.recording.reader import (
     RecordingInfo,
@@ -273,7 +278,7 @@ def run_result_from_recording(
     draw, control = ps.robot.create_data(), cs.robot.create_data()
     ee_frame = cs.robot.ee_frame_id
     n_links = len(cs.robot.ellipsoids)
-    rec = _Recorder()
+    rec = TickRecorder()
     radius = None
     for stamp, tel in ticks:
         js, cmd = series.states[stamp], series.commands[stamp]
@@ -321,5 +326,5 @@ def run_result_from_recording(
             R_WE=kin.R_WE,
             controller_step_us=s['controller_step_us'],
         )
-    result = _result(scenario, rec)
+    result = build_run_result(scenario, rec)
     return dataclasses.replace(result, obstacle_radius_m=np.asarray(radius, dtype=float))
