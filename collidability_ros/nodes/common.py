@@ -9,6 +9,8 @@ configuration exits 2 after one fatal log line.
 from __future__ import annotations
 
 from collections.abc import Callable
+import time
+from typing import Any
 
 from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.nodes.parameters import FatalConfigError
@@ -21,7 +23,16 @@ from collidability_ros.runtime import (
     rclpy,
 )
 
-__all__ = ['RELIABLE', 'CLOCK_QOS', 'RunComplete', 'now_ns', 'run', 'EXIT_CONFIG']
+__all__ = [
+    'RELIABLE',
+    'CLOCK_QOS',
+    'RunComplete',
+    'Warnings',
+    'input_kind',
+    'now_ns',
+    'run',
+    'EXIT_CONFIG',
+]
 
 #: Commands and states: reliable, volatile, keep last 10.
 RELIABLE = QoSProfile(
@@ -35,6 +46,32 @@ EXIT_CONFIG = 2
 
 class RunComplete(Exception):  # noqa: N818 - a signal, not an error
     """Raised from a callback when a node has finished its run (e.g. the plant's duration)."""
+
+
+class Warnings:
+    """Warn at once about a new kind of problem, then at most once a period while it lasts.
+
+    Args:
+        logger: The node's logger.
+        period_s: Shortest interval between two warnings of the same kind [s, wall clock].
+    """
+
+    def __init__(self, logger: Any, period_s: float = 1.0):
+        self._logger = logger
+        self._period_s = period_s
+        self._last: dict[str, float] = {}
+
+    def warn(self, kind: str, text: str) -> None:
+        """Log ``text`` unless a warning of ``kind`` was logged less than a period ago."""
+        now = time.monotonic()
+        if now - self._last.get(kind, -float('inf')) >= self._period_s:
+            self._last[kind] = now
+            self._logger.warning(text)
+
+
+def input_kind(topic: str, err: Any) -> str:
+    """Kind of an InputError for :class:`Warnings`: topic, field and the problem's start."""
+    return f'{topic}:{err.field}:{err.problem[:24]}'
 
 
 def now_ns(node: Node) -> int:

@@ -90,7 +90,9 @@ def check_stamp(field: str, t_ns: int, now_ns: int | None, tolerance_s: float) -
     ahead_s = (t_ns - now_ns) * 1e-9
     if ahead_s > tolerance_s:
         raise InputError(
-            field, t_ns * 1e-9, f'stamp {ahead_s:.3f} s in the future (tolerance {tolerance_s} s)'
+            field,
+            t_ns * 1e-9,
+            f'stamp in the future by {ahead_s:.3f} s (tolerance {tolerance_s} s)',
         )
 
 

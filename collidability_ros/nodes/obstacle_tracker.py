@@ -22,7 +22,7 @@ from collidability_ros.core.exceptions import InputError
 from collidability_ros.core.params import TRACKER
 from collidability_ros.core.tracking import ConstantVelocityTracker, KalmanParams, ScriptedSource
 from collidability_ros.nodes import conversions as conv
-from collidability_ros.nodes.common import CLOCK_QOS, RELIABLE, now_ns, run
+from collidability_ros.nodes.common import CLOCK_QOS, RELIABLE, Warnings, input_kind, now_ns, run
 from collidability_ros.nodes.parameters import load_settings
 from collidability_ros.runtime import Node
 from collidability_ros.runtime.msgs import Clock, MarkerArray
@@ -50,6 +50,7 @@ class ObstacleTracker(Node):
         )
         self._pub = self.create_publisher(MarkerArray, 'obstacles', RELIABLE)
         self._last: MarkerArray | None = None
+        self._warnings = Warnings(self.get_logger())
         self._last_clock_ns: int | None = None
         if s.source == 'detections':
             self.create_subscription(
@@ -97,8 +98,8 @@ class ObstacleTracker(Node):
             for name, p, r in zip(spheres.names, spheres.p_WO, spheres.radius, strict=True):
                 self._kalman.update(name, p, float(r), t_s)
         except InputError as err:
-            self.get_logger().warning(
-                f'ignoring obstacle_detections: {err}', throttle_duration_sec=1.0
+            self._warnings.warn(
+                input_kind('detections', err), f'ignoring obstacle_detections: {err}'
             )
 
 

@@ -31,7 +31,7 @@ from collidability_ros.core.exceptions import InputError, NumericalError
 from collidability_ros.core.obstacles import SphereObstacles
 from collidability_ros.core.params import CONTROLLER
 from collidability_ros.nodes import conversions as conv
-from collidability_ros.nodes.common import RELIABLE, now_ns, run
+from collidability_ros.nodes.common import RELIABLE, Warnings, input_kind, now_ns, run
 from collidability_ros.nodes.parameters import load_settings
 from collidability_ros.runtime import Node
 from collidability_ros.runtime.msgs import (
@@ -61,6 +61,7 @@ class RedundancyControllerNode(Node):
         self._state: tuple[int, np.ndarray, np.ndarray] | None = None
         self._obstacles: tuple[int, SphereObstacles] | None = None
         self._problems: dict[str, str] = {}
+        self._warnings = Warnings(self.get_logger())
         self._epoch_ns: int | None = 0 if self._lockstep else None
         self._answered: tuple[int, JointState] | None = None
         self._acted_on: int | None = None
@@ -92,7 +93,7 @@ class RedundancyControllerNode(Node):
                 self._order, msg, now_ns(self), self.settings.joint_state_timeout_s
             )
         except InputError as err:
-            self._problem('joint_states', f'malformed joint_states: {err}')
+            self._problem('joint_states', f'malformed joint_states: {err}', input_kind('js', err))
             if self._lockstep:
                 self._answer_safe(conv.stamp_ns(msg.header.stamp))
             return
@@ -107,16 +108,15 @@ class RedundancyControllerNode(Node):
                 msg, now_ns(self), self.settings.obstacle_timeout_s
             )
         except InputError as err:
-            self._problem('obstacles', f'malformed obstacles: {err}')
+            self._problem('obstacles', f'malformed obstacles: {err}', input_kind('obs', err))
             self._obstacles = None
             return
         self._problems.pop('obstacles', None)
 
-    def _problem(self, key: str, text: str) -> None:
+    def _problem(self, key: str, text: str, kind: str | None = None) -> None:
         self._problems[key] = text
-        self.get_logger().warning(
-            f'{text}; publishing the safe command until valid input returns',
-            throttle_duration_sec=1.0,
+        self._warnings.warn(
+            kind or key, f'{text}; publishing the safe command until valid input returns'
         )
 
     # -- control ---------------------------------------------------------------------------------
@@ -144,8 +144,9 @@ class RedundancyControllerNode(Node):
             self._cmd_pub.publish(self._answered[1])
             return
         if self._obstacles is None:
-            if 'obstacles' in self._problems or not self._lockstep:
-                self._problem('obstacles', self._problems.get('obstacles', 'no obstacles yet'))
+            if not self._lockstep and 'obstacles' not in self._problems:
+                self._problem('obstacles', 'no obstacles yet')
+            if 'obstacles' in self._problems:  # else (lockstep) wait for the first state
                 self._answer_safe(t_ns)
             return
         obs_ns, spheres = self._obstacles

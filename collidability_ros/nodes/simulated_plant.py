@@ -35,7 +35,14 @@ from collidability_ros.core.params import PLANT
 from collidability_ros.core.plant import EndEffectorWrench, Plant
 from collidability_ros.core.simulation import period_ns
 from collidability_ros.nodes import conversions as conv
-from collidability_ros.nodes.common import RELIABLE, RunComplete, now_ns, run
+from collidability_ros.nodes.common import (
+    RELIABLE,
+    RunComplete,
+    Warnings,
+    input_kind,
+    now_ns,
+    run,
+)
 from collidability_ros.nodes.parameters import load_settings
 from collidability_ros.runtime import Node
 from collidability_ros.runtime.msgs import (
@@ -106,6 +113,7 @@ class SimulatedPlant(Node):
         self._latency = LatencyStats()
         self._counts = {'missed_periods': 0, 'watchdog_episodes': 0, 'lockstep_timeouts': 0}
         self._errors: list[str] = []
+        self._warnings = Warnings(self.get_logger())
         self._start_wall = time.monotonic()
         self._sent_wall = self._wait_start = self._start_wall
 
@@ -141,8 +149,11 @@ class SimulatedPlant(Node):
     def _on_command(self, msg: JointState) -> None:
         try:
             t_ns, command = conv.parse_command(self._order, msg, self.settings.plant.mode)
+            if not self._lockstep:  # a future stamp would defeat the watchdog
+                limit_s = self.settings.command_timeout_s
+                conv.check_stamp('joint_command.header.stamp', t_ns, now_ns(self), limit_s)
         except InputError as err:
-            self.get_logger().warning(f'ignoring joint_command: {err}', throttle_duration_sec=1.0)
+            self._warnings.warn(input_kind('cmd', err), f'ignoring joint_command: {err}')
             return
         if self._lockstep:
             if t_ns == self._pending_ns:
@@ -171,9 +182,7 @@ class SimulatedPlant(Node):
                 'ee' if frame == self.settings.robot.ee_frame else 'world',
             )
         except InputError as err:
-            self.get_logger().warning(
-                f'ignoring external_wrench: {err}', throttle_duration_sec=1.0
-            )
+            self._warnings.warn(input_kind('wrench', err), f'ignoring external_wrench: {err}')
 
     def _safe_command(self) -> np.ndarray:
         s, state = self.settings, self._plant.state
