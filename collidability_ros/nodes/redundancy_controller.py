@@ -5,8 +5,10 @@ the model's joint order, stamped with the ``joint_states`` stamp it answers), ``
 ``~/telemetry`` (layout: :mod:`collidability_ros.telemetry`) and ``diagnostics``.
 
 - ``timing.mode: realtime``: a wall-clock timer at ``control_rate_hz`` runs the law on the
-  latest joint state and obstacle state (latest message wins). Control time is counted from the
-  first joint state the controller acts on, so the trajectory starts where the arm is.
+  latest joint state and obstacle state (latest message wins); its ticks are placed just
+  after the plant's states usually arrive (see :meth:`RedundancyControllerNode._align`).
+  Control time is counted from the first joint state the controller acts on, so the
+  trajectory starts where the arm is.
 - ``timing.mode: lockstep``: every ``joint_states`` is answered at once (an already answered
   stamp gets the same command again); control time is the stamp itself. Without an obstacle
   state the controller does not answer (the plant re-publishes until it does).
@@ -27,7 +29,7 @@ import numpy as np
 
 from collidability_ros.core.config import ControllerSettings, controller_settings
 from collidability_ros.core.controller import RedundancyController
-from collidability_ros.core.exceptions import InputError, NumericalError
+from collidability_ros.core.exceptions import CollidabilityError, InputError, NumericalError
 from collidability_ros.core.obstacles import SphereObstacles
 from collidability_ros.core.params import CONTROLLER
 from collidability_ros.nodes import conversions as conv
@@ -44,6 +46,11 @@ from collidability_ros.runtime.msgs import (
 
 __all__ = ['RedundancyControllerNode', 'main']
 
+#: Realtime: joint states whose stamps and arrival delays place the control ticks.
+ALIGN_SAMPLES = 40
+#: Realtime: margin of a control tick over the usual arrival delay of a state [ns].
+ALIGN_MARGIN_NS = 150_000
+
 
 class RedundancyControllerNode(Node):
     """See the module docstring."""
@@ -56,6 +63,7 @@ class RedundancyControllerNode(Node):
         self._law = s.controller.law
         self._order = conv.JointOrder(s.robot.joint_names)
         self._controller = RedundancyController(s.robot, s.controller)
+        self._warm_up()
         self._n_links = len(s.robot.ellipsoids)
         # Latest inputs: (stamp_ns, q, v) and (stamp_ns, spheres), and their current problems.
         self._state: tuple[int, np.ndarray, np.ndarray] | None = None
@@ -73,13 +81,24 @@ class RedundancyControllerNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, RELIABLE)
         self.create_subscription(MarkerArray, 'obstacles', self._on_obstacles, RELIABLE)
-        if not self._lockstep:
-            self.create_timer(1.0 / self._rate_hz, self._on_timer)
+        self._align_timer = None  # realtime: the control timer starts after the first states
+        self._first_stamps: list[tuple[int, int]] = []  # (stamp, arrival delay) [ns]
+        self._shifted: tuple[tuple[int, int], SphereObstacles] | None = None
         self.create_timer(1.0 / s.diagnostics_rate_hz, self._publish_diagnostics)
         self.get_logger().info(
             f'{self._law} law, {s.controller.measure} measure, {s.timing_mode} at '
             f'{self._rate_hz:g} Hz'
         )
+
+    def _warm_up(self) -> None:
+        """One step on the neutral configuration, then a reset: compiled kernels load now."""
+        robot = self.settings.robot
+        probe = SphereObstacles([[10.0, 10.0, 10.0]], [[0.1, 0.0, 0.0]], [0.1])
+        try:
+            self._controller.step(0.0, robot.neutral(), np.zeros(robot.nv), probe)
+        except CollidabilityError as err:
+            self.get_logger().debug(f'warm-up step failed ({err}); the first step will be slow')
+        self._controller.reset()
 
     @property
     def _rate_hz(self) -> float:
@@ -101,6 +120,34 @@ class RedundancyControllerNode(Node):
         self._state = (t_ns, q, v)
         if self._lockstep:
             self._answer(t_ns)
+        elif self._align_timer is None:
+            self._align(t_ns)
+
+    def _align(self, t_ns: int) -> None:
+        """Place the control ticks just after the states usually arrive, then start the timer.
+
+        Plant and controller tick at fixed rates on the same clock, so the phase holds. From
+        the first states (a backlog at start-up left out): the median stamp phase, and the
+        arrival delay that 3 in 4 states beat plus a margin (at most half a period).
+        """
+        self._first_stamps.append((t_ns, now_ns(self) - t_ns))
+        if len(self._first_stamps) < ALIGN_SAMPLES:
+            return
+        samples = self._first_stamps[ALIGN_SAMPLES // 4 :]
+        period = int(round(1e9 / self._rate_hz))
+        ref, half = samples[0][0], period // 2
+        offsets = sorted((t - ref + half) % period - half for t, _ in samples)
+        delays = sorted(d for _, d in samples)
+        lag_ns = min(delays[3 * len(delays) // 4] + ALIGN_MARGIN_NS, half)
+        tick_ns = ref + offsets[len(offsets) // 2] + lag_ns
+        delay_ns = (tick_ns - now_ns(self)) % period
+        self._align_timer = self.create_timer(max(delay_ns, 1) * 1e-9, self._start_control)
+        self.get_logger().info(f'control ticks {lag_ns * 1e-3:.0f} us after the state stamps')
+
+    def _start_control(self) -> None:
+        self._align_timer.cancel()
+        self.create_timer(1.0 / self._rate_hz, self._on_timer)
+        self._on_timer()
 
     def _on_obstacles(self, msg: MarkerArray) -> None:
         try:
@@ -167,9 +214,12 @@ class RedundancyControllerNode(Node):
             self._epoch_ns = t_ns
         _, q, v = self._state
         t_s = (t_ns - self._epoch_ns) * 1e-9
-        predicted = SphereObstacles(
-            spheres.p_WO, spheres.v_WO, spheres.radius, (obs_ns - self._epoch_ns) * 1e-9
-        )
+        key = (obs_ns, self._epoch_ns)
+        if self._shifted is None or self._shifted[0] != key:  # a new state: on its stamp
+            stamp_s = (obs_ns - self._epoch_ns) * 1e-9
+            shifted = SphereObstacles(spheres.p_WO, spheres.v_WO, spheres.radius, stamp_s)
+            self._shifted = (key, shifted)
+        predicted = self._shifted[1]
         start = time.perf_counter_ns()
         try:
             out = self._controller.step(t_s, q, v, predicted)

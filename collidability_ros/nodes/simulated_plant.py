@@ -9,8 +9,9 @@ in lockstep, ``/clock``.
   the latest command and publishes the state, stamped with the wall time. A command older than
   ``command_timeout_s`` (by its stamp, the ``joint_states`` stamp it answers), or none at all,
   is replaced by the safe command (zero velocity, or gravity compensation with damping), logged
-  once per episode and reported in diagnostics. Latency (state stamp to command receipt) and
-  missed periods (a state not answered before the next one) are counted.
+  once per episode and reported in diagnostics. Latency (state stamp to command receipt, in
+  10 us bins) and missed periods (a state not answered before the next one) are counted, in
+  total and per diagnostics period (``window_*`` values, the histogram as ``bin:count``).
 - ``timing.mode: lockstep`` (``use_sim_time`` must be false: the plant is the clock): at each
   tick ``t_k`` it publishes ``/clock`` then ``joint_states`` stamped ``t_k`` and waits for the
   ``joint_command`` stamped ``t_k``, re-publishing both every 50 ms of wall time meanwhile. A
@@ -79,6 +80,10 @@ class LatencyStats:
         """Number of latencies counted."""
         return int(self.counts.sum())
 
+    def sparse(self) -> str:
+        """The histogram as ``'bin:count'`` pairs (bins of 10 us), for diagnostics."""
+        return ' '.join(f'{i}:{self.counts[i]}' for i in np.flatnonzero(self.counts))
+
     def percentile_us(self, p: float) -> float:
         """Upper edge of the bin holding the p-th percentile [us] (NaN when empty)."""
         n = self.count
@@ -111,6 +116,8 @@ class SimulatedPlant(Node):
         self._answered = True
         self._watchdog = False
         self._latency = LatencyStats()
+        self._window = LatencyStats()  # since the last diagnostics
+        self._window_counts = dict.fromkeys(('ticks', 'missed_periods', 'watchdog_ticks'), 0)
         self._counts = {'missed_periods': 0, 'watchdog_episodes': 0, 'lockstep_timeouts': 0}
         self._errors: list[str] = []
         self._warnings = Warnings(self.get_logger())
@@ -162,7 +169,9 @@ class SimulatedPlant(Node):
             return
         if t_ns == self._pending_ns:
             self._answered = True
-            self._latency.add(now_ns(self) - t_ns)
+            latency_ns = now_ns(self) - t_ns
+            self._latency.add(latency_ns)
+            self._window.add(latency_ns)
         if self._command is None or t_ns >= self._command[0]:
             self._command = (t_ns, command)
 
@@ -260,8 +269,11 @@ class SimulatedPlant(Node):
     def _on_realtime_tick(self) -> None:
         s = self.settings
         t_ns = now_ns(self)
+        window = self._window_counts
+        window['ticks'] += 1
         if self._pending_ns is not None and not self._answered:
             self._counts['missed_periods'] += 1
+            window['missed_periods'] += 1
         command = self._command
         stale = command is None or (t_ns - command[0]) * 1e-9 > s.command_timeout_s
         if stale and not self._watchdog:
@@ -274,6 +286,7 @@ class SimulatedPlant(Node):
         elif not stale and self._watchdog:
             self.get_logger().info('watchdog: fresh joint_command, control resumed')
         self._watchdog = stale
+        window['watchdog_ticks'] += int(stale)
         self._step(self._safe_command() if stale else command[1])
         self._k += 1
         t_ns = now_ns(self)
@@ -317,8 +330,20 @@ class SimulatedPlant(Node):
             message = self._errors[-1] if self._errors else 'watchdog: safe command applied'
         else:
             level, message = 'OK', 'running'
+        values = self._values()
+        if not self._lockstep:  # the period since the last diagnostics, for benchmarks
+            win = self._window
+            values.update({f'window_{k}': v for k, v in self._window_counts.items()})
+            values.update(
+                window_latency_p50_us=win.percentile_us(50.0),
+                window_latency_p99_us=win.percentile_us(99.0),
+                window_latency_max_us=win.max_ns * 1e-3,
+                window_latency_histogram_10us=win.sparse(),
+            )
+            self._window = LatencyStats()
+            self._window_counts = dict.fromkeys(self._window_counts, 0)
         status = conv.diagnostic_status(
-            f'{self.get_name()}: plant', level, message, self._values(), self.get_name()
+            f'{self.get_name()}: plant', level, message, values, self.get_name()
         )
         self._diag_pub.publish(conv.diagnostic_array(self._stamp_ns(), [status]))
         self._errors.clear()

@@ -1,0 +1,274 @@
+"""Benchmark of the three nodes as separate processes over Cyclone DDS on loopback.
+
+* Lockstep: real-time factor (simulated time / wall time, from the plant's first command to
+  its last tick) of each paper scenario with plant and controller at 1 kHz, as the plant
+  reports it when it finishes.
+* Realtime (wall-clock timers, latest message wins) at 500 Hz and 1 kHz (plant integration,
+  joint states and control at the same rate): control latency from the plant's
+  ``joint_states`` stamp to the plant receiving the command that answers it (median, p99,
+  max), and the share of missed control periods (a state not answered before the plant's next
+  one), measured by the plant itself in 10 us bins and read from its per-second diagnostics
+  windows. Windows until the controller has had control for one full window (start-up,
+  first-step compilation) are left out. CPU: share of one core used by each process over the
+  measured windows.
+
+Run::
+
+    python bench/bench_nodes.py [--seconds 10]
+
+Writes ``bench/results_nodes.json`` and prints a table. Not a test: no pass/fail.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+from pathlib import Path
+import platform
+import re
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from collidability_ros.runtime import Node, rclpy
+from collidability_ros.runtime.dds.context import loopback_config
+from collidability_ros.runtime.msgs import DiagnosticArray
+
+HERE = Path(__file__).resolve().parent
+CONFIG = HERE.parent / 'config'
+NODES = ('obstacle_tracker', 'redundancy_controller', 'simulated_plant')
+_domains = itertools.count((os.getpid() % 50) * 3 + 60)
+_TICKS = os.sysconf('SC_CLK_TCK')
+
+
+def _command(name: str) -> list[str]:
+    script = Path(sys.executable).with_name(name)
+    if script.is_file():
+        return [str(script)]
+    return [sys.executable, '-m', f'collidability_ros.nodes.{name}']
+
+
+def _start(name: str, domain: int, log: Path, *ros_args: str) -> subprocess.Popen:
+    env = dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(domain),
+        CYCLONEDDS_URI=os.environ.get('CYCLONEDDS_URI', loopback_config()),
+    )
+    out = log.open('w')
+    return subprocess.Popen(
+        _command(name) + ['--ros-args', *ros_args], env=env, stdout=out, stderr=subprocess.STDOUT
+    )
+
+
+def _cpu_s(pid: int) -> float:
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / _TICKS
+
+
+def _stop(procs: dict[str, subprocess.Popen]) -> dict[str, int]:
+    codes = {}
+    for name, proc in procs.items():
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+        try:
+            codes[name] = proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            codes[name] = proc.wait()
+    return codes
+
+
+def _args(config: Path, node: str, mode: str, rate_hz: float | None) -> list[str]:
+    args = ['--params-file', str(config)]
+    if node != 'obstacle_tracker':
+        args += ['-p', f'timing.mode:={mode}']
+    if mode == 'lockstep' and node != 'simulated_plant':
+        args += ['-p', 'use_sim_time:=true']
+    if rate_hz is not None and node == 'redundancy_controller':
+        args += ['-p', f'control_rate_hz:={rate_hz}']
+    if rate_hz is not None and node == 'simulated_plant':
+        args += ['-p', f'rate_hz:={rate_hz}', '-p', f'joint_state_rate_hz:={rate_hz}']
+        args += ['-p', 'duration_s:=0.0']  # the benchmark decides when to stop
+    return args
+
+
+def lockstep(config: Path, logs: Path) -> dict:
+    """One full lockstep run of a paper file; the plant's real-time factor."""
+    domain = next(_domains)
+    procs = {
+        n: _start(
+            n,
+            domain,
+            logs / f'lockstep_{config.stem}_{n}.log',
+            *_args(config, n, 'lockstep', None),
+        )
+        for n in NODES
+    }
+    start = time.monotonic()
+    try:
+        procs['simulated_plant'].wait(timeout=600)
+    finally:
+        codes = _stop(procs)
+    wall_s = time.monotonic() - start
+    text = (logs / f'lockstep_{config.stem}_simulated_plant.log').read_text()
+    found = re.search(r'finished: (\d+) ticks, ([\d.]+) s simulated in ([\d.]+) s wall', text)
+    if found is None:
+        raise RuntimeError(f'the plant did not finish: {text[-2000:]}')
+    ticks, sim_s, loop_s = int(found[1]), float(found[2]), float(found[3])
+    return {
+        'scenario': config.stem,
+        'rate_hz': 1000.0,
+        'ticks': ticks,
+        'simulated_s': sim_s,
+        'wall_s': loop_s,
+        'real_time_factor': sim_s / loop_s,
+        'tick_wall_us': loop_s / ticks * 1e6,
+        'process_wall_s': wall_s,
+        'exit_codes': codes,
+    }
+
+
+def _values(msg: DiagnosticArray) -> dict[str, str] | None:
+    for status in msg.status:
+        if status.name.endswith(': plant'):
+            return {kv.key: kv.value for kv in status.values}
+    return None
+
+
+def realtime(config: Path, rate_hz: float, seconds: float, logs: Path) -> dict:
+    """Realtime run at ``rate_hz``; latency and missed periods from the plant's windows."""
+    domain = next(_domains)
+    rclpy.init(args=['bench'], domain_id=domain)
+    node = Node('bench_observer')
+    windows: list[tuple[dict, dict[str, float]]] = []
+    procs: dict[str, subprocess.Popen] = {}
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        values = _values(msg)
+        if values is not None:
+            cpu = {n: _cpu_s(p.pid) for n, p in procs.items() if p.poll() is None}
+            windows.append((values, cpu))
+
+    node.create_subscription(DiagnosticArray, 'diagnostics', on_diag, 100)
+    tag = f'realtime_{config.stem}_{int(rate_hz)}'
+    for n in NODES:
+        procs[n] = _start(
+            n, domain, logs / f'{tag}_{n}.log', *_args(config, n, 'realtime', rate_hz)
+        )
+    try:
+        deadline = time.monotonic() + seconds + 60.0
+        warm = None
+        while time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+            if warm is None:
+                ok = [
+                    i
+                    for i, (v, _) in enumerate(windows)
+                    if int(v['window_watchdog_ticks']) == 0 and v['window_latency_histogram_10us']
+                ]
+                if ok:
+                    warm = ok[0]  # the first full window with the controller in charge
+            elif len(windows) - warm - 1 >= seconds:
+                break
+    finally:
+        codes = _stop(procs)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if warm is None:
+        raise RuntimeError(f'the controller never took over; logs in {logs}')
+    measured = windows[warm + 1 :]
+    counts = np.zeros(10_000, dtype=np.int64)
+    ticks = missed = watchdog = 0
+    max_us = 0.0
+    for values, _ in measured:
+        ticks += int(values['window_ticks'])
+        missed += int(values['window_missed_periods'])
+        watchdog += int(values['window_watchdog_ticks'])
+        max_us = max(max_us, float(values['window_latency_max_us']))
+        for pair in values['window_latency_histogram_10us'].split():
+            i, c = pair.split(':')
+            counts[int(i)] += int(c)
+    cum = np.cumsum(counts)
+
+    def percentile(p: float) -> float:
+        return float((np.searchsorted(cum, p / 100.0 * cum[-1]) + 1) * 10.0) if cum[-1] else np.nan
+
+    first_cpu, last_cpu = windows[warm][1], measured[-1][1]
+    span_s = len(measured)  # one window a second
+    cpu = {n: (last_cpu[n] - first_cpu[n]) / span_s for n in first_cpu if n in last_cpu}
+    return {
+        'scenario': config.stem,
+        'rate_hz': rate_hz,
+        'measured_s': span_s,
+        'ticks': ticks,
+        'commands_timed': int(cum[-1]),
+        'latency_p50_us': percentile(50.0),
+        'latency_p99_us': percentile(99.0),
+        'latency_max_us': max_us,
+        'missed_periods': missed,
+        'missed_share': missed / ticks if ticks else np.nan,
+        'watchdog_ticks': watchdog,
+        'cpu_core_share': cpu,
+        'exit_codes': codes,
+    }
+
+
+def _table(results: dict) -> str:
+    lines = [
+        '| mode | scenario | rate [Hz] | real-time factor | latency p50 / p99 / max [us] '
+        '| missed periods | CPU (controller, plant) |',
+        '|---|---|---|---|---|---|---|',
+    ]
+    for r in results['lockstep']:
+        lines.append(
+            f'| lockstep | {r["scenario"]} | {r["rate_hz"]:g} | {r["real_time_factor"]:.2f} '
+            f'({r["tick_wall_us"]:.0f} us/tick) | - | - | - |'
+        )
+    for r in results['realtime']:
+        cpu = r['cpu_core_share']
+        lines.append(
+            f'| realtime | {r["scenario"]} | {r["rate_hz"]:g} | 1.00 (wall clock) | '
+            f'{r["latency_p50_us"]:.0f} / {r["latency_p99_us"]:.0f} / {r["latency_max_us"]:.0f} '
+            f'| {100 * r["missed_share"]:.2f} % ({r["missed_periods"]} of {r["ticks"]}) '
+            f'| {cpu.get("redundancy_controller", np.nan):.2f}, '
+            f'{cpu.get("simulated_plant", np.nan):.2f} |'
+        )
+    return '\n'.join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark, write the JSON file, print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--seconds', type=float, default=10.0, help='measured realtime [s]')
+    parser.add_argument('--out', type=Path, default=HERE / 'results_nodes.json')
+    parser.add_argument('--logs', type=Path, default=HERE / '_work' / 'nodes')
+    args = parser.parse_args(argv)
+    args.logs.mkdir(parents=True, exist_ok=True)
+    kinematic, dynamic = CONFIG / 'paper_kinematic.yaml', CONFIG / 'paper_dynamic.yaml'
+    results = {
+        'machine': {
+            'python': platform.python_version(),
+            'cpus': os.cpu_count(),
+            'runtime': 'dds',
+            'load_average_at_start': os.getloadavg(),
+        },
+        'lockstep': [lockstep(path, args.logs) for path in (kinematic, dynamic)],
+        'realtime': [
+            realtime(path, rate, args.seconds, args.logs)
+            for path, rate in ((kinematic, 500.0), (kinematic, 1000.0), (dynamic, 1000.0))
+        ],
+    }
+    results['machine']['load_average_at_end'] = os.getloadavg()
+    args.out.write_text(json.dumps(results, indent=2) + '\n')
+    print(_table(results))
+    print(f'\n(written to {args.out}; node logs in {args.logs})')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
