@@ -6,7 +6,7 @@ the model's joint order, stamped with the ``joint_states`` stamp it answers), ``
 
 - ``timing.mode: realtime``: a wall-clock timer at ``control_rate_hz`` runs the law on the
   latest joint state and obstacle state (latest message wins); its ticks are placed just
-  after the plant's states usually arrive (see :meth:`RedundancyControllerNode._align`).
+  after the plant's states usually arrive (:class:`TickPlacer`).
   Control time is counted from the first joint state the controller acts on, so the
   trajectory starts where the arm is.
 - ``timing.mode: lockstep``: every ``joint_states`` is answered at once (an already answered
@@ -44,12 +44,67 @@ from collidability_ros.runtime.msgs import (
     PointStamped,
 )
 
-__all__ = ['RedundancyControllerNode', 'main']
+__all__ = ['RedundancyControllerNode', 'TickPlacer', 'main']
 
-#: Realtime: joint states whose stamps and arrival delays place the control ticks.
-ALIGN_SAMPLES = 40
-#: Realtime: margin of a control tick over the usual arrival delay of a state [ns].
-ALIGN_MARGIN_NS = 150_000
+
+class TickPlacer:
+    """Places the ticks of a fixed-rate timer a short lag after a periodic stream of stamps.
+
+    Plant and controller tick at fixed rates on the same clock, so a phase, once set, holds.
+    From the first states (a start-up backlog left out): the median stamp phase and the
+    arrival delay that 3 in 4 states beat, plus a margin (at most half a period). Then, as a
+    timer starts a little late, a few checks of the age of the state at each tick shift the
+    ticks by the measured error (an integrator on the lead of the start-up timer).
+
+    Args:
+        period_ns: Control period [ns].
+    """
+
+    SAMPLES = 40
+    MARGIN_NS = 150_000
+    CHECKS = 6
+
+    def __init__(self, period_ns: int):
+        self.period = period_ns
+        self._samples: list[tuple[int, int]] = []  # (stamp, arrival delay) [ns]
+        self._ages: list[int] = []
+        self._tick_ns: int | None = None  # a wanted tick time; the grid is tick + k period
+        self._lead_ns = 0
+        self._checks = 0
+        self.lag_ns = 0
+
+    def add_state(self, stamp_ns: int, now_ns: int) -> int | None:
+        """Record a state; once enough are seen, the delay to the first tick [ns]."""
+        self._samples.append((stamp_ns, now_ns - stamp_ns))
+        if len(self._samples) < self.SAMPLES:
+            return None
+        samples = self._samples[self.SAMPLES // 4 :]
+        ref, half = samples[0][0], self.period // 2
+        offsets = sorted((t - ref + half) % self.period - half for t, _ in samples)
+        delays = sorted(d for _, d in samples)
+        self.lag_ns = min(delays[3 * len(delays) // 4] + self.MARGIN_NS, half)
+        self._tick_ns = ref + offsets[len(offsets) // 2] + self.lag_ns
+        return self.delay(now_ns)
+
+    def delay(self, now_ns: int) -> int:
+        """[ns] from ``now_ns`` to the next wanted tick, started early by the learnt lead."""
+        return max((self._tick_ns - self._lead_ns - now_ns) % self.period, 1)
+
+    def check(self, age_ns: int, now_ns: int) -> int | None:
+        """Age of a fresh state at a tick; a new start delay [ns] when the ticks are off."""
+        if self._checks >= self.CHECKS:
+            return None
+        self._ages.append(age_ns)
+        if len(self._ages) < self.SAMPLES // 2:
+            return None
+        error = sorted(self._ages)[len(self._ages) // 2] - self.lag_ns
+        self._ages.clear()
+        self._checks += 1
+        if abs(error) <= self.period // 20:
+            self._checks = self.CHECKS  # placed: stop checking
+            return None
+        self._lead_ns += error
+        return self.delay(now_ns)
 
 
 class RedundancyControllerNode(Node):
@@ -81,8 +136,9 @@ class RedundancyControllerNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, RELIABLE)
         self.create_subscription(MarkerArray, 'obstacles', self._on_obstacles, RELIABLE)
-        self._align_timer = None  # realtime: the control timer starts after the first states
-        self._first_stamps: list[tuple[int, int]] = []  # (stamp, arrival delay) [ns]
+        # Realtime: the control timer starts once the first states have placed its ticks.
+        self._placer = TickPlacer(int(round(1e9 / self._rate_hz)))
+        self._align_timer = self._control_timer = None
         self._shifted: tuple[tuple[int, int], SphereObstacles] | None = None
         self.create_timer(1.0 / s.diagnostics_rate_hz, self._publish_diagnostics)
         self.get_logger().info(
@@ -120,33 +176,17 @@ class RedundancyControllerNode(Node):
         self._state = (t_ns, q, v)
         if self._lockstep:
             self._answer(t_ns)
-        elif self._align_timer is None:
-            self._align(t_ns)
-
-    def _align(self, t_ns: int) -> None:
-        """Place the control ticks just after the states usually arrive, then start the timer.
-
-        Plant and controller tick at fixed rates on the same clock, so the phase holds. From
-        the first states (a backlog at start-up left out): the median stamp phase, and the
-        arrival delay that 3 in 4 states beat plus a margin (at most half a period).
-        """
-        self._first_stamps.append((t_ns, now_ns(self) - t_ns))
-        if len(self._first_stamps) < ALIGN_SAMPLES:
-            return
-        samples = self._first_stamps[ALIGN_SAMPLES // 4 :]
-        period = int(round(1e9 / self._rate_hz))
-        ref, half = samples[0][0], period // 2
-        offsets = sorted((t - ref + half) % period - half for t, _ in samples)
-        delays = sorted(d for _, d in samples)
-        lag_ns = min(delays[3 * len(delays) // 4] + ALIGN_MARGIN_NS, half)
-        tick_ns = ref + offsets[len(offsets) // 2] + lag_ns
-        delay_ns = (tick_ns - now_ns(self)) % period
-        self._align_timer = self.create_timer(max(delay_ns, 1) * 1e-9, self._start_control)
-        self.get_logger().info(f'control ticks {lag_ns * 1e-3:.0f} us after the state stamps')
+        elif self._align_timer is None and self._control_timer is None:
+            delay_ns = self._placer.add_state(t_ns, now_ns(self))
+            if delay_ns is not None:
+                self._align_timer = self.create_timer(delay_ns * 1e-9, self._start_control)
+                lag_us = self._placer.lag_ns * 1e-3
+                self.get_logger().info(f'control ticks {lag_us:.0f} us after the state stamps')
 
     def _start_control(self) -> None:
-        self._align_timer.cancel()
-        self.create_timer(1.0 / self._rate_hz, self._on_timer)
+        self.destroy_timer(self._align_timer)
+        self._align_timer = None
+        self._control_timer = self.create_timer(1.0 / self._rate_hz, self._on_timer)
         self._on_timer()
 
     def _on_obstacles(self, msg: MarkerArray) -> None:
@@ -182,6 +222,13 @@ class RedundancyControllerNode(Node):
             self._answer_safe(t_ns)
             return
         self._problems.pop('joint_states_stale', None)
+        if t_ns != self._acted_on:
+            now = now_ns(self)
+            delay_ns = self._placer.check(now - t_ns, now)
+            if delay_ns is not None:  # ticks off their place: restart the timer there
+                self.destroy_timer(self._control_timer)
+                self._control_timer = None
+                self._align_timer = self.create_timer(delay_ns * 1e-9, self._start_control)
         if t_ns != self._acted_on or self._problems:
             self._answer(t_ns)
 
