@@ -12,7 +12,13 @@ Prints ``READY`` once its entities exist; exits 0 on SIGINT/SIGTERM.
 
 import sys
 
-from collidability_ros.runtime import ExternalShutdownException, Node, rclpy
+from collidability_ros.runtime import (
+    DurabilityPolicy,
+    ExternalShutdownException,
+    Node,
+    QoSProfile,
+    rclpy,
+)
 from collidability_ros.runtime.msgs import JointState, String
 
 __all__ = ['main']
@@ -32,8 +38,13 @@ def _talker(node: Node) -> None:
     node.create_timer(0.01, tick)
 
 
+# Ticks are kept for late-joining readers: a reader that has matched the writer does not mean
+# the writer has matched the reader yet, and a volatile writer drops what it sends before that.
+TICK_QOS = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
 def _sim_ticker(node: Node) -> None:
-    pub = node.create_publisher(String, 'tick', 100)
+    pub = node.create_publisher(String, 'tick', TICK_QOS)
 
     def tick() -> None:
         pub.publish(String(data=str(node.get_clock().now().nanoseconds)))

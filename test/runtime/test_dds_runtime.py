@@ -30,6 +30,7 @@ from collidability_ros.runtime.dds import rclpy
 from collidability_ros.runtime.dds.context import loopback_config
 from collidability_ros.runtime.dds.interfaces import get_message
 from collidability_ros.runtime.dds.node import Node
+from collidability_ros.runtime.dds.qos import DurabilityPolicy, QoSProfile
 
 NODE_SCRIPT = str(Path(__file__).with_name('dds_test_node.py'))
 REPO = str(Path(__file__).resolve().parents[2])
@@ -211,7 +212,10 @@ def test_timer_follows_clock_of_another_process(ros, domain_id, spawn):
     node = Node('clock_source')
     clock_pub = node.create_publisher(Clock, '/clock', 10)
     ticks: list[int] = []
-    tick_sub = node.create_subscription(String, 'tick', lambda m: ticks.append(int(m.data)), 100)
+    tick_qos = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    tick_sub = node.create_subscription(
+        String, 'tick', lambda m: ticks.append(int(m.data)), tick_qos
+    )
 
     def spin_until(pred, timeout=20.0):
         deadline = time.monotonic() + timeout
