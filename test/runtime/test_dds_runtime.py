@@ -235,17 +235,29 @@ def test_timer_follows_clock_of_another_process(ros, domain_id, spawn):
             )
         )
 
+    def publish_until(ns: int, pred, timeout: float = 20.0) -> bool:
+        """Publish sim time ``ns`` until ``pred`` holds (or the timeout passes).
+
+        /clock is best effort, as in rclpy, so a message may be dropped (e.g. before the reader
+        has matched the writer); publishing the same time again is idempotent.
+        """
+        deadline = time.monotonic() + timeout
+        while not pred() and time.monotonic() < deadline:
+            publish_sim(ns)
+            rclpy.spin_once(node, timeout_sec=0.05)
+        return pred()
+
     step = 50_000_000  # 0.05 s of simulated time per /clock message
     base = 100 * 10**9  # simulated start at 100 s
-    publish_sim(base)
     # the jump from 0 to 100 s passes the first deadline (0.1 s): one tick, missed ones skipped
-    assert spin_until(lambda: len(ticks) == 1)
+    assert publish_until(base, lambda: len(ticks) == 1)
     # sim time frozen: no further tick within 0.5 s of wall time although the period is 0.1 s
-    assert not spin_until(lambda: len(ticks) > 1, timeout=0.5)
+    assert not publish_until(base, lambda: len(ticks) > 1, timeout=0.5)
     for k in range(1, 11):
-        publish_sim(base + k * step)
         if k % 2 == 0:
-            assert spin_until(lambda k=k: len(ticks) >= 1 + k // 2), f'no tick after step {k}'
+            assert publish_until(base + k * step, lambda k=k: len(ticks) >= 1 + k // 2), k
+        else:  # half a period: no tick is due
+            assert not publish_until(base + k * step, lambda k=k: len(ticks) > 1 + k // 2, 0.2)
     assert ticks == [base] + [base + k * step for k in range(2, 11, 2)]
 
 
