@@ -1,6 +1,7 @@
 """The three node executables over DDS in lockstep on the paper scenarios.
 
-One module-scoped run per paper file (0.5 s simulated) records every ``joint_states``,
+One module-scoped run per paper file (1.0 s simulated, past the controller's 0.5 s obstacle
+staleness bound, so obstacle states must keep arriving) records every ``joint_states``,
 ``joint_command`` and ``ee_target`` in the test process; the tests then check the lockstep
 protocol, equality with the in-process simulator (``simulate()``, 1e-9 at every tick),
 tracking, bounds and clearance. A plain Cyclone DDS reader (no code of ours) reads
@@ -27,7 +28,7 @@ from collidability_ros.core.conventional import clearances
 from collidability_ros.core.simulation import simulate
 from collidability_ros.runtime.msgs import JointState, PointStamped
 
-DURATION_S = 0.5
+DURATION_S = 1.0
 CONFIGS = {'kinematic': KINEMATIC, 'dynamic': DYNAMIC}
 
 
@@ -102,7 +103,7 @@ def test_every_node_exits_zero_and_every_tick_is_answered(runs, name):
     ticks = [round(t * 1e9) for t in result.t_s]
     assert sorted(run.states) == ticks
     assert sorted(run.commands) == ticks
-    assert 'finished: 501 ticks' in run.outputs['simulated_plant']
+    assert f'finished: {len(ticks)} ticks' in run.outputs['simulated_plant']
     field = 'velocity' if scenario.controller.controller.law == 'kinematic' else 'effort'
     joints = list(scenario.controller.robot.joint_names)
     for msg in run.commands.values():

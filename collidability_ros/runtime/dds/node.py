@@ -513,16 +513,20 @@ class Node:
             return
         if enabled and self._clock_sub is None:
             clock_type = interfaces.get_message('rosgraph_msgs/msg/Clock')
+            clock = self._clock
+
+            # A closure, not a method: a node subclass may define a method of any name
+            # (rclpy keeps this in its TimeSource, outside the Node namespace).
+            def follow_clock(msg) -> None:
+                clock.set_ros_time_override(Time.from_msg(msg.clock))
+
             self._clock_sub = self.create_subscription(
-                clock_type, '/clock', self._on_clock, qos_profile_clock
+                clock_type, '/clock', follow_clock, qos_profile_clock
             )
         self._clock.set_ros_time_override(Time(clock_type=ClockType.ROS_TIME))
         self._clock._set_ros_time_is_active(enabled)
         for timer in self.timers:
             timer.reset()
-
-    def _on_clock(self, msg) -> None:
-        self._clock.set_ros_time_override(Time.from_msg(msg.clock))
 
     def __repr__(self):
         return f'Node({self._fqn!r})'
