@@ -83,10 +83,14 @@ def _stop(procs: dict[str, subprocess.Popen]) -> dict[str, int]:
     return codes
 
 
-def _args(config: Path, node: str, mode: str, rate_hz: float | None) -> list[str]:
+def _args(
+    config: Path, node: str, mode: str, rate_hz: float | None, trigger: str = 'timer'
+) -> list[str]:
     args = ['--params-file', str(config)]
     if node != 'obstacle_tracker':
         args += ['-p', f'timing.mode:={mode}']
+    if node == 'redundancy_controller':
+        args += ['-p', f'timing.trigger:={trigger}']
     if mode == 'lockstep' and node != 'simulated_plant':
         args += ['-p', 'use_sim_time:=true']
     if rate_hz is not None and node == 'redundancy_controller':
@@ -140,7 +144,9 @@ def _values(msg: DiagnosticArray) -> dict[str, str] | None:
     return None
 
 
-def realtime(config: Path, rate_hz: float, seconds: float, logs: Path) -> dict:
+def realtime(
+    config: Path, rate_hz: float, seconds: float, logs: Path, trigger: str = 'timer'
+) -> dict:
     """Realtime run at ``rate_hz``; latency and missed periods from the plant's windows."""
     domain = next(_domains)
     rclpy.init(args=['bench'], domain_id=domain)
@@ -155,10 +161,10 @@ def realtime(config: Path, rate_hz: float, seconds: float, logs: Path) -> dict:
             windows.append((values, cpu))
 
     node.create_subscription(DiagnosticArray, 'diagnostics', on_diag, 100)
-    tag = f'realtime_{config.stem}_{int(rate_hz)}'
+    tag = f'realtime_{config.stem}_{int(rate_hz)}_{trigger}'
     for n in NODES:
         procs[n] = _start(
-            n, domain, logs / f'{tag}_{n}.log', *_args(config, n, 'realtime', rate_hz)
+            n, domain, logs / f'{tag}_{n}.log', *_args(config, n, 'realtime', rate_hz, trigger)
         )
     try:
         deadline = time.monotonic() + seconds + 60.0
@@ -203,6 +209,7 @@ def realtime(config: Path, rate_hz: float, seconds: float, logs: Path) -> dict:
     cpu = {n: (last_cpu[n] - first_cpu[n]) / span_s for n in first_cpu if n in last_cpu}
     return {
         'scenario': config.stem,
+        'trigger': trigger,
         'rate_hz': rate_hz,
         'measured_s': span_s,
         'ticks': ticks,
@@ -220,7 +227,8 @@ def realtime(config: Path, rate_hz: float, seconds: float, logs: Path) -> dict:
 
 def _table(results: dict) -> str:
     lines = [
-        '| mode | scenario | rate [Hz] | real-time factor | latency p50 / p99 / max [us] '
+        '| mode (trigger) | scenario | rate [Hz] | real-time factor '
+        '| latency p50 / p99 / max [us] '
         '| missed periods | CPU (controller, plant) |',
         '|---|---|---|---|---|---|---|',
     ]
@@ -232,7 +240,7 @@ def _table(results: dict) -> str:
     for r in results['realtime']:
         cpu = r['cpu_core_share']
         lines.append(
-            f'| realtime | {r["scenario"]} | {r["rate_hz"]:g} | 1.00 (wall clock) | '
+            f'| realtime ({r["trigger"]}) | {r["scenario"]} | {r["rate_hz"]:g} | 1.00 (wall) | '
             f'{r["latency_p50_us"]:.0f} / {r["latency_p99_us"]:.0f} / {r["latency_max_us"]:.0f} '
             f'| {100 * r["missed_share"]:.2f} % ({r["missed_periods"]} of {r["ticks"]}) '
             f'| {cpu.get("redundancy_controller", np.nan):.2f}, '
@@ -259,7 +267,8 @@ def main(argv: list[str] | None = None) -> int:
         },
         'lockstep': [lockstep(path, args.logs) for path in (kinematic, dynamic)],
         'realtime': [
-            realtime(path, rate, args.seconds, args.logs)
+            realtime(path, rate, args.seconds, args.logs, trigger)
+            for trigger in ('timer', 'joint_states')
             for path, rate in ((kinematic, 500.0), (kinematic, 1000.0), (dynamic, 1000.0))
         ],
     }

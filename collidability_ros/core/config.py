@@ -86,6 +86,7 @@ class ControllerSettings:
         obstacle_timeout_s: Staleness bound of obstacle states [s].
         diagnostics_rate_hz: Diagnostics rate [Hz].
         timing_mode: ``'realtime'`` or ``'lockstep'``.
+        trigger: Realtime mode: ``'timer'`` or ``'joint_states'`` (answer on arrival).
     """
 
     robot: RobotModel
@@ -94,6 +95,7 @@ class ControllerSettings:
     obstacle_timeout_s: float
     diagnostics_rate_hz: float
     timing_mode: str
+    trigger: str = 'timer'
 
 
 @dataclass(frozen=True)
@@ -254,6 +256,7 @@ def controller_settings(p: dict[str, Any]) -> ControllerSettings:
         obstacle_timeout_s=p['obstacle_timeout_s'],
         diagnostics_rate_hz=p['diagnostics_rate_hz'],
         timing_mode=p['timing.mode'],
+        trigger=p['timing.trigger'],
     )
 
 

@@ -394,6 +394,15 @@ CONTROLLER = NodeSchema(
         _positive('obstacle_timeout_s', 0.5, 'Obstacle states older than this are stale [s].'),
         _positive('diagnostics_rate_hz', 1.0, 'Rate of diagnostics [Hz].'),
         _TIMING,
+        ParamSpec(
+            'timing.trigger',
+            'string',
+            'timer',
+            "Realtime mode: 'timer' (fixed-rate wall-clock timer, latest state wins) or "
+            "'joint_states' (answer each state on arrival; the timer then only watches for "
+            'stale states).',
+            choices=('timer', 'joint_states'),
+        ),
     ),
     (ROBOT_ITEMS,),
 )

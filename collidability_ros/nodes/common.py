@@ -34,9 +34,10 @@ __all__ = [
     'EXIT_CONFIG',
 ]
 
-#: Commands and states: reliable, volatile, keep last 10.
+#: Commands, states and telemetry: reliable, volatile, keep last 100 (0.1 s at 1 kHz), so that a
+#: reader that falls behind for a moment (the recorder on a loaded machine) loses nothing.
 RELIABLE = QoSProfile(
-    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
+    depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
 )
 #: ``/clock`` as rclpy's TimeSource subscribes to it (a reliable writer matches it too).
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)

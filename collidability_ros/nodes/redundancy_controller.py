@@ -131,14 +131,19 @@ class RedundancyControllerNode(Node):
         self._stats = {'steps': 0, 'safe': 0, 'scaled': 0, 'step_us_max': 0.0}
 
         self._cmd_pub = self.create_publisher(JointState, 'joint_command', RELIABLE)
-        self._target_pub = self.create_publisher(PointStamped, 'ee_target', 10)
-        self._telemetry_pub = self.create_publisher(Float64MultiArray, '~/telemetry', 10)
+        self._target_pub = self.create_publisher(PointStamped, 'ee_target', RELIABLE)
+        self._telemetry_pub = self.create_publisher(Float64MultiArray, '~/telemetry', RELIABLE)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, RELIABLE)
         self.create_subscription(MarkerArray, 'obstacles', self._on_obstacles, RELIABLE)
         # Realtime: the control timer starts once the first states have placed its ticks.
         self._placer = TickPlacer(int(round(1e9 / self._rate_hz)))
         self._align_timer = self._control_timer = None
+        # Realtime, trigger joint_states: answer each state on arrival; the timer then only
+        # finds stale states (the latest one was already answered).
+        self._on_arrival = not self._lockstep and s.trigger == 'joint_states'
+        if self._on_arrival:
+            self._control_timer = self.create_timer(1.0 / self._rate_hz, self._on_timer)
         self._shifted: tuple[tuple[int, int], SphereObstacles] | None = None
         self.create_timer(1.0 / s.diagnostics_rate_hz, self._publish_diagnostics)
         self.get_logger().info(
@@ -174,7 +179,7 @@ class RedundancyControllerNode(Node):
             return
         self._problems.pop('joint_states', None)
         self._state = (t_ns, q, v)
-        if self._lockstep:
+        if self._lockstep or self._on_arrival:
             self._answer(t_ns)
         elif self._align_timer is None and self._control_timer is None:
             delay_ns = self._placer.add_state(t_ns, now_ns(self))
@@ -222,7 +227,7 @@ class RedundancyControllerNode(Node):
             self._answer_safe(t_ns)
             return
         self._problems.pop('joint_states_stale', None)
-        if t_ns != self._acted_on:
+        if t_ns != self._acted_on and not self._on_arrival:
             now = now_ns(self)
             delay_ns = self._placer.check(now - t_ns, now)
             if delay_ns is not None:  # ticks off their place: restart the timer there
