@@ -23,11 +23,15 @@ def evaluate(q, obstacles):
 @pytest.mark.parametrize('seed', range(20))
 def test_gradient_matches_finite_differences(seed):
     rng = np.random.default_rng(seed)
-    q = rng.uniform(-np.pi, np.pi, ROBOT.nq)
-    obstacles = SphereObstacles(rng.uniform(-2.5, 2.5, (3, 3)), np.zeros((3, 3)), [0.2, 0.3, 0.1])
-    result = evaluate(q, obstacles)
-    if np.any(result.pairs.predicted_distance_m <= 0.0):
-        pytest.skip('random draw penetrates: the measure has a kink at contact')
+    # The measure has a kink at contact: redraw scenes where a pair penetrates.
+    for _ in range(20):
+        q = rng.uniform(-np.pi, np.pi, ROBOT.nq)
+        centres = rng.uniform(-2.5, 2.5, (3, 3))
+        obstacles = SphereObstacles(centres, np.zeros((3, 3)), [0.2, 0.3, 0.1])
+        result = evaluate(q, obstacles)
+        if np.all(result.pairs.predicted_distance_m > 0.0):
+            break
+    assert np.all(result.pairs.predicted_distance_m > 0.0)
     fd = np.zeros(ROBOT.nv)
     for k in range(ROBOT.nv):
         dq = np.zeros(ROBOT.nv)
