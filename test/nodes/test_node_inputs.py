@@ -193,7 +193,8 @@ def test_dynamic_controller_safe_command_is_gravity_compensation_with_damping():
             return any(np.allclose(c.effort, safe, atol=1e-9) for c in commands[start:])
 
         feed.spin_until(safe_seen, 10.0, 'the safe torque')
-        assert 'malformed obstacles' in proc.text
+        # The log line may reach our pipe reader after the command reached the observer.
+        feed.spin_until(lambda: 'malformed obstacles' in proc.text, 10.0, 'the warning')
         assert proc.signal(signal.SIGTERM) == 0, proc.text
     finally:
         proc.kill()
@@ -269,7 +270,8 @@ def test_plant_and_tracker_ignore_malformed_input_and_keep_publishing():
 
         observer.spin_until(tracked, 10.0, 'the valid detection tracked')
         for proc in (plant, tracker):
-            assert '[WARN]' in proc.text and proc.signal(signal.SIGINT) == 0, proc.text
+            observer.spin_until(lambda proc=proc: '[WARN]' in proc.text, 10.0, 'a warning')
+            assert proc.signal(signal.SIGINT) == 0, proc.text
     finally:
         plant.kill()
         tracker.kill()
