@@ -56,7 +56,8 @@ def test_plant_holds_when_the_controller_dies_and_a_restarted_one_takes_over():
         assert not any(map(_moving, hold)), 'the plant moved without commands'
         q = np.array([s.position for s in hold])
         assert np.ptp(q, axis=0).max() == 0.0  # zero velocity: the arm stands still
-        assert 'watchdog: joint_command older than command_timeout_s' in plant.text
+        expected = 'watchdog: joint_command older than command_timeout_s'
+        observer.spin_until(lambda: expected in plant.text, 10.0, 'the watchdog warning')
         observer.spin_until(lambda: _plant_error(diagnostics, diag_start), 5.0, 'ERROR diag')
 
         restarted = NodeProc('redundancy_controller', domain, *args)
@@ -97,7 +98,7 @@ def test_torque_watchdog_compensates_gravity_with_damping():
     )
     try:
         observer.spin_until(lambda: len(states) >= 300, 60.0, '0.3 s of states')
-        assert 'no command yet' in plant.text
+        observer.spin_until(lambda: 'no command yet' in plant.text, 10.0, 'the watchdog warning')
         q = np.array([s.position for s in states])
         effort = np.array([s.effort for s in states[1:]])
         np.testing.assert_allclose(q, np.broadcast_to(q0, q.shape), rtol=0.0, atol=1e-9)
