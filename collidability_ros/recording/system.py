@@ -39,16 +39,19 @@ class TopicSpec:
     qos: QosProfile = QOS_DEFAULT
 
 
+# The nodes offer states, commands, obstacles and telemetry as reliable keep-last 100
+# (``nodes.common.RELIABLE``); the rest with the default keep-last 10.
+_STREAM = QosProfile(depth=100)
 _TOPICS = (
-    TopicSpec('joint_states', 'sensor_msgs/msg/JointState'),
-    TopicSpec('joint_command', 'sensor_msgs/msg/JointState'),
-    TopicSpec('obstacles', 'visualization_msgs/msg/MarkerArray'),
-    TopicSpec('ee_target', 'geometry_msgs/msg/PointStamped'),
-    TopicSpec('redundancy_controller/telemetry', 'std_msgs/msg/Float64MultiArray'),
+    TopicSpec('joint_states', 'sensor_msgs/msg/JointState', _STREAM),
+    TopicSpec('joint_command', 'sensor_msgs/msg/JointState', _STREAM),
+    TopicSpec('obstacles', 'visualization_msgs/msg/MarkerArray', _STREAM),
+    TopicSpec('ee_target', 'geometry_msgs/msg/PointStamped', _STREAM),
+    TopicSpec('redundancy_controller/telemetry', 'std_msgs/msg/Float64MultiArray', _STREAM),
     TopicSpec('robot_markers', 'visualization_msgs/msg/MarkerArray'),
     TopicSpec('diagnostics', 'diagnostic_msgs/msg/DiagnosticArray'),
     TopicSpec('external_wrench', 'geometry_msgs/msg/WrenchStamped'),
-    TopicSpec('/clock', 'rosgraph_msgs/msg/Clock'),
+    TopicSpec('/clock', 'rosgraph_msgs/msg/Clock', _STREAM),
     TopicSpec('obstacle_detections', 'visualization_msgs/msg/MarkerArray'),
 )
 SYSTEM_TOPICS: dict[str, TopicSpec] = {t.name: t for t in _TOPICS}
