@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
 from .collidability import CollidabilityParams, MeasureResult, collidability, primary_motion
 from .conventional import ConventionalParams, conventional
@@ -45,7 +44,6 @@ __all__ = [
     'RedundancyController',
 ]
 
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 LAWS = ('kinematic', 'dynamic')
 MEASURES = ('collidability', 'conventional', 'none')
 
@@ -215,7 +213,7 @@ class RedundancyController:
         x_d, xdot_d, xddot_d = self._trajectory.sample(t_s - cfg.trajectory.start_time_s)
 
         kin = robot.ellipsoid_kinematics(data, task.q, update=False)
-        J_ang = pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, _LWA)[3:]
+        J_ang = task.J_ang
         law_cfg = cfg.dynamic if dynamic else cfg.kinematic
         pinv = damped_pseudoinverse(task.J, law_cfg.singular_value_threshold, law_cfg.max_damping)
         measure = self._measure(task, J_ang, kin, obstacles.at(t_s), xdot_d, pinv.damping)

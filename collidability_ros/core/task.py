@@ -45,6 +45,8 @@ class TaskState:
         M: Joint-space inertia matrix M(q), shape (nv, nv) [kg m^2]; None without dynamics.
         nle: Nonlinear effects N(q, v) (Coriolis, centrifugal and gravity), shape (nv,) [N m];
             None without dynamics.
+        J_ang: Angular Jacobian of the end-effector body in the axes of W, shape (3, nv) [1]
+            (its columns are the joint axes the chain Hessians need); None if not computed.
     """
 
     q: np.ndarray
@@ -56,6 +58,7 @@ class TaskState:
     Jdot_v: np.ndarray
     M: np.ndarray | None = None
     nle: np.ndarray | None = None
+    J_ang: np.ndarray | None = None
 
     @property
     def has_dynamics(self) -> bool:
@@ -97,7 +100,8 @@ def compute_task_state(
     else:
         pin.computeJointJacobiansTimeVariation(model, data, q, v)
     oMf = pin.updateFramePlacement(model, data, ee_frame_id)
-    J = pin.getFrameJacobian(model, data, ee_frame_id, _LWA)[:3].copy()
+    J6 = pin.getFrameJacobian(model, data, ee_frame_id, _LWA)
+    J = J6[:3].copy()
     Jdot = pin.getFrameJacobianTimeVariation(model, data, ee_frame_id, _LWA)[:3].copy()
     return TaskState(
         q=q,
@@ -109,6 +113,7 @@ def compute_task_state(
         Jdot_v=Jdot @ v,
         M=data.M.copy() if with_dynamics else None,
         nle=data.nle.copy() if with_dynamics else None,
+        J_ang=J6[3:].copy(),
     )
 
 
