@@ -5,10 +5,13 @@ One :class:`Context` holds one Cyclone DDS participant on domain ``ROS_DOMAIN_ID
 ``CYCLONEDDS_URI`` or ``COLLIDABILITY_DDS_LOOPBACK=0``, the participant is restricted to the
 loopback interface with unicast discovery on 127.0.0.1.
 
-Signals (as rclpy Jazzy): SIGINT shuts the context down and raises ``KeyboardInterrupt`` in the
-main thread; SIGTERM shuts it down so that a spinning executor raises
-``ExternalShutdownException``. A helper thread reading the signal wake-up fd triggers the
-context's guard condition, so an executor blocked in a DDS WaitSet wakes at once.
+Signals (as rclpy Jazzy): SIGINT and SIGTERM shut the context down; a spinning executor then
+raises ``KeyboardInterrupt`` (SIGINT) or ``ExternalShutdownException`` (SIGTERM). The handler
+itself raises nothing: a Python signal handler can run inside a cyclonedds call (its take
+builds each sample info with Python code), and an exception there makes it dereference NULL.
+A helper thread reading the signal wake-up fd triggers the context's guard condition, so an
+executor blocked in a DDS WaitSet wakes at once; loops that do not spin see ``ok()`` turn
+false.
 """
 
 from __future__ import annotations
@@ -65,6 +68,7 @@ class Context:
         self._initialized = False
         self._shutdown = False
         self._external = False
+        self._signal: int | None = None
         self._participant: DomainParticipant | None = None
         self._guard: GuardCondition | None = None
         self._callbacks: list[Callable[[], None]] = []
@@ -89,6 +93,7 @@ class Context:
             self._initialized = True
             self._shutdown = False
             self._external = False
+            self._signal = None
 
     def ok(self) -> bool:
         """True between :meth:`init` and :meth:`shutdown`."""
@@ -127,13 +132,14 @@ class Context:
         """Call ``callback`` once when the context shuts down."""
         self._callbacks.append(callback)
 
-    def shutdown(self, *, external: bool = False) -> None:
-        """Shut down; raises RuntimeError if not initialized or already shut down."""
+    def shutdown(self, *, external: bool = False, signum: int | None = None) -> None:
+        """Shut down (``signum``: by that signal); RuntimeError if not initialized or done."""
         with self._lock:
             if not self.ok():
                 raise RuntimeError('Context must be initialized before it can be shutdown')
             self._shutdown = True
             self._external = external
+            self._signal = signum
             callbacks, self._callbacks = self._callbacks, []
         for callback in callbacks:
             callback()
@@ -149,6 +155,11 @@ class Context:
         """True if a signal (SIGTERM/SIGINT) shut the context down."""
         return self._external
 
+    @property
+    def shutdown_signal(self) -> int | None:
+        """The signal that shut the context down, if one did."""
+        return self._signal
+
 
 _default = Context()
 
@@ -163,9 +174,7 @@ _signals_installed = False
 
 def _signal_handler(signum, frame):
     if _default.ok():
-        _default.shutdown(external=True)
-    if signum == signal.SIGINT:
-        raise KeyboardInterrupt
+        _default.shutdown(external=True, signum=signum)
 
 
 def _wakeup_thread(rfd: int) -> None:

@@ -8,6 +8,7 @@ with ``use_sim_time``) are checked after ``/clock`` data is dispatched.
 
 from __future__ import annotations
 
+import signal
 import time
 
 from cyclonedds.core import WaitSet
@@ -108,8 +109,7 @@ class SingleThreadedExecutor:
     def spin_once(self, timeout_sec: float | None = None) -> None:
         """Wait up to ``timeout_sec`` [s] (None: forever) for work, then run all ready work."""
         if not self._context.ok() or self._is_shutdown:
-            if self._context.shut_down_externally:
-                raise ExternalShutdownException()
+            self._raise_if_signalled()
             return
         subs = self._sync()
         timers = [t for node in self._nodes for t in node.timers]
@@ -121,8 +121,7 @@ class SingleThreadedExecutor:
         self._waitset.wait(wait_ns)
         self._context.guard.take()
         if not self._context.ok():
-            if self._context.shut_down_externally:
-                raise ExternalShutdownException()
+            self._raise_if_signalled()
             return
         for sub in subs:
             sub._take_and_dispatch()
@@ -130,9 +129,15 @@ class SingleThreadedExecutor:
             timer._fire_if_due()
 
     def spin(self) -> None:
-        """Run callbacks until shutdown (raises ExternalShutdownException on SIGTERM)."""
+        """Run callbacks until shutdown (SIGINT: KeyboardInterrupt; SIGTERM: as rclpy)."""
         while self._context.ok() and not self._is_shutdown:
             self.spin_once()
+        self._raise_if_signalled()
+
+    def _raise_if_signalled(self) -> None:
+        """After a signal: KeyboardInterrupt (SIGINT) or ExternalShutdownException (SIGTERM)."""
+        if self._context.shutdown_signal == signal.SIGINT:
+            raise KeyboardInterrupt
         if self._context.shut_down_externally:
             raise ExternalShutdownException()
 
