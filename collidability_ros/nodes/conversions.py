@@ -80,7 +80,8 @@ def stamp_ns(stamp) -> int:
 
 def time_msg(t_ns: int) -> Time:
     """Integer nanoseconds as a ``builtin_interfaces/Time``."""
-    return Time(sec=int(t_ns // _NS_PER_S), nanosec=int(t_ns % _NS_PER_S))
+    sec, nanosec = divmod(t_ns, _NS_PER_S)
+    return Time(sec=int(sec), nanosec=int(nanosec))
 
 
 def check_stamp(field: str, t_ns: int, now_ns: int | None, tolerance_s: float) -> None:
@@ -105,6 +106,20 @@ def _finite(field: str, values: Sequence[float], count: int) -> np.ndarray:
     return x
 
 
+def _finite_or_none(values: Sequence[float], count: int) -> np.ndarray | None:
+    """``values`` as a new float array if there are ``count`` of them, all finite; else None.
+
+    The check of :func:`_finite` without its per-call numpy overhead; None leaves the raising to
+    :func:`_finite`. A conversion error propagates as it would from :func:`_finite`.
+    """
+    if len(values) != count:
+        return None
+    x = np.array(values, dtype=float)
+    if x.ndim != 1 or not all(map(math.isfinite, x.tolist())):
+        return None
+    return x
+
+
 class JointOrder:
     """Maps named joint arrays to the model's joint order (one-DoF joints).
 
@@ -115,6 +130,11 @@ class JointOrder:
     def __init__(self, names: Sequence[str]):
         self.names = tuple(names)
         self._index = {n: i for i, n in enumerate(self.names)}
+        # Names that arrive exactly in this order (the usual case) need neither the name checks
+        # nor the reordering. Only a non-empty model with unique names qualifies: the general
+        # path rejects an empty or duplicated name array.
+        unique = bool(self.names) and len(self._index) == len(self.names)
+        self._model_order = list(self.names) if unique else None
 
     def reorder(self, topic: str, names: Sequence[str], arrays: dict[str, Sequence[float]]):
         """Arrays by field name, each reordered to the model's order.
@@ -122,6 +142,21 @@ class JointOrder:
         Raises:
             InputError: empty, duplicate, unknown or missing names; wrong lengths; NaN/Inf.
         """
+        if isinstance(names, list) and names == self._model_order:
+            out = {}
+            for field, values in arrays.items():
+                x = _finite_or_none(values, len(names))
+                if x is None:
+                    break  # the general path raises the error
+                out[field] = x
+            else:
+                return out
+        return self._reorder_checked(topic, names, arrays)
+
+    def _reorder_checked(
+        self, topic: str, names: Sequence[str], arrays: dict[str, Sequence[float]]
+    ) -> dict[str, np.ndarray]:
+        """:meth:`reorder` for names in any order, with every check and its error."""
         names = list(names)
         if not names:
             raise InputError(f'{topic}.name', names, 'empty joint name array')
@@ -192,7 +227,9 @@ def _color(r: float, g: float, b: float, a: float) -> ColorRGBA:
 
 
 def _point(p: Iterable[float]) -> Point:
-    x, y, z = (float(c) for c in p)
+    if isinstance(p, np.ndarray) and p.ndim == 1:
+        p = p.tolist()  # iterating the array itself would make a numpy scalar per component
+    x, y, z = map(float, p)
     return Point(x=x, y=y, z=z)
 
 
@@ -204,8 +241,11 @@ def spheres_to_markers(obstacles: SphereObstacles, t_ns: int, frame_id: str) -> 
         marker = Marker(ns=OBSTACLE_NS, action=Marker.DELETEALL)
         marker.header.stamp, marker.header.frame_id = stamp, frame_id
         return MarkerArray(markers=[marker])
+    # Plain floats: per-row numpy indexing and arithmetic would dominate at a few spheres.
+    centres, velocities = obstacles.p_WO.tolist(), obstacles.v_WO.tolist()
+    radii = obstacles.radius.tolist()
     for j in range(obstacles.count):
-        p, v, r = obstacles.p_WO[j], obstacles.v_WO[j], float(obstacles.radius[j])
+        p, v, r = centres[j], velocities[j], float(radii[j])
         sphere = Marker(ns=OBSTACLE_NS, id=j, type=Marker.SPHERE, action=Marker.ADD)
         sphere.header.stamp, sphere.header.frame_id = stamp, frame_id
         sphere.pose.position = _point(p)
@@ -214,15 +254,24 @@ def spheres_to_markers(obstacles: SphereObstacles, t_ns: int, frame_id: str) -> 
         sphere.text = obstacles.names[j]
         arrow = Marker(ns=VELOCITY_NS, id=j, type=Marker.ARROW, action=Marker.ADD)
         arrow.header.stamp, arrow.header.frame_id = stamp, frame_id
-        arrow.points = [_point(p), _point(p + v)]
+        arrow.points = [_point(p), _point([pk + vk for pk, vk in zip(p, v, strict=True)])]
         arrow.scale.x, arrow.scale.y = 0.02, 0.05
         arrow.color = _color(0.9, 0.6, 0.1, 0.9)
         markers += [sphere, arrow]
     return MarkerArray(markers=markers)
 
 
-def _xyz(p) -> np.ndarray:
-    return np.array([p.x, p.y, p.z], dtype=float)
+def _xyz(p) -> list[float]:
+    return [float(p.x), float(p.y), float(p.z)]
+
+
+def _all_finite(values: Iterable[float]) -> bool:
+    return all(map(math.isfinite, values))
+
+
+# Tolerances of the obstacle markers; as in np.isclose, |a - b| <= atol + rtol * |b|.
+_DIAMETER_RTOL = 1e-9  # the three scales of a SPHERE are one diameter
+_ARROW_START_ATOL = 1e-9  # [m] an ARROW starts at its sphere's centre
 
 
 def markers_to_spheres(
@@ -248,16 +297,17 @@ def markers_to_spheres(
     spheres: dict[int, Marker] = {}
     arrows: dict[int, Marker] = {}
     clear_ns = None
+    add, deleteall, sphere, arrow = Marker.ADD, Marker.DELETEALL, Marker.SPHERE, Marker.ARROW
     for m in msg.markers:
         if m.header.frame_id not in (frame_id, ''):
             raise InputError(
                 f'{topic}.header.frame_id', m.header.frame_id, f'expected {frame_id!r}'
             )
-        if m.action == Marker.DELETEALL:
+        if m.action == deleteall:
             clear_ns = stamp_ns(m.header.stamp)
-        elif m.action == Marker.ADD and m.type == Marker.SPHERE:
+        elif m.action == add and m.type == sphere:
             spheres[m.id] = m
-        elif m.action == Marker.ADD and m.type == Marker.ARROW and m.ns == VELOCITY_NS:
+        elif m.action == add and m.type == arrow and m.ns == VELOCITY_NS:
             arrows[m.id] = m
     if not spheres:
         if clear_ns is None:
@@ -268,41 +318,58 @@ def markers_to_spheres(
     stamps = [stamp_ns(spheres[j].header.stamp) for j in ids]
     t_ns = max(stamps)
     check_stamp(f'{topic}.header.stamp', t_ns, now_ns, tolerance_s)
+    # Plain Python floats throughout: numpy's per-call overhead on 3-vectors would be most of
+    # the cost. SphereObstacles makes the arrays once, from the lists.
     p, v, r, names = [], [], [], []
     for j, s_ns in zip(ids, stamps, strict=True):
         m = spheres[j]
-        field = f'{topic}[{m.ns}/{j}]'
-        centre = _xyz(m.pose.position)
-        scale = _xyz(m.scale)
-        if not (np.all(np.isfinite(centre)) and np.all(np.isfinite(scale))):
-            raise InputError(f'{field}.pose/scale', (centre.tolist(), scale.tolist()), 'NaN/Inf')
-        if not (scale[0] > 0.0 and np.allclose(scale, scale[0], rtol=1e-9, atol=0.0)):
-            raise InputError(f'{field}.scale', scale.tolist(), 'expected equal diameters > 0')
-        velocity = np.zeros(3)
+        centre, scale = _xyz(m.pose.position), _xyz(m.scale)
+        if not _all_finite(centre + scale):
+            raise InputError(f'{topic}[{m.ns}/{j}].pose/scale', (centre, scale), 'NaN/Inf')
+        # One diameter: the other two scales match the first within _DIAMETER_RTOL.
+        d, sy, sz = scale
+        if not (
+            d > 0.0 and abs(sy - d) <= _DIAMETER_RTOL * d and abs(sz - d) <= _DIAMETER_RTOL * d
+        ):
+            raise InputError(f'{topic}[{m.ns}/{j}].scale', scale, 'expected equal diameters > 0')
         if require_velocity:
-            arrow = arrows.get(j)
-            if arrow is None:
-                raise InputError(field, j, f'no ARROW marker (ns {VELOCITY_NS!r}) with this id')
-            if len(arrow.points) != 2:
-                raise InputError(
-                    f'{topic}[{VELOCITY_NS}/{j}].points', len(arrow.points), 'expected 2 points'
-                )
-            start, end = _xyz(arrow.points[0]), _xyz(arrow.points[1])
-            if not (np.all(np.isfinite(start)) and np.all(np.isfinite(end))):
-                raise InputError(f'{topic}[{VELOCITY_NS}/{j}].points', end.tolist(), 'NaN/Inf')
-            if not np.allclose(start, centre, rtol=0.0, atol=1e-9):
-                raise InputError(
-                    f'{topic}[{VELOCITY_NS}/{j}].points[0]',
-                    start.tolist(),
-                    f'arrow does not start at the sphere centre {centre.tolist()}',
-                )
-            velocity = end - start
+            vx, vy, vz = _arrow_velocity(arrows.get(j), centre, topic, m.ns, j)
+        else:
+            vx = vy = vz = 0.0
         # Bring every sphere to the newest stamp (uniform motion).
-        p.append(centre + (t_ns - s_ns) * 1e-9 * velocity)
-        v.append(velocity)
-        r.append(0.5 * scale[0])
+        dt_s = (t_ns - s_ns) * 1e-9
+        cx, cy, cz = centre
+        p.append([cx + dt_s * vx, cy + dt_s * vy, cz + dt_s * vz])
+        v.append([vx, vy, vz])
+        r.append(0.5 * d)
         names.append(m.text or f'{m.ns}/{j}')
     return t_ns, SphereObstacles(p, v, r, 0.0, tuple(names))
+
+
+def _arrow_velocity(
+    arrow: Marker | None, centre: list[float], topic: str, ns: str, j: int
+) -> tuple[float, float, float]:
+    """Velocity of sphere ``ns/j`` from its ARROW marker (end - start over 1 s), validated."""
+    if arrow is None:
+        raise InputError(
+            f'{topic}[{ns}/{j}]', j, f'no ARROW marker (ns {VELOCITY_NS!r}) with this id'
+        )
+    points = arrow.points
+    if len(points) != 2:
+        raise InputError(f'{topic}[{VELOCITY_NS}/{j}].points', len(points), 'expected 2 points')
+    start, end = _xyz(points[0]), _xyz(points[1])
+    if not _all_finite(start + end):
+        raise InputError(f'{topic}[{VELOCITY_NS}/{j}].points', end, 'NaN/Inf')
+    (ax, ay, az), (cx, cy, cz) = start, centre
+    tol = _ARROW_START_ATOL
+    if not (abs(ax - cx) <= tol and abs(ay - cy) <= tol and abs(az - cz) <= tol):
+        raise InputError(
+            f'{topic}[{VELOCITY_NS}/{j}].points[0]',
+            start,
+            f'arrow does not start at the sphere centre {centre}',
+        )
+    bx, by, bz = end
+    return bx - ax, by - ay, bz - az
 
 
 def ellipsoid_markers(kin: EllipsoidKinematics, t_ns: int, names: Sequence[str]) -> MarkerArray:
