@@ -3,13 +3,15 @@
 # (launch-free), configured by one ROS 2 parameter file.
 #
 #   scripts/run_nodes.sh CONFIG [--mode lockstep|realtime] [--duration S] [--record FILE.mcap]
-#                               [--measure collidability|conventional|none]
+#                               [--measure collidability|conventional|none] [--pin] [--busy-wait]
 #
 # With `ros2` on PATH (a sourced colcon install) the nodes start with
 # `ros2 run collidability_ros <node>`, else with the console scripts that scripts/setup_env.sh
 # installs in .venv. Overrides go to the nodes that own them: --mode -> timing.mode
 # (controller, plant; lockstep also sets use_sim_time for tracker, controller and recorder),
-# --duration -> simulated_plant.duration_s, --measure -> redundancy_controller.measure.
+# --duration -> simulated_plant.duration_s, --measure -> redundancy_controller.measure,
+# --pin -> timing.cpu (controller on the last CPU it may use, plant on the first),
+# --busy-wait -> redundancy_controller.timing.busy_wait (it then takes a whole core).
 # --record starts the MCAP recorder first and stops it last (SIGINT, so it finishes the file).
 # Logs go to a temporary directory printed at start. Every node is stopped on exit, Ctrl-C or
 # the failure of any; the exit status is non-zero if any node failed. With a duration the
@@ -24,13 +26,15 @@ usage() {
 [ $# -ge 1 ] || usage
 config="$1"
 shift
-mode='' duration='' record='' measure=''
+mode='' duration='' record='' measure='' pin='' busy=''
 while [ $# -gt 0 ]; do
   case "$1" in
     --mode) mode="${2:?--mode needs lockstep or realtime}"; shift 2 ;;
     --duration) duration="${2:?--duration needs seconds}"; shift 2 ;;
     --record) record="${2:?--record needs a file}"; shift 2 ;;
     --measure) measure="${2:?--measure needs a measure}"; shift 2 ;;
+    --pin) pin=1; shift ;;
+    --busy-wait) busy=1; shift ;;
     -h|--help) usage ;;
     *) echo "[run_nodes] unknown argument: $1" >&2; usage ;;
   esac
@@ -83,6 +87,13 @@ if [ "$mode" = lockstep ]; then
 fi
 [ -n "$duration" ] && plant+=(-p "duration_s:=$duration")
 [ -n "$measure" ] && controller+=(-p "measure:=$measure")
+[ -n "$busy" ] && controller+=(-p timing.busy_wait:=true)
+if [ -n "$pin" ]; then
+  read -r first_cpu last_cpu < <("${PYTHON:-python3}" -c \
+    'import os; c = sorted(os.sched_getaffinity(0)); print(c[0], c[-1])')
+  controller+=(-p "timing.cpu:=$last_cpu")
+  plant+=(-p "timing.cpu:=$first_cpu")
+fi
 
 logs="$(mktemp -d -t collidability_nodes.XXXXXX)"
 echo "[run_nodes] $(basename "$config"), $mode mode; logs in $logs"

@@ -87,6 +87,8 @@ class ControllerSettings:
         diagnostics_rate_hz: Diagnostics rate [Hz].
         timing_mode: ``'realtime'`` or ``'lockstep'``.
         trigger: Realtime mode: ``'timer'`` or ``'joint_states'`` (answer on arrival).
+        busy_wait: Spin without sleeping (one full core; lower latency on virtual machines).
+        cpu: CPU the node's threads are pinned to (-1: any).
     """
 
     robot: RobotModel
@@ -96,6 +98,8 @@ class ControllerSettings:
     diagnostics_rate_hz: float
     timing_mode: str
     trigger: str = 'timer'
+    busy_wait: bool = False
+    cpu: int = -1
 
 
 @dataclass(frozen=True)
@@ -114,6 +118,8 @@ class PlantSettings:
         lockstep_timeout_s: Lockstep wait for a command [s].
         duration_s: Run length [s] (0: unbounded).
         timing_mode: ``'realtime'`` or ``'lockstep'``.
+        busy_wait: Spin without sleeping (one full core; lower latency on virtual machines).
+        cpu: CPU the node's threads are pinned to (-1: any).
     """
 
     robot: RobotModel
@@ -127,6 +133,8 @@ class PlantSettings:
     lockstep_timeout_s: float
     duration_s: float
     timing_mode: str
+    busy_wait: bool = False
+    cpu: int = -1
 
     @property
     def steps_per_joint_state(self) -> int:
@@ -257,6 +265,8 @@ def controller_settings(p: dict[str, Any]) -> ControllerSettings:
         diagnostics_rate_hz=p['diagnostics_rate_hz'],
         timing_mode=p['timing.mode'],
         trigger=p['timing.trigger'],
+        busy_wait=p['timing.busy_wait'],
+        cpu=p['timing.cpu'],
     )
 
 
@@ -298,6 +308,8 @@ def plant_settings(p: dict[str, Any]) -> PlantSettings:
         lockstep_timeout_s=p['lockstep_timeout_s'],
         duration_s=p['duration_s'],
         timing_mode=p['timing.mode'],
+        busy_wait=p['timing.busy_wait'],
+        cpu=p['timing.cpu'],
     )
 
 

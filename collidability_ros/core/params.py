@@ -239,6 +239,21 @@ _TIMING = ParamSpec(
     "'realtime' (wall-clock timers) or 'lockstep' (simulated time, plant waits for commands).",
     choices=('realtime', 'lockstep'),
 )
+_BUSY_WAIT = ParamSpec(
+    'timing.busy_wait',
+    'bool',
+    False,
+    'Poll for messages and timers without sleeping: lower, steadier latency where a sleeping '
+    'CPU wakes slowly (virtual machines), at the cost of one full core.',
+)
+_CPU = ParamSpec(
+    'timing.cpu',
+    'int',
+    -1,
+    "CPU to pin all of the node's threads to, as taskset would (-1: any CPU). Keeping the "
+    'controller and the plant on different CPUs steadies their latency.',
+    min_value=-1,
+)
 
 TRACKER = NodeSchema(
     'obstacle_tracker',
@@ -403,6 +418,8 @@ CONTROLLER = NodeSchema(
             'stale states).',
             choices=('timer', 'joint_states'),
         ),
+        _BUSY_WAIT,
+        _CPU,
     ),
     (ROBOT_ITEMS,),
 )
@@ -468,6 +485,8 @@ PLANT = NodeSchema(
             'duration_s', 'double', 0.0, 'Run length [s]; 0 runs until stopped.', min_value=0.0
         ),
         _TIMING,
+        _BUSY_WAIT,
+        _CPU,
     ),
     (ROBOT_ITEMS,),
 )

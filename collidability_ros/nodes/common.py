@@ -4,11 +4,22 @@
 spin, and ``destroy_node()`` + ``rclpy.try_shutdown()`` in ``finally``. KeyboardInterrupt
 (SIGINT), ExternalShutdownException (SIGTERM) and a finished run exit 0; an invalid
 configuration exits 2 after one fatal log line.
+
+Two latency measures of :func:`run`, for nodes on a fixed-rate loop: the objects made at start
+(models, compiled kernels, the loaded modules) are moved out of the garbage collector's reach
+(``gc.freeze``), so that a full collection no longer walks them mid-run; and a node whose
+settings ask for ``busy_wait`` is spun with ``spin_once(timeout_sec=0)`` in a loop, which is
+rclpy API too: it never sleeps, so a message or timer is served without the wake-up delay of
+a sleeping CPU, at the cost of one full core. A node whose settings name a ``cpu`` has all its
+threads (the DDS ones too) pinned there, as ``taskset -c`` would.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+import gc
+import os
+from pathlib import Path
 import time
 from typing import Any
 
@@ -20,17 +31,21 @@ from collidability_ros.runtime import (
     Node,
     QoSProfile,
     ReliabilityPolicy,
+    SingleThreadedExecutor,
     rclpy,
 )
 
 __all__ = [
     'RELIABLE',
+    'LATEST',
     'CLOCK_QOS',
     'RunComplete',
     'Warnings',
     'input_kind',
     'now_ns',
     'run',
+    'spin_busy',
+    'pin_to_cpu',
     'EXIT_CONFIG',
 ]
 
@@ -38,6 +53,11 @@ __all__ = [
 #: reader that falls behind for a moment (the recorder on a loaded machine) loses nothing.
 RELIABLE = QoSProfile(
     depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE
+)
+#: Realtime inputs (states, commands, obstacles): only the newest message matters, so the reader
+#: keeps one and a late or lost one is never waited for ("latest message wins").
+LATEST = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE
 )
 #: ``/clock`` as rclpy's TimeSource subscribes to it (a reliable writer matches it too).
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -80,13 +100,49 @@ def now_ns(node: Node) -> int:
     return node.get_clock().now().nanoseconds
 
 
+def pin_to_cpu(cpu: int, field: str) -> None:
+    """Pin every thread of this process (and the threads they start later) to ``cpu``.
+
+    Raises:
+        ConfigError: ``cpu`` is not one of the CPUs this process may run on.
+    """
+    allowed = sorted(os.sched_getaffinity(0))
+    if cpu not in allowed:
+        raise ConfigError(field, cpu, f'-1 or one of the CPUs this process may use {allowed}')
+    tasks = Path('/proc/self/task')
+    for tid in sorted(int(t.name) for t in tasks.iterdir()) if tasks.is_dir() else [0]:
+        try:
+            os.sched_setaffinity(tid, {cpu})
+        except ProcessLookupError:  # a thread that ended meanwhile
+            continue
+
+
+def spin_busy(node: Node) -> None:
+    """Serve ``node``'s callbacks until shutdown without ever blocking (one full core)."""
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.0)
+    finally:
+        executor.shutdown()
+
+
 def run(node_class: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
     """Init, construct ``node_class()``, spin until shutdown; the process exit status."""
     rclpy.init(args=args)
     node = None
     try:
         node = node_class()
-        rclpy.spin(node)
+        settings = getattr(node, 'settings', None)
+        if getattr(settings, 'cpu', -1) >= 0:
+            pin_to_cpu(settings.cpu, f'{node.get_name()}.timing.cpu')
+        gc.collect()
+        gc.freeze()
+        if getattr(settings, 'busy_wait', False):
+            spin_busy(node)
+        else:
+            rclpy.spin(node)
     except FatalConfigError:
         return EXIT_CONFIG
     except ConfigError as err:  # raised before the node could log it (e.g. by the runtime)
@@ -95,6 +151,7 @@ def run(node_class: Callable[[], Node], name: str, args: list[str] | None = None
     except (KeyboardInterrupt, ExternalShutdownException, RunComplete):
         pass
     finally:
+        gc.unfreeze()  # frozen objects would be finalized in no order at exit: DDS entities too
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

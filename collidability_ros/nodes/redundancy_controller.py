@@ -33,7 +33,7 @@ from collidability_ros.core.exceptions import CollidabilityError, InputError, Nu
 from collidability_ros.core.obstacles import SphereObstacles
 from collidability_ros.core.params import CONTROLLER
 from collidability_ros.nodes import conversions as conv
-from collidability_ros.nodes.common import RELIABLE, Warnings, input_kind, now_ns, run
+from collidability_ros.nodes.common import LATEST, RELIABLE, Warnings, input_kind, now_ns, run
 from collidability_ros.nodes.parameters import load_settings
 from collidability_ros.runtime import Node
 from collidability_ros.runtime.msgs import (
@@ -134,8 +134,9 @@ class RedundancyControllerNode(Node):
         self._target_pub = self.create_publisher(PointStamped, 'ee_target', RELIABLE)
         self._telemetry_pub = self.create_publisher(Float64MultiArray, '~/telemetry', RELIABLE)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
-        self.create_subscription(JointState, 'joint_states', self._on_joint_states, RELIABLE)
-        self.create_subscription(MarkerArray, 'obstacles', self._on_obstacles, RELIABLE)
+        inputs = RELIABLE if self._lockstep else LATEST
+        self.create_subscription(JointState, 'joint_states', self._on_joint_states, inputs)
+        self.create_subscription(MarkerArray, 'obstacles', self._on_obstacles, inputs)
         # Realtime: the control timer starts once the first states have placed its ticks.
         self._placer = TickPlacer(int(round(1e9 / self._rate_hz)))
         self._align_timer = self._control_timer = None

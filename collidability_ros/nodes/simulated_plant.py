@@ -5,13 +5,16 @@ effector wrench, in ``world`` or in the end-effector frame; it acts until replac
 only); publishes ``joint_states``, ``robot_markers`` (the link ellipsoids), ``diagnostics`` and,
 in lockstep, ``/clock``.
 
-- ``timing.mode: realtime``: a wall timer at ``joint_state_rate_hz`` integrates one period with
-  the latest command and publishes the state, stamped with the wall time. A command older than
-  ``command_timeout_s`` (by its stamp, the ``joint_states`` stamp it answers), or none at all,
-  is replaced by the safe command (zero velocity, or gravity compensation with damping), logged
-  once per episode and reported in diagnostics. Latency (state stamp to command receipt, in
-  10 us bins) and missed periods (a state not answered before the next one) are counted, in
-  total and per diagnostics period (``window_*`` values, the histogram as ``bin:count``).
+- ``timing.mode: realtime``: a wall timer at ``joint_state_rate_hz`` publishes the state,
+  stamped with the wall time. The command answering it (by its stamp) is integrated over one
+  state period as soon as it arrives, so that the next tick only publishes. A state not
+  answered by the next tick is a missed period: that tick integrates the latest command. A
+  command older than ``command_timeout_s`` (by its stamp), or none at all, is replaced by the
+  safe command (zero velocity, or gravity compensation with damping), logged once per episode
+  and reported in diagnostics. Latency (state stamp to the first command answering it, late
+  ones included, in 10 us bins) and missed periods are counted, in total and per diagnostics
+  period (``window_*`` values, the histogram as ``bin:count``). Markers and diagnostics are
+  published by the tick (every so many ticks), never while a command is due.
 - ``timing.mode: lockstep`` (``use_sim_time`` must be false: the plant is the clock): at each
   tick ``t_k`` it publishes ``/clock`` then ``joint_states`` stamped ``t_k`` and waits for the
   ``joint_command`` stamped ``t_k``, re-publishing both every 50 ms of wall time meanwhile. A
@@ -37,6 +40,7 @@ from collidability_ros.core.plant import EndEffectorWrench, Plant
 from collidability_ros.core.simulation import period_ns
 from collidability_ros.nodes import conversions as conv
 from collidability_ros.nodes.common import (
+    LATEST,
     RELIABLE,
     RunComplete,
     Warnings,
@@ -57,6 +61,8 @@ from collidability_ros.runtime.msgs import (
 __all__ = ['SimulatedPlant', 'LatencyStats', 'main']
 
 REPUBLISH_S = 0.05
+#: Realtime: how many recent unanswered states are kept for timing late commands.
+UNANSWERED_KEPT = 1000
 FIRST_COMMAND_TIMEOUT_S = 30.0
 
 
@@ -109,11 +115,12 @@ class SimulatedPlant(Node):
         self._tick_ns = period_ns(1.0 / s.plant.time_step_s) * s.steps_per_joint_state
         duration_ns = int(round(s.duration_s * 1e9))
         self._ticks = duration_ns // self._tick_ns + 1 if s.duration_s > 0.0 else None
-        self._k = 0
+        self._k = 0  # plant steps (lockstep: ticks) so far
+        self._published = 0  # realtime: ticks (states published) so far
         self._wrench: EndEffectorWrench | None = None
         self._command: tuple[int, np.ndarray] | None = None
         self._pending_ns: int | None = None  # stamp of the state awaiting its command
-        self._answered = True
+        self._unanswered: dict[int, bool] = {}  # realtime: recent state stamps, for latencies
         self._watchdog = False
         self._latency = LatencyStats()
         self._window = LatencyStats()  # since the last diagnostics
@@ -127,15 +134,22 @@ class SimulatedPlant(Node):
         self._state_pub = self.create_publisher(JointState, 'joint_states', RELIABLE)
         self._markers_pub = self.create_publisher(MarkerArray, 'robot_markers', 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
-        self.create_subscription(JointState, 'joint_command', self._on_command, RELIABLE)
+        commands = RELIABLE if self._lockstep else LATEST
+        self.create_subscription(JointState, 'joint_command', self._on_command, commands)
         self.create_subscription(WrenchStamped, 'external_wrench', self._on_wrench, 10)
-        self.create_timer(1.0 / s.markers_rate_hz, self._publish_markers)
-        self.create_timer(1.0, self._publish_diagnostics)
         if self._lockstep:
+            self.create_timer(1.0 / s.markers_rate_hz, self._publish_markers)
+            self.create_timer(1.0, self._publish_diagnostics)
             self._clock_pub = self.create_publisher(Clock, '/clock', RELIABLE)
             self.create_timer(REPUBLISH_S, self._on_wait_timer)
             self._publish_tick()
         else:
+            # Markers and diagnostics go out at the start of a tick, when the last state's
+            # command is already in: never while a command is on its way.
+            self._every = {
+                self._publish_markers: max(1, round(1e9 / (s.markers_rate_hz * self._tick_ns))),
+                self._publish_diagnostics: max(1, round(1e9 / self._tick_ns)),
+            }
             self.create_timer(self._tick_ns * 1e-9, self._on_realtime_tick)
         self.get_logger().info(
             f'{s.plant.mode} mode, {s.timing_mode}, state at {s.joint_state_rate_hz:g} Hz, '
@@ -167,13 +181,15 @@ class SimulatedPlant(Node):
                 self._pending_ns = None
                 self._advance(command)
             return
-        if t_ns == self._pending_ns:
-            self._answered = True
+        if self._unanswered.pop(t_ns, False):  # the first answer to a state of ours
             latency_ns = now_ns(self) - t_ns
             self._latency.add(latency_ns)
             self._window.add(latency_ns)
         if self._command is None or t_ns >= self._command[0]:
             self._command = (t_ns, command)
+        if t_ns == self._pending_ns:  # in time: integrate now, publish at the next tick
+            self._pending_ns = None
+            self._realtime_step()
 
     def _on_wrench(self, msg: WrenchStamped) -> None:
         frame = msg.header.frame_id
@@ -267,14 +283,29 @@ class SimulatedPlant(Node):
     # -- realtime --------------------------------------------------------------------------------
 
     def _on_realtime_tick(self) -> None:
-        s = self.settings
-        t_ns = now_ns(self)
-        window = self._window_counts
-        window['ticks'] += 1
-        if self._pending_ns is not None and not self._answered:
+        for publish, every in self._every.items():
+            if self._published % every == 0:
+                publish()
+        self._published += 1
+        self._window_counts['ticks'] += 1
+        if self._pending_ns is not None:  # the last state was not answered in time
             self._counts['missed_periods'] += 1
-            window['missed_periods'] += 1
-        command = self._command
+            self._window_counts['missed_periods'] += 1
+            self._pending_ns = None
+            self._realtime_step()
+        t_ns = now_ns(self)
+        self._publish_state(t_ns)
+        self._pending_ns = t_ns
+        self._unanswered[t_ns] = True
+        if len(self._unanswered) > UNANSWERED_KEPT:
+            del self._unanswered[next(iter(self._unanswered))]
+        elapsed_s = time.monotonic() - self._start_wall
+        if self.settings.duration_s > 0.0 and elapsed_s >= self.settings.duration_s:
+            self._finish(elapsed_s)
+
+    def _realtime_step(self) -> None:
+        """Integrate one state period with the latest command, or the safe one if it is stale."""
+        s, command, t_ns = self.settings, self._command, now_ns(self)
         stale = command is None or (t_ns - command[0]) * 1e-9 > s.command_timeout_s
         if stale and not self._watchdog:
             self._counts['watchdog_episodes'] += 1
@@ -286,15 +317,9 @@ class SimulatedPlant(Node):
         elif not stale and self._watchdog:
             self.get_logger().info('watchdog: fresh joint_command, control resumed')
         self._watchdog = stale
-        window['watchdog_ticks'] += int(stale)
+        self._window_counts['watchdog_ticks'] += int(stale)
         self._step(self._safe_command() if stale else command[1])
         self._k += 1
-        t_ns = now_ns(self)
-        self._publish_state(t_ns)
-        self._pending_ns, self._answered = t_ns, False
-        elapsed_s = time.monotonic() - self._start_wall
-        if self.settings.duration_s > 0.0 and elapsed_s >= self.settings.duration_s:
-            self._finish(elapsed_s)
 
     # -- reporting -------------------------------------------------------------------------------
 

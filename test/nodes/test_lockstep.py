@@ -1,11 +1,11 @@
 """The three node executables over DDS in lockstep on the paper scenarios.
 
 One module-scoped run per paper file (1.0 s simulated, past the controller's 0.5 s obstacle
-staleness bound, so obstacle states must keep arriving) records every ``joint_states``,
-``joint_command`` and ``ee_target`` in the test process; the tests then check the lockstep
-protocol, equality with the in-process simulator (``simulate()``, 1e-9 at every tick),
-tracking, bounds and clearance. A plain Cyclone DDS reader (no code of ours) reads
-``rt/joint_states`` with the ROS type name.
+staleness bound, so obstacle states must keep arriving; the dynamic one with a busy-waiting,
+pinned controller) records every ``joint_states``, ``joint_command`` and ``ee_target`` in the
+test process; the tests then check the lockstep protocol, equality with the in-process
+simulator (``simulate()``, 1e-9 at every tick), tracking, bounds and clearance. A plain
+Cyclone DDS reader (no code of ours) reads ``rt/joint_states`` with the ROS type name.
 """
 
 from dataclasses import dataclass
@@ -30,6 +30,11 @@ from collidability_ros.runtime.msgs import JointState, PointStamped
 
 DURATION_S = 1.0
 CONFIGS = {'kinematic': KINEMATIC, 'dynamic': DYNAMIC}
+#: The dynamic run's controller also busy-waits, pinned to one CPU: neither may change a result.
+CONTROLLER_ARGS = {
+    'kinematic': (),
+    'dynamic': ('-p', 'timing.busy_wait:=true', '-p', 'timing.cpu:=0'),
+}
 
 
 @dataclass
@@ -48,7 +53,7 @@ def _ns(stamp) -> int:
     return stamp.sec * 10**9 + stamp.nanosec
 
 
-def run_lockstep(path, duration_s: float) -> LockstepRun:
+def run_lockstep(path, duration_s: float, *controller_args: str) -> LockstepRun:
     """Start tracker, controller, plant in lockstep; record until the plant has finished."""
     domain = system_domain()
     observer = Observer(domain)
@@ -59,7 +64,7 @@ def run_lockstep(path, duration_s: float) -> LockstepRun:
     plant_args = ('--params-file', path, '-p', f'duration_s:={duration_s}')
     procs = [
         NodeProc('obstacle_tracker', domain, *sim),
-        NodeProc('redundancy_controller', domain, *sim),
+        NodeProc('redundancy_controller', domain, *sim, *controller_args),
         NodeProc('simulated_plant', domain, *plant_args),
     ]
     tracker, controller, plant = procs
@@ -92,7 +97,8 @@ def runs():
     out = {}
     for name, path in CONFIGS.items():
         scenario = load_scenario(path)
-        out[name] = (run_lockstep(path, DURATION_S), scenario, simulate(scenario, DURATION_S))
+        run = run_lockstep(path, DURATION_S, *CONTROLLER_ARGS[name])
+        out[name] = (run, scenario, simulate(scenario, DURATION_S))
     return out
 
 

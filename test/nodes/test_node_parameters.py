@@ -63,6 +63,9 @@ def _fatal(node: str, *ros_args, timeout: float = 60.0) -> str:
         ),
         # the lockstep plant is the clock: it must not follow /clock itself
         ('simulated_plant', KINEMATIC, 'use_sim_time:=true', ['use_sim_time', 'lockstep']),
+        # a CPU this machine does not have, checked when the node pins itself
+        ('redundancy_controller', KINEMATIC, 'timing.cpu:=4096', ['4096', 'CPUs this process']),
+        ('simulated_plant', DYNAMIC, 'timing.cpu:=-2', ['-2', '>= -1']),
     ],
 )
 def test_bad_override_exits_2_naming_parameter_value_and_allowed(node, config, override, expected):
