@@ -10,7 +10,12 @@
   one), measured by the plant itself in 10 us bins and read from its per-second diagnostics
   windows. Windows until the controller has had control for one full window (start-up,
   first-step compilation) are left out. CPU: share of one core used by each process over the
-  measured windows.
+  measured windows. Variants: trigger ``timer``; trigger ``joint_states``; the same with the
+  controller pinned to the last CPU and the plant to the first (``timing.cpu``); and that with
+  the controller busy-waiting (``timing.busy_wait``). Lockstep runs blocking, pinned, and
+  pinned with the controller busy-waiting.
+* Transport floor (:mod:`dds_pingpong`): the round trip of plain Cyclone DDS between two
+  processes with no work at all, at the same rates: what no node pair can beat here.
 
 Run::
 
@@ -33,6 +38,7 @@ import subprocess
 import sys
 import time
 
+import dds_pingpong
 import numpy as np
 
 from collidability_ros.runtime import Node, rclpy
@@ -42,6 +48,18 @@ from collidability_ros.runtime.msgs import DiagnosticArray
 HERE = Path(__file__).resolve().parent
 CONFIG = HERE.parent / 'config'
 NODES = ('obstacle_tracker', 'redundancy_controller', 'simulated_plant')
+#: The node that busy-waits in the busy cases (both nodes busy-waiting starve a 2-core machine).
+BUSY = ('redundancy_controller',)
+#: (trigger, busy-waiting nodes, pinned) of the realtime runs.
+REALTIME_VARIANTS = (
+    ('timer', (), False),
+    ('joint_states', (), False),
+    ('joint_states', (), True),
+    ('joint_states', BUSY, True),
+)
+_CPUS = sorted(os.sched_getaffinity(0))
+#: CPUs of the pinned cases: controller and plant apart (as ``scripts/run_nodes.sh --pin``).
+PINS = {'redundancy_controller': _CPUS[-1], 'simulated_plant': _CPUS[0]}
 _domains = itertools.count((os.getpid() % 50) * 3 + 60)
 _TICKS = os.sysconf('SC_CLK_TCK')
 
@@ -84,11 +102,20 @@ def _stop(procs: dict[str, subprocess.Popen]) -> dict[str, int]:
 
 
 def _args(
-    config: Path, node: str, mode: str, rate_hz: float | None, trigger: str = 'timer'
+    config: Path,
+    node: str,
+    mode: str,
+    rate_hz: float | None,
+    trigger: str = 'timer',
+    busy: tuple[str, ...] = (),
+    pin: bool = False,
 ) -> list[str]:
     args = ['--params-file', str(config)]
     if node != 'obstacle_tracker':
         args += ['-p', f'timing.mode:={mode}']
+        args += ['-p', f'timing.busy_wait:={str(node in busy).lower()}']
+        if pin:
+            args += ['-p', f'timing.cpu:={PINS[node]}']
     if node == 'redundancy_controller':
         args += ['-p', f'timing.trigger:={trigger}']
     if mode == 'lockstep' and node != 'simulated_plant':
@@ -101,15 +128,16 @@ def _args(
     return args
 
 
-def lockstep(config: Path, logs: Path) -> dict:
+def lockstep(config: Path, logs: Path, busy: tuple[str, ...] = (), pin: bool = False) -> dict:
     """One full lockstep run of a paper file; the plant's real-time factor."""
     domain = next(_domains)
+    tag = f'lockstep_{config.stem}_{_variant(busy, pin)}'
     procs = {
         n: _start(
             n,
             domain,
-            logs / f'lockstep_{config.stem}_{n}.log',
-            *_args(config, n, 'lockstep', None),
+            logs / f'{tag}_{n}.log',
+            *_args(config, n, 'lockstep', None, busy=busy, pin=pin),
         )
         for n in NODES
     }
@@ -119,13 +147,15 @@ def lockstep(config: Path, logs: Path) -> dict:
     finally:
         codes = _stop(procs)
     wall_s = time.monotonic() - start
-    text = (logs / f'lockstep_{config.stem}_simulated_plant.log').read_text()
+    text = (logs / f'{tag}_simulated_plant.log').read_text()
     found = re.search(r'finished: (\d+) ticks, ([\d.]+) s simulated in ([\d.]+) s wall', text)
     if found is None:
         raise RuntimeError(f'the plant did not finish: {text[-2000:]}')
     ticks, sim_s, loop_s = int(found[1]), float(found[2]), float(found[3])
     return {
         'scenario': config.stem,
+        'busy_wait': list(busy),
+        'pinned': pin,
         'rate_hz': 1000.0,
         'ticks': ticks,
         'simulated_s': sim_s,
@@ -144,8 +174,23 @@ def _values(msg: DiagnosticArray) -> dict[str, str] | None:
     return None
 
 
+def _variant(busy: tuple[str, ...], pin: bool) -> str:
+    """``'blocking'``, ``'pinned'``, ``'pinned_controller_busy'``...: for file names, tables."""
+    short = {'redundancy_controller': 'controller', 'simulated_plant': 'plant'}
+    parts = ['pinned'] if pin else []
+    if busy:
+        parts.append('+'.join(short[n] for n in busy) + '_busy')
+    return '_'.join(parts) or 'blocking'
+
+
 def realtime(
-    config: Path, rate_hz: float, seconds: float, logs: Path, trigger: str = 'timer'
+    config: Path,
+    rate_hz: float,
+    seconds: float,
+    logs: Path,
+    trigger: str = 'timer',
+    busy: tuple[str, ...] = (),
+    pin: bool = False,
 ) -> dict:
     """Realtime run at ``rate_hz``; latency and missed periods from the plant's windows."""
     domain = next(_domains)
@@ -161,11 +206,10 @@ def realtime(
             windows.append((values, cpu))
 
     node.create_subscription(DiagnosticArray, 'diagnostics', on_diag, 100)
-    tag = f'realtime_{config.stem}_{int(rate_hz)}_{trigger}'
+    tag = f'realtime_{config.stem}_{int(rate_hz)}_{trigger}_{_variant(busy, pin)}'
     for n in NODES:
-        procs[n] = _start(
-            n, domain, logs / f'{tag}_{n}.log', *_args(config, n, 'realtime', rate_hz, trigger)
-        )
+        args = _args(config, n, 'realtime', rate_hz, trigger, busy, pin)
+        procs[n] = _start(n, domain, logs / f'{tag}_{n}.log', *args)
     try:
         deadline = time.monotonic() + seconds + 60.0
         warm = None
@@ -210,6 +254,8 @@ def realtime(
     return {
         'scenario': config.stem,
         'trigger': trigger,
+        'busy_wait': list(busy),
+        'pinned': pin,
         'rate_hz': rate_hz,
         'measured_s': span_s,
         'ticks': ticks,
@@ -227,20 +273,35 @@ def realtime(
 
 def _table(results: dict) -> str:
     lines = [
-        '| mode (trigger) | scenario | rate [Hz] | real-time factor '
+        '| transport floor (pong) | rate [Hz] | round trip p50 / p99 / p99.9 / max [us] '
+        '| round trips > 1 period |',
+        '|---|---|---|---|',
+    ]
+    for r in results['transport_floor']:
+        lines.append(
+            f'| plain Cyclone DDS ({r["pong"]}) | {r["rate_hz"]:g} | {r["rtt_p50_us"]:.0f} / '
+            f'{r["rtt_p99_us"]:.0f} / {r["rtt_p999_us"]:.0f} / {r["rtt_max_us"]:.0f} '
+            f'| {100 * r["over_one_period_share"]:.2f} % |'
+        )
+    lines += [
+        '',
+        '| mode (trigger, waiting) | scenario | rate [Hz] | real-time factor '
         '| latency p50 / p99 / max [us] '
         '| missed periods | CPU (controller, plant) |',
         '|---|---|---|---|---|---|---|',
     ]
     for r in results['lockstep']:
         lines.append(
-            f'| lockstep | {r["scenario"]} | {r["rate_hz"]:g} | {r["real_time_factor"]:.2f} '
+            f'| lockstep ({_variant(tuple(r["busy_wait"]), r["pinned"])}) | {r["scenario"]} '
+            f'| {r["rate_hz"]:g} | {r["real_time_factor"]:.2f} '
             f'({r["tick_wall_us"]:.0f} us/tick) | - | - | - |'
         )
     for r in results['realtime']:
         cpu = r['cpu_core_share']
         lines.append(
-            f'| realtime ({r["trigger"]}) | {r["scenario"]} | {r["rate_hz"]:g} | 1.00 (wall) | '
+            f'| realtime ({r["trigger"]}, {_variant(tuple(r["busy_wait"]), r["pinned"])}) '
+            f'| {r["scenario"]} '
+            f'| {r["rate_hz"]:g} | 1.00 (wall) | '
             f'{r["latency_p50_us"]:.0f} / {r["latency_p99_us"]:.0f} / {r["latency_max_us"]:.0f} '
             f'| {100 * r["missed_share"]:.2f} % ({r["missed_periods"]} of {r["ticks"]}) '
             f'| {cpu.get("redundancy_controller", np.nan):.2f}, '
@@ -265,10 +326,19 @@ def main(argv: list[str] | None = None) -> int:
             'runtime': 'dds',
             'load_average_at_start': os.getloadavg(),
         },
-        'lockstep': [lockstep(path, args.logs) for path in (kinematic, dynamic)],
+        'transport_floor': [
+            dds_pingpong.measure(next(_domains), rate, pong, args.seconds)
+            for rate in (500.0, 1000.0)
+            for pong in ('blocking', 'busy')
+        ],
+        'lockstep': [
+            lockstep(path, args.logs, busy, pin)
+            for busy, pin in (((), False), ((), True), (BUSY, True))
+            for path in (kinematic, dynamic)
+        ],
         'realtime': [
-            realtime(path, rate, args.seconds, args.logs, trigger)
-            for trigger in ('timer', 'joint_states')
+            realtime(path, rate, args.seconds, args.logs, trigger, busy, pin)
+            for trigger, busy, pin in REALTIME_VARIANTS
             for path, rate in ((kinematic, 500.0), (kinematic, 1000.0), (dynamic, 1000.0))
         ],
     }
