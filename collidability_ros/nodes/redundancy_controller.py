@@ -35,6 +35,7 @@ from collidability_ros.core.params import CONTROLLER
 from collidability_ros.nodes import conversions as conv
 from collidability_ros.nodes.common import LATEST, RELIABLE, Warnings, input_kind, now_ns, run
 from collidability_ros.nodes.parameters import load_settings
+from collidability_ros.nodes.timing import TickPlacer
 from collidability_ros.runtime import Node
 from collidability_ros.runtime.msgs import (
     DiagnosticArray,
@@ -44,67 +45,7 @@ from collidability_ros.runtime.msgs import (
     PointStamped,
 )
 
-__all__ = ['RedundancyControllerNode', 'TickPlacer', 'main']
-
-
-class TickPlacer:
-    """Places the ticks of a fixed-rate timer a short lag after a periodic stream of stamps.
-
-    Plant and controller tick at fixed rates on the same clock, so a phase, once set, holds.
-    From the first states (a start-up backlog left out): the median stamp phase and the
-    arrival delay that 3 in 4 states beat, plus a margin (at most half a period). Then, as a
-    timer starts a little late, a few checks of the age of the state at each tick shift the
-    ticks by the measured error (an integrator on the lead of the start-up timer).
-
-    Args:
-        period_ns: Control period [ns].
-    """
-
-    SAMPLES = 40
-    MARGIN_NS = 150_000
-    CHECKS = 6
-
-    def __init__(self, period_ns: int):
-        self.period = period_ns
-        self._samples: list[tuple[int, int]] = []  # (stamp, arrival delay) [ns]
-        self._ages: list[int] = []
-        self._tick_ns: int | None = None  # a wanted tick time; the grid is tick + k period
-        self._lead_ns = 0
-        self._checks = 0
-        self.lag_ns = 0
-
-    def add_state(self, stamp_ns: int, now_ns: int) -> int | None:
-        """Record a state; once enough are seen, the delay to the first tick [ns]."""
-        self._samples.append((stamp_ns, now_ns - stamp_ns))
-        if len(self._samples) < self.SAMPLES:
-            return None
-        samples = self._samples[self.SAMPLES // 4 :]
-        ref, half = samples[0][0], self.period // 2
-        offsets = sorted((t - ref + half) % self.period - half for t, _ in samples)
-        delays = sorted(d for _, d in samples)
-        self.lag_ns = min(delays[3 * len(delays) // 4] + self.MARGIN_NS, half)
-        self._tick_ns = ref + offsets[len(offsets) // 2] + self.lag_ns
-        return self.delay(now_ns)
-
-    def delay(self, now_ns: int) -> int:
-        """[ns] from ``now_ns`` to the next wanted tick, started early by the learnt lead."""
-        return max((self._tick_ns - self._lead_ns - now_ns) % self.period, 1)
-
-    def check(self, age_ns: int, now_ns: int) -> int | None:
-        """Age of a fresh state at a tick; a new start delay [ns] when the ticks are off."""
-        if self._checks >= self.CHECKS:
-            return None
-        self._ages.append(age_ns)
-        if len(self._ages) < self.SAMPLES // 2:
-            return None
-        error = sorted(self._ages)[len(self._ages) // 2] - self.lag_ns
-        self._ages.clear()
-        self._checks += 1
-        if abs(error) <= self.period // 20:
-            self._checks = self.CHECKS  # placed: stop checking
-            return None
-        self._lead_ns += error
-        return self.delay(now_ns)
+__all__ = ['RedundancyControllerNode', 'main']
 
 
 class RedundancyControllerNode(Node):

@@ -49,6 +49,7 @@ from collidability_ros.nodes.common import (
     run,
 )
 from collidability_ros.nodes.parameters import load_settings
+from collidability_ros.nodes.timing import LatencyStats
 from collidability_ros.runtime import Node
 from collidability_ros.runtime.msgs import (
     Clock,
@@ -58,45 +59,12 @@ from collidability_ros.runtime.msgs import (
     WrenchStamped,
 )
 
-__all__ = ['SimulatedPlant', 'LatencyStats', 'main']
+__all__ = ['SimulatedPlant', 'main']
 
 REPUBLISH_S = 0.05
 #: Realtime: how many recent unanswered states are kept for timing late commands.
 UNANSWERED_KEPT = 1000
 FIRST_COMMAND_TIMEOUT_S = 30.0
-
-
-class LatencyStats:
-    """Histogram of latencies [ns] in 10 us bins up to 100 ms (larger ones in the last bin)."""
-
-    BIN_NS = 10_000
-    BINS = 10_000
-
-    def __init__(self) -> None:
-        self.counts = np.zeros(self.BINS, dtype=np.int64)
-        self.max_ns = 0
-
-    def add(self, latency_ns: int) -> None:
-        """Count one latency."""
-        self.counts[min(max(latency_ns, 0) // self.BIN_NS, self.BINS - 1)] += 1
-        self.max_ns = max(self.max_ns, latency_ns)
-
-    @property
-    def count(self) -> int:
-        """Number of latencies counted."""
-        return int(self.counts.sum())
-
-    def sparse(self) -> str:
-        """The histogram as ``'bin:count'`` pairs (bins of 10 us), for diagnostics."""
-        return ' '.join(f'{i}:{self.counts[i]}' for i in np.flatnonzero(self.counts))
-
-    def percentile_us(self, p: float) -> float:
-        """Upper edge of the bin holding the p-th percentile [us] (NaN when empty)."""
-        n = self.count
-        if n == 0:
-            return float('nan')
-        k = int(np.searchsorted(np.cumsum(self.counts), p / 100.0 * n))
-        return (k + 1) * self.BIN_NS * 1e-3
 
 
 class SimulatedPlant(Node):
