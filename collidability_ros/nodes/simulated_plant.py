@@ -112,8 +112,8 @@ class SimulatedPlant(Node):
             self.create_timer(REPUBLISH_S, self._on_wait_timer)
             self._publish_tick()
         else:
-            # Markers and diagnostics go out at the start of a tick, when the last state's
-            # command is already in: never while a command is on its way.
+            # Markers and diagnostics go out at the start of a tick, before the new state:
+            # never in the window where the controller's answer to it is on its way.
             self._every = {
                 self._publish_markers: max(1, round(1e9 / (s.markers_rate_hz * self._tick_ns))),
                 self._publish_diagnostics: max(1, round(1e9 / self._tick_ns)),
