@@ -41,6 +41,7 @@ import time
 import dds_pingpong
 import numpy as np
 
+from collidability_ros.nodes.timing import LatencyStats
 from collidability_ros.runtime import Node, rclpy
 from collidability_ros.runtime.dds.context import loopback_config
 from collidability_ros.runtime.msgs import DiagnosticArray
@@ -232,7 +233,7 @@ def realtime(
     if warm is None:
         raise RuntimeError(f'the controller never took over; logs in {logs}')
     measured = windows[warm + 1 :]
-    counts = np.zeros(10_000, dtype=np.int64)
+    latency = LatencyStats()  # the plant's windows merged into one histogram
     ticks = missed = watchdog = 0
     max_us = 0.0
     for values, _ in measured:
@@ -242,11 +243,7 @@ def realtime(
         max_us = max(max_us, float(values['window_latency_max_us']))
         for pair in values['window_latency_histogram_10us'].split():
             i, c = pair.split(':')
-            counts[int(i)] += int(c)
-    cum = np.cumsum(counts)
-
-    def percentile(p: float) -> float:
-        return float((np.searchsorted(cum, p / 100.0 * cum[-1]) + 1) * 10.0) if cum[-1] else np.nan
+            latency.counts[int(i)] += int(c)
 
     first_cpu, last_cpu = windows[warm][1], measured[-1][1]
     span_s = len(measured)  # one window a second
@@ -259,9 +256,9 @@ def realtime(
         'rate_hz': rate_hz,
         'measured_s': span_s,
         'ticks': ticks,
-        'commands_timed': int(cum[-1]),
-        'latency_p50_us': percentile(50.0),
-        'latency_p99_us': percentile(99.0),
+        'commands_timed': latency.count,
+        'latency_p50_us': latency.percentile_us(50.0),
+        'latency_p99_us': latency.percentile_us(99.0),
         'latency_max_us': max_us,
         'missed_periods': missed,
         'missed_share': missed / ticks if ticks else np.nan,

@@ -7,17 +7,14 @@ the collidability measure at every tick where the measure is active. Writes
 
 from __future__ import annotations
 
+from dataclasses import replace
 import json
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from collidability_ros.core.collidability import (
-    CollidabilityParams,
-    collidability,
-    primary_motion,
-)
+from collidability_ros.core.collidability import collidability, primary_motion
 from collidability_ros.core.config import load_scenario
 from collidability_ros.core.obstacles import SphereObstacles
 from collidability_ros.core.simulation import simulate
@@ -30,19 +27,20 @@ def agreement(name: str) -> dict:
     result = simulate(scenario)
     robot = scenario.controller.robot
     params = scenario.controller.controller.collidability
-    paper = CollidabilityParams(**{**params.__dict__, 'gradient': 'paper'})
+    paper = replace(params, gradient='paper')
     data = robot.create_data()
+    traj = scenario.controller.controller.trajectory.build(result.x_d[0])
     cosines, ratios = [], []
     for k in range(result.ticks):
         kin = robot.ellipsoid_kinematics(data, result.q[k])
         J = pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)
-        traj = scenario.controller.controller.trajectory.build(result.x_d[0])
         xdot_d = traj.sample(result.t_s[k])[1]
         obstacles = SphereObstacles(
             result.obstacle_p_W[k], result.obstacle_v_W[k], result.obstacle_radius_m
         )
-        exact = collidability(kin, obstacles, primary_motion(J[:3], J[3:], xdot_d), params)
-        approx = collidability(kin, obstacles, primary_motion(J[:3], J[3:], xdot_d), paper)
+        motion = primary_motion(J[:3], J[3:], xdot_d)
+        exact = collidability(kin, obstacles, motion, params)
+        approx = collidability(kin, obstacles, motion, paper)
         ne, na = np.linalg.norm(exact.gradient), np.linalg.norm(approx.gradient)
         if ne > 1e-9 and na > 1e-9:
             cosines.append(float(exact.gradient @ approx.gradient / (ne * na)))
