@@ -338,19 +338,23 @@ def _open(path: Path):
         raise RecordingError(f'cannot open recording: {exc.strerror}', path) from None
 
 
-def _check_magic(f, path: Path, size: int) -> bool:
-    """True if the file starts with the MCAP magic, False if it is a (possibly empty) prefix."""
+def _check_magic(f, path: Path, size: int) -> None:
+    """Raise unless the file starts with the MCAP magic or is a (possibly empty) prefix of it.
+
+    A prefix is left to :class:`_StreamScan`, which reports it as ending inside the magic.
+    """
     head = f.read(MAGIC_SIZE)
     f.seek(0)
-    if head == MCAP_MAGIC:
-        return True
-    if MCAP_MAGIC.startswith(head) and size < MAGIC_SIZE:
-        return False
+    if head == MCAP_MAGIC or (MCAP_MAGIC.startswith(head) and size < MAGIC_SIZE):
+        return
     raise RecordingError(f'not an MCAP file (starts with {head!r}, expected {MCAP_MAGIC!r})', path)
 
 
 def _summary_reader(f, size: int) -> SeekingReader | None:
-    """A SeekingReader if the file is complete (end magic, footer, summary, statistics)."""
+    """A SeekingReader if the file is complete (end magic, footer, summary, statistics).
+
+    None for a file too short to hold both magics, a header and a footer.
+    """
     if size < 2 * MAGIC_SIZE + 9 + 20:
         return None
     f.seek(size - MAGIC_SIZE)
@@ -428,7 +432,7 @@ class _StreamScan:
     def __iter__(self) -> Iterator[Message]:
         raw = _ExactReader(self._f)
         try:
-            raw.read(MAGIC_SIZE)  # checked by _check_magic
+            raw.read(MAGIC_SIZE)  # content checked by _check_magic, length not
         except _TruncatedError:
             self.problem = 'file ends inside the MCAP magic'
             return
@@ -500,8 +504,8 @@ def inspect_recording(
     prog = _Progress(progress)
     with _open(path) as f:
         size = os.fstat(f.fileno()).st_size
-        has_magic = _check_magic(f, path, size)
-        reader = _summary_reader(f, size) if has_magic else None
+        _check_magic(f, path, size)
+        reader = _summary_reader(f, size)
         if reader is not None:
             try:
                 summary = reader.get_summary()
@@ -534,11 +538,8 @@ def inspect_recording(
                 metadata,
             )
         scan = _StreamScan(path, f, size, prog)
-        if has_magic:
-            for _ in scan:
-                pass
-        else:
-            scan.problem = 'file ends inside the MCAP magic'
+        for _ in scan:
+            pass
         prog(1.0)
         return RecordingInfo(
             str(path),
@@ -583,28 +584,25 @@ def read_recording(
     prog = _Progress(progress)
     with _open(path) as f:
         size = os.fstat(f.fileno()).st_size
-        has_magic = _check_magic(f, path, size)
-        reader = _summary_reader(f, size) if has_magic else None
+        _check_magic(f, path, size)
+        reader = _summary_reader(f, size)
         if reader is not None:
             yield from _read_indexed(path, reader, wanted, prog)
             return
         scan = _StreamScan(path, f, size, prog)
-        if has_magic:
-            window_ns = int(reorder_window_s * 1e9)
-            heap: list[tuple[int, int, Record]] = []
-            newest = None
-            for n, message in enumerate(scan):
-                record = scan.channels.record(message)
-                if wanted is not None and record.topic not in wanted:
-                    continue
-                heapq.heappush(heap, (record.log_time_ns, n, record))
-                newest = record.log_time_ns if newest is None else max(newest, record.log_time_ns)
-                while heap and heap[0][0] <= newest - window_ns:
-                    yield heapq.heappop(heap)[2]
-            while heap:
+        window_ns = int(reorder_window_s * 1e9)
+        heap: list[tuple[int, int, Record]] = []
+        newest = None
+        for n, message in enumerate(scan):
+            record = scan.channels.record(message)
+            if wanted is not None and record.topic not in wanted:
+                continue
+            heapq.heappush(heap, (record.log_time_ns, n, record))
+            newest = record.log_time_ns if newest is None else max(newest, record.log_time_ns)
+            while heap and heap[0][0] <= newest - window_ns:
                 yield heapq.heappop(heap)[2]
-        else:
-            scan.problem = 'file ends inside the MCAP magic'
+        while heap:
+            yield heapq.heappop(heap)[2]
         prog(1.0)
         info = scan.recovery()
         if info is not None:
