@@ -8,6 +8,7 @@ are in [s]. A :class:`ROSClock` reads the wall clock unless ROS time is active
 from __future__ import annotations
 
 from enum import IntEnum
+from functools import total_ordering
 import time as _time
 
 from collidability_ros.core.exceptions import InputError
@@ -30,6 +31,7 @@ def _to_ns(seconds: float, nanoseconds: int) -> int:
     return int(round(seconds * _NS)) + int(nanoseconds)
 
 
+@total_ordering
 class Duration:
     """A signed span of time, as ``rclpy.duration.Duration``."""
 
@@ -63,17 +65,6 @@ class Duration:
             return NotImplemented
         return self._nanoseconds < other._nanoseconds
 
-    def __le__(self, other):
-        return self == other or self < other
-
-    def __gt__(self, other):
-        if not isinstance(other, Duration):
-            return NotImplemented
-        return self._nanoseconds > other._nanoseconds
-
-    def __ge__(self, other):
-        return self == other or self > other
-
     def __hash__(self):
         return hash(self._nanoseconds)
 
@@ -102,6 +93,7 @@ class Duration:
 Infinite = Duration(nanoseconds=2**63 - 1)
 
 
+@total_ordering
 class Time:
     """A point in time of one clock type, as ``rclpy.time.Time``."""
 
@@ -115,6 +107,13 @@ class Time:
             raise InputError('nanoseconds', ns, 'Time must be >= 0')
         self._nanoseconds = ns
         self._clock_type = ClockType(clock_type)
+
+    @classmethod
+    def _trusted(cls, ns: int, clock_type: ClockType) -> Time:
+        """A Time from values known to be valid (a clock's reading): no checks, per message."""
+        time = object.__new__(cls)
+        time._nanoseconds, time._clock_type = ns, clock_type
+        return time
 
     @property
     def nanoseconds(self) -> int:
@@ -177,18 +176,6 @@ class Time:
         self._check(other)
         return self._nanoseconds < other._nanoseconds
 
-    def __le__(self, other):
-        return self == other or self < other
-
-    def __gt__(self, other):
-        if not isinstance(other, Time):
-            return NotImplemented
-        self._check(other)
-        return self._nanoseconds > other._nanoseconds
-
-    def __ge__(self, other):
-        return self == other or self > other
-
     def __hash__(self):
         return hash((self._nanoseconds, self._clock_type))
 
@@ -215,7 +202,7 @@ class Clock:
 
     def now(self) -> Time:
         """Current time of this clock."""
-        return Time(nanoseconds=self.now_ns(), clock_type=self._clock_type)
+        return Time._trusted(self.now_ns(), self._clock_type)
 
 
 class ROSClock(Clock):
