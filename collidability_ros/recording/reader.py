@@ -29,6 +29,7 @@ from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
 from mcap.stream_reader import MAGIC_SIZE, StreamReader, breakup_chunk
+from mcap.summary import Summary
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.base import Nodetype
 from rosbags.typesys.store import Typestore
@@ -374,6 +375,19 @@ def _summary_reader(f, size: int) -> SeekingReader | None:
     return reader
 
 
+def _summary_channels(path: Path, summary: Summary) -> _Channels:
+    """The validated schemas and channels of a complete file's summary, in channel-id order.
+
+    Callers wrap this in their own ``try`` so that a decode error gets their message.
+    """
+    channels = _Channels(str(path))
+    for schema in summary.schemas.values():
+        channels.add_schema(schema)
+    for cid in sorted(summary.channels):
+        channels.add_channel(summary.channels[cid])
+    return channels
+
+
 def _parse_bag_metadata(record: Metadata) -> dict | None:
     if record.name != 'rosbag2' or 'serialized_metadata' not in record.metadata:
         return None
@@ -509,11 +523,7 @@ def inspect_recording(
         if reader is not None:
             try:
                 summary = reader.get_summary()
-                channels = _Channels(str(path))
-                for schema in summary.schemas.values():
-                    channels.add_schema(schema)
-                for cid in sorted(summary.channels):
-                    channels.add_channel(summary.channels[cid])
+                channels = _summary_channels(path, summary)
                 bag = None
                 metadata: dict[str, dict[str, str]] = {}
                 for record in reader.iter_metadata():
@@ -616,11 +626,7 @@ def _read_indexed(
 ) -> Iterator[Record]:
     try:
         summary = reader.get_summary()
-        channels = _Channels(str(path))
-        for schema in summary.schemas.values():
-            channels.add_schema(schema)
-        for cid in sorted(summary.channels):
-            channels.add_channel(summary.channels[cid])
+        channels = _summary_channels(path, summary)
         counts = summary.statistics.channel_message_counts
         total = sum(
             n for cid, n in counts.items() if wanted is None or channels.info[cid][0] in wanted
