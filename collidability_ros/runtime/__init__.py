@@ -51,7 +51,6 @@ __all__ = [
     'get_message_class',
     'ros_type_name',
     'create_raw_subscription',
-    'message_definition',
 ]
 
 
@@ -153,10 +152,3 @@ def create_raw_subscription(
         callback(bytes(data), clock.now().nanoseconds)
 
     return node.create_subscription(msg_type, topic, _on_raw, qos_profile, raw=True)
-
-
-def message_definition(ros_type: str) -> str:
-    """``ros2msg`` schema text of a Jazzy type (for MCAP), from the rosbags type store."""
-    from rosbags.typesys import Stores, get_typestore
-
-    return get_typestore(Stores.ROS2_JAZZY).generate_msgdef(ros_type, ros_version=2)[0]

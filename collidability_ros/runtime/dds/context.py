@@ -67,7 +67,6 @@ class Context:
         self._lock = threading.RLock()
         self._initialized = False
         self._shutdown = False
-        self._external = False
         self._signal: int | None = None
         self._participant: DomainParticipant | None = None
         self._guard: GuardCondition | None = None
@@ -92,7 +91,6 @@ class Context:
             self._guard = None
             self._initialized = True
             self._shutdown = False
-            self._external = False
             self._signal = None
 
     def ok(self) -> bool:
@@ -132,13 +130,12 @@ class Context:
         """Call ``callback`` once when the context shuts down."""
         self._callbacks.append(callback)
 
-    def shutdown(self, *, external: bool = False, signum: int | None = None) -> None:
+    def shutdown(self, *, signum: int | None = None) -> None:
         """Shut down (``signum``: by that signal); RuntimeError if not initialized or done."""
         with self._lock:
             if not self.ok():
                 raise RuntimeError('Context must be initialized before it can be shutdown')
             self._shutdown = True
-            self._external = external
             self._signal = signum
             callbacks, self._callbacks = self._callbacks, []
         for callback in callbacks:
@@ -153,7 +150,7 @@ class Context:
     @property
     def shut_down_externally(self) -> bool:
         """True if a signal (SIGTERM/SIGINT) shut the context down."""
-        return self._external
+        return self._signal is not None
 
     @property
     def shutdown_signal(self) -> int | None:
@@ -174,7 +171,7 @@ _signals_installed = False
 
 def _signal_handler(signum, frame):
     if _default.ok():
-        _default.shutdown(external=True, signum=signum)
+        _default.shutdown(signum=signum)
 
 
 def _wakeup_thread(rfd: int) -> None:

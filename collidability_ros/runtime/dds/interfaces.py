@@ -43,7 +43,6 @@ __all__ = [
     'ros_type_of',
     'dds_type_name',
     'type_hash',
-    'message_definition',
     'serialize_message',
     'serializer',
     'deserializer',
@@ -294,11 +293,6 @@ def deserialize_message(data: bytes | bytearray | memoryview, msg_type: type) ->
 def type_hash(ros_type: str) -> str:
     """RIHS01 type hash (``'RIHS01_<hex>'``), as ROS 2 Jazzy announces in endpoint user data."""
     return _store.hash_rihs01(ros_type)
-
-
-def message_definition(ros_type: str) -> str:
-    """Concatenated ``.msg`` definition (``ros2msg`` schema text, as MCAP/rosbag2 store it)."""
-    return _store.generate_msgdef(ros_type, ros_version=2)[0]
 
 
 @cache
