@@ -659,12 +659,15 @@ def recording_typestore(info: RecordingInfo) -> Typestore:
     return store
 
 
-def deserialize(record: Record, store: Typestore | None = None) -> Any:
+def deserialize(
+    record: Record, store: Typestore | None = None, path: str | os.PathLike[str] | None = None
+) -> Any:
     """The message object of a record (``rosbags`` dataclass, e.g. ``msg.position``).
 
     Args:
         record: A record of :func:`read_recording`.
         store: Type store (see :func:`recording_typestore`); default ROS 2 Jazzy.
+        path: The recording the record comes from, named in the error (default: none named).
 
     Raises:
         RecordingError: Unknown type or bytes that do not decode as that type.
@@ -672,12 +675,13 @@ def deserialize(record: Record, store: Typestore | None = None) -> Any:
     store = jazzy_typestore() if store is None else store
     if record.type_name not in store.fielddefs:
         raise RecordingError(
-            f'type {record.type_name!r} of topic {record.topic} is not in the type store'
+            f'type {record.type_name!r} of topic {record.topic} is not in the type store', path
         )
     try:
         return store.deserialize_cdr(record.data, record.type_name)
     except Exception as exc:  # noqa: BLE001 - rosbags/numpy raise assorted errors on bad bytes
         raise RecordingError(
             f'message on {record.topic} at {record.log_time_ns} ns does not decode as '
-            f'{record.type_name}: {exc}'
+            f'{record.type_name}: {exc}',
+            path,
         ) from None

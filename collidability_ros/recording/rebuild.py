@@ -53,6 +53,7 @@ from collidability_ros.recording.errors import RecordingError, RecoveryWarning
 from collidability_ros.recording.reader import (
     RecordingInfo,
     RecoveryInfo,
+    deserialize,
     inspect_recording,
     read_recording,
     recording_typestore,
@@ -131,14 +132,7 @@ def _read(path, info, topics, frame_id, progress) -> _Series:
     series = _Series()
     for record in read_recording(path, topics=list(role_of), progress=progress):
         role = role_of[record.topic]
-        try:
-            msg = store.deserialize_cdr(record.data, record.type_name)
-        except Exception as exc:  # noqa: BLE001 - rosbags raises assorted errors on bad bytes
-            raise RecordingError(
-                f'message on {record.topic} at {record.log_time_ns} ns does not decode as '
-                f'{record.type_name}: {exc}',
-                path,
-            ) from None
+        msg = deserialize(record, store, path)
         if role == 'telemetry':
             try:
                 sample = telemetry_from_msg(msg)
