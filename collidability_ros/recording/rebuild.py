@@ -58,7 +58,11 @@ from collidability_ros.recording.reader import (
     read_recording,
     recording_typestore,
 )
-from collidability_ros.recording.system import SCENARIO_METADATA, scenario_from_metadata
+from collidability_ros.recording.system import (
+    SCENARIO_METADATA,
+    SYSTEM_TOPICS,
+    scenario_from_metadata,
+)
 from collidability_ros.recording.wire import telemetry_from_msg
 
 __all__ = ['run_result_from_recording', 'scenario_of_recording', 'WALL_CLOCK_NS']
@@ -66,12 +70,16 @@ __all__ = ['run_result_from_recording', 'scenario_of_recording', 'WALL_CLOCK_NS'
 WALL_CLOCK_NS = 10**15
 """Stamps above this [ns] (about 11.6 days) are wall-clock time: ticks are then re-based to 0."""
 
+# Expected type of each role, that of its system topic (in this order _channels checks them).
 _ROLES = {
-    'joint_states': 'sensor_msgs/msg/JointState',
-    'joint_command': 'sensor_msgs/msg/JointState',
-    'telemetry': 'std_msgs/msg/Float64MultiArray',
-    'ee_target': 'geometry_msgs/msg/PointStamped',
-    'obstacles': 'visualization_msgs/msg/MarkerArray',
+    role: SYSTEM_TOPICS[name].type_name
+    for role, name in (
+        ('joint_states', 'joint_states'),
+        ('joint_command', 'joint_command'),
+        ('telemetry', 'redundancy_controller/telemetry'),
+        ('ee_target', 'ee_target'),
+        ('obstacles', 'obstacles'),
+    )
 }
 
 
