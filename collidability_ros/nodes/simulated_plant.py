@@ -203,10 +203,14 @@ class SimulatedPlant(Node):
 
     # -- lockstep --------------------------------------------------------------------------------
 
-    def _publish_tick(self) -> None:
-        t_ns = self._k * self._tick_ns
+    def _publish_clock_and_state(self, t_ns: int) -> None:
+        """``/clock`` at ``t_ns``, then the state stamped ``t_ns``."""
         self._clock_pub.publish(Clock(clock=conv.time_msg(t_ns)))
         self._publish_state(t_ns)
+
+    def _publish_tick(self) -> None:
+        t_ns = self._k * self._tick_ns
+        self._publish_clock_and_state(t_ns)
         self._pending_ns = t_ns
         self._sent_wall = self._wait_start = time.monotonic()
 
@@ -226,9 +230,7 @@ class SimulatedPlant(Node):
             self._pending_ns = None
             self._advance(self._safe_command())
         elif wall - self._sent_wall >= REPUBLISH_S:
-            t_ns = self._pending_ns
-            self._clock_pub.publish(Clock(clock=conv.time_msg(t_ns)))
-            self._publish_state(t_ns)
+            self._publish_clock_and_state(self._pending_ns)
             self._sent_wall = wall
 
     def _advance(self, command: np.ndarray) -> None:
@@ -304,13 +306,14 @@ class SimulatedPlant(Node):
 
     def _values(self) -> dict[str, object]:
         lat = self._latency
+        p50_us, p99_us = lat.percentiles_us(50.0, 99.0)
         return dict(
             self._counts,
             ticks=self._k,
             sim_time_s=self._k * self._tick_ns * 1e-9,
             commands_timed=lat.count,
-            latency_p50_us=lat.percentile_us(50.0),
-            latency_p99_us=lat.percentile_us(99.0),
+            latency_p50_us=p50_us,
+            latency_p99_us=p99_us,
             latency_max_us=lat.max_ns * 1e-3,
         )
 
@@ -326,10 +329,11 @@ class SimulatedPlant(Node):
         values = self._values()
         if not self._lockstep:  # the period since the last diagnostics, for benchmarks
             win = self._window
+            p50_us, p99_us = win.percentiles_us(50.0, 99.0)
             values.update({f'window_{k}': v for k, v in self._window_counts.items()})
             values.update(
-                window_latency_p50_us=win.percentile_us(50.0),
-                window_latency_p99_us=win.percentile_us(99.0),
+                window_latency_p50_us=p50_us,
+                window_latency_p99_us=p99_us,
                 window_latency_max_us=win.max_ns * 1e-3,
                 window_latency_histogram_10us=win.sparse(),
             )

@@ -100,8 +100,13 @@ class LatencyStats:
 
     def percentile_us(self, p: float) -> float:
         """Upper edge of the bin holding the p-th percentile [us] (NaN when empty)."""
-        n = self.count
+        return self.percentiles_us(p)[0]
+
+    def percentiles_us(self, *ps: float) -> tuple[float, ...]:
+        """:meth:`percentile_us` of each of ``ps``, from one pass over the bins."""
+        cumulative = np.cumsum(self.counts)
+        n = int(cumulative[-1])
         if n == 0:
-            return float('nan')
-        k = int(np.searchsorted(np.cumsum(self.counts), p / 100.0 * n))
-        return (k + 1) * self.BIN_NS * 1e-3
+            return tuple(float('nan') for _ in ps)
+        ks = np.searchsorted(cumulative, [p / 100.0 * n for p in ps])
+        return tuple((int(k) + 1) * self.BIN_NS * 1e-3 for k in ks)
