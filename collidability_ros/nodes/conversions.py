@@ -106,6 +106,10 @@ def _finite(field: str, values: Sequence[float], count: int) -> np.ndarray:
     return x
 
 
+def _all_finite(values: Iterable[float]) -> bool:
+    return all(map(math.isfinite, values))
+
+
 def _finite_or_none(values: Sequence[float], count: int) -> np.ndarray | None:
     """``values`` as a new float array if there are ``count`` of them, all finite; else None.
 
@@ -115,7 +119,7 @@ def _finite_or_none(values: Sequence[float], count: int) -> np.ndarray | None:
     if len(values) != count:
         return None
     x = np.array(values, dtype=float)
-    if x.ndim != 1 or not all(map(math.isfinite, x.tolist())):
+    if x.ndim != 1 or not _all_finite(x.tolist()):
         return None
     return x
 
@@ -263,10 +267,6 @@ def spheres_to_markers(obstacles: SphereObstacles, t_ns: int, frame_id: str) -> 
 
 def _xyz(p) -> list[float]:
     return [float(p.x), float(p.y), float(p.z)]
-
-
-def _all_finite(values: Iterable[float]) -> bool:
-    return all(map(math.isfinite, values))
 
 
 # Tolerances of the obstacle markers; as in np.isclose, |a - b| <= atol + rtol * |b|.
