@@ -56,17 +56,26 @@ class ConstantVelocityLine(EndEffectorTrajectory):
     duration_s: float
 
     def __post_init__(self):
-        """Validate; store the vectors as tuples."""
+        """Validate; store the vectors as tuples, and as arrays for :meth:`sample`."""
         _set_vector(self, 'start_p_WE')
         _set_vector(self, 'velocity_m_s')
         set_positive_field(self, 'duration_s', '[s]')
+        _cache_array(self, '_p0', self.start_p_WE)
+        _cache_array(self, '_v', self.velocity_m_s)
 
     def sample(self, t) -> Sample:
         """(x_d, xdot_d, xddot_d) at time(s) t [s]; the velocity is v on [0, duration)."""
+        p0, v, T = self._p0, self._v, self.duration_s
+        if np.ndim(t) == 0:
+            # The controller's case, in float arithmetic; bit for bit the array path below
+            # (the min/max clamp keeps NaN and the sign of a zero time, as np.clip does).
+            t = float(t)
+            x_d = p0 + min(max(t, 0.0), T) * v
+            xdot_d = v.copy() if 0.0 <= t < T else np.zeros(3)
+            return x_d, xdot_d, np.zeros(3)
         t = np.asarray(t, dtype=float)[..., None]
-        p0, v = np.array(self.start_p_WE), np.array(self.velocity_m_s)
-        moving = (t >= 0.0) & (t < self.duration_s)
-        x_d = p0 + np.clip(t, 0.0, self.duration_s) * v
+        moving = (t >= 0.0) & (t < T)
+        x_d = p0 + np.clip(t, 0.0, T) * v
         xdot_d = np.where(moving, v, 0.0)
         return x_d, xdot_d, np.zeros_like(x_d)
 
@@ -101,15 +110,32 @@ class BangBangLine(EndEffectorTrajectory):
         object.__setattr__(self, 'direction', tuple((u / norm).tolist()))
         set_positive_field(self, 'acceleration_m_s2', '[m/s^2]')
         set_positive_field(self, 'duration_s', '[s]')
+        _cache_array(self, '_p0', self.start_p_WE)
+        _cache_array(self, '_u', self.direction)
 
     def sample(self, t) -> Sample:
         """(x_d, xdot_d, xddot_d) at time(s) t [s]; xddot_d = +a u, then -a u from T/2 to T."""
         a, T = self.acceleration_m_s2, self.duration_s
+        p0, u = self._p0, self._u
+        half = 0.5 * T
+        if np.ndim(t) == 0:
+            # The controller's case, in float arithmetic; bit for bit the array path below:
+            # the same expressions in the same order, np.clip as min/max, and the phase chosen
+            # by if/else instead of np.where. Multiplying by the bool ``moving`` keeps the
+            # array path's signed zero (-a * 0 = -0.0) at rest after the end.
+            t_raw = float(t)
+            moving = 0.0 <= t_raw < T
+            t = min(max(t_raw, 0.0), T)
+            remaining = T - t
+            if t < half:
+                s, sdot, sddot = 0.5 * a * t * t, a * t, a * moving
+            else:
+                s = a * half * half - 0.5 * a * remaining * remaining
+                sdot, sddot = a * remaining, -a * moving
+            return p0 + s * u, sdot * u, sddot * u
         t_raw = np.asarray(t, dtype=float)[..., None]
         moving = (t_raw >= 0.0) & (t_raw < T)
         t = np.clip(t_raw, 0.0, T)
-        p0, u = np.array(self.start_p_WE), np.array(self.direction)
-        half = 0.5 * T
         first = t < half
         remaining = T - t
         s = np.where(first, 0.5 * a * t * t, a * half * half - 0.5 * a * remaining * remaining)
@@ -121,3 +147,10 @@ class BangBangLine(EndEffectorTrajectory):
 def _set_vector(obj, name: str) -> None:
     """Validate the 3-vector field ``name`` of a frozen dataclass and store it as a tuple."""
     object.__setattr__(obj, name, tuple(finite_vector(name, getattr(obj, name), 3).tolist()))
+
+
+def _cache_array(obj, name: str, vector: tuple[float, ...]) -> None:
+    """Keep ``vector`` on a frozen dataclass as the read-only array ``name`` (not a field)."""
+    array = np.array(vector)
+    array.setflags(write=False)
+    object.__setattr__(obj, name, array)

@@ -83,6 +83,69 @@ def test_vectorised_sampling_equals_scalar_sampling():
         assert batch[0].shape == (61, 3)
 
 
+def assert_identical(a, b):
+    """Same shape, NaN at the same places and every other entry bit for bit (signed zeros)."""
+    assert a.shape == b.shape and a.dtype == b.dtype == np.float64
+    nan = np.isnan(a)
+    np.testing.assert_array_equal(nan, np.isnan(b))
+    np.testing.assert_array_equal(a[~nan].view(np.uint64), b[~nan].view(np.uint64))
+
+
+# Around the motion, its edges and halfway point exactly, signed zeros and non-finite times.
+times = st.lists(
+    st.one_of(
+        st.floats(-1.0, 6.0),
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.sampled_from(['start', 'half', 'end', -0.0, 0.0]),
+    ),
+    min_size=1,
+    max_size=40,
+)
+signed_vectors = st.lists(
+    st.one_of(st.floats(-3.0, 3.0), st.sampled_from([-0.0, 0.0])), min_size=3, max_size=3
+)
+
+
+def resolve_times(raw, duration):
+    """The drawn times with the named ones replaced by 0, duration / 2 and duration."""
+    named = {'start': 0.0, 'half': 0.5 * duration, 'end': duration}
+    return [named[t] if isinstance(t, str) else t for t in raw]
+
+
+def assert_scalar_sampling_is_the_array_path(traj, raw_times):
+    ts = resolve_times(raw_times, traj.duration_s)
+    batch = traj.sample(np.array(ts))
+    for k, t in enumerate(ts):
+        for scalar_time in (t, np.float64(t), np.array(t)):
+            for b, s in zip(batch, traj.sample(scalar_time), strict=True):
+                assert_identical(s, b[k])
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    start=signed_vectors,
+    velocity=signed_vectors,
+    duration=st.floats(0.1, 5.0),
+    raw_times=times,
+)
+def test_constant_velocity_line_scalar_path_is_bit_identical(start, velocity, duration, raw_times):
+    line = ConstantVelocityLine(tuple(start), tuple(velocity), duration)
+    assert_scalar_sampling_is_the_array_path(line, raw_times)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    start=signed_vectors,
+    direction=signed_vectors.filter(lambda u: np.linalg.norm(u) > 1e-3),
+    accel=st.floats(0.1, 5.0),
+    duration=st.floats(0.1, 5.0),
+    raw_times=times,
+)
+def test_bang_bang_line_scalar_path_is_bit_identical(start, direction, accel, duration, raw_times):
+    traj = BangBangLine(tuple(start), tuple(direction), accel, duration)
+    assert_scalar_sampling_is_the_array_path(traj, raw_times)
+
+
 def test_paper_dynamic_case_has_unit_components():
     traj = BangBangLine((0.0, 0.0, 0.0), (-1.0, 1.0, 0.0), np.sqrt(2.0), 2.0)
     np.testing.assert_allclose(traj.sample(0.5)[2], [-1.0, 1.0, 0.0])
