@@ -48,10 +48,10 @@ def header_stamp_ns(type_name: str, cdr: bytes) -> int | None:
 
 def clock_msg(t_ns: int):
     """rosgraph_msgs/Clock at ``t_ns`` [ns] (a message class of the active runtime)."""
-    from collidability_ros.runtime.msgs import Clock, Time
+    from collidability_ros.nodes.conversions import time_msg  # needs a runtime, as Clock does
+    from collidability_ros.runtime.msgs import Clock
 
-    t_ns = int(t_ns)
-    return Clock(clock=Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000))
+    return Clock(clock=time_msg(int(t_ns)))
 
 
 def telemetry_from_msg(msg) -> telemetry.Telemetry:
