@@ -61,4 +61,5 @@ def telemetry_from_msg(msg) -> telemetry.Telemetry:
         InputError: The layout is not that of :mod:`collidability_ros.telemetry`.
     """
     dims = [(d.label, int(d.size), int(d.stride)) for d in msg.layout.dim]
-    return telemetry.unpack(dims, list(np.asarray(msg.data, dtype=float)))
+    # A fresh writable copy: the telemetry arrays are views of it, never of the message's buffer.
+    return telemetry.unpack(dims, np.array(msg.data, dtype=float))
