@@ -169,6 +169,18 @@ def _floored(d, eps):
     return inv, -d * inv * inv * inv
 
 
+@_helper
+def _jacobian_derivative_step(W, V, v_k, J_k, omega_k):
+    """Step k of column ``W_k x J_k + omega_k x V_k`` of ``d (J_lin v) / dq``.
+
+    Takes ``W = sum_{m<k} v_m omega_m`` and ``V = sum_{m>=k} v_m J_m`` and returns the sums
+    moved past k (``W_k`` including it, ``V_k`` without it) with the column.
+    """
+    W = _add(W, _scl(v_k, omega_k))
+    V = _sub(V, _scl(v_k, J_k))
+    return W, V, _add(_cross(W, J_k), _cross(omega_k, V))
+
+
 # --- the per-pair function of the collidability measure ----------------------------------------
 
 
@@ -364,16 +376,13 @@ def collidability_pairs(
                 gradient[k] += _dot(_col(Jl, k), G) + _dot(_col(Ja, k), T)
             continue
         # Exact: chain rule through x_c, v_c and the ellipsoid axes. With A_i = d(J_lin_i
-        # qdot_d)/dq, column k is W_k x J_k + omega_k x V_k (see .hessian).
+        # qdot_d)/dq, column k is W_k x J_k + omega_k x V_k (see .hessian); the recurrence
+        # starts from V = sum_k qdot_d[k] J_k, which is v_link.
         W = (0.0, 0.0, 0.0)
-        V = (0.0, 0.0, 0.0)
-        for k in range(nv):
-            V = _add(V, _scl(qdot_d[k], _col(Jl, k)))
+        V = v_link
         for k in range(nv):
             Jk, wk = _col(Jl, k), _col(Ja, k)
-            W = _add(W, _scl(qdot_d[k], wk))
-            V = _sub(V, _scl(qdot_d[k], Jk))
-            A_k = _add(_cross(W, Jk), _cross(wk, V))
+            W, V, A_k = _jacobian_derivative_step(W, V, qdot_d[k], Jk, wk)
             gradient[k] -= _dot(Jk, GX) + _dot(wk, TQ) + _dot(A_k, GV)
             JGV[k] += _dot(Jk, GV)
     if not paper:
@@ -399,10 +408,7 @@ def jacobian_derivative_along(J_lin, J_ang, v, out):
         for k in range(nv):
             V = _add(V, _scl(v[k], _col(Jl, k)))
         for k in range(nv):
-            Jk, wk = _col(Jl, k), _col(Ja, k)
-            W = _add(W, _scl(v[k], wk))
-            V = _sub(V, _scl(v[k], Jk))
-            col = _add(_cross(W, Jk), _cross(wk, V))
+            W, V, col = _jacobian_derivative_step(W, V, v[k], _col(Jl, k), _col(Ja, k))
             out[b, 0, k] = col[0]
             out[b, 1, k] = col[1]
             out[b, 2, k] = col[2]
