@@ -46,8 +46,13 @@ class SingleThreadedExecutor:
         self._nodes: list = []
         self._waitset: WaitSet | None = None
         self._participant = None
+        self._guard = None  # the context's guard condition, attached to the WaitSet
         self._attached: dict[int, object] = {}
         self._is_shutdown = False
+        # The nodes' subscriptions and timers, rebuilt when a node or the participant changes.
+        self._work_key: tuple | None = None
+        self._subs: list = []
+        self._timers: list = []
 
     @property
     def context(self) -> Context:
@@ -87,13 +92,23 @@ class SingleThreadedExecutor:
         if self._attached.pop(id(subscription), None) is not None and self._waitset is not None:
             self._waitset.detach(subscription.read_condition)
 
-    def _sync(self) -> list:
-        """Attach the ReadConditions of all current subscriptions; return the subscriptions."""
+    def _work(self) -> tuple[list, list]:
+        """The nodes' subscriptions (their ReadConditions attached) and timers."""
         participant = self._context.participant
+        key = (id(participant), tuple((id(n), n.generation) for n in self._nodes))
+        if key != self._work_key:
+            self._subs = self._sync(participant)
+            self._timers = [t for node in self._nodes for t in node.timers]
+            self._work_key = key
+        return self._subs, self._timers
+
+    def _sync(self, participant) -> list:
+        """Attach the ReadConditions of all current subscriptions; return the subscriptions."""
         if self._waitset is None or self._participant is not participant:
             # first use, or the context was re-initialized with a new participant
             self._waitset, self._participant = WaitSet(participant), participant
-            self._waitset.attach(self._context.guard)
+            self._guard = self._context.guard
+            self._waitset.attach(self._guard)
             self._attached = {}
         subs = [s for node in self._nodes for s in node.subscriptions]
         wanted = {id(s): s for s in subs}
@@ -111,15 +126,14 @@ class SingleThreadedExecutor:
         if not self._context.ok() or self._is_shutdown:
             self._raise_if_signalled()
             return
-        subs = self._sync()
-        timers = [t for node in self._nodes for t in node.timers]
+        subs, timers = self._work()
         now = time.time_ns()
         wall = [t._next_ns for t in timers if not t._canceled and not t.uses_sim_time]
         wait_ns = _INFINITY_NS if timeout_sec is None else max(0, int(timeout_sec * 1e9))
         if wall:
             wait_ns = min(wait_ns, max(0, min(wall) - now))
         self._waitset.wait(wait_ns)
-        self._context.guard.take()
+        self._guard.take()
         if not self._context.ok():
             self._raise_if_signalled()
             return

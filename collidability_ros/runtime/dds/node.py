@@ -271,6 +271,7 @@ class Node:
         self.subscriptions: list[Subscription] = []
         self.timers: list[Timer] = []
         self.executor = None
+        self.generation = 0  # counts changes of subscriptions and timers (executors cache them)
         self._topics: dict[tuple[str, type], Topic] = {}
         self._logger = ros_logging.get_logger(self._fqn.lstrip('/').replace('/', '.'))
         self._clock = ROSClock()
@@ -369,6 +370,7 @@ class Node:
         )
         sub = Subscription(self, msg_type, fq_name, reader, callback, qos, raw)
         self.subscriptions.append(sub)
+        self.generation += 1
         self._context.wake()
         return sub
 
@@ -376,6 +378,7 @@ class Node:
         """Timer calling ``callback()`` every ``timer_period_sec`` [s] on the node's clock."""
         timer = Timer(callback, int(round(timer_period_sec * 1e9)), self._clock)
         self.timers.append(timer)
+        self.generation += 1
         self._context.wake()
         return timer
 
@@ -396,6 +399,7 @@ class Node:
         if subscription not in self.subscriptions:
             return False
         self.subscriptions.remove(subscription)
+        self.generation += 1
         if self.executor is not None:
             self.executor._detach(subscription)
         _delete_entity(subscription.read_condition)
@@ -409,6 +413,7 @@ class Node:
             return False
         timer.destroy()
         self.timers.remove(timer)
+        self.generation += 1
         return True
 
     def destroy_node(self) -> None:
