@@ -41,7 +41,7 @@ from collidability_ros.core.pseudoinverse import (
     DEFAULT_MAX_DAMPING,
     DEFAULT_SINGULAR_VALUE_THRESHOLD,
     DampedPseudoinverse,
-    damped_pseudoinverse,
+    pseudoinverse_for,
 )
 from collidability_ros.core.saturation import saturate
 from collidability_ros.core.task import TaskState
@@ -175,10 +175,7 @@ def dynamic_step(
     xddot_d = task_vector('xddot_d', xddot_d)
     g, gdot = joint_vector('g', g, n), joint_vector('gdot', gdot, n)
 
-    if pinv is None:
-        pinv = damped_pseudoinverse(task.J, cfg.singular_value_threshold, cfg.max_damping)
-    elif pinv.J_pinv.shape != task.J.T.shape:
-        raise InputError('pinv', pinv.J_pinv.shape, f'J^+ of shape {task.J.T.shape}')
+    pinv = pseudoinverse_for(task.J, pinv, cfg.singular_value_threshold, cfg.max_damping)
     J_pinv, P = pinv.J_pinv, pinv.null_projector
     e = x_d - task.p_WE
     edot = xdot_d - task.v_WE

@@ -24,12 +24,12 @@ from collidability_ros.core._checks import (
     set_pseudoinverse_fields,
     task_vector,
 )
-from collidability_ros.core.exceptions import ConfigError, InputError
+from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.core.pseudoinverse import (
     DEFAULT_MAX_DAMPING,
     DEFAULT_SINGULAR_VALUE_THRESHOLD,
     DampedPseudoinverse,
-    damped_pseudoinverse,
+    pseudoinverse_for,
 )
 from collidability_ros.core.saturation import saturate
 from collidability_ros.core.task import TaskState
@@ -129,10 +129,7 @@ def kinematic_step(
         raise ConfigError('velocity_limit_rad_s', cfg.velocity_limit_rad_s, f'{n} values')
     x_d, xdot_d = task_vector('x_d', x_d), task_vector('xdot_d', xdot_d)
     g = joint_vector('g', g, n)
-    if pinv is None:
-        pinv = damped_pseudoinverse(task.J, cfg.singular_value_threshold, cfg.max_damping)
-    elif pinv.J_pinv.shape != task.J.T.shape:
-        raise InputError('pinv', pinv.J_pinv.shape, f'J^+ of shape {task.J.T.shape}')
+    pinv = pseudoinverse_for(task.J, pinv, cfg.singular_value_threshold, cfg.max_damping)
     e = x_d - task.p_WE
     xdot_cmd = xdot_d + cfg.position_gain_per_s * e
     qdot_R = pinv.J_pinv @ xdot_cmd

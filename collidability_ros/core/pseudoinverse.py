@@ -45,6 +45,7 @@ __all__ = [
     'DampedPseudoinverse',
     'damped_pseudoinverse',
     'damping_from_sigma_min',
+    'pseudoinverse_for',
 ]
 
 DEFAULT_SINGULAR_VALUE_THRESHOLD = 0.05
@@ -130,3 +131,22 @@ def damped_pseudoinverse(
     if lam < 0.0:
         raise InputError('J', J, 'rank deficient and damping disabled (max_damping == 0)')
     return DampedPseudoinverse(J_pinv, null_projector, lam, float(sigma[-1]), sigma)
+
+
+def pseudoinverse_for(
+    J: np.ndarray, pinv: DampedPseudoinverse | None, threshold: float, max_damping: float
+) -> DampedPseudoinverse:
+    """The pseudoinverse a control law uses for J: ``pinv`` if given, else computed here.
+
+    A given ``pinv`` is trusted to be of J with these parameters; only its shape is checked.
+
+    Raises:
+        InputError: ``pinv`` is not of shape J^T, or (computing it) as
+            :func:`damped_pseudoinverse`.
+        ConfigError: as :func:`damped_pseudoinverse`.
+    """
+    if pinv is None:
+        return damped_pseudoinverse(J, threshold, max_damping)
+    if pinv.J_pinv.shape != J.T.shape:
+        raise InputError('pinv', pinv.J_pinv.shape, f'J^+ of shape {J.T.shape}')
+    return pinv
