@@ -116,8 +116,8 @@ class SimulationRecorder:
     def __call__(self, out, state, obstacles, step_us: float | None = None) -> None:
         """Write the messages of one control tick (the ``on_tick`` signature).
 
-        ``step_us``: wall time of the controller step [us] for the telemetry, when the caller
-        measures it (``simulate()`` does not pass it yet: NaN).
+        ``step_us``: wall time of the controller step [us] for the telemetry, as ``simulate()``
+        passes it (None, from a caller that does not measure it: NaN).
         """
         conv = self._conv
         t_ns = self._k * self._tick_ns
