@@ -22,7 +22,7 @@ from types import ModuleType
 
 import numpy as np
 
-__all__ = ['kernels', 'as_kernel_array']
+__all__ = ['kernels', 'as_kernel_array', 'call_kernel']
 
 _MODULE: ModuleType | None = None
 
@@ -67,3 +67,16 @@ def _ensure_cache_dir() -> None:
 def as_kernel_array(x) -> np.ndarray:
     """``x`` as the kernels take arrays: float64, C-contiguous, writeable (copied if not)."""
     return np.require(x, dtype=np.float64, requirements='CW')
+
+
+def call_kernel(kernel, arrays, *rest):
+    """``kernel(*arrays, *rest)``, again with ``arrays`` through :func:`as_kernel_array` if needed.
+
+    The kernels' explicit signatures reject an array of another dtype or layout with
+    ``TypeError`` rather than compiling for it; only then are the arrays converted (copied), so
+    the usual call costs nothing extra. ``rest`` (scalars, output arrays) is passed unchanged.
+    """
+    try:
+        return kernel(*arrays, *rest)
+    except TypeError:
+        return kernel(*(as_kernel_array(x) for x in arrays), *rest)

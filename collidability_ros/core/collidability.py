@@ -47,8 +47,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from ._compiled import as_kernel_array as _c
-from ._compiled import kernels
+from ._compiled import call_kernel, kernels
 from .exceptions import ConfigError, NumericalError
 from .obstacles import SphereObstacles
 from .robot import EllipsoidKinematics
@@ -172,13 +171,9 @@ def primary_motion(
     qdot_d = np.empty(n)
     dqdot = np.empty((n, n))
     args = (J, J_ang, xdot_d)
-    try:
-        ok = kernels().primary_motion(*args, float(damping), with_derivative, qdot_d, dqdot)
-    except TypeError:
-        J, J_ang, xdot_d = (_c(x) for x in args)
-        ok = kernels().primary_motion(
-            J, J_ang, xdot_d, float(damping), with_derivative, qdot_d, dqdot
-        )
+    ok = call_kernel(
+        kernels().primary_motion, args, float(damping), with_derivative, qdot_d, dqdot
+    )
     if not ok:
         raise NumericalError(f'J J^T + damping^2 I is singular (damping={damping})')
     return PrimaryMotion(qdot_d, dqdot)
@@ -224,9 +219,5 @@ def collidability(
         params.gradient == 'paper',
     )
     outputs = (gradient, value, region, distance, phi)
-    try:
-        total = kernels().collidability_pairs(*arrays, *scalars, *outputs)
-    except TypeError:
-        arrays = tuple(_c(x) for x in arrays)
-        total = kernels().collidability_pairs(*arrays, *scalars, *outputs)
+    total = call_kernel(kernels().collidability_pairs, arrays, *scalars, *outputs)
     return MeasureResult(total, gradient, PairDetails(region, value, distance, phi))

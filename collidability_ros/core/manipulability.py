@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._compiled import as_kernel_array as _c
-from ._compiled import kernels
+from ._compiled import call_kernel, kernels
 from .collidability import MeasureResult
 
 __all__ = ['manipulability']
@@ -25,9 +24,5 @@ def manipulability(J: np.ndarray, J_ang: np.ndarray) -> MeasureResult:
         J_ang: Angular Jacobian of the end-effector body, world axes, shape (3, n).
     """
     gradient = np.empty(J.shape[1])
-    try:
-        value = kernels().manipulability(J, J_ang, gradient)
-    except TypeError:
-        J, J_ang = _c(J), _c(J_ang)
-        value = kernels().manipulability(J, J_ang, gradient)
+    value = call_kernel(kernels().manipulability, (J, J_ang), gradient)
     return MeasureResult(value, gradient)

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from collidability_ros.core._compiled import as_kernel_array, kernels
+from collidability_ros.core._compiled import as_kernel_array, call_kernel, kernels
 from collidability_ros.core.exceptions import ConfigError, InputError
 
 __all__ = [
@@ -121,14 +121,11 @@ def damped_pseudoinverse(
     J_pinv, null_projector, sigma = np.empty((n, m)), np.empty((n, n)), np.empty(m)
     outputs = (J_pinv, null_projector, sigma)
     limits = (float(threshold), float(max_damping))
-    try:
-        lam = kernels().damped_pseudoinverse(J, *limits, *outputs)
-    except TypeError:
-        J = as_kernel_array(J)
-        lam = kernels().damped_pseudoinverse(J, *limits, *outputs)
-    if lam == -2.0:
-        raise InputError('J', J, 'not finite')
+    lam = call_kernel(kernels().damped_pseudoinverse, (J,), *limits, *outputs)
     if lam < 0.0:
+        J = as_kernel_array(J)  # reported as the kernel read it (float64)
+        if lam == -2.0:
+            raise InputError('J', J, 'not finite')
         raise InputError('J', J, 'rank deficient and damping disabled (max_damping == 0)')
     return DampedPseudoinverse(J_pinv, null_projector, lam, float(sigma[-1]), sigma)
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from collidability_ros.core._compiled import as_kernel_array, kernels
+from collidability_ros.core._compiled import call_kernel, kernels
 from collidability_ros.core.exceptions import InputError, NumericalError
 
 __all__ = ['SaturationResult', 'max_feasible_step', 'saturate']
@@ -70,11 +70,7 @@ def max_feasible_step(base: np.ndarray, direction: np.ndarray, bound: np.ndarray
         direction: Step direction, shape (n,).
         bound: Symmetric bounds b > 0, shape (n,).
     """
-    args = (base, direction, bound)
-    try:
-        return kernels().max_feasible_step(*args)
-    except TypeError:
-        return kernels().max_feasible_step(*(as_kernel_array(x) for x in args))
+    return call_kernel(kernels().max_feasible_step, (base, direction, bound))
 
 
 def saturate(
@@ -106,11 +102,7 @@ def saturate(
     _check_inputs(r, z, bound, bias)
     command = np.empty(r.shape)
     args = (r, z, bound, r if bias is None else bias)
-    try:
-        s, k, status = kernels().saturate(*args, bias is not None, command)
-    except TypeError:
-        args = tuple(as_kernel_array(x) for x in args)
-        s, k, status = kernels().saturate(*args, bias is not None, command)
+    s, k, status = call_kernel(kernels().saturate, args, bias is not None, command)
     if status == kernels().SATURATION_BAD_BOUND:
         raise InputError('bound', bound, 'every bound must be > 0')
     if status == kernels().SATURATION_NOT_FINITE:
