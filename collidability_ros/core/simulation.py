@@ -140,6 +140,11 @@ def build_run_result(scenario: Scenario, rec: TickRecorder) -> RunResult:
     cs, ps, ts = scenario.controller, scenario.plant, scenario.tracker
     law = cs.controller.law
     limits = cs.controller.kinematic if law == 'kinematic' else cs.controller.dynamic
+    # The run's velocity bound: the kinematic law's own, else the plant's (empty if it has none).
+    if law == 'kinematic':
+        velocity_limit = limits.velocity_limit_rad_s
+    else:
+        velocity_limit = tuple(ps.plant.velocity_limit_rad_s or ())
     info = RunInfo(
         name=scenario.name,
         law=law,
@@ -147,12 +152,10 @@ def build_run_result(scenario: Scenario, rec: TickRecorder) -> RunResult:
         joint_names=cs.robot.joint_names,
         link_names=tuple(e.name for e in cs.robot.ellipsoids),
         obstacle_names=ts.scripted.names,
-        velocity_limit_rad_s=tuple(ps.plant.velocity_limit_rad_s or ()),
+        velocity_limit_rad_s=velocity_limit,
         torque_limit_nm=tuple(limits.torque_limit_nm) if law == 'dynamic' else (),
         control_period_s=ps.plant.time_step_s * ps.steps_per_joint_state,
     )
-    if law == 'kinematic':
-        info = RunInfo(**{**info.__dict__, 'velocity_limit_rad_s': limits.velocity_limit_rad_s})
     semi = np.column_stack([cs.robot.a, cs.robot.b])
     arrays = {key: rec.array(key) for key in rec.rows}
     return RunResult(
