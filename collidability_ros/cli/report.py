@@ -66,16 +66,18 @@ def _rebuild(path: Path, progress: bool) -> RunResult:
 
 def write_report(
     result: RunResult, out_dir: Path, *, figures: bool = True, animation: bool = True
-) -> list[Path]:
-    """What ``collidability_sim`` writes for one run, into ``out_dir``; the files written.
+) -> tuple[list[Path], RunMetrics]:
+    """What ``collidability_sim`` writes for one run, into ``out_dir``.
 
-    ``metrics.json``, ``timeseries.npz``, the figures and ``animation.gif``.
+    ``metrics.json``, ``timeseries.npz``, the figures and ``animation.gif``. Returns the files
+    written and the run's metrics (those of ``metrics.json``), so callers need not recompute them.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
-    metrics = out_dir / 'metrics.json'
-    metrics.write_text(json.dumps(compute_metrics(result).as_dict(), indent=2) + '\n')
+    metrics = compute_metrics(result)
+    metrics_json = out_dir / 'metrics.json'
+    metrics_json.write_text(json.dumps(metrics.as_dict(), indent=2) + '\n')
     result.save(out_dir / 'timeseries.npz')
-    paths = [metrics, out_dir / 'timeseries.npz']
+    paths = [metrics_json, out_dir / 'timeseries.npz']
     if figures:
         from collidability_ros.plots import write_figures
 
@@ -84,7 +86,7 @@ def write_report(
         from collidability_ros.plots import write_animation
 
         paths.append(write_animation(result, out_dir / 'animation.gif'))
-    return paths
+    return paths, metrics
 
 
 def _fmt(value) -> str:
@@ -129,19 +131,18 @@ def main(argv: list[str] | None = None) -> int:
     try:
         result = _rebuild(current, not args.quiet)
         options = {'figures': not args.no_figures, 'animation': not args.no_animation}
-        written = write_report(result, args.out, **options)
+        written, metrics = write_report(result, args.out, **options)
         if args.compare is not None:
             current = args.compare
             other = _rebuild(current, not args.quiet)
             label_a, label_b = _labels(args.run, args.compare)
-            written += write_report(other, args.out / label_b, **options)
+            other_written, other_metrics = write_report(other, args.out / label_b, **options)
+            written += other_written
             if options['figures']:
                 from collidability_ros.plots import write_comparison
 
                 written += write_comparison({label_a: result, label_b: other}, args.out)
-            table = comparison_table(
-                {label_a: compute_metrics(result), label_b: compute_metrics(other)}
-            )
+            table = comparison_table({label_a: metrics, label_b: other_metrics})
             (args.out / 'comparison.md').write_text(table)
             written.append(args.out / 'comparison.md')
             print(table, end='')
