@@ -12,7 +12,6 @@ Examples::
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 import sys
 import time
@@ -21,9 +20,9 @@ import yaml
 
 from ..core.config import load_scenario
 from ..core.exceptions import CollidabilityError, ConfigError
-from ..core.metrics import compute_metrics
 from ..core.params import SCHEMAS
 from ..core.simulation import simulate
+from .report import write_report
 
 __all__ = ['main', 'build_parser', 'parse_overrides', 'format_table']
 
@@ -124,24 +123,17 @@ def _run(args, measure: str | None, out: Path, overrides: dict) -> tuple[dict, o
         bag.unlink(missing_ok=True)
         result = record_simulation(scenario, bag, args.duration)
     wall = time.perf_counter() - started
-    metrics = compute_metrics(result).as_dict()
-    (out / 'metrics.json').write_text(json.dumps(metrics, indent=2) + '\n')
-    result.save(out / 'timeseries.npz')
-    if not args.no_figures:
-        from ..plots import write_figures
-
-        write_figures(result, out)
-    if not args.no_animation:
-        from ..plots import write_animation
-
-        write_animation(result, out / 'animation.gif')
+    # The same files as collidability_report writes for a recorded run.
+    _, metrics = write_report(
+        result, out, figures=not args.no_figures, animation=not args.no_animation
+    )
     if not args.quiet:
         label = result.info.measure
         print(
             f'[collidability_sim] {scenario.name} / {label}: {result.ticks} ticks in '
             f'{wall:.1f} s wall, outputs in {out}'
         )
-    return metrics, result
+    return metrics.as_dict(), result
 
 
 def main(argv: list[str] | None = None) -> int:
