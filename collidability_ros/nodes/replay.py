@@ -36,6 +36,7 @@ from collidability_ros.runtime import (
     Node,
     QoSProfile,
     ReliabilityPolicy,
+    create_raw_subscription,
     get_message_class,
     rclpy,
 )
@@ -126,12 +127,13 @@ class Replay(Node):
         self._answered: set[int] = set()
         self.lockstep_timeouts = 0
         if args.lockstep:
-            self.create_subscription(
-                JointState, 'joint_command', self._on_command, QoSProfile(depth=100)
+            create_raw_subscription(
+                self, JointState, 'joint_command', self._on_command, QoSProfile(depth=100)
             )
 
-    def _on_command(self, msg) -> None:
-        self._answered.add(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+    def _on_command(self, data: bytes, _receive_ns: int) -> None:
+        # Only the stamp matters: read it from the CDR bytes, as for the recorded states.
+        self._answered.add(header_stamp_ns(_STATE_TYPE, data))
 
     def _await_answer(self, pub, record) -> bool:
         """Lockstep: re-publish ``record`` every 50 ms until its command arrives (or timeout)."""
