@@ -38,7 +38,12 @@ def build_parser() -> argparse.ArgumentParser:
         'and write metrics.json, timeseries.npz, run.mcap, figures and an animation.',
     )
     parser.add_argument('scenario', type=Path, help='ROS 2 parameter file of the scenario')
-    parser.add_argument('--out', type=Path, required=True, help='output directory')
+    parser.add_argument(
+        '--out',
+        type=Path,
+        required=True,
+        help='output directory: each run in DIR/<measure>/, the comparison table in DIR/',
+    )
     parser.add_argument(
         '--measure',
         action='append',
@@ -104,7 +109,7 @@ def format_table(rows: dict[str, dict]) -> str:
     return '\n'.join(lines)
 
 
-def _run(args, measure: str | None, out: Path, overrides: dict) -> tuple[dict, object]:
+def _run(args, measure: str | None, overrides: dict) -> tuple[dict, object]:
     node_overrides = {node: dict(values) for node, values in overrides.items()}
     ctrl = node_overrides.setdefault('redundancy_controller', {})
     if measure is not None:
@@ -112,6 +117,8 @@ def _run(args, measure: str | None, out: Path, overrides: dict) -> tuple[dict, o
     if args.gradient is not None:
         ctrl['collidability.gradient'] = args.gradient
     scenario = load_scenario(args.scenario, node_overrides)
+    # One layout whatever the number of measures: DIR/<measure>/ (the file's measure if none).
+    out = args.out / scenario.controller.controller.measure
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     if args.no_record:
@@ -144,8 +151,7 @@ def main(argv: list[str] | None = None) -> int:
         measures = args.measure or [None]
         rows, results = {}, {}
         for measure in measures:
-            out = args.out if len(measures) == 1 else args.out / measure
-            metrics, result = _run(args, measure, out, overrides)
+            metrics, result = _run(args, measure, overrides)
             rows[result.info.measure] = metrics
             results[result.info.measure] = result
         if len(results) > 1 and not args.no_figures:
