@@ -16,15 +16,12 @@ from pathlib import Path
 import sys
 import time
 
-import yaml
-
-from ..core.config import load_scenario
-from ..core.exceptions import CollidabilityError, ConfigError
-from ..core.params import SCHEMAS
+from ..core.config import load_scenario, parse_overrides
+from ..core.exceptions import CollidabilityError
 from ..core.simulation import simulate
 from .report import write_report
 
-__all__ = ['main', 'build_parser', 'parse_overrides', 'format_table']
+__all__ = ['main', 'build_parser', 'format_table']
 
 MEASURES = ('collidability', 'conventional', 'none')
 
@@ -75,24 +72,6 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--no-animation', action='store_true', help='skip the GIF animation')
     parser.add_argument('--quiet', action='store_true', help='print only the final table')
     return parser
-
-
-def parse_overrides(items: list[str]) -> dict[str, dict]:
-    """``node.name:=value`` strings to ``{node: {name: value}}``."""
-    overrides: dict[str, dict] = {}
-    for item in items:
-        key, sep, text = item.partition(':=')
-        node, dot, name = key.partition('.')
-        if not sep or not dot or node not in SCHEMAS:
-            raise ConfigError(
-                '-p', item, f'NODE.NAME:=VALUE with NODE one of {", ".join(SCHEMAS)}'
-            )
-        try:
-            value = yaml.safe_load(text)
-        except yaml.YAMLError as err:
-            raise ConfigError(key, text, f'a YAML value ({err})') from err
-        overrides.setdefault(node, {})[name] = value
-    return overrides
 
 
 def format_table(rows: dict[str, dict]) -> str:

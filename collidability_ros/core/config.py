@@ -42,6 +42,7 @@ __all__ = [
     'controller_settings',
     'plant_settings',
     'load_scenario',
+    'parse_overrides',
     'per_joint',
 ]
 
@@ -342,6 +343,28 @@ def _section(document: dict, schema: NodeSchema, source: str) -> dict[str, Any]:
                 raise ConfigError(schema.node, body, 'a mapping with ros__parameters', source)
             return flatten(body['ros__parameters'] or {})
     raise ConfigError(schema.node, None, f'a section {schema.node}: ros__parameters:', source)
+
+
+def parse_overrides(items: list[str]) -> dict[str, dict]:
+    """``node.name:=value`` strings to ``{node: {name: value}}``.
+
+    The ``-p`` syntax of collidability_sim and of the recorder's ``overrides``; each value is
+    parsed as YAML, as ``ros2 -p`` does.
+    """
+    overrides: dict[str, dict] = {}
+    for item in items:
+        key, sep, text = item.partition(':=')
+        node, dot, name = key.partition('.')
+        if not sep or not dot or node not in SCHEMAS:
+            raise ConfigError(
+                '-p', item, f'NODE.NAME:=VALUE with NODE one of {", ".join(SCHEMAS)}'
+            )
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as err:
+            raise ConfigError(key, text, f'a YAML value ({err})') from err
+        overrides.setdefault(node, {})[name] = value
+    return overrides
 
 
 def load_scenario(path: str | Path, overrides: dict[str, dict[str, Any]] | None = None):

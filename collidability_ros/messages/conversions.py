@@ -22,11 +22,11 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from collidability_ros import telemetry
 from collidability_ros.core.controller import ControllerOutput
 from collidability_ros.core.exceptions import InputError
 from collidability_ros.core.obstacles import SphereObstacles
 from collidability_ros.core.robot import EllipsoidKinematics
+from collidability_ros.messages import telemetry
 from collidability_ros.runtime.msgs import (
     ColorRGBA,
     DiagnosticArray,

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .core.exceptions import InputError
+from collidability_ros.core.exceptions import InputError
 
 __all__ = ['SCALARS', 'Telemetry', 'pack', 'unpack']
 

@@ -21,7 +21,7 @@ from collidability_ros.core.config import TrackerSettings, tracker_settings
 from collidability_ros.core.exceptions import InputError
 from collidability_ros.core.params import TRACKER
 from collidability_ros.core.tracking import ConstantVelocityTracker, KalmanParams, ScriptedSource
-from collidability_ros.nodes import conversions as conv
+from collidability_ros.messages import conversions as conv
 from collidability_ros.nodes.common import CLOCK_QOS, RELIABLE, Warnings, input_kind, now_ns, run
 from collidability_ros.nodes.parameters import load_settings
 from collidability_ros.runtime import Node

@@ -32,7 +32,7 @@ from collidability_ros.core.controller import RedundancyController
 from collidability_ros.core.exceptions import CollidabilityError, InputError, NumericalError
 from collidability_ros.core.obstacles import SphereObstacles
 from collidability_ros.core.params import CONTROLLER
-from collidability_ros.nodes import conversions as conv
+from collidability_ros.messages import conversions as conv
 from collidability_ros.nodes.common import LATEST, RELIABLE, Warnings, input_kind, now_ns, run
 from collidability_ros.nodes.parameters import load_settings
 from collidability_ros.nodes.timing import TickPlacer

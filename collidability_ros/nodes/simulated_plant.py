@@ -38,7 +38,7 @@ from collidability_ros.core.exceptions import ConfigError, InputError
 from collidability_ros.core.params import PLANT
 from collidability_ros.core.plant import EndEffectorWrench, Plant
 from collidability_ros.core.simulation import period_ns
-from collidability_ros.nodes import conversions as conv
+from collidability_ros.messages import conversions as conv
 from collidability_ros.nodes.common import (
     LATEST,
     RELIABLE,

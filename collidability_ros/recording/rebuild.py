@@ -133,7 +133,7 @@ class _Series:
 
 
 def _read(path, info, topics, frame_id, progress) -> _Series:
-    from collidability_ros.nodes import conversions as conv  # the nodes' own parsers
+    from collidability_ros.messages import conversions as conv  # the nodes' own parsers
 
     store = recording_typestore(info)
     role_of = {topic: role for role, topic in topics.items()}

@@ -74,7 +74,7 @@ class SimulationRecorder:
         namespace: str = '/',
         **writer_options,
     ):
-        from collidability_ros.nodes import conversions as conv  # needs a runtime
+        from collidability_ros.messages import conversions as conv  # needs a runtime
         from collidability_ros.runtime import serialize_message
 
         self._conv, self._serialize = conv, serialize_message

@@ -1,7 +1,7 @@
 """Wire-level helpers of the recording layer: stamps from raw CDR, ``/clock``, telemetry.
 
 The messages of the system's topics are built and parsed by
-:mod:`collidability_ros.nodes.conversions` (one definition for the nodes, the simulator's
+:mod:`collidability_ros.messages.conversions` (one definition for the nodes, the simulator's
 recording and the report); this module adds what only recording and replay need.
 """
 
@@ -11,7 +11,7 @@ import struct
 
 import numpy as np
 
-from collidability_ros import telemetry
+from collidability_ros.messages import telemetry
 
 __all__ = ['header_stamp_ns', 'clock_msg', 'telemetry_from_msg']
 
@@ -48,7 +48,7 @@ def header_stamp_ns(type_name: str, cdr: bytes) -> int | None:
 
 def clock_msg(t_ns: int):
     """rosgraph_msgs/Clock at ``t_ns`` [ns] (a message class of the active runtime)."""
-    from collidability_ros.nodes.conversions import time_msg  # needs a runtime, as Clock does
+    from collidability_ros.messages.conversions import time_msg  # needs a runtime, as Clock does
     from collidability_ros.runtime.msgs import Clock
 
     return Clock(clock=time_msg(int(t_ns)))

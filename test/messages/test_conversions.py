@@ -1,21 +1,21 @@
 """Message conversions of the nodes (in process, no DDS): identities and rejections."""
 
+from pathlib import Path
+
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pinocchio as pin
 import pytest
-from system_helpers import KINEMATIC
 
 from collidability_ros.core.config import load_scenario
 from collidability_ros.core.exceptions import InputError
 from collidability_ros.core.obstacles import SphereObstacles
-from collidability_ros.core.params import CONTROLLER
-from collidability_ros.nodes import conversions as conv
-from collidability_ros.nodes.parameters import descriptor
+from collidability_ros.messages import conversions as conv
+from collidability_ros.messages.telemetry import unpack
 from collidability_ros.runtime.msgs import JointState, Marker, MarkerArray
-from collidability_ros.telemetry import unpack
 
+KINEMATIC = Path(__file__).resolve().parents[2] / 'config' / 'paper_kinematic.yaml'
 T_NS = 1_797_000_000_123_456_789  # a wall-clock stamp: ns resolution must survive
 
 
@@ -111,16 +111,6 @@ def test_telemetry_message_decodes_with_the_shared_layout(scenario):
     decoded = unpack(dims, list(msg.data))
     assert decoded.scalars['controller_step_us'] == 12.5
     np.testing.assert_array_equal(decoded.pair_region, out.measure.pairs.region)
-
-
-def test_descriptors_carry_ranges_and_constraints():
-    spec = CONTROLLER.spec('collidability.phi_max_rad')
-    desc = descriptor(spec)
-    assert desc.read_only and desc.description == spec.description
-    rng = desc.floating_point_range[0]
-    assert (rng.from_value, rng.to_value) == (0.0, 1.5707)
-    assert desc.additional_constraints == spec.allowed()
-    assert 'one of' in descriptor(CONTROLLER.spec('law')).additional_constraints
 
 
 # Joint arrays whose names arrive in model order take a fast path; bad ones must still raise

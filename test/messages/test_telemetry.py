@@ -5,12 +5,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from collidability_ros import telemetry
 from collidability_ros.core.config import load_scenario
 from collidability_ros.core.controller import RedundancyController
 from collidability_ros.core.exceptions import InputError
+from collidability_ros.messages import telemetry
 
-CONFIG = Path(__file__).resolve().parents[1] / 'config'
+CONFIG = Path(__file__).resolve().parents[2] / 'config'
 
 
 def test_round_trip_of_a_real_controller_output():

@@ -16,7 +16,7 @@ from system_helpers import DYNAMIC, KINEMATIC, NodeProc, Observer, system_domain
 
 from collidability_ros.core.config import load_scenario
 from collidability_ros.core.dynamic_law import gravity_compensation_with_damping
-from collidability_ros.nodes import conversions as conv
+from collidability_ros.messages import conversions as conv
 from collidability_ros.nodes.common import RELIABLE
 from collidability_ros.runtime import rclpy
 from collidability_ros.runtime.msgs import JointState, Marker, MarkerArray, WrenchStamped

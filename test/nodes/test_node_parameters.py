@@ -11,6 +11,8 @@ import signal
 import pytest
 from system_helpers import DYNAMIC, KINEMATIC, NodeProc, Observer, system_domain
 
+from collidability_ros.core.params import CONTROLLER
+from collidability_ros.nodes.parameters import descriptor
 from collidability_ros.runtime.msgs import MarkerArray
 
 # rcl: node-specific entries beat wildcard ones; among equals the later (here -p) wins.
@@ -115,3 +117,13 @@ def test_wildcards_p_precedence_namespace_and_remap(tmp_path):
     finally:
         proc.kill()
         observer.close()
+
+
+def test_descriptors_carry_ranges_and_constraints():
+    spec = CONTROLLER.spec('collidability.phi_max_rad')
+    desc = descriptor(spec)
+    assert desc.read_only and desc.description == spec.description
+    rng = desc.floating_point_range[0]
+    assert (rng.from_value, rng.to_value) == (0.0, 1.5707)
+    assert desc.additional_constraints == spec.allowed()
+    assert 'one of' in descriptor(CONTROLLER.spec('law')).additional_constraints

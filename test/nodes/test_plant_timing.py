@@ -12,7 +12,7 @@ import signal
 import numpy as np
 from system_helpers import KINEMATIC, NodeProc, Observer, system_domain
 
-from collidability_ros.nodes import conversions as conv
+from collidability_ros.messages import conversions as conv
 from collidability_ros.runtime.msgs import DiagnosticArray, JointState
 
 RATE_HZ = 200.0
