@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from collidability_ros.core.config import load_scenario
+from collidability_ros.core.config import load_scenario, parse_overrides
 from collidability_ros.core.exceptions import ConfigError
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
@@ -75,3 +75,35 @@ def test_overrides_apply_last():
         CONFIG / 'paper_kinematic.yaml', {'redundancy_controller': {'measure': 'conventional'}}
     )
     assert scenario.controller.controller.measure == 'conventional'
+
+
+def test_parse_overrides_reads_values_as_yaml_per_node():
+    parsed = parse_overrides(
+        [
+            'redundancy_controller.alpha_measure:=-0.3',
+            'redundancy_controller.measure:=conventional',
+            'simulated_plant.q0:=[0.1, 0.2]',
+        ]
+    )
+    assert parsed == {
+        'redundancy_controller': {'alpha_measure': -0.3, 'measure': 'conventional'},
+        'simulated_plant': {'q0': [0.1, 0.2]},
+    }
+    scenario = load_scenario(
+        CONFIG / 'paper_kinematic.yaml', parse_overrides(['redundancy_controller.measure:=none'])
+    )
+    assert scenario.controller.controller.measure == 'none'
+
+
+@pytest.mark.parametrize(
+    'item',
+    [
+        'alpha:=1',
+        'nobody.alpha:=1',
+        'redundancy_controller.alpha=1',
+        'redundancy_controller.x:=[1',
+    ],
+)
+def test_parse_overrides_rejects_naming_the_item(item):
+    with pytest.raises(ConfigError, match='-p|redundancy_controller.x'):
+        parse_overrides([item])
