@@ -283,33 +283,26 @@ def fit_ellipsoid_between_joints(
     return tuple(ellipsoids)
 
 
-def fit_ellipsoids_from_collision(urdf_path: str | Path, margin: float = 1.0):
-    """One ellipsoid per collision geometry of a URDF, containing its local bounding box.
+def fit_ellipsoids_from_collision(
+    urdf_path: str | Path,
+    margin: float = 1.0,
+    package_dirs: tuple[str, ...] | list[str] = (),
+    group: str = 'link',
+) -> tuple[LinkEllipsoid, ...]:
+    """One tight prolate ellipsoid per link, enclosing the URDF's collision geometry.
 
-    The long axis is the box's longest side; with half extents ``h1 >= h2 >= h3`` the semi-axes
-    ``a = sqrt(3) h1`` and ``b = sqrt(3) h2`` contain the box.
+    The minimum-volume prolate ellipsoid around the principal axes of the minimum-volume
+    enclosing ellipsoid of each link's collision vertices (:mod:`.ellipsoid_fit`); geometry on
+    the fixed base is left out. ``group`` is ``'link'``, ``'joint'`` or ``'object'``.
     """
+    from .ellipsoid_fit import fit_link_ellipsoids
+
     model = pin.buildModelFromUrdf(str(urdf_path))
-    geom = pin.buildGeomFromUrdf(model, str(urdf_path), pin.GeometryType.COLLISION)
-    ellipsoids = []
-    for obj in geom.geometryObjects:
-        shape = obj.geometry
-        shape.computeLocalAABB()
-        box = shape.aabb_local
-        lo, hi = np.asarray(box.min_), np.asarray(box.max_)
-        half = 0.5 * (hi - lo)
-        order = np.argsort(half)[::-1]
-        # Geometry placements are given in the parent joint frame J; ellipsoids in the link frame.
-        frame = model.frames[obj.parentFrame]
-        L_T_G = frame.placement.inverse() * obj.placement
-        ellipsoids.append(
-            LinkEllipsoid(
-                name=obj.name,
-                frame=frame.name,
-                p_LC=L_T_G.act(0.5 * (hi + lo)),
-                axis_L=L_T_G.rotation[:, order[0]],
-                a=margin * np.sqrt(3.0) * half[order[0]],
-                b=margin * np.sqrt(3.0) * half[order[1]],
-            )
+    try:
+        geom = pin.buildGeomFromUrdf(
+            model, str(urdf_path), pin.GeometryType.COLLISION, package_dirs=list(package_dirs)
         )
-    return tuple(ellipsoids)
+    except (RuntimeError, ValueError) as err:
+        raise ModelError(f'cannot load the collision geometry of {urdf_path}: {err}') from err
+    ellipsoids, _ = fit_link_ellipsoids(model, geom, margin=margin, group=group)
+    return ellipsoids
