@@ -11,28 +11,29 @@ across it (semi-axis ``b``).
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import ModelError
+from .description import RobotDescription, paper_arm_urdf_path
+from .exceptions import ConfigError, ModelError
+from .joint_space import configuration, positions
+from .limits import JointLimits, continuous_joint_mask
 
 __all__ = [
     'LinkEllipsoid',
     'EllipsoidKinematics',
     'RobotModel',
+    'LimitOverride',
+    'EllipsoidSource',
     'paper_arm_urdf_path',
     'fit_ellipsoid_between_joints',
     'fit_ellipsoids_from_collision',
 ]
-
-
-def paper_arm_urdf_path() -> Path:
-    """Path of the shipped URDF of the paper's four-link spatial arm."""
-    return Path(str(resources.files('collidability_ros') / 'description' / 'paper_arm.urdf'))
 
 
 def _rotation_from_x_axis(axis: np.ndarray) -> np.ndarray:
@@ -111,16 +112,54 @@ class EllipsoidKinematics:
 
 
 @dataclass(frozen=True)
-class RobotModel:
-    """A Pinocchio model, its end-effector frame and its link ellipsoids.
+class LimitOverride:
+    """Parameter values that replace a URDF joint limit.
 
-    Build it with :meth:`from_urdf`. The Pinocchio model is owned by this object and is not
-    modified after construction.
+    Attributes:
+        name: Full parameter name, for error messages.
+        values: One value for every joint, or one per velocity DoF; None keeps the URDF's.
+    """
+
+    name: str
+    values: tuple[float, ...] | None = None
+
+
+EllipsoidSource = Callable[[pin.Model, pin.GeometryModel], tuple[LinkEllipsoid, ...]]
+"""A fit of link ellipsoids to a (reduced) model and its collision geometry."""
+
+_LIMIT_FIELDS = {
+    'lower_rad': 'lower position',
+    'upper_rad': 'upper position',
+    'velocity_rad_s': 'velocity',
+    'effort_nm': 'effort',
+}
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """A Pinocchio model, its end-effector frame, its link ellipsoids and its joint limits.
+
+    Build it with :meth:`from_description` (or :meth:`from_urdf`). ``model`` is the reduced
+    model: the joints of ``locked_joints`` are welded at their positions
+    (``pin.buildReducedModel``) and every consumer (plant, controller, recorder) sees only the
+    remaining joints. The Pinocchio model is owned by this object and is not modified after
+    construction.
+
+    Attributes:
+        model: The (reduced) Pinocchio model, with one operational frame per ellipsoid.
+        ee_frame: End-effector frame of the position task.
+        ellipsoids: The link ellipsoids.
+        limits: Joint limits per velocity DoF (URDF values with parameter overrides).
+        description: The robot description it was built from (files, meshes), or None.
+        locked_joints: Joint name -> locked position [rad or m] (mimic joints included).
     """
 
     model: pin.Model
     ee_frame: str
     ellipsoids: tuple[LinkEllipsoid, ...]
+    limits: JointLimits | None = None
+    description: RobotDescription | None = None
+    locked_joints: Mapping[str, float] = field(default_factory=dict)
     ee_frame_id: int = field(init=False)
     ellipsoid_frame_ids: tuple[int, ...] = field(init=False)
     a: np.ndarray = field(init=False, repr=False)
@@ -140,33 +179,65 @@ class RobotModel:
         object.__setattr__(self, 'ellipsoid_frame_ids', tuple(ids))
         object.__setattr__(self, 'a', np.array([e.a for e in self.ellipsoids]))
         object.__setattr__(self, 'b', np.array([e.b for e in self.ellipsoids]))
+        object.__setattr__(self, 'locked_joints', MappingProxyType(dict(self.locked_joints)))
+        if self.limits is not None and self.limits.nv != self.model.nv:
+            raise ModelError(f'joint limits for {self.limits.nv} DoF, model has {self.model.nv}')
 
     @classmethod
     def from_urdf(
         cls,
         urdf_path: str | Path,
         ee_frame: str,
-        ellipsoids: tuple[LinkEllipsoid, ...] | None,
+        ellipsoids: tuple[LinkEllipsoid, ...] | EllipsoidSource | None,
         gravity_m_s2: tuple[float, float, float] = (0.0, 0.0, -9.81),
+        locked_joints: Mapping[str, float] | None = None,
     ) -> RobotModel:
-        """Load a URDF and attach the ellipsoids (fitted between joints when ``None``).
+        """Load a URDF (meshes resolved by :mod:`.description`); see :meth:`from_description`."""
+        return cls.from_description(
+            RobotDescription.load(urdf_path), ee_frame, ellipsoids, gravity_m_s2, locked_joints
+        )
+
+    @classmethod
+    def from_description(
+        cls,
+        description: RobotDescription,
+        ee_frame: str,
+        ellipsoids: tuple[LinkEllipsoid, ...] | EllipsoidSource | None,
+        gravity_m_s2: tuple[float, float, float] = (0.0, 0.0, -9.81),
+        locked_joints: Mapping[str, float] | None = None,
+        limit_overrides: Mapping[str, LimitOverride] | None = None,
+    ) -> RobotModel:
+        """Build the reduced model, its limits and its ellipsoids from a description.
 
         Args:
-            urdf_path: Robot description.
+            description: Robot description (URDF with resolved meshes).
             ee_frame: Frame whose origin is the end effector of the position task.
-            ellipsoids: Link ellipsoids, or ``None`` to fit them between joint origins.
+            ellipsoids: Link ellipsoids; a fit called with the reduced model and its collision
+                geometry; or ``None`` to fit them between joint origins.
             gravity_m_s2: Gravity in W as this model assumes it [m/s^2].
+            locked_joints: Joint name -> position [rad or m] to weld. A ``<mimic>`` joint
+                whose leader is locked is locked with it; one whose leader moves is an error
+                (Pinocchio's forward dynamics cannot slave it).
+            limit_overrides: ``lower_rad``, ``upper_rad``, ``velocity_rad_s``, ``effort_nm``
+                -> parameter values replacing the URDF's (one, or one per remaining DoF).
+
+        Raises:
+            ModelError: unknown locked joint, free mimic joint, unknown frame, bad URDF.
+            ConfigError: a joint without a limit in the URDF and none in ``limit_overrides``
+                (named by its parameter), or an override of the wrong length.
         """
-        path = Path(urdf_path)
-        if not path.is_file():
-            raise ModelError(f'robot description not found: {path}')
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-        except (RuntimeError, ValueError) as err:
-            raise ModelError(f'cannot parse URDF {path}: {err}') from err
+        full = description.build_model()
+        locked = _with_mimics(full, description, dict(locked_joints or {}))
+        joint_ids = [full.getJointId(name) for name in locked]
+        q_ref = _locked_reference(full, locked)
+        model = pin.buildReducedModel(full, joint_ids, q_ref) if joint_ids else full
         model.gravity = pin.Motion(np.asarray(gravity_m_s2, dtype=float), np.zeros(3))
+        limits = _limits(model, dict(limit_overrides or {}))
         if ellipsoids is None:
             ellipsoids = fit_ellipsoid_between_joints(model)
+        elif callable(ellipsoids):
+            geometry = _reduced_geometry(description, full, joint_ids, q_ref)
+            ellipsoids = ellipsoids(model, geometry)
         frame_names = [f.name for f in model.frames]
         for ell in ellipsoids:
             if not model.existFrame(ell.frame):
@@ -186,7 +257,32 @@ class RobotModel:
                     pin.FrameType.OP_FRAME,
                 )
             )
-        return cls(model=model, ee_frame=ee_frame, ellipsoids=tuple(ellipsoids))
+        return cls(
+            model=model,
+            ee_frame=ee_frame,
+            ellipsoids=tuple(ellipsoids),
+            limits=limits,
+            description=description,
+            locked_joints=locked,
+        )
+
+    def collision_geometry(self) -> pin.GeometryModel:
+        """The URDF's collision geometry attached to :attr:`model` (locked joints welded).
+
+        Geometry objects refer to frames by index; the ellipsoid frames are appended after
+        the URDF's, so every index is valid in :attr:`model`.
+        """
+        if self.description is None:
+            raise ModelError('no robot description: build with RobotModel.from_description')
+        full = self.description.build_model()
+        joint_ids = [full.getJointId(name) for name in self.locked_joints]
+        q_ref = _locked_reference(full, dict(self.locked_joints))
+        return _reduced_geometry(self.description, full, joint_ids, q_ref)
+
+    @property
+    def srdf_path(self) -> Path | None:
+        """The SRDF of the description (self-collision pairs), or None."""
+        return None if self.description is None else self.description.srdf_path
 
     @property
     def nq(self) -> int:
@@ -200,8 +296,16 @@ class RobotModel:
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        """Names of the moving joints, in Pinocchio's (configuration) order."""
+        """Names of the moving joints, in Pinocchio's order (one per velocity DoF)."""
         return tuple(self.model.names[1:])
+
+    def positions(self, q: np.ndarray) -> np.ndarray:
+        """Joint positions per DoF [rad or m] of a configuration (angles for continuous joints)."""
+        return positions(self.model, q)
+
+    def configuration(self, x: np.ndarray) -> np.ndarray:
+        """The Pinocchio configuration of joint positions ``x``, shape (nv,)."""
+        return configuration(self.model, x)
 
     def create_data(self) -> pin.Data:
         """A fresh ``pin.Data`` for this model: each user owns its own."""
@@ -306,3 +410,116 @@ def fit_ellipsoids_from_collision(
         raise ModelError(f'cannot load the collision geometry of {urdf_path}: {err}') from err
     ellipsoids, _ = fit_link_ellipsoids(model, geom, margin=margin, group=group)
     return ellipsoids
+
+
+def _with_mimics(
+    full: pin.Model, description: RobotDescription, locked: dict[str, float]
+) -> dict[str, float]:
+    """``locked`` checked against the model, plus the mimic joints that follow a locked joint."""
+    names = list(full.names[1:])
+    unknown = [n for n in locked if n not in names]
+    if unknown:
+        raise ModelError(f'unknown locked joints {unknown}', name=unknown[0], valid=names)
+    for joint, mimic in description.mimics.items():
+        if joint in locked or joint not in names:
+            continue
+        if mimic.leader not in locked:
+            raise ModelError(
+                f'mimic joint {joint!r} follows {mimic.leader!r}, which is not locked: lock '
+                f'both (the forward dynamics cannot slave a mimic joint)',
+                name=joint,
+                valid=names,
+            )
+        locked[joint] = mimic.multiplier * locked[mimic.leader] + mimic.offset
+    continuous = continuous_joint_mask(full)
+    for name, value in locked.items():
+        joint = full.joints[full.getJointId(name)]
+        if continuous[joint.idx_v]:
+            continue
+        lo, hi = full.lowerPositionLimit[joint.idx_q], full.upperPositionLimit[joint.idx_q]
+        if lo < hi and not lo - 1e-9 <= value <= hi + 1e-9:
+            raise ModelError(
+                f'locked joint {name!r} at {value}: outside its URDF limits [{lo}, {hi}]',
+                name=name,
+            )
+    return locked
+
+
+def _locked_reference(full: pin.Model, locked: Mapping[str, float]) -> np.ndarray:
+    """The full configuration with the locked joints at their positions (others neutral)."""
+    x = positions(full, pin.neutral(full))
+    for name, value in locked.items():
+        x[full.joints[full.getJointId(name)].idx_v] = value
+    return configuration(full, x)
+
+
+def _reduced_geometry(
+    description: RobotDescription, full: pin.Model, joint_ids: list[int], q_ref: np.ndarray
+) -> pin.GeometryModel:
+    geometry = description.build_geometry(full)
+    if not joint_ids:
+        return geometry
+    return pin.buildReducedModel(full, geometry, joint_ids, q_ref)[1]
+
+
+def _limits(model: pin.Model, overrides: Mapping[str, LimitOverride]) -> JointLimits:
+    """The URDF limits of ``model`` with parameter overrides; ConfigError for a missing one.
+
+    Pinocchio stores a URDF without a velocity or effort limit as +inf (or 0 when written so),
+    and a revolute or prismatic joint without position limits as ``lower = upper``: those
+    joints need a parameter value.
+    """
+    names = list(model.names[1:])
+    nv = model.nv
+    urdf = _urdf_limits(model)
+    bounded = ~continuous_joint_mask(model)
+    missing = {
+        'lower_rad': bounded & ~(urdf['lower_rad'] < urdf['upper_rad']),
+        'velocity_rad_s': ~(np.isfinite(urdf['velocity_rad_s']) & (urdf['velocity_rad_s'] > 0)),
+        'effort_nm': ~(np.isfinite(urdf['effort_nm']) & (urdf['effort_nm'] > 0)),
+    }
+    missing['upper_rad'] = missing['lower_rad']
+    out = {}
+    for key, what in _LIMIT_FIELDS.items():
+        override = overrides.get(key)
+        values = urdf[key].copy()
+        if override is not None and override.values is not None:
+            given = override.values
+            if len(given) not in (1, nv):
+                raise ConfigError(override.name, list(given), f'one value or {nv} (one per joint)')
+            values = np.full(nv, float(given[0])) if len(given) == 1 else np.array(given, float)
+            if key in ('lower_rad', 'upper_rad'):
+                values = np.where(bounded, values, urdf[key])  # continuous joints stay free
+        elif missing[key].any():
+            bad = [names[i] for i in np.flatnonzero(missing[key])]
+            name = override.name if override is not None else f'robot {what} limit'
+            raise ConfigError(
+                name,
+                None,
+                f'a value for joints {bad} (their URDF gives no {what} limit): '
+                f'one value or {nv} (one per joint)',
+            )
+        out[key] = values
+    try:
+        return JointLimits(**out)
+    except ConfigError as err:
+        key = err.name.split('.')[-1]
+        name = overrides[key].name if key in overrides else err.name
+        raise ConfigError(name, err.value, err.allowed) from err
+
+
+def _urdf_limits(model: pin.Model) -> dict[str, np.ndarray]:
+    """The raw URDF limits per velocity DoF (no validation), continuous joints (-inf, +inf)."""
+    lower = np.full(model.nv, -np.inf)
+    upper = np.full(model.nv, np.inf)
+    continuous = continuous_joint_mask(model)
+    for joint in model.joints[1:]:
+        if not continuous[joint.idx_v]:
+            lower[joint.idx_v] = model.lowerPositionLimit[joint.idx_q]
+            upper[joint.idx_v] = model.upperPositionLimit[joint.idx_q]
+    return {
+        'lower_rad': lower,
+        'upper_rad': upper,
+        'velocity_rad_s': np.array(model.velocityLimit, dtype=float),
+        'effort_nm': np.array(model.effortLimit, dtype=float),
+    }

@@ -36,7 +36,9 @@ PANDA_URDF = (
 def robots():
     yield RobotModel.from_urdf(paper_arm_urdf_path(), 'ee', None)
     if PANDA_URDF.is_file():
-        yield RobotModel.from_urdf(PANDA_URDF, 'panda_hand', None)
+        # Fingers locked (the second is a <mimic>, which must never move freely).
+        fingers = {'panda_finger_joint1': 0.02}
+        yield RobotModel.from_urdf(PANDA_URDF, 'panda_hand', None, locked_joints=fingers)
 
 
 ROBOTS = list(robots())
