@@ -1,9 +1,10 @@
 """The package's layers import downwards only, checked on the import statements of every module.
 
-Layers, bottom up: ``core``; ``messages`` and ``runtime``; ``recording`` and ``plots``; ``nodes``
-and ``cli``. A module may import its own layer and those below, never one above; ``nodes`` does
-not import ``cli`` either (a node never reaches into a console front-end). Every import counts,
-including the lazy ones inside functions and ``importlib.import_module('collidability_ros...')``
+Layers, bottom up: ``core``; ``messages`` and ``runtime``; ``recording``, ``plots`` and
+``evaluation`` (batch runs of the in-process simulator); ``nodes`` and ``cli``. A module may
+import its own layer and those below, never one above; ``nodes`` does not import ``cli`` either
+(a node never reaches into a console front-end). Every import counts, including the lazy ones
+inside functions and ``importlib.import_module('collidability_ros...')``
 with a literal name. test/core/test_no_ros_imports.py checks the core's third-party side.
 """
 
@@ -26,6 +27,7 @@ FORBIDDEN = {
     'runtime': {'recording', 'plots', 'nodes', 'cli'},
     'recording': {'nodes', 'cli'},
     'plots': {'nodes', 'cli'},
+    'evaluation': {'nodes', 'cli'},
     'nodes': {'cli'},
     'cli': set(),
 }
