@@ -55,6 +55,9 @@ __all__ = [
     'damped_pseudoinverse',
     'max_feasible_step',
     'saturate',
+    'max_feasible_step_bounds',
+    'saturate_bounds',
+    'joint_limit_bounds',
     'all_finite',
 ]
 
@@ -185,8 +188,12 @@ def _jacobian_derivative_step(W, V, v_k, J_k, omega_k):
 
 
 @_helper
-def pair_function(u, w, semi, phi_max, eps, still_speed, sqrt_floor, paper):
+def pair_function(u, w, semi, phi_max, eps, still_speed, sqrt_floor, paper, smooth, band):
     """c(u, w) of one pair in normalised coordinates, see :mod:`.collidability`.
+
+    With ``smooth``, the cone value is blended into the spline's grazing value ``1/d_b`` over
+    ``-band_eff < phi <= 0`` (``band_eff = min(band, alpha / 2)``) with a smoothstep of
+    ``x = 1 + phi / band_eff``, so that value and gradient are continuous at the cone boundary.
 
     Returns ``(value, dc_du, dc_dw, region, distance, phi, u_point, paper_direction,
     paper_scale)``; the last three are the paper-gradient ingredients (zero unless ``paper``).
@@ -204,6 +211,9 @@ def pair_function(u, w, semi, phi_max, eps, still_speed, sqrt_floor, paper):
     phi = math.atan2(sin_beta, -gamma) - math.asin(1.0 / n)
     in_cone = phi <= 0.0 and not contact
     in_spline = phi > 0.0 and phi <= phi_max and not contact
+    alpha = math.asin(1.0 / n)
+    band_eff = min(band, 0.5 * alpha)
+    in_band = smooth and in_cone and phi > -band_eff
 
     value = 0.0
     dc_du = zero
@@ -237,9 +247,10 @@ def pair_function(u, w, semi, phi_max, eps, still_speed, sqrt_floor, paper):
             u_point = _add(u, _scl(tau, wh))
             paper_direction = wh
             paper_scale = dc_dd
-    elif in_spline or (paper and not contact):
+    if (not in_cone and (in_spline or (paper and not contact))) or in_band:
         # Spline: grazing ray at angle alpha from -u, in the plane of (u, w). With the paper
-        # gradient it is also evaluated beyond phi_max (value 0) for the boundary point.
+        # gradient it is also evaluated beyond phi_max (value 0) for the boundary point; in
+        # the smooth band its h = 1 extension into the cone is blended with the cone value.
         uh, nn, rr, ga = u_hat, n, rho, gamma
         sin_a, cos_a = 1.0 / nn, rr / nn
         sb_safe = max(sin_beta, _TINY)
@@ -271,8 +282,23 @@ def pair_function(u, w, semi, phi_max, eps, still_speed, sqrt_floor, paper):
             dc_du = _add(_scl(g0 * dh_dphi, dphi_du), _scl(h * dg0_dd, ddb_du))
             dc_dw = _add(_scl(g0 * dh_dphi, dphi_dw), _scl(h * dg0_dd * rr, dmb_dw))
             region = REGION_SPLINE
-        distance = d_b
-        if paper:
+        elif in_band:
+            # c = c_cone + S(x) (g0 - c_cone), S(x) = x^2 (3 - 2 x), x = 1 + phi / band_eff.
+            x = 1.0 + phi / band_eff
+            S = x * x * (3.0 - 2.0 * x)
+            dS = 6.0 * x * (1.0 - x)
+            dband_du = _scl(0.5, dalpha_du) if 0.5 * alpha < band else zero
+            dx_du = _sub(_div(dphi_du, band_eff), _scl(phi / (band_eff * band_eff), dband_du))
+            dx_dw = _div(dphi_dw, band_eff)
+            gap = g0 - value
+            dg0_du = _scl(dg0_dd, ddb_du)
+            dg0_dw = _scl(dg0_dd * rr, dmb_dw)
+            dc_du = _add(_add(_scl(1.0 - S, dc_du), _scl(S, dg0_du)), _scl(dS * gap, dx_du))
+            dc_dw = _add(_add(_scl(1.0 - S, dc_dw), _scl(S, dg0_dw)), _scl(dS * gap, dx_dw))
+            value = value + S * gap
+        if not in_cone:
+            distance = d_b
+        if paper and not in_cone:
             u_point = _add(u, _scl(rr, wb))
             cos_phi = _dot(wh, wb)
             sin_phi = max(math.sin(max(phi, 0.0)), 1e-9)
@@ -304,14 +330,14 @@ def pair_function(u, w, semi, phi_max, eps, still_speed, sqrt_floor, paper):
 @njit(
     float64(
         _IM, _IT3, _IT3, _IT3, _IV, _IV, _IM, _IM, _IV, _IV, _IM,
-        float64, float64, float64, float64, types.boolean,
+        float64, float64, float64, float64, types.boolean, types.boolean, float64,
         _V, _M, int8[:, ::1], _M, _M,
     ),
     **_OPTIONS,
 )  # fmt: skip
 def collidability_pairs(
     p_WC, R_WE, J_lin, J_ang, a, b, p_WO, v_WO, radius, qdot_d, dqdot_d_dq,
-    phi_max, eps, still_speed, sqrt_floor, paper,
+    phi_max, eps, still_speed, sqrt_floor, paper, smooth, band,
     gradient, value, region, distance, phi,
 ):  # fmt: skip
     """``C = sum_ij c_ij`` (returned) and its gradient (``'exact'`` or ``'paper'``) into outputs.
@@ -344,7 +370,7 @@ def collidability_pairs(
             u = _ediv(_rot_t(R, x_c), semi)
             w = _ediv(_rot_t(R, v_c), semi)
             c, dc_du, dc_dw, reg, dist, ph, u_point, direction, scale = pair_function(
-                u, w, semi, phi_max, eps, still_speed, sqrt_floor, paper
+                u, w, semi, phi_max, eps, still_speed, sqrt_floor, paper, smooth, band
             )
             value[i, j] = c
             region[i, j] = reg
@@ -753,6 +779,149 @@ def saturate(r, z, bound, bias, has_bias, command):
         if not math.isfinite(command[i]):
             status = SATURATION_NOT_FINITE
     return s, k, status
+
+
+@njit(float64(_IV, _IV, _IV, _IV), **_OPTIONS)
+def max_feasible_step_bounds(base, direction, lower, upper):
+    """Largest ``k in [0, 1]`` with ``lower_i <= base_i + k direction_i <= upper_i``.
+
+    The asymmetric form of :func:`max_feasible_step`: the same loop with ``upper_i`` for
+    ``d_i > 0`` and ``lower_i`` for ``d_i < 0`` in place of ``copysign(b_i, d_i)``, so that
+    ``lower = -bound, upper = bound`` gives bit-identical ratios (copysign is exact).
+    """
+    k = math.inf
+    moving = False
+    for i in range(direction.shape[0]):
+        d = direction[i]
+        if d != 0.0:
+            moving = True
+            ratio = ((upper[i] if d > 0.0 else lower[i]) - base[i]) / d
+            if math.isnan(ratio):
+                return 0.0
+            if ratio < k:
+                k = ratio
+    if not moving or k >= 1.0:
+        return 1.0
+    return k if k > 0.0 else 0.0
+
+
+@_helper
+def _clip_bounds(x, lower, upper):
+    """Clip x to [lower, upper]; NaN stays NaN."""
+    if x > upper:
+        return upper
+    if x < lower:
+        return lower
+    return x
+
+
+@njit(
+    types.Tuple((float64, float64, int64))(_IV, _IV, _IV, _IV, _IV, types.boolean, _V),
+    **_OPTIONS,
+)
+def saturate_bounds(r, z, lower, upper, bias, has_bias, command):
+    """:func:`saturate` with asymmetric bounds ``lower <= command <= upper`` (see .saturation).
+
+    Without a bias the unscalable part is 0, which must lie in the bounds (else infeasible, as
+    for a bias outside them). Returns ``(s, k, status)`` with the ``SATURATION_*`` codes;
+    ``SATURATION_BAD_BOUND`` when some ``lower_i > upper_i`` or a bound is NaN.
+    """
+    n = r.shape[0]
+    for i in range(n):
+        if not lower[i] <= upper[i]:
+            return 0.0, 0.0, SATURATION_BAD_BOUND
+    infeasible = False
+    for i in range(n):
+        b = bias[i] if has_bias else 0.0
+        if b > upper[i] or b < lower[i]:
+            infeasible = True
+    if infeasible:
+        status = SATURATION_INFEASIBLE
+        for i in range(n):
+            command[i] = _clip_bounds(bias[i] if has_bias else 0.0, lower[i], upper[i])
+            if not math.isfinite(command[i]):
+                status = SATURATION_NOT_FINITE
+        return 0.0, 0.0, status
+    r_s = np.empty(n)
+    if not has_bias:
+        s = max_feasible_step_bounds(np.zeros(n), r, lower, upper)
+        for i in range(n):
+            r_s[i] = r[i] if s == 1.0 else s * r[i]
+    else:
+        d = np.empty(n)
+        for i in range(n):
+            d[i] = r[i] - bias[i]
+        s = max_feasible_step_bounds(bias, d, lower, upper)
+        for i in range(n):
+            r_s[i] = r[i] if s == 1.0 else bias[i] + s * d[i]
+    k = max_feasible_step_bounds(r_s, z, lower, upper)
+    status = SATURATION_OK
+    for i in range(n):
+        command[i] = _clip_bounds(r_s[i] + k * z[i], lower[i], upper[i])
+        if not math.isfinite(command[i]):
+            status = SATURATION_NOT_FINITE
+    return s, k, status
+
+
+@_helper
+def _approach_speed(distance, v_max, deceleration, dt):
+    """Fastest speed towards a bound ``distance >= 0`` away: ``min(v, sqrt(2 b d), d / dt)``."""
+    speed = v_max
+    braking = math.sqrt(2.0 * deceleration * distance)
+    if braking < speed:
+        speed = braking
+    step = distance / dt
+    if step < speed:
+        speed = step
+    return speed
+
+
+@njit(
+    types.void(_IV, _IV, _IV, _IV, _IV, float64, float64, float64, types.boolean, _V, _V),
+    **_OPTIONS,
+)
+def joint_limit_bounds(theta, v, lower, upper, v_max, margin, deceleration, dt, accel, lo, hi):
+    """Per-joint command bounds from the position limits (see :mod:`.limits`).
+
+    Velocity bounds ``[lo, hi]`` first: towards a finite bound at distance ``d`` beyond the
+    margin, ``_approach_speed(d)``; in the margin (inside the limit) 0; beyond the limit by
+    ``e``, ``-_approach_speed(e)`` (back towards it). The margin is at most a quarter of the
+    range. With ``accel`` the bounds become accelerations ``(bound - v) / dt`` for the
+    semi-implicit Euler step ``v' = v + a dt``. Non-finite limits bound the velocity only.
+    """
+    for i in range(theta.shape[0]):
+        vm = v_max[i]
+        lo_i = -vm
+        hi_i = vm
+        m = margin
+        if math.isfinite(lower[i]) and math.isfinite(upper[i]):
+            quarter = 0.25 * (upper[i] - lower[i])
+            if quarter < m:
+                m = quarter
+        if math.isfinite(upper[i]):
+            d = upper[i] - m - theta[i]
+            if d >= 0.0:
+                hi_i = _approach_speed(d, vm, deceleration, dt)
+            elif theta[i] <= upper[i]:
+                hi_i = 0.0
+            else:
+                hi_i = -_approach_speed(theta[i] - upper[i], vm, deceleration, dt)
+        if math.isfinite(lower[i]):
+            d = theta[i] - (lower[i] + m)
+            if d >= 0.0:
+                lo_i = -_approach_speed(d, vm, deceleration, dt)
+            elif theta[i] >= lower[i]:
+                lo_i = 0.0
+            else:
+                lo_i = _approach_speed(lower[i] - theta[i], vm, deceleration, dt)
+        if lo_i > hi_i:  # only with a NaN-free degenerate range: keep the bounds ordered
+            lo_i = hi_i
+        if accel:
+            lo[i] = (lo_i - v[i]) / dt
+            hi[i] = (hi_i - v[i]) / dt
+        else:
+            lo[i] = lo_i
+            hi[i] = hi_i
 
 
 @njit(types.boolean(_IV), **_OPTIONS)

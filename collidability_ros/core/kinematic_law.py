@@ -9,6 +9,14 @@ With task-space feedback on the end-effector position error e = x_d - x_e:
 
 so that ``|θdot_i| <= θdot_max_i`` (eq. 40). Away from singularities and without saturation
 the closed loop is ``edot = -K_p e``.
+
+Joint position limits (issue 8): given per-joint bounds ``lower <= θdot <= upper`` (from
+:func:`.limits.velocity_bounds`, asymmetric near a limit) the same Sat runs with them
+(:func:`.saturation.saturate_bounds`): one control period of the command never crosses a
+position limit. ``saturation`` chooses what happens when the range-space part alone breaks a
+bound: ``'scale'`` scales the task (the paper's behaviour), ``'sns'`` first saturates joints
+in the null space (:mod:`.sns`) and scales only if that is not enough. Without bounds, or with
+``lower = -θdot_max, upper = θdot_max``, the result is the paper's Sat bit for bit.
 """
 
 from __future__ import annotations
@@ -31,10 +39,14 @@ from collidability_ros.core.pseudoinverse import (
     DampedPseudoinverse,
     pseudoinverse_for,
 )
-from collidability_ros.core.saturation import saturate
+from collidability_ros.core.saturation import saturate, saturate_bounds
+from collidability_ros.core.sns import sns_velocity
 from collidability_ros.core.task import TaskState
 
-__all__ = ['KinematicLawConfig', 'KinematicCommand', 'kinematic_step']
+__all__ = ['SATURATION_MODES', 'KinematicLawConfig', 'KinematicCommand', 'kinematic_step']
+
+SATURATION_MODES = ('scale', 'sns')
+"""``saturation``: what to do when the range-space part alone breaks a bound."""
 
 
 @dataclass(frozen=True)
@@ -46,12 +58,15 @@ class KinematicLawConfig:
         velocity_limit_rad_s: θdot_max, one bound [rad/s] > 0 per joint (stored as a tuple).
         singular_value_threshold: ε [m/rad] > 0 of the damped pseudoinverse.
         max_damping: λ_max [m/rad] >= 0 of the damped pseudoinverse.
+        saturation: ``'scale'`` (task scaling, the paper's) or ``'sns'`` (saturation in the
+            null space first, :mod:`.sns`).
     """
 
     position_gain_per_s: float
     velocity_limit_rad_s: tuple[float, ...]
     singular_value_threshold: float = DEFAULT_SINGULAR_VALUE_THRESHOLD
     max_damping: float = DEFAULT_MAX_DAMPING
+    saturation: str = 'scale'
     _velocity_limit: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -61,6 +76,8 @@ class KinematicLawConfig:
         object.__setattr__(self, '_velocity_limit', limits)
         set_positive_field(self, 'position_gain_per_s', '[1/s]')
         set_pseudoinverse_fields(self)
+        if self.saturation not in SATURATION_MODES:
+            raise ConfigError('saturation', self.saturation, ' or '.join(SATURATION_MODES))
 
     @property
     def velocity_limit(self) -> np.ndarray:
@@ -84,6 +101,10 @@ class KinematicCommand:
         xdot_cmd: Task velocity command xdot_d + K_p e, shape (3,) [m/s].
         damping: λ of the pseudoinverse [m/rad] (0: exact).
         sigma_min: Smallest singular value of J [m/rad].
+        infeasible: 0 was outside the bounds (a joint beyond its position limit): the command
+            is the smallest motion back, the task is not executed.
+        saturated_joints: Joints whose command sits on a bound (indices, increasing).
+        sns_joints: Joints SNS removed from the task and held at a bound (in that order).
     """
 
     qdot: np.ndarray
@@ -97,6 +118,9 @@ class KinematicCommand:
     xdot_cmd: np.ndarray
     damping: float
     sigma_min: float
+    infeasible: bool = False
+    saturated_joints: tuple[int, ...] = ()
+    sns_joints: tuple[int, ...] = ()
 
 
 def kinematic_step(
@@ -106,6 +130,7 @@ def kinematic_step(
     xdot_d: np.ndarray,
     g: np.ndarray,
     pinv: DampedPseudoinverse | None = None,
+    bounds: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> KinematicCommand:
     """One step of the velocity-bounded kinematic law.
 
@@ -117,6 +142,9 @@ def kinematic_step(
         g: Null-space vector g (e.g. α ∇C), shape (n,) [rad/s].
         pinv: J^+ of ``task.J`` if the caller already has it (computed with the parameters of
             ``cfg``); computed here when None.
+        bounds: ``(lower, upper)`` joint velocity bounds [rad/s], shape (n,) each, within
+            ``[-θdot_max, θdot_max]`` (:func:`.limits.velocity_bounds`); None for
+            ``[-θdot_max, θdot_max]`` (the paper's symmetric Sat).
 
     Raises:
         ConfigError: the number of velocity limits is not the number of joints.
@@ -133,18 +161,49 @@ def kinematic_step(
     e = x_d - task.p_WE
     xdot_cmd = xdot_d + cfg.position_gain_per_s * e
     qdot_R = pinv.J_pinv @ xdot_cmd
-    qdot_N = pinv.null_projector @ g
-    sat = saturate(qdot_R, qdot_N, bound)
+    if bounds is None and cfg.saturation == 'scale':
+        qdot_N = pinv.null_projector @ g
+        sat = saturate(qdot_R, qdot_N, bound)
+        lower, upper = -bound, bound
+        qdot, task_scale, null_scale = sat.command, sat.task_scale, sat.null_scale
+        infeasible, sns_joints, applied = False, (), sat.null_scale * qdot_N
+    else:
+        lower, upper = (-bound, bound) if bounds is None else bounds
+        lower = joint_vector('bounds[0]', lower, n)
+        upper = joint_vector('bounds[1]', upper, n)
+        if cfg.saturation == 'scale':
+            qdot_N = pinv.null_projector @ g
+            sat = saturate_bounds(qdot_R, qdot_N, lower, upper)
+            qdot, task_scale, null_scale = sat.command, sat.task_scale, sat.null_scale
+            infeasible, sns_joints, applied = sat.infeasible, (), sat.null_scale * qdot_N
+        else:
+            res = sns_velocity(
+                task.J,
+                xdot_cmd,
+                g,
+                lower,
+                upper,
+                pinv,
+                cfg.singular_value_threshold,
+                cfg.max_damping,
+            )
+            qdot, task_scale, null_scale = res.command, res.task_scale, res.null_scale
+            infeasible, sns_joints, qdot_N = res.infeasible, res.sns_joints, res.qdot_null
+            applied = null_scale * qdot_N
+    at_bound = np.flatnonzero((qdot >= upper) | (qdot <= lower))
     return KinematicCommand(
-        qdot=sat.command,
+        qdot=qdot,
         qdot_R=qdot_R,
         qdot_N=qdot_N,
-        qdot_N_applied=sat.null_scale * qdot_N,
-        task_scale=sat.task_scale,
-        null_scale=sat.null_scale,
-        saturated=sat.saturated,
+        qdot_N_applied=applied,
+        task_scale=task_scale,
+        null_scale=null_scale,
+        saturated=infeasible or task_scale < 1.0 or null_scale < 1.0,
         tracking_error=e,
         xdot_cmd=xdot_cmd,
         damping=pinv.damping,
         sigma_min=pinv.sigma_min,
+        infeasible=infeasible,
+        saturated_joints=tuple(at_bound.tolist()),
+        sns_joints=sns_joints,
     )

@@ -19,6 +19,15 @@ saturation-in-the-null-space schemes (Flacco, De Luca and Khatib):
 
 Both steps are the same operation, :func:`max_feasible_step`.
 
+Asymmetric bounds (joint position limits, issue 8): :func:`saturate_bounds` bounds the command
+by ``lower_i <= u_i <= upper_i`` with ``lower <= upper``, the same two steps with
+``sgn(z_i) b_i`` replaced by ``upper_i`` (z_i > 0) or ``lower_i`` (z_i < 0). Then 0 need not be
+within the bounds (a joint beyond its position margin may only move back): without a bias,
+``infeasible`` is set when 0 is outside them and the command is 0 clipped to the bounds (the
+smallest motion back). With ``lower = -bound, upper = bound`` it is the paper's Sat exactly:
+the ratios are the same floating-point operations (tested bit for bit against
+:func:`saturate`).
+
 Floating point: the two scales are exact ratios, so the bound can only be missed by rounding of
 ``r_s + k z`` (a few ulp of b). The command is clipped to ``[-b, b]`` at the end, so
 ``|u_i| <= b_i`` holds exactly; the clip moves a component by at most ``4 eps |b_i|`` (eps is
@@ -35,7 +44,13 @@ import numpy as np
 from collidability_ros.core._compiled import call_kernel, kernels
 from collidability_ros.core.exceptions import InputError, NumericalError
 
-__all__ = ['SaturationResult', 'max_feasible_step', 'saturate']
+__all__ = [
+    'SaturationResult',
+    'max_feasible_step',
+    'max_feasible_step_bounds',
+    'saturate',
+    'saturate_bounds',
+]
 
 
 @dataclass(frozen=True)
@@ -73,6 +88,16 @@ def max_feasible_step(base: np.ndarray, direction: np.ndarray, bound: np.ndarray
     return call_kernel(kernels().max_feasible_step, (base, direction, bound))
 
 
+def max_feasible_step_bounds(
+    base: np.ndarray, direction: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> float:
+    """Largest ``k in [0, 1]`` with ``lower_i <= base_i + k direction_i <= upper_i`` for all i.
+
+    The asymmetric :func:`max_feasible_step` (same clamping, same exactness at 1).
+    """
+    return call_kernel(kernels().max_feasible_step_bounds, (base, direction, lower, upper))
+
+
 def saturate(
     r: np.ndarray,
     z: np.ndarray,
@@ -105,6 +130,45 @@ def saturate(
     s, k, status = call_kernel(kernels().saturate, args, bias is not None, command)
     if status == kernels().SATURATION_BAD_BOUND:
         raise InputError('bound', bound, 'every bound must be > 0')
+    if status == kernels().SATURATION_NOT_FINITE:
+        raise NumericalError(f'non-finite saturated command {command}')
+    if status == kernels().SATURATION_INFEASIBLE:
+        return SaturationResult(command, 0.0, 0.0, True, True)
+    return SaturationResult(command, s, k, False, s < 1.0 or k < 1.0)
+
+
+def saturate_bounds(
+    r: np.ndarray,
+    z: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    bias: np.ndarray | None = None,
+) -> SaturationResult:
+    """Bound ``r + z`` componentwise by ``[lower, upper]``: task scale first, then null scale.
+
+    Args:
+        r: Range-space part, shape (n,) (or stacked constraint rows, see the dynamic law).
+        z: Null-space part, shape (n,), same unit.
+        lower: Lower bounds, shape (n,) (``-inf`` for none).
+        upper: Upper bounds, shape (n,), ``lower <= upper`` (``inf`` for none).
+        bias: β, the part of r that must not be scaled; None for 0.
+
+    Returns:
+        The command with ``lower_i <= u_i <= upper_i`` and the scales; ``infeasible`` when β
+        (or 0 without a bias) is outside the bounds: the command is then β clipped.
+
+    Raises:
+        InputError: shapes differ or some ``lower_i > upper_i`` (or NaN).
+        NumericalError: r, z or bias is not finite.
+    """
+    _check_inputs(r, z, lower, bias)
+    if upper.shape != r.shape:
+        raise InputError('upper', upper.shape, f'expected shape {r.shape}')
+    command = np.empty(r.shape)
+    args = (r, z, lower, upper, r if bias is None else bias)
+    s, k, status = call_kernel(kernels().saturate_bounds, args, bias is not None, command)
+    if status == kernels().SATURATION_BAD_BOUND:
+        raise InputError('lower, upper', (lower, upper), 'need lower <= upper per entry')
     if status == kernels().SATURATION_NOT_FINITE:
         raise NumericalError(f'non-finite saturated command {command}')
     if status == kernels().SATURATION_INFEASIBLE:
