@@ -8,6 +8,7 @@ turn a resolved parameter dict (see :mod:`.params`) into frozen dataclasses, and
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,6 +19,7 @@ import yaml
 from .collidability import CollidabilityParams
 from .controller import ControllerConfig, TrajectorySpec
 from .conventional import ConventionalParams
+from .description import NAMED_ROBOTS, RobotDescription, named_robot
 from .dynamic_law import DynamicLawConfig
 from .exceptions import ConfigError, ModelError
 from .kinematic_law import KinematicLawConfig
@@ -25,11 +27,11 @@ from .obstacles import SphereObstacles
 from .params import CONTROLLER, PLANT, SCHEMAS, TRACKER, NodeSchema, flatten
 from .plant import PlantConfig
 from .robot import (
+    EllipsoidSource,
+    LimitOverride,
     LinkEllipsoid,
     RobotModel,
     fit_ellipsoid_between_joints,
-    fit_ellipsoids_from_collision,
-    paper_arm_urdf_path,
 )
 
 __all__ = [
@@ -38,6 +40,7 @@ __all__ = [
     'PlantSettings',
     'Scenario',
     'robot_from_params',
+    'robot_description',
     'tracker_settings',
     'controller_settings',
     'plant_settings',
@@ -152,21 +155,116 @@ def per_joint(name: str, values: tuple[float, ...], nv: int) -> tuple[float, ...
     return tuple(values)
 
 
-def robot_from_params(p: dict[str, Any], node: str) -> RobotModel:
-    """The robot model described by the ``robot.*`` parameters of a node."""
-    urdf = p['robot.urdf']
-    path = paper_arm_urdf_path() if urdf == 'paper_arm' else Path(urdf).expanduser()
-    if not path.is_file():
-        raise ConfigError(f'{node}.robot.urdf', urdf, "'paper_arm' or an existing URDF file")
-    fit = p['robot.ellipsoids.fit']
-    ellipsoids: tuple[LinkEllipsoid, ...] | None
-    if fit == 'collision':
-        ellipsoids = fit_ellipsoids_from_collision(path)
-    elif fit == 'joints':
-        import pinocchio as pin
+# The parameters each node gives as overrides of the URDF's velocity and effort limits.
+_LIMIT_PARAMS = {
+    CONTROLLER.node: {
+        'velocity_rad_s': 'kinematic.velocity_limit_rad_s',
+        'effort_nm': 'dynamic.torque_limit_nm',
+    },
+    PLANT.node: {'velocity_rad_s': 'velocity_limit_rad_s', 'effort_nm': 'torque_limit_nm'},
+}
 
-        model = pin.buildModelFromUrdf(str(path))
-        ellipsoids = fit_ellipsoid_between_joints(model, p['robot.ellipsoids.fit_radius_m'])
+
+def _path(value: str, base_dir: Path | None) -> Path:
+    """A file parameter as a path: ``~`` expanded, relative to ``base_dir`` (else the cwd)."""
+    path = Path(value).expanduser()
+    return path if path.is_absolute() or base_dir is None else base_dir / path
+
+
+def _frames_hint(model, limit: int = 8) -> str:
+    """Some frames of a model (its last body and operational frames), for error messages."""
+    import pinocchio as pin
+
+    kinds = (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
+    names = [f.name for f in model.frames if f.type in kinds and not f.name.endswith('_ellipsoid')]
+    return ', '.join(names[-limit:])
+
+
+def _locked_joints(p: dict[str, Any], node: str, preset: dict[str, float]) -> dict[str, float]:
+    """The preset's locked joints, then the ``robot.locked_joints.*`` ones (which win)."""
+    locked = dict(preset)
+    names, values = p['robot.locked_joints.names'], p['robot.locked_joints.positions_rad']
+    if names is None:
+        if values is not None:
+            raise ConfigError(
+                f'{node}.robot.locked_joints.positions_rad',
+                list(values),
+                'unset unless robot.locked_joints.names is set',
+            )
+        return locked
+    values = (0.0,) if values is None else values
+    values = per_joint(f'{node}.robot.locked_joints.positions_rad', values, len(names))
+    locked.update(zip(names, values, strict=True))
+    return locked
+
+
+def _collision_fit(p: dict[str, Any]) -> EllipsoidSource:
+    """Fit 'collision': tight ellipsoids around each link's collision geometry."""
+    from .ellipsoid_fit import fit_link_ellipsoids
+
+    def fit(model, geometry):
+        return fit_link_ellipsoids(model, geometry)[0]
+
+    return fit
+
+
+def _joints_fit(radius_m: float) -> EllipsoidSource:
+    """Fit 'joints': ellipsoids between joint origins (the meshes are not used)."""
+
+    def fit(model, geometry):
+        del geometry
+        return fit_ellipsoid_between_joints(model, radius_m)
+
+    return fit
+
+
+def robot_description(p: dict[str, Any], node: str, base_dir: Path | None = None):
+    """``(description, named robot or None)`` of the ``robot.*`` parameters of a node.
+
+    File parameters (``robot.urdf``, ``robot.srdf``, ``robot.package_dirs``) are relative to
+    ``base_dir`` (the parameter file's directory), else to the current directory.
+    """
+    urdf = p['robot.urdf']
+    named = named_robot(urdf)
+    allowed = ', '.join(repr(n) for n in NAMED_ROBOTS) + ' or an existing URDF file'
+    try:
+        path = named.urdf_path() if named is not None else _path(urdf, base_dir)
+        srdf = named.srdf_path() if named is not None else None
+    except ModelError as err:
+        raise ConfigError(f'{node}.robot.urdf', urdf, str(err)) from err
+    if not path.is_file():
+        where = f' (relative to {base_dir})' if base_dir is not None and named is None else ''
+        raise ConfigError(f'{node}.robot.urdf', urdf, allowed + where)
+    if p['robot.srdf'] is not None:
+        srdf = _path(p['robot.srdf'], base_dir)
+        if not srdf.is_file():
+            raise ConfigError(f'{node}.robot.srdf', p['robot.srdf'], 'an existing SRDF file')
+    dirs = [_path(d, base_dir) for d in p['robot.package_dirs'] or ()]
+    try:
+        description = RobotDescription.load(path, srdf, dirs, name=urdf if named else None)
+    except ModelError as err:
+        if 'mesh' not in str(err):
+            raise ConfigError(f'{node}.robot.urdf', urdf, str(err)) from err
+        given = list(p['robot.package_dirs'] or [])
+        raise ConfigError(f'{node}.robot.package_dirs', given, str(err)) from err
+    return description, named
+
+
+def robot_from_params(p: dict[str, Any], node: str, base_dir: Path | None = None) -> RobotModel:
+    """The robot model described by the ``robot.*`` parameters of a node.
+
+    Args:
+        p: Resolved parameters of the node.
+        node: Node name (prefix of the parameter names in errors).
+        base_dir: Directory file parameters are relative to (the parameter file's).
+    """
+    description, named = robot_description(p, node, base_dir)
+    fit = p['robot.ellipsoids.fit']
+    ellipsoids: tuple[LinkEllipsoid, ...] | EllipsoidSource
+    if fit == 'collision':
+        ellipsoids = _collision_fit(p)
+    elif fit == 'joints':
+        ellipsoids = _joints_fit(p['robot.ellipsoids.fit_radius_m'])
     else:
         ellipsoids = tuple(
             LinkEllipsoid(
@@ -179,10 +277,33 @@ def robot_from_params(p: dict[str, Any], node: str) -> RobotModel:
             )
             for name in p['robot.ellipsoids.names']
         )
+    ee_frame = p['robot.ee_frame'] or (named.ee_frame if named is not None else 'ee')
+    locked = _locked_joints(p, node, dict(named.locked_joints) if named is not None else {})
+    overrides = {
+        key: LimitOverride(f'{node}.{name}', p[name])
+        for key, name in (
+            ('lower_rad', 'robot.joint_limits.lower_rad'),
+            ('upper_rad', 'robot.joint_limits.upper_rad'),
+            *_LIMIT_PARAMS.get(node, {}).items(),
+        )
+        if name in p
+    }
     try:
-        return RobotModel.from_urdf(path, p['robot.ee_frame'], ellipsoids, p['robot.gravity_m_s2'])
+        return RobotModel.from_description(
+            description, ee_frame, ellipsoids, p['robot.gravity_m_s2'], locked, overrides
+        )
     except ModelError as err:
-        raise ConfigError(f'{node}.robot', urdf, str(err)) from err
+        if err.name == ee_frame and 'end-effector' in str(err):
+            model = description.build_model()
+            hint = f'a frame of the model, e.g. {_frames_hint(model)}'
+            raise ConfigError(f'{node}.robot.ee_frame', ee_frame, hint) from err
+        if 'locked' in str(err):
+            raise ConfigError(
+                f'{node}.robot.locked_joints.names',
+                list(p['robot.locked_joints.names'] or locked),
+                str(err),
+            ) from err
+        raise ConfigError(f'{node}.robot', p['robot.urdf'], str(err)) from err
 
 
 def tracker_settings(p: dict[str, Any]) -> TrackerSettings:
@@ -209,23 +330,23 @@ def tracker_settings(p: dict[str, Any]) -> TrackerSettings:
     )
 
 
-def controller_settings(p: dict[str, Any]) -> ControllerSettings:
-    """Controller settings from resolved :data:`~.params.CONTROLLER` values."""
+def controller_settings(p: dict[str, Any], base_dir: Path | None = None) -> ControllerSettings:
+    """Controller settings from resolved :data:`~.params.CONTROLLER` values.
+
+    ``base_dir``: directory the file parameters are relative to (see :func:`robot_from_params`).
+    """
     node = CONTROLLER.node
-    robot = robot_from_params(p, node)
-    nv = robot.nv
+    robot = robot_from_params(p, node, base_dir)
     pinv = {
         'singular_value_threshold': p['pseudoinverse.singular_value_threshold'],
         'max_damping': p['pseudoinverse.max_damping'],
     }
     kinematic = dynamic = None
     if p['law'] == 'kinematic':
-        limits = per_joint(
-            f'{node}.kinematic.velocity_limit_rad_s', p['kinematic.velocity_limit_rad_s'], nv
-        )
+        limits = tuple(robot.limits.velocity_rad_s.tolist())
         kinematic = KinematicLawConfig(p['kinematic.position_gain_per_s'], limits, **pinv)
     else:
-        limits = per_joint(f'{node}.dynamic.torque_limit_nm', p['dynamic.torque_limit_nm'], nv)
+        limits = tuple(robot.limits.effort_nm.tolist())
         dynamic = DynamicLawConfig(
             p['dynamic.position_gain_per_s2'],
             p['dynamic.velocity_gain_per_s'],
@@ -254,6 +375,8 @@ def controller_settings(p: dict[str, Any]) -> ControllerSettings:
             distance_floor_m=p['collidability.distance_floor_m'],
             still_speed_m_s=p['collidability.still_speed_m_s'],
             gradient=p['collidability.gradient'],
+            transition=p['collidability.transition'],
+            transition_band_rad=p['collidability.transition_band_rad'],
         ),
         conventional=ConventionalParams(p['conventional.distance_floor_m']),
         safe_damping_nm_s_per_rad=p['safe_damping_nm_s_per_rad'],
@@ -271,24 +394,42 @@ def controller_settings(p: dict[str, Any]) -> ControllerSettings:
     )
 
 
-def plant_settings(p: dict[str, Any]) -> PlantSettings:
-    """Plant settings from resolved :data:`~.params.PLANT` values."""
+def _initial_positions(p: dict[str, Any], node: str, robot: RobotModel) -> np.ndarray:
+    """``initial_position_rad`` (one angle per joint, or one for all) as Pinocchio's q."""
+    given = p['initial_position_rad']
+    names = list(robot.joint_names)
+    if len(given) not in (1, robot.nv):
+        hint = ''
+        if robot.locked_joints and len(given) == robot.nv + len(robot.locked_joints):
+            hint = f'; the locked joints {list(robot.locked_joints)} take robot.locked_joints'
+        elif robot.nq != robot.nv and len(given) == robot.nq:
+            hint = '; a continuous joint takes one angle, not (cos, sin)'
+        raise ConfigError(
+            f'{node}.initial_position_rad',
+            list(given),
+            f'one value or {robot.nv} values [rad or m], one per joint {names}{hint}',
+        )
+    x = np.array(per_joint(f'{node}.initial_position_rad', given, robot.nv))
+    return robot.configuration(x)
+
+
+def plant_settings(p: dict[str, Any], base_dir: Path | None = None) -> PlantSettings:
+    """Plant settings from resolved :data:`~.params.PLANT` values.
+
+    ``base_dir``: directory the file parameters are relative to (see :func:`robot_from_params`).
+    """
     node = PLANT.node
-    robot = robot_from_params(p, node)
-    nq, nv = robot.nq, robot.nv
-    q0 = np.array(p['initial_position_rad'])
-    if q0.shape != (nq,):
-        raise ConfigError(f'{node}.initial_position_rad', list(q0), f'{nq} values')
+    robot = robot_from_params(p, node, base_dir)
+    nv = robot.nv
+    q0 = _initial_positions(p, node, robot)
     v0 = np.array(per_joint(f'{node}.initial_velocity_rad_s', p['initial_velocity_rad_s'], nv))
     plant = PlantConfig(
         time_step_s=1.0 / p['rate_hz'],
         mode=p['mode'],
         gravity_m_s2=p['robot.gravity_m_s2'],
         joint_damping_nm_s_per_rad=p['joint_damping_nm_s_per_rad'],
-        torque_limit_nm=per_joint(f'{node}.torque_limit_nm', p['torque_limit_nm'], nv),
-        velocity_limit_rad_s=per_joint(
-            f'{node}.velocity_limit_rad_s', p['velocity_limit_rad_s'], nv
-        ),
+        torque_limit_nm=tuple(robot.limits.effort_nm.tolist()),
+        velocity_limit_rad_s=tuple(robot.limits.velocity_rad_s.tolist()),
     )
     ratio = p['rate_hz'] / p['joint_state_rate_hz']
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
@@ -367,6 +508,35 @@ def parse_overrides(items: list[str]) -> dict[str, dict]:
     return overrides
 
 
+COMMAND_LINE = 'the command line (-p)'
+"""The source named in errors of ``-p`` override values."""
+
+
+def _cli_paths(given: dict[str, Any]) -> dict[str, Any]:
+    """Overrides with their file parameters made absolute (relative to the current directory)."""
+    out = dict(given)
+    for name in ('robot.urdf', 'robot.srdf'):
+        value = out.get(name)
+        if isinstance(value, str) and value and named_robot(value) is None:
+            out[name] = str(Path(value).expanduser().absolute())
+    dirs = out.get('robot.package_dirs')
+    if isinstance(dirs, list) and all(isinstance(d, str) for d in dirs):
+        out['robot.package_dirs'] = [str(Path(d).expanduser().absolute()) for d in dirs]
+    return out
+
+
+@contextmanager
+def _blame_overrides(node: str, overrides: dict[str, dict[str, Any]]):
+    """Re-raise a ConfigError about an overridden parameter as coming from the command line."""
+    try:
+        yield
+    except ConfigError as err:
+        name = err.name.removeprefix(node + '.')
+        if name not in overrides.get(node, {}):
+            raise
+        raise ConfigError(f'{node}.{name}', err.value, err.allowed, COMMAND_LINE) from err
+
+
 def load_scenario(path: str | Path, overrides: dict[str, dict[str, Any]] | None = None):
     """Read and validate a ROS 2 parameter file with the three node sections.
 
@@ -386,13 +556,18 @@ def load_scenario(path: str | Path, overrides: dict[str, dict[str, Any]] | None 
     if unknown:
         raise ConfigError(unknown[0], '...', 'one of ' + ', '.join(SCHEMAS), source)
     sections = {schema.node: _section(document, schema, source) for schema in SCHEMAS.values()}
+    overrides = {node: _cli_paths(given) for node, given in (overrides or {}).items()}
+    base_dir = path.resolve().parent
     values = {}
     for schema in (TRACKER, CONTROLLER, PLANT):
         given = sections[schema.node]
-        given.update((overrides or {}).get(schema.node, {}))
-        values[schema.node] = schema.resolve(given, source)
-    controller = controller_settings(values[CONTROLLER.node])
-    plant = plant_settings(values[PLANT.node])
+        given.update(overrides.get(schema.node, {}))
+        with _blame_overrides(schema.node, overrides):
+            values[schema.node] = schema.resolve(given, source)
+    with _blame_overrides(CONTROLLER.node, overrides):
+        controller = controller_settings(values[CONTROLLER.node], base_dir)
+    with _blame_overrides(PLANT.node, overrides):
+        plant = plant_settings(values[PLANT.node], base_dir)
     expected_mode = 'velocity' if controller.controller.law == 'kinematic' else 'torque'
     if plant.plant.mode != expected_mode:
         raise ConfigError(

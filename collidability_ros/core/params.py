@@ -39,7 +39,8 @@ class ParamSpec:
     Attributes:
         name: Dotted name, e.g. ``kinematic.position_gain_per_s``; ``{item}`` in a per-item spec.
         type: One of ``bool, int, double, string, double_array, string_array``.
-        default: Default value (of that type).
+        default: Default value (of that type); None: required (per-item parameters) or
+            optional, None when not given (fixed parameters).
         description: What it is, with its unit.
         choices: Allowed strings (string parameters).
         min_value: Lower bound (numbers; every element of a double array).
@@ -155,7 +156,9 @@ class NodeSchema:
         values: dict[str, Any] = {}
         for spec in self.params:
             raw = given.get(spec.name, spec.default)
-            values[spec.name] = spec.validate(raw, source=source)
+            # A fixed parameter without default is optional: None when not given.
+            unset = raw is None and spec.default is None
+            values[spec.name] = None if unset else spec.validate(raw, source=source)
         known = {spec.name for spec in self.params} | {'use_sim_time'}
         for name, spec in self.item_specs(values):
             if name not in given and spec.default is None:
@@ -195,9 +198,56 @@ _ROBOT = (
         'robot.urdf',
         'string',
         'paper_arm',
-        "Robot description: 'paper_arm' (shipped) or a URDF file path.",
+        "Robot description: a named robot ('paper_arm' shipped; 'panda', 'ur5', 'kinova' from "
+        'example-robot-data, with their end-effector frame, SRDF and locked joints preset) or '
+        'a URDF file path (relative to the parameter file).',
     ),
-    ParamSpec('robot.ee_frame', 'string', 'ee', 'Frame whose origin is the end effector.'),
+    ParamSpec(
+        'robot.ee_frame',
+        'string',
+        None,
+        "Frame whose origin is the end effector (unset: the named robot's; 'ee' for a file).",
+    ),
+    ParamSpec(
+        'robot.srdf',
+        'string',
+        None,
+        'SRDF file (self-collision pairs), relative to the parameter file (unset: the named '
+        "robot's, else none).",
+    ),
+    ParamSpec(
+        'robot.package_dirs',
+        'string_array',
+        None,
+        'Directories holding the packages of package:// mesh URIs, relative to the parameter '
+        'file; searched before ROS_PACKAGE_PATH, AMENT_PREFIX_PATH/share and '
+        "example-robot-data's share directory.",
+    ),
+    ParamSpec(
+        'robot.locked_joints.names',
+        'string_array',
+        None,
+        'Joints welded at robot.locked_joints.positions_rad (reduced model), added to the '
+        "named robot's preset; a <mimic> joint follows its locked leader.",
+    ),
+    ParamSpec(
+        'robot.locked_joints.positions_rad',
+        'double_array',
+        None,
+        'Positions of the locked joints [rad or m]: one per name, or one for all (default 0).',
+    ),
+    ParamSpec(
+        'robot.joint_limits.lower_rad',
+        'double_array',
+        None,
+        "Lower position limits [rad or m] (one, or one per joint; unset: the URDF's).",
+    ),
+    ParamSpec(
+        'robot.joint_limits.upper_rad',
+        'double_array',
+        None,
+        "Upper position limits [rad or m] (one, or one per joint; unset: the URDF's).",
+    ),
     _vec3('robot.gravity_m_s2', [0.0, 0.0, 0.0], 'Gravity in the world frame [m/s^2].'),
     ParamSpec(
         'robot.ellipsoids.fit',
@@ -343,13 +393,30 @@ CONTROLLER = NodeSchema(
             "'exact' (matches finite differences) or 'paper' (eq. 35-39).",
             choices=('exact', 'paper'),
         ),
+        ParamSpec(
+            'collidability.transition',
+            'string',
+            'paper',
+            "'paper' (as published; the gradient jumps at the collision-cone boundary) or "
+            "'smooth' (C1 there; needs gradient 'exact').",
+            choices=('paper', 'smooth'),
+        ),
+        ParamSpec(
+            'collidability.transition_band_rad',
+            'double',
+            0.1,
+            'Band inside the cone over which the smooth transition blends [rad], in (0, pi/2).',
+            min_value=0.0,
+            exclusive_min=True,
+            max_value=1.5707,
+        ),
         _positive('conventional.distance_floor_m', 1e-3, 'Distance smoothing floor [m].'),
         _positive('kinematic.position_gain_per_s', 20.0, 'K_p of the kinematic law [1/s].'),
         ParamSpec(
             'kinematic.velocity_limit_rad_s',
             'double_array',
-            [3.0],
-            'Joint velocity bounds [rad/s] (one value, or one per joint).',
+            None,
+            "Joint velocity bounds [rad/s] (one value, or one per joint; unset: the URDF's).",
             min_value=0.0,
             exclusive_min=True,
         ),
@@ -359,8 +426,8 @@ CONTROLLER = NodeSchema(
         ParamSpec(
             'dynamic.torque_limit_nm',
             'double_array',
-            [300.0],
-            'Joint torque bounds [N m] (one value, or one per joint).',
+            None,
+            "Joint torque bounds [N m] (one value, or one per joint; unset: the URDF's).",
             min_value=0.0,
             exclusive_min=True,
         ),
@@ -441,7 +508,13 @@ PLANT = NodeSchema(
             1000.0,
             'Rate of joint_states [Hz]; in lockstep the plant waits for a command after each.',
         ),
-        ParamSpec('initial_position_rad', 'double_array', [0.0], 'Initial joint positions [rad].'),
+        ParamSpec(
+            'initial_position_rad',
+            'double_array',
+            [0.0],
+            'Initial joint positions [rad or m], one per joint in model order (an angle for a '
+            'continuous joint), or one value for all.',
+        ),
         ParamSpec(
             'initial_velocity_rad_s',
             'double_array',
@@ -458,16 +531,16 @@ PLANT = NodeSchema(
         ParamSpec(
             'torque_limit_nm',
             'double_array',
-            [300.0],
-            'Actuator torque bounds [N m] (one value, or one per joint).',
+            None,
+            "Actuator torque bounds [N m] (one value, or one per joint; unset: the URDF's).",
             min_value=0.0,
             exclusive_min=True,
         ),
         ParamSpec(
             'velocity_limit_rad_s',
             'double_array',
-            [3.0],
-            'Joint velocity bounds [rad/s] (one value, or one per joint).',
+            None,
+            "Joint velocity bounds [rad/s] (one value, or one per joint; unset: the URDF's).",
             min_value=0.0,
             exclusive_min=True,
         ),
