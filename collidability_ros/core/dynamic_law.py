@@ -20,6 +20,32 @@ Torque saturation and self-motion speed: the bias N(q, v) is never scaled. A lar
 self-motion fast, its Coriolis and centrifugal torques grow, and N(q, v) alone can exceed the
 bound (``infeasible``): the law then outputs N clipped and cannot track. Keep g bounded
 (measured on the paper arm: 8 rad/s saturates k but keeps the task; 12 rad/s does not).
+
+Joint position and velocity limits (issue 8), with acceleration bounds
+``a_lo <= θddot <= a_hi`` from :func:`.limits.acceleration_bounds`. The torque maps to the
+joint acceleration through the coupled ``θddot = M^-1 (τ - N)``, so the bounds are imposed on
+the stacked rows ``[τ; M^-1 (τ - N)]`` of the command, which is affine in the task scale s and
+the null scale k; no inverse of M is needed, since ``M^-1 (τ_R - N) = J^+ a`` and
+``M^-1 τ_N = φ_N``:
+
+    rows       [τ; θddot] = β + s ([τ_R; J^+ a] - β) + k [τ_N; φ_N]
+    base       β = [N + M a_b; a_b],   a_b = clip(0, a_lo, a_hi)   (brake only when needed)
+    bounds     [-τ_max; a_lo] <= rows <= [τ_max; a_hi]
+
+with the same two-step Sat (:func:`.saturation.saturate_bounds`), the torque being the first n
+rows. Inside the limits and within the velocity bound ``a_b = 0`` and β is ``[N; 0]``: when the
+acceleration rows do not bind the result is the paper's Sat bit for bit. When the joint must
+brake (its velocity exceeds the braking profile) the base brakes it, and the task is scaled
+towards that braking motion.
+
+Closed-loop guarantee: if the model is the plant's (same M, N, no unmodelled joint damping),
+the plant integrates ``v' = v + θddot dt, q' = q + v' dt`` at the control period, and no step
+is ``infeasible`` (the braking base ``N + M a_b`` is within the torque bounds), then every
+joint stays within its position limits and its velocity limit at every control sample
+(:mod:`.limits`). ``infeasible`` happens when the braking deceleration parameter asks more than
+the torques give (the needed deceleration is at most ``(1 + sqrt 5) b``, see :mod:`.limits`)
+or gravity alone exceeds the torque bound; the command is then the base clipped to the torque
+bound. SNS is not implemented for this law (task scaling only).
 """
 
 from __future__ import annotations
@@ -43,7 +69,7 @@ from collidability_ros.core.pseudoinverse import (
     DampedPseudoinverse,
     pseudoinverse_for,
 )
-from collidability_ros.core.saturation import saturate
+from collidability_ros.core.saturation import saturate, saturate_bounds
 from collidability_ros.core.task import TaskState
 
 __all__ = [
@@ -113,6 +139,7 @@ class DynamicCommand:
             state (eq. 54), shape (n,) [rad/s].
         damping: λ of the pseudoinverse [m/rad] (0: exact).
         sigma_min: Smallest singular value of J [m/rad].
+        saturated_joints: Joints whose torque or acceleration sits on a bound (increasing).
     """
 
     tau: np.ndarray
@@ -130,6 +157,7 @@ class DynamicCommand:
     qdot_N: np.ndarray
     damping: float
     sigma_min: float
+    saturated_joints: tuple[int, ...] = ()
 
     @property
     def edot_N_norm(self) -> float:
@@ -146,6 +174,7 @@ def dynamic_step(
     g: np.ndarray,
     gdot: np.ndarray,
     pinv: DampedPseudoinverse | None = None,
+    accel_bounds: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> DynamicCommand:
     """One step of the torque-bounded dynamic law.
 
@@ -159,6 +188,8 @@ def dynamic_step(
         gdot: Its time derivative along the motion, shape (n,) [rad/s^2].
         pinv: J^+ of ``task.J`` if the caller already has it (computed with the parameters of
             ``cfg``); computed here when None.
+        accel_bounds: ``(a_lo, a_hi)`` joint acceleration bounds [rad/s^2], shape (n,) each,
+            ``a_lo <= a_hi`` (:func:`.limits.acceleration_bounds`); None: torque bounds only.
 
     Raises:
         ConfigError: the number of torque limits is not the number of joints.
@@ -180,7 +211,8 @@ def dynamic_step(
     e = x_d - task.p_WE
     edot = xdot_d - task.v_WE
     a = xddot_d + cfg.velocity_gain_per_s * edot + cfg.position_gain_per_s2 * e - task.Jdot_v
-    tau_R = task.M @ (J_pinv @ a) + task.nle
+    qddot_R = J_pinv @ a
+    tau_R = task.M @ qddot_R + task.nle
 
     qdot_R = J_pinv @ task.v_WE
     qdot_N = P @ task.v
@@ -190,9 +222,25 @@ def dynamic_step(
     phi_N = P @ (gdot + coupling + cfg.nullspace_gain_per_s * edot_N)
     tau_N = task.M @ phi_N
 
-    sat = saturate(tau_R, tau_N, bound, bias=task.nle)
+    if accel_bounds is None:
+        sat = saturate(tau_R, tau_N, bound, bias=task.nle)
+        tau = sat.command
+        at_bound = np.flatnonzero(np.abs(tau) >= bound)
+    else:
+        a_lo = joint_vector('accel_bounds[0]', accel_bounds[0], n)
+        a_hi = joint_vector('accel_bounds[1]', accel_bounds[1], n)
+        a_brake = np.clip(0.0, a_lo, a_hi)
+        rows_r = np.concatenate((tau_R, qddot_R))
+        rows_z = np.concatenate((tau_N, phi_N))
+        base = np.concatenate((task.nle + task.M @ a_brake, a_brake))
+        lower = np.concatenate((-bound, a_lo))
+        upper = np.concatenate((bound, a_hi))
+        sat = saturate_bounds(rows_r, rows_z, lower, upper, bias=base)
+        tau = sat.command[:n]
+        on = (sat.command >= upper) | (sat.command <= lower)
+        at_bound = np.flatnonzero(on[:n] | on[n:])
     return DynamicCommand(
-        tau=sat.command,
+        tau=tau,
         tau_R=tau_R,
         tau_N=tau_N,
         tau_N_applied=sat.null_scale * tau_N,
@@ -207,6 +255,7 @@ def dynamic_step(
         qdot_N=qdot_N,
         damping=pinv.damping,
         sigma_min=pinv.sigma_min,
+        saturated_joints=tuple(at_bound.tolist()),
     )
 
 
