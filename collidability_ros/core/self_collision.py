@@ -1,0 +1,168 @@
+"""Self-collision as a null-space term: keep pairs of link ellipsoids apart.
+
+For each checked pair (i, j) coal gives the exact signed distance d_ij between the two
+ellipsoids, the nearest points p_i, p_j and the unit normal n from i to j. Each nearest point
+moves as a point of its link (envelope theorem), so
+
+    dd_ij/dq = n^T (J_lin_j + [r_j]x^T J_ang_j) - n^T (J_lin_i + [r_i]x^T J_ang_i),
+
+with ``r = p - c`` (``n.(w x r) = w.(r x n)``). The term ``S(q) = sum_ij c(d_ij)`` uses the
+barrier of :func:`.plane.inverse_distance_barrier` (zero beyond an influence distance); the
+controller adds ``alpha_self_collision grad S`` to g (negative descends S).
+
+Checked pairs: the SRDF's enabled pairs when an SRDF is given (every pair of distinct links not
+named in a ``<disable_collisions>``), else every pair of ellipsoids whose links are neither on
+the same joint nor on a parent and child joint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+import xml.etree.ElementTree as ET
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from .conventional import _REQUEST
+from .exceptions import ConfigError, ModelError
+from .plane import inverse_distance_barrier
+from .robot import EllipsoidKinematics, LinkEllipsoid
+
+__all__ = [
+    'SelfCollisionParams',
+    'SelfCollisionResult',
+    'srdf_disabled_pairs',
+    'self_collision_pairs',
+    'ellipsoid_pair_distances',
+    'self_collision_term',
+]
+
+
+@dataclass(frozen=True)
+class SelfCollisionParams:
+    """Barrier parameters and the checked ellipsoid pairs.
+
+    Attributes:
+        pairs: Index pairs (i, j), i < j, into the robot's ellipsoids.
+        distance_floor_m: Smoothing floor eps [m].
+        influence_distance_m: Pairs farther apart than this contribute nothing [m].
+    """
+
+    pairs: tuple[tuple[int, int], ...] = ()
+    distance_floor_m: float = 1e-3
+    influence_distance_m: float = 0.05
+
+    def __post_init__(self) -> None:
+        for name in ('distance_floor_m', 'influence_distance_m'):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0.0):
+                raise ConfigError(f'self_collision.{name}', value, 'a finite number > 0 [m]')
+        pairs = tuple((int(i), int(j)) for i, j in self.pairs)
+        if any(i == j or i < 0 or j < 0 for i, j in pairs):
+            raise ConfigError('self_collision.pairs', pairs, 'pairs of distinct indices >= 0')
+        object.__setattr__(self, 'pairs', pairs)
+
+
+@dataclass(frozen=True)
+class SelfCollisionResult:
+    """The self-collision term at one configuration.
+
+    Attributes:
+        value: ``S = sum c(d_ij)`` [1/m].
+        gradient: ``dS/dq``, shape (n,).
+        distance_m: Signed distance of each checked pair [m], (P,).
+    """
+
+    value: float
+    gradient: np.ndarray
+    distance_m: np.ndarray
+
+
+def srdf_disabled_pairs(srdf_path: str | Path) -> set[frozenset[str]]:
+    """The link pairs of an SRDF's ``<disable_collisions link1= link2=>`` entries."""
+    try:
+        root = ET.parse(str(srdf_path)).getroot()
+    except (OSError, ET.ParseError) as err:
+        raise ModelError(f'cannot read the SRDF {srdf_path}: {err}') from err
+    return {
+        frozenset((e.get('link1', ''), e.get('link2', '')))
+        for e in root.iter('disable_collisions')
+    }
+
+
+def self_collision_pairs(
+    model: pin.Model, ellipsoids: tuple[LinkEllipsoid, ...], srdf_path: str | Path | None = None
+) -> tuple[tuple[int, int], ...]:
+    """The ellipsoid pairs to keep apart (see the module docstring).
+
+    Args:
+        model: The kinematic model the ellipsoids' frames belong to (``robot.model``).
+        ellipsoids: The link ellipsoids (``robot.ellipsoids``); pairs index into them.
+        srdf_path: SRDF whose ``<disable_collisions>`` entries are left out, or None.
+    """
+    frames = [model.frames[model.getFrameId(e.frame)] for e in ellipsoids]
+    disabled = srdf_disabled_pairs(srdf_path) if srdf_path is not None else None
+    pairs = []
+    for i in range(len(frames)):
+        for j in range(i + 1, len(frames)):
+            fi, fj = frames[i], frames[j]
+            if fi.name == fj.name:
+                continue
+            if disabled is not None:
+                if frozenset((fi.name, fj.name)) in disabled:
+                    continue
+            else:
+                ji, jj = fi.parentJoint, fj.parentJoint
+                if ji == jj or model.parents[ji] == jj or model.parents[jj] == ji:
+                    continue
+            pairs.append((i, j))
+    return tuple(pairs)
+
+
+def ellipsoid_pair_distances(
+    kin: EllipsoidKinematics, pairs: tuple[tuple[int, int], ...]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distances [m], (P,), and their gradients ``dd/dq``, (P, n), for the pairs."""
+    nv = kin.J_lin.shape[-1]
+    distance = np.empty(len(pairs))
+    grad = np.zeros((len(pairs), nv))
+    semi = zip(kin.a, kin.b, strict=True)
+    shapes = [coal.Ellipsoid(float(a), float(b), float(b)) for a, b in semi]
+    poses = [coal.Transform3s(R, p) for R, p in zip(kin.R_WE, kin.p_WC, strict=True)]
+    result = coal.DistanceResult()
+    for k, (i, j) in enumerate(pairs):
+        result.clear()
+        d = coal.distance(shapes[i], poses[i], shapes[j], poses[j], _REQUEST, result)
+        if np.isfinite(d) and d > -1e3:
+            n = np.asarray(result.normal, dtype=float)
+            p_i, p_j = result.getNearestPoint1(), result.getNearestPoint2()
+        else:
+            # Deep penetration where EPA gives up: centre-line estimate, only its sign matters.
+            x = kin.p_WC[j] - kin.p_WC[i]
+            norm = float(np.linalg.norm(x))
+            n = x / norm if norm > 0.0 else np.array([0.0, 0.0, 1.0])
+            d = norm - float(kin.a[i] + kin.a[j])
+            p_i, p_j = kin.p_WC[i], kin.p_WC[j]
+        distance[k] = d
+        r_i, r_j = p_i - kin.p_WC[i], p_j - kin.p_WC[j]
+        grad[k] = (
+            n @ kin.J_lin[j]
+            + np.cross(r_j, n) @ kin.J_ang[j]
+            - n @ kin.J_lin[i]
+            - np.cross(r_i, n) @ kin.J_ang[i]
+        )
+    return distance, grad
+
+
+def self_collision_term(
+    kin: EllipsoidKinematics, params: SelfCollisionParams
+) -> SelfCollisionResult:
+    """``S(q) = sum_ij c(d_ij)`` over the checked pairs, with its gradient."""
+    nv = kin.J_lin.shape[-1]
+    if not params.pairs:
+        return SelfCollisionResult(0.0, np.zeros(nv), np.zeros(0))
+    d, dd_dq = ellipsoid_pair_distances(kin, params.pairs)
+    c, dc_dd = inverse_distance_barrier(d, params.distance_floor_m, params.influence_distance_m)
+    return SelfCollisionResult(float(c.sum()), dc_dd @ dd_dq, d)

@@ -1,0 +1,95 @@
+"""Self-collision term: pair selection (adjacency, SRDF against Pinocchio), FD gradient."""
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from collidability_ros.core.ellipsoid_fit import fit_link_ellipsoids
+from collidability_ros.core.exceptions import ConfigError
+from collidability_ros.core.robot import RobotModel, paper_arm_urdf_path
+from collidability_ros.core.self_collision import (
+    SelfCollisionParams,
+    ellipsoid_pair_distances,
+    self_collision_pairs,
+    self_collision_term,
+)
+
+ROBOT = RobotModel.from_urdf(paper_arm_urdf_path(), 'ee', None)
+SHARE = Path(pin.__file__).parents[4] / 'share'
+PANDA = SHARE / 'example-robot-data/robots/panda_description'
+
+
+def kinematics(robot, q):
+    return robot.ellipsoid_kinematics(robot.create_data(), q)
+
+
+def test_paper_arm_pairs_are_the_non_adjacent_links():
+    names = [e.frame for e in ROBOT.ellipsoids]
+    pairs = {(names[i], names[j]) for i, j in self_collision_pairs(ROBOT.model, ROBOT.ellipsoids)}
+    assert pairs == {('link1', 'link3'), ('link1', 'link4'), ('link2', 'link4')}
+
+
+def test_srdf_pairs_are_pinocchios_enabled_pairs():
+    urdf, srdf = PANDA / 'urdf/panda.urdf', PANDA / 'srdf/panda.srdf'
+    model = pin.buildModelFromUrdf(str(urdf))
+    geom = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, [str(SHARE)])
+    ellipsoids, _ = fit_link_ellipsoids(model, geom)
+    names = [e.frame for e in ellipsoids]
+    pairs = self_collision_pairs(model, ellipsoids, srdf)
+    ours = {frozenset((names[i], names[j])) for i, j in pairs}
+    # Pinocchio's reading of the same SRDF, on the geometry objects.
+    geom.addAllCollisionPairs()
+    pin.removeCollisionPairs(model, geom, str(srdf))
+    theirs = set()
+    for pair in geom.collisionPairs:
+        a = model.frames[geom.geometryObjects[pair.first].parentFrame].name
+        b = model.frames[geom.geometryObjects[pair.second].parentFrame].name
+        if a != b and a in names and b in names:
+            theirs.add(frozenset((a, b)))
+    assert ours == theirs and ours
+
+
+@pytest.mark.parametrize('seed', range(10))
+def test_gradient_matches_finite_differences(seed):
+    rng = np.random.default_rng(seed)
+    pairs = self_collision_pairs(ROBOT.model, ROBOT.ellipsoids)
+    params = SelfCollisionParams(pairs, 1e-3, 3.0)
+    # Redraw until every pair is separated and at least one is within the influence zone.
+    for _ in range(200):
+        q = rng.uniform(-np.pi, np.pi, ROBOT.nq)
+        d, _ = ellipsoid_pair_distances(kinematics(ROBOT, q), pairs)
+        if np.all(d > 0.02) and np.any(d < 3.0):
+            break
+    result = self_collision_term(kinematics(ROBOT, q), params)
+    # GJK on two ellipsoids converges to ~1e-10 m: a larger step keeps that noise at ~1e-6.
+    step = 1e-4
+    fd = np.zeros(ROBOT.nv)
+    for k in range(ROBOT.nv):
+        dq = np.zeros(ROBOT.nv)
+        dq[k] = step
+        plus = self_collision_term(kinematics(ROBOT, pin.integrate(ROBOT.model, q, dq)), params)
+        minus = self_collision_term(kinematics(ROBOT, pin.integrate(ROBOT.model, q, -dq)), params)
+        fd[k] = (plus.value - minus.value) / (2 * step)
+    assert np.allclose(result.gradient, fd, rtol=1e-4, atol=1e-4 * max(1.0, np.abs(fd).max()))
+
+
+def test_folded_arm_penetrates_and_descending_separates():
+    # Joint 3 folds link 3 back over link 1 (links of 1 m, ellipsoids a = 0.6 m, b = 0.1 m).
+    q = np.array([0.0, 0.0, 3.0, 0.0])
+    pairs = self_collision_pairs(ROBOT.model, ROBOT.ellipsoids)
+    params = SelfCollisionParams(pairs, 1e-3, 0.2)
+    before = self_collision_term(kinematics(ROBOT, q), params)
+    assert before.value > 0.0
+    direction = before.gradient / np.linalg.norm(before.gradient)
+    q_next = pin.integrate(ROBOT.model, q, -1e-4 * direction)
+    after = self_collision_term(kinematics(ROBOT, q_next), params)
+    assert after.value < before.value
+
+
+def test_params_are_validated():
+    with pytest.raises(ConfigError, match='self_collision.pairs'):
+        SelfCollisionParams(((1, 1),))
+    with pytest.raises(ConfigError, match='influence_distance_m'):
+        SelfCollisionParams((), 1e-3, -1.0)
