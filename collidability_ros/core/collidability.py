@@ -27,7 +27,14 @@ Cases the paper leaves undefined, each with a defined behaviour:
 
 The value is continuous across the cone boundary and across ``phi_max``; the gradient is large
 near the cone boundary (``d_p`` has an infinite slope there) and is bounded by clamping the
-square root of the discriminant at ``sqrt_floor``.
+square root of the discriminant at ``sqrt_floor``. That is ``transition='paper'``: the gradient
+jumps where a pair crosses the boundary. ``transition='smooth'`` (beyond the paper) blends, for
+``-band_eff < phi <= 0``, the cone value into the spline's value extended into the cone
+(``h = 1``, i.e. ``1/d_b`` along the grazing ray): ``c = c_cone + S(x) (1/d_b - c_cone)`` with
+``S(x) = x^2 (3 - 2x)``, ``x = 1 + phi/band_eff`` and ``band_eff = min(transition_band_rad,
+alpha/2)`` (so the band never reaches the cone's axis, where ``phi`` is not differentiable).
+At ``phi = 0`` the two branches agree in value and ``S' = 0``, ``1 - S`` vanishes faster than
+the cone gradient grows, so the gradient is continuous; at ``-band_eff``, ``S = S' = 0``.
 
 Gradients: ``'exact'`` differentiates the whole ``C(q)``, including the motion of the ellipsoid
 axes and of ``v_c`` through ``J_lin_i(q) J^+(q)``; it matches central finite differences.
@@ -83,6 +90,12 @@ class CollidabilityParams:
         still_speed_m_s: Relative speed below which a pair fades out [m/s].
         sqrt_floor: Floor of the normalised discriminant's square root in the gradient [1].
         gradient: ``'exact'`` or ``'paper'`` (eq. 35-39).
+        transition: ``'paper'`` (the measure as published: its gradient jumps at the cone
+            boundary) or ``'smooth'`` (C1 there: the cone value is blended into the spline's
+            grazing value over ``transition_band_rad`` inside the cone; needs the exact
+            gradient).
+        transition_band_rad: Width of that band [rad], > 0 (capped at half the cone's
+            half-angle per pair).
     """
 
     phi_max_rad: float = 0.5
@@ -90,6 +103,8 @@ class CollidabilityParams:
     still_speed_m_s: float = 1e-3
     sqrt_floor: float = 1e-3
     gradient: str = 'exact'
+    transition: str = 'paper'
+    transition_band_rad: float = 0.1
 
     def __post_init__(self) -> None:
         if not 0.0 < self.phi_max_rad < 0.5 * np.pi:
@@ -100,6 +115,13 @@ class CollidabilityParams:
                 raise ConfigError(name, value, 'a finite number > 0')
         if self.gradient not in ('exact', 'paper'):
             raise ConfigError('gradient', self.gradient, "'exact' or 'paper'")
+        if self.transition not in ('paper', 'smooth'):
+            raise ConfigError('transition', self.transition, "'paper' or 'smooth'")
+        if self.transition == 'smooth' and self.gradient != 'exact':
+            raise ConfigError('gradient', self.gradient, "'exact' with transition 'smooth'")
+        band = self.transition_band_rad
+        if not (np.isfinite(band) and 0.0 < band < 0.5 * np.pi):
+            raise ConfigError('transition_band_rad', band, 'a number in (0, pi/2) [rad]')
 
 
 @dataclass(frozen=True)
@@ -217,6 +239,8 @@ def collidability(
         params.still_speed_m_s,
         params.sqrt_floor,
         params.gradient == 'paper',
+        params.transition == 'smooth',
+        params.transition_band_rad,
     )
     outputs = (gradient, value, region, distance, phi)
     total = call_kernel(kernels().collidability_pairs, arrays, *scalars, *outputs)

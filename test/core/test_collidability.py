@@ -217,3 +217,117 @@ def test_paper_gradient_points_like_exact_on_average():
         if np.linalg.norm(exact) > 1e-9:
             cosines.append(paper @ exact / (np.linalg.norm(paper) * np.linalg.norm(exact)))
     assert np.median(cosines) > 0.5
+
+
+# --- transition 'smooth': C1 across the collision-cone boundary --------------------------------
+
+SMOOTH = CollidabilityParams(phi_max_rad=1.0, transition='smooth', transition_band_rad=0.3)
+
+
+def in_band(result, params, margin=1e-3):
+    """Pairs strictly inside (-band, 0), a margin away from 0 (band_eff may be smaller)."""
+    phi = result.pairs.miss_angle_rad
+    region = result.pairs.region
+    return (region == Region.CONE) & (phi < -margin) & (phi > -params.transition_band_rad)
+
+
+@pytest.mark.parametrize('seed', range(25))
+def test_smooth_exact_gradient_matches_finite_differences_in_the_band(seed):
+    rng = np.random.default_rng(1000 + seed)
+    # Scenes with a pair inside the band and none within 1e-3 rad of a kink (0, phi_max and
+    # the band's edge -band; the edge -alpha/2, where it is nearer, is not avoided: it is C1).
+    for _ in range(200):
+        q = rng.uniform(-np.pi, np.pi, ROBOT.nq)
+        obstacles = aimed_obstacles(rng, q)
+        xdot_d = rng.normal(0, 0.5, 3)
+        result = evaluate(q, obstacles, xdot_d, SMOOTH)
+        phi = result.pairs.miss_angle_rad
+        edge_far = np.all(np.abs(phi + SMOOTH.transition_band_rad) > 1e-3)
+        if np.any(in_band(result, SMOOTH)) and far_from_region_boundaries(result) and edge_far:
+            break
+    assert np.any(in_band(result, SMOOTH))
+    fd = finite_difference(q, obstacles, xdot_d, SMOOTH)
+    assert np.all(np.abs(fd - result.gradient) <= FD_TOL * (1.0 + np.abs(fd).max()))
+
+
+@pytest.mark.parametrize('seed', range(10))
+def test_smooth_equals_paper_outside_the_band(seed):
+    rng = np.random.default_rng(2000 + seed)
+    q = rng.uniform(-np.pi, np.pi, ROBOT.nq)
+    obstacles = aimed_obstacles(rng, q, count=6)
+    xdot_d = rng.normal(0, 0.5, 3)
+    paper = evaluate(q, obstacles, xdot_d, PARAMS)
+    smooth = evaluate(q, obstacles, xdot_d, SMOOTH)
+    outside = ~in_band(paper, SMOOTH, margin=0.0)
+    assert np.array_equal(paper.pairs.region, smooth.pairs.region)
+    assert np.array_equal(paper.pairs.value[outside], smooth.pairs.value[outside])
+    if np.all(outside):
+        assert np.array_equal(paper.gradient, smooth.gradient)
+
+
+def boundary_angle(x_c, params):
+    """Rotation of the head-on velocity about z at which the pair crosses phi = 0 (bisection)."""
+    low, high = 0.0, 1.5  # phi < 0 at low (head on), > 0 at high
+    for _ in range(80):
+        mid = 0.5 * (low + high)
+        result, _, _ = single_pair(x_c, rotate_about_z(-x_c, mid), params=params)
+        if result.pairs.miss_angle_rad[0, 0] <= 0.0:
+            low = mid
+        else:
+            high = mid
+    return 0.5 * (low + high)
+
+
+@pytest.mark.parametrize(
+    'x_c', [np.array([0.0, 1.5, 0.0]), np.array([0.4, 1.2, 0.3]), np.array([-0.6, 0.9, -0.5])]
+)
+def test_gradient_continuous_across_cone_boundary_for_smooth_and_jumps_for_paper(x_c):
+    def gradient_at(angle, params):
+        result, _, _ = single_pair(x_c, rotate_about_z(-x_c, angle), params=params)
+        return result.gradient, result.pairs.miss_angle_rad[0, 0]
+
+    angle = boundary_angle(x_c, PARAMS)
+    delta = 1e-6
+    jumps = {}
+    for name, params in (('paper', PARAMS), ('smooth', SMOOTH)):
+        inside, phi_in = gradient_at(angle - delta, params)
+        outside, phi_out = gradient_at(angle + delta, params)
+        assert phi_in < 0.0 < phi_out
+        # Scale: the gradient's size a little way off the boundary, on the spline side.
+        scale = np.linalg.norm(gradient_at(angle + 0.05, params)[0])
+        jumps[name] = np.linalg.norm(inside - outside) / scale
+    assert jumps['smooth'] < 1e-3
+    assert jumps['paper'] > 0.1
+
+
+def test_smooth_value_continuous_and_gradient_without_spike_along_the_miss_angle():
+    x_c = np.array([0.0, 1.5, 0.0])
+    angles = np.linspace(0.0, 1.0, 4001)
+    norms = {}
+    for name, params in (('paper', PARAMS), ('smooth', SMOOTH)):
+        grads = []
+        for angle in angles:
+            result, _, _ = single_pair(x_c, rotate_about_z(-x_c, angle), params=params)
+            grads.append(result.gradient)
+        grads = np.array(grads)
+        # Largest change of the gradient between neighbouring angles, relative to its size.
+        norms[name] = np.max(np.linalg.norm(np.diff(grads, axis=0), axis=1)) / np.max(
+            np.linalg.norm(grads, axis=1)
+        )
+    # Smooth: steps of the order of the angular resolution; paper: a jump of order one.
+    assert norms['smooth'] < 0.05
+    assert norms['paper'] > 5 * norms['smooth']
+
+
+@pytest.mark.parametrize(
+    'kwargs',
+    [
+        {'transition': 'cubic'},
+        {'transition': 'smooth', 'gradient': 'paper'},
+        {'transition_band_rad': 0.0},
+        {'transition_band_rad': float('nan')},
+    ],
+)
+def test_transition_validated(kwargs):
+    with pytest.raises(ConfigError):
+        CollidabilityParams(**kwargs)
