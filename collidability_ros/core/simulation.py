@@ -101,7 +101,7 @@ def simulate(
         kin = ps.robot.ellipsoid_kinematics(draw, state.q)
         rec.add(
             t_s=t_ns * 1e-9,
-            q=state.q,
+            q=ps.robot.positions(state.q),  # one angle per joint, continuous ones included
             qdot=state.v,
             tau=after.tau_applied,
             command=out.command,

@@ -24,6 +24,7 @@ import pinocchio as pin
 
 from collidability_ros.core.controller import ControllerOutput
 from collidability_ros.core.exceptions import InputError
+from collidability_ros.core.joint_space import configuration, has_continuous_joints, positions
 from collidability_ros.core.obstacles import SphereObstacles
 from collidability_ros.core.robot import EllipsoidKinematics
 from collidability_ros.messages import telemetry
@@ -125,14 +126,21 @@ def _finite_or_none(values: Sequence[float], count: int) -> np.ndarray | None:
 
 
 class JointOrder:
-    """Maps named joint arrays to the model's joint order (one-DoF joints).
+    """Maps named joint arrays to the model's joint order, and angles to Pinocchio's q.
+
+    On the wire every joint has one position: its angle [rad] (or displacement [m]), as ROS
+    carries it, continuous joints included. With a ``model``, :meth:`positions` and
+    :meth:`configuration` convert to and from Pinocchio's configuration, where a continuous
+    joint is the pair ``(cos, sin)``; without one, positions are the configuration.
 
     Args:
-        names: The model's joint names in configuration order.
+        names: The model's joint names in velocity order (one per DoF).
+        model: The Pinocchio model of those joints (only needed for continuous joints).
     """
 
-    def __init__(self, names: Sequence[str]):
+    def __init__(self, names: Sequence[str], model: pin.Model | None = None):
         self.names = tuple(names)
+        self._model = model if model is not None and has_continuous_joints(model) else None
         self._index = {n: i for i, n in enumerate(self.names)}
         # Names that arrive exactly in this order (the usual case) need neither the name checks
         # nor the reordering. Only a non-empty model with unique names qualifies: the general
@@ -140,11 +148,29 @@ class JointOrder:
         unique = bool(self.names) and len(self._index) == len(self.names)
         self._model_order = list(self.names) if unique else None
 
-    def reorder(self, topic: str, names: Sequence[str], arrays: dict[str, Sequence[float]]):
+    def positions(self, q: np.ndarray) -> np.ndarray:
+        """Joint positions per DoF (angles) of a configuration q."""
+        return q if self._model is None else positions(self._model, q)
+
+    def configuration(self, x: np.ndarray) -> np.ndarray:
+        """The configuration q of joint positions per DoF (angles)."""
+        return x if self._model is None else configuration(self._model, x)
+
+    def reorder(
+        self,
+        topic: str,
+        names: Sequence[str],
+        arrays: dict[str, Sequence[float]],
+        ignore_extra: bool = False,
+    ):
         """Arrays by field name, each reordered to the model's order.
 
+        With ``ignore_extra``, names the model does not have (a real robot's fingers, a second
+        arm) and their values are dropped; otherwise they are an error.
+
         Raises:
-            InputError: empty, duplicate, unknown or missing names; wrong lengths; NaN/Inf.
+            InputError: empty, duplicate, unknown (unless ignored) or missing names; wrong
+                lengths; NaN/Inf.
         """
         if isinstance(names, list) and names == self._model_order:
             out = {}
@@ -155,10 +181,14 @@ class JointOrder:
                 out[field] = x
             else:
                 return out
-        return self._reorder_checked(topic, names, arrays)
+        return self._reorder_checked(topic, names, arrays, ignore_extra)
 
     def _reorder_checked(
-        self, topic: str, names: Sequence[str], arrays: dict[str, Sequence[float]]
+        self,
+        topic: str,
+        names: Sequence[str],
+        arrays: dict[str, Sequence[float]],
+        ignore_extra: bool = False,
     ) -> dict[str, np.ndarray]:
         """:meth:`reorder` for names in any order, with every check and its error."""
         names = list(names)
@@ -167,13 +197,15 @@ class JointOrder:
         if len(set(names)) != len(names):
             raise InputError(f'{topic}.name', names, 'duplicate joint names')
         unknown = [n for n in names if n not in self._index]
-        if unknown:
+        if unknown and not ignore_extra:
             raise InputError(
                 f'{topic}.name', unknown, f'unknown joint names; the model has {list(self.names)}'
             )
         missing = [n for n in self.names if n not in names]
         if missing:
-            raise InputError(f'{topic}.name', names, f'missing joints {missing}')
+            raise InputError(
+                f'{topic}.name', names, f'missing joints {missing} of the model {list(self.names)}'
+            )
         order = [names.index(n) for n in self.names]
         out = {}
         for field, values in arrays.items():
@@ -185,9 +217,13 @@ class JointOrder:
 def joint_state_msg(
     order: JointOrder, t_ns: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray
 ) -> JointState:
-    """``sensor_msgs/JointState`` of the plant: position, velocity and effort in model order."""
+    """``sensor_msgs/JointState`` of the plant: position, velocity and effort in model order.
+
+    ``q`` is Pinocchio's configuration; the message carries one angle per joint.
+    """
+    position = order.positions(q).tolist()
     msg = JointState(
-        name=list(order.names), position=q.tolist(), velocity=v.tolist(), effort=tau.tolist()
+        name=list(order.names), position=position, velocity=v.tolist(), effort=tau.tolist()
     )
     msg.header.stamp = time_msg(t_ns)
     return msg
@@ -196,13 +232,21 @@ def joint_state_msg(
 def parse_joint_state(
     order: JointOrder, msg: JointState, now_ns: int | None, tolerance_s: float
 ) -> tuple[int, np.ndarray, np.ndarray]:
-    """``(stamp_ns, q, v)`` of a ``joint_states`` message, validated (see :class:`JointOrder`)."""
+    """``(stamp_ns, q, v)`` of a ``joint_states`` message, validated (see :class:`JointOrder`).
+
+    Joints are read by name, in any order; names the model does not have (a real robot's
+    fingers or other arms) are ignored; a missing joint is an InputError naming it. ``q`` is
+    Pinocchio's configuration of the joint angles.
+    """
     t_ns = stamp_ns(msg.header.stamp)
     check_stamp('joint_states.header.stamp', t_ns, now_ns, tolerance_s)
     arrays = order.reorder(
-        'joint_states', msg.name, {'position': msg.position, 'velocity': msg.velocity}
+        'joint_states',
+        msg.name,
+        {'position': msg.position, 'velocity': msg.velocity},
+        ignore_extra=True,
     )
-    return t_ns, arrays['position'], arrays['velocity']
+    return t_ns, order.configuration(arrays['position']), arrays['velocity']
 
 
 def command_msg(order: JointOrder, t_ns: int, command: np.ndarray, law: str) -> JointState:

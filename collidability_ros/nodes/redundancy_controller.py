@@ -57,7 +57,7 @@ class RedundancyControllerNode(Node):
         s = self.settings
         self._lockstep = s.timing_mode == 'lockstep'
         self._law = s.controller.law
-        self._order = conv.JointOrder(s.robot.joint_names)
+        self._order = conv.JointOrder(s.robot.joint_names, s.robot.model)
         self._controller = RedundancyController(s.robot, s.controller)
         self._warm_up()
         self._n_links = len(s.robot.ellipsoids)

@@ -76,7 +76,7 @@ class SimulatedPlant(Node):
         s = self.settings
         self._lockstep = s.timing_mode == 'lockstep'
         self._plant = Plant(s.robot.model, s.plant, s.q0, s.v0, s.robot.ee_frame)
-        self._order = conv.JointOrder(s.robot.joint_names)
+        self._order = conv.JointOrder(s.robot.joint_names, s.robot.model)
         self._links = tuple(e.name for e in s.robot.ellipsoids)
         self._draw = s.robot.create_data()
         self._safe_data = self._plant.model.createData()

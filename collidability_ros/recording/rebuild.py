@@ -284,7 +284,8 @@ def run_result_from_recording(
     radius = None
     for stamp, tel in ticks:
         js, cmd = series.states[stamp], series.commands[stamp]
-        q = np.array(js.position, dtype=float)
+        positions = np.array(js.position, dtype=float)  # one angle per joint
+        q = ps.robot.configuration(positions)  # Pinocchio's (cos, sin) for continuous joints
         v = np.array(js.velocity, dtype=float)
         command = np.array(getattr(cmd, field), dtype=float)
         i = bisect.bisect_right(state_stamps, stamp)
@@ -305,7 +306,7 @@ def run_result_from_recording(
         s = tel.scalars
         rec.add(
             t_s=(stamp - t0_ns) * 1e-9,
-            q=q,
+            q=positions,
             qdot=v,
             tau=tau,
             command=command,

@@ -82,7 +82,7 @@ class SimulationRecorder:
         ps, cs, ts = scenario.plant, scenario.controller, scenario.tracker
         self._ns = '/' + namespace.strip('/') + '/' if namespace.strip('/') else '/'
         self._law = cs.controller.law
-        self._order = conv.JointOrder(cs.robot.joint_names)
+        self._order = conv.JointOrder(cs.robot.joint_names, cs.robot.model)
         self._frame = ts.frame_id
         self._n_links = len(cs.robot.ellipsoids)
         self._links = tuple(e.name for e in ps.robot.ellipsoids)
