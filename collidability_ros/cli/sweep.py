@@ -1,0 +1,92 @@
+r"""``collidability_sweep``: random moving-obstacle scenes, every measure and law, statistics.
+
+Examples::
+
+    collidability_sweep config/sweeps/paper_arm.yaml --out out/sweep_paper --scenes 100
+    collidability_sweep config/sweeps/paper_arm.yaml --out out/sweep_paper --scenes 1000 \
+        --workers 2                                  # resumes: runs only what is missing
+    collidability_sweep config/sweeps/paper_arm.yaml --out out/sweep_paper --scenes 1000 \
+        --scheduler tcp://10.0.0.5:8786              # on a dask.distributed cluster
+    collidability_sweep --report out/sweep_paper     # summary.json, summary.md, figures
+
+The scenes, runs and statistics are :mod:`collidability_ros.evaluation`; this module only
+parses the command line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+import sys
+
+from ..core.exceptions import CollidabilityError
+from ..evaluation.analysis import format_markdown, write_report
+from ..evaluation.runner import run_sweep
+
+__all__ = ['main', 'build_parser']
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command-line interface."""
+    parser = argparse.ArgumentParser(
+        prog='collidability_sweep',
+        description='Run every scene of a sweep file with each measure and law in process, '
+        'append each run to DIR/results.csv as it ends (a second call resumes), then write '
+        'DIR/summary.json, DIR/summary.md and figures.',
+    )
+    parser.add_argument('sweep', type=Path, nargs='?', help='sweep file (config/sweeps/*.yaml)')
+    parser.add_argument('--out', type=Path, help='output directory')
+    parser.add_argument('--scenes', type=int, default=100, help='number of scenes (default 100)')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the scenes (default 0)')
+    parser.add_argument(
+        '--workers',
+        type=int,
+        default=os.cpu_count() or 1,
+        help='worker processes (default: the number of CPUs)',
+    )
+    parser.add_argument(
+        '--scheduler',
+        metavar='tcp://HOST:PORT',
+        help='run on this dask.distributed scheduler instead (needs dask[distributed])',
+    )
+    parser.add_argument(
+        '--report', type=Path, metavar='DIR', help='only analyse the results in DIR'
+    )
+    parser.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
+    parser.add_argument('--quiet', action='store_true', help='no progress bar')
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the process exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.report is None and (args.sweep is None or args.out is None):
+        parser.error('give SWEEP.yaml and --out DIR, or --report DIR')
+    try:
+        out = args.report
+        if out is None:
+            out = args.out
+            run_sweep(
+                args.sweep,
+                out,
+                scenes=args.scenes,
+                seed=args.seed,
+                workers=args.workers,
+                scheduler=args.scheduler,
+                progress=not args.quiet,
+            )
+        summary = write_report(out, figures=not args.no_figures)
+        print(format_markdown(summary))
+    except CollidabilityError as err:
+        print(f'collidability_sweep: error: {err}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print('collidability_sweep: interrupted; run again to resume', file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

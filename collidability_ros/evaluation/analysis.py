@@ -1,0 +1,331 @@
+"""Statistics of a sweep's ``results.csv``: the paper's claims as paired comparisons.
+
+Per law (one sweep file is one arm), with the runs at ``alpha_factor`` 1 unless stated:
+
+- collision rate per measure, overall and among the scenes where 'none' collides;
+- bound violations: runs whose commanded joint speed (or torque) ratio exceeds 1;
+- paired ratios collidability / conventional (and collidability_smooth / collidability) of
+  the null-space motion, the joint motion and the torque integral: median with a bootstrap
+  95 % interval (percentile method, numpy only) and the share of scenes where the numerator is
+  lower;
+- the extra effort over 'none' of the same scene and law (``int |tau| - int |tau_none|``);
+- tracking error and task-scale events (runs whose primary task had to be scaled down);
+- collision rate against effort per measure over the sweep's ``alpha_factors``.
+
+:func:`write_report` writes ``summary.json``, ``summary.md`` and the PNG figures.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .runner import KEY_COLUMNS, RESULTS_FILE, read_rows
+
+__all__ = [
+    'RATIO_METRICS',
+    'PAIRS',
+    'bootstrap_median',
+    'paired_ratio',
+    'load_results',
+    'summarise',
+    'format_markdown',
+    'write_report',
+]
+
+RATIO_METRICS = ('nullspace_speed_integral', 'joint_speed_integral', 'torque_norm_integral')
+PAIRS = (('collidability', 'conventional'), ('collidability_smooth', 'collidability'))
+# A ratio of a commanded bound above this counts as a violation (round-off allowed).
+_VIOLATION = 1.0 + 1e-9
+
+
+def bootstrap_median(
+    values: np.ndarray, resamples: int = 2000, level: float = 0.95, seed: int = 0
+) -> tuple[float, float, float]:
+    """Median of ``values`` and its bootstrap percentile interval at ``level``.
+
+    Returns (median, low, high); NaNs for an empty sample.
+    """
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return (math.nan, math.nan, math.nan)
+    rng = np.random.default_rng(seed)
+    medians = np.median(x[rng.integers(0, x.size, (resamples, x.size))], axis=1)
+    tail = 100.0 * (1.0 - level) / 2.0
+    low, high = np.percentile(medians, [tail, 100.0 - tail])
+    return (float(np.median(x)), float(low), float(high))
+
+
+def paired_ratio(numerator: np.ndarray, denominator: np.ndarray, seed: int = 0) -> dict:
+    """Median ratio with its 95 % interval, share of pairs with a lower numerator, count."""
+    a, b = np.asarray(numerator, float), np.asarray(denominator, float)
+    valid = np.isfinite(a) & np.isfinite(b) & (b > 0.0)
+    ratio = a[valid] / b[valid]
+    median, low, high = bootstrap_median(ratio, seed=seed)
+    return {
+        'median': median,
+        'ci95': [low, high],
+        'share_lower': float(np.mean(a[valid] < b[valid])) if valid.any() else math.nan,
+        'n': int(valid.sum()),
+    }
+
+
+def _number(text: str) -> float:
+    if text in ('True', 'False'):
+        return float(text == 'True')
+    try:
+        return float(text)
+    except ValueError:
+        return math.nan
+
+
+def load_results(out: Path) -> dict[tuple[str, str, str, float], dict[str, Any]]:
+    """Rows of ``out/results.csv`` keyed by (scene, law, measure, factor), numbers parsed."""
+    table = {}
+    for row in read_rows(Path(out) / RESULTS_FILE):
+        key = (row['scene'], row['law'], row['measure'], float(row['alpha_factor']))
+        parsed: dict[str, Any] = {k: _number(v) for k, v in row.items() if k not in KEY_COLUMNS}
+        parsed['status'], parsed['error'] = row.get('status', ''), row.get('error', '')
+        table[key] = parsed
+    return table
+
+
+def _law_summary(table: dict, law: str) -> dict[str, Any]:
+    rows = {k: v for k, v in table.items() if k[1] == law and v['status'] == 'ok'}
+    errors = sum(1 for k, v in table.items() if k[1] == law and v['status'] != 'ok')
+    measures = sorted({k[2] for k in rows})
+    factors = sorted({k[3] for k in rows})
+    scenes = sorted({k[0] for k in rows}, key=int)
+    at1 = {(k[0], k[2]): v for k, v in rows.items() if k[3] == 1.0}
+    none_collides = {s for s in scenes if at1.get((s, 'none'), {}).get('collided') == 1.0}
+    summary: dict[str, Any] = {
+        'scenes': len(scenes),
+        'failed_runs': errors,
+        'none_collision_share': len(none_collides) / len(scenes) if scenes else math.nan,
+        'redraw_share': _redraw_share(rows),
+        'measures': {},
+        'pairs': {},
+        'effort_curve': {},
+    }
+    speed_key = 'max_joint_speed_ratio'
+    torque_key = 'max_joint_torque_ratio'
+    for m in measures:
+        runs = [at1[(s, m)] for s in scenes if (s, m) in at1]
+        collided = np.array([r['collided'] for r in runs])
+        among = [at1[(s, m)]['collided'] for s in none_collides if (s, m) in at1]
+        extra = [
+            at1[(s, m)]['torque_norm_integral'] - at1[(s, 'none')]['torque_norm_integral']
+            for s in scenes
+            if (s, m) in at1 and (s, 'none') in at1
+        ]
+        summary['measures'][m] = {
+            'runs': len(runs),
+            'collision_rate': float(collided.mean()) if runs else math.nan,
+            'collision_rate_where_none_collides': float(np.mean(among)) if among else math.nan,
+            'speed_violations': int(sum(r[speed_key] > _VIOLATION for r in runs)),
+            'torque_violations': int(sum(r[torque_key] > _VIOLATION for r in runs)),
+            'tracking_error_m_median': _median([r['max_tracking_error_m'] for r in runs]),
+            'tracking_error_m_max': _max([r['max_tracking_error_m'] for r in runs]),
+            'task_scaled_share': float(np.mean([r['min_task_scale'] < 1.0 for r in runs]))
+            if runs
+            else math.nan,
+            'torque_extra_over_none_median': _median(extra),
+            'max_command_jump_median': _median([r.get('max_command_jump') for r in runs]),
+        }
+    for num, den in PAIRS:
+        if num not in measures or den not in measures:
+            continue
+        common = [s for s in scenes if (s, num) in at1 and (s, den) in at1]
+        summary['pairs'][f'{num}/{den}'] = {
+            metric: paired_ratio(
+                np.array([at1[(s, num)][metric] for s in common]),
+                np.array([at1[(s, den)][metric] for s in common]),
+            )
+            for metric in RATIO_METRICS
+        }
+    for m in measures:
+        curve = []
+        for f in factors:
+            runs = [v for k, v in rows.items() if k[2] == m and k[3] == f]
+            if runs:
+                curve.append(
+                    {
+                        'alpha_factor': f,
+                        'collision_rate': float(np.mean([r['collided'] for r in runs])),
+                        'torque_norm_integral_median': _median(
+                            [r['torque_norm_integral'] for r in runs]
+                        ),
+                        'nullspace_speed_integral_median': _median(
+                            [r['nullspace_speed_integral'] for r in runs]
+                        ),
+                    }
+                )
+        summary['effort_curve'][m] = curve
+    return summary
+
+
+def _redraw_share(rows: dict) -> float:
+    """Share of draws rejected at the start (redrawn), over all scenes of the law."""
+    per_scene = {k[0]: v.get('redraws', math.nan) for k, v in rows.items()}
+    redraws = np.array([r for r in per_scene.values() if np.isfinite(r)])
+    if redraws.size == 0:
+        return math.nan
+    return float(redraws.sum() / (redraws.sum() + redraws.size))
+
+
+def _median(values) -> float:
+    x = np.array([v for v in values if v is not None], dtype=float)
+    x = x[np.isfinite(x)]
+    return float(np.median(x)) if x.size else math.nan
+
+
+def _max(values) -> float:
+    x = np.array(values, dtype=float)
+    x = x[np.isfinite(x)]
+    return float(np.max(x)) if x.size else math.nan
+
+
+def summarise(out: Path) -> dict[str, Any]:
+    """The summary of a sweep directory, per law."""
+    table = load_results(out)
+    laws = sorted({k[1] for k in table})
+    return {law: _law_summary(table, law) for law in laws}
+
+
+def _cell(value: float, fmt: str = '.3g') -> str:
+    return '-' if value is None or not np.isfinite(value) else format(value, fmt)
+
+
+def format_markdown(summary: dict[str, Any]) -> str:
+    """The summary as Markdown: one measures table and one paired-ratio table per law."""
+    lines = []
+    for law, s in summary.items():
+        lines += [
+            f'### {law} law: {s["scenes"]} scenes',
+            '',
+            f'Scenes where the arm collides without avoidance (none): '
+            f'{_cell(100 * s["none_collision_share"], ".1f")} %; start draws redrawn: '
+            f'{_cell(100 * s["redraw_share"], ".1f")} %; failed runs: {s["failed_runs"]}.',
+            '',
+            '| measure | collision rate | where none collides | speed / torque violations '
+            '| tracking error median / max [m] | task scaled | extra torque over none [N m s] |',
+            '|---|---|---|---|---|---|---|',
+        ]
+        for m, r in s['measures'].items():
+            lines.append(
+                f'| {m} | {_cell(100 * r["collision_rate"], ".1f")} % '
+                f'| {_cell(100 * r["collision_rate_where_none_collides"], ".1f")} % '
+                f'| {r["speed_violations"]} / {r["torque_violations"]} '
+                f'| {_cell(r["tracking_error_m_median"])} / {_cell(r["tracking_error_m_max"])} '
+                f'| {_cell(100 * r["task_scaled_share"], ".1f")} % '
+                f'| {_cell(r["torque_extra_over_none_median"])} |'
+            )
+        if s['pairs']:
+            lines += [
+                '',
+                '| ratio (median, 95 % CI, share lower, n) | '
+                + ' | '.join(RATIO_METRICS)
+                + ' |',
+                '|---|' + '---|' * len(RATIO_METRICS),
+            ]
+            for pair, metrics in s['pairs'].items():
+                cells = []
+                for metric in RATIO_METRICS:
+                    r = metrics[metric]
+                    cells.append(
+                        f'{_cell(r["median"])} [{_cell(r["ci95"][0])}, {_cell(r["ci95"][1])}], '
+                        f'{_cell(100 * r["share_lower"], ".0f")} %, {r["n"]}'
+                    )
+                lines.append(f'| {pair} | ' + ' | '.join(cells) + ' |')
+        lines.append('')
+    return '\n'.join(lines)
+
+
+def _figures(table: dict, summary: dict, out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    written = []
+    for law, s in summary.items():
+        at1 = defaultdict(dict)
+        for (scene, lw, m, f), v in table.items():
+            if lw == law and f == 1.0 and v['status'] == 'ok':
+                at1[m][scene] = v
+        if 'collidability' in at1 and 'conventional' in at1:
+            common = sorted(set(at1['collidability']) & set(at1['conventional']), key=int)
+            fig, axes = plt.subplots(1, len(RATIO_METRICS), figsize=(4 * len(RATIO_METRICS), 4))
+            for ax, metric in zip(axes, RATIO_METRICS, strict=True):
+                x = np.array([at1['conventional'][c][metric] for c in common])
+                y = np.array([at1['collidability'][c][metric] for c in common])
+                ax.scatter(x, y, s=8, alpha=0.6)
+                top = np.nanmax(np.concatenate([x, y, [1e-9]]))
+                ax.plot([0, top], [0, top], 'k--', lw=0.8)
+                ax.set(xlabel=f'conventional {metric}', ylabel='collidability', title=metric)
+            fig.suptitle(f'{law} law: paired runs (one dot per scene)')
+            fig.tight_layout()
+            written.append(out / f'paired_scatter_{law}.png')
+            fig.savefig(written[-1], dpi=100)
+            plt.close(fig)
+            fig, ax = plt.subplots(figsize=(6, 4))
+            for metric in RATIO_METRICS:
+                x = np.array([at1['conventional'][c][metric] for c in common])
+                y = np.array([at1['collidability'][c][metric] for c in common])
+                ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
+                if ok.any():
+                    ax.hist(np.log10(y[ok] / x[ok]), bins=30, histtype='step', label=metric)
+            ax.axvline(0.0, color='k', lw=0.8)
+            ax.set(xlabel='log10(collidability / conventional)', ylabel='scenes')
+            ax.legend(fontsize=7)
+            ax.set_title(f'{law} law: paired ratios')
+            fig.tight_layout()
+            written.append(out / f'ratios_{law}.png')
+            fig.savefig(written[-1], dpi=100)
+            plt.close(fig)
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for m, curve in s['effort_curve'].items():
+            if curve:
+                ax.plot(
+                    [c['torque_norm_integral_median'] for c in curve],
+                    [100 * c['collision_rate'] for c in curve],
+                    'o-',
+                    label=m,
+                )
+        ax.set(xlabel='median int |tau| dt [N m s]', ylabel='collision rate [%]')
+        ax.legend(fontsize=7)
+        ax.set_title(f'{law} law: collision rate against effort (alpha factors)')
+        fig.tight_layout()
+        written.append(out / f'collision_vs_effort_{law}.png')
+        fig.savefig(written[-1], dpi=100)
+        plt.close(fig)
+    return written
+
+
+def _jsonable(value: Any) -> Any:
+    """NaN and infinities as null (strict JSON)."""
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def write_report(out: Path, figures: bool = True) -> dict[str, Any]:
+    """Write ``summary.json``, ``summary.md`` and the figures into ``out``; return the summary."""
+    out = Path(out)
+    table = load_results(out)
+    summary = {law: _law_summary(table, law) for law in sorted({k[1] for k in table})}
+    (out / 'summary.json').write_text(json.dumps(_jsonable(summary), indent=2) + '\n')
+    (out / 'summary.md').write_text(format_markdown(summary) + '\n')
+    if figures and summary:
+        _figures(table, summary, out)
+    return summary

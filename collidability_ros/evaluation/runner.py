@@ -1,0 +1,397 @@
+"""Runs of a sweep: one (scene, law, measure, gain factor) per run, resumable, any executor.
+
+Each run builds a :class:`~collidability_ros.core.config.Scenario` from the law's base file and
+the scene (start configuration, path, spheres, duration) and simulates it in process
+(:func:`collidability_ros.core.simulation.simulate`, no recording, no figures). Its row holds
+the scene's descriptors, the run's metrics (:func:`~collidability_ros.core.metrics.
+compute_metrics`, whatever fields it has), the wall time and the effort split of the law:
+
+- dynamic: ``tau_R_norm_integral = int |tau_R| dt`` (task torque, posture-dependent) and
+  ``tau_N_applied_norm_integral = int |Sat tau_N| dt`` (avoidance and manipulability) [N m s];
+- kinematic: ``qdot_R_norm_integral`` and ``qdot_N_applied_norm_integral``, the same split of
+  the commanded joint speed [rad];
+- both: ``max_command_jump``, the largest change of the command between two ticks (|.| over the
+  joints; [N m] or [rad/s]), which shows the one-tick bursts of a gradient jump.
+
+The extra over 'none' needs the pair of runs and is computed by :mod:`.analysis`.
+
+Rows are appended to ``results.csv`` as each run ends (and flushed), so an interrupted sweep
+loses at most the runs in flight; a second call with the same directory skips the runs already
+there. Results do not depend on the executor or the number of workers: every run is a function
+of (sweep file, seed, scene, law, measure, factor) alone.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+import concurrent.futures as cf
+import csv
+import dataclasses
+import json
+import math
+from pathlib import Path
+import sys
+import time
+from typing import Any, TextIO
+
+import numpy as np
+
+from ..core.config import Scenario
+from ..core.exceptions import CollidabilityError, ConfigError
+from ..core.metrics import RunMetrics, compute_metrics
+from ..core.simulation import simulate
+from .scenes import MEASURE_VARIANTS, Scene, SweepSpec, base_scenario, load_sweep, sample_scene
+
+__all__ = [
+    'RESULTS_FILE',
+    'MANIFEST_FILE',
+    'KEY_COLUMNS',
+    'TIMING_COLUMNS',
+    'RunKey',
+    'planned_runs',
+    'build_scenario',
+    'run_one',
+    'read_rows',
+    'Progress',
+    'run_sweep',
+]
+
+RESULTS_FILE = 'results.csv'
+MANIFEST_FILE = 'sweep.json'
+KEY_COLUMNS = ('scene', 'law', 'measure', 'alpha_factor')
+# Columns that measure the machine, not the run (left out when comparing executors).
+TIMING_COLUMNS = ('wall_s', 'controller_step_us_median')
+
+
+@dataclasses.dataclass(frozen=True)
+class RunKey:
+    """One run of a sweep."""
+
+    scene: int
+    law: str
+    measure: str
+    alpha_factor: float
+
+    def as_strings(self) -> tuple[str, str, str, str]:
+        """The key as it reads in ``results.csv``."""
+        return (str(self.scene), self.law, self.measure, repr(self.alpha_factor))
+
+
+def planned_runs(spec: SweepSpec, scenes: int) -> list[RunKey]:
+    """Every run of ``scenes`` scenes, scene-major ('none' once, at factor 1)."""
+    keys = []
+    for k in range(scenes):
+        for law in spec.laws:
+            for measure in spec.measures:
+                factors = (1.0,) if measure == 'none' else spec.alpha_factors
+                keys.extend(RunKey(k, law, measure, f) for f in factors)
+    return keys
+
+
+def build_scenario(spec: SweepSpec, scene: Scene, key: RunKey) -> Scenario:
+    """The law's base scenario with the scene's start, path and spheres and the run's measure."""
+    base = base_scenario(spec.base_for(key.law))
+    measure, transition = MEASURE_VARIANTS[key.measure]
+    cfg = base.controller.controller
+    collidability = cfg.collidability
+    if transition != 'paper':
+        collidability = dataclasses.replace(
+            collidability, transition=transition, transition_band_rad=spec.transition_band_rad
+        )
+    controller = dataclasses.replace(
+        cfg,
+        measure=measure,
+        alpha_measure=cfg.alpha_measure * key.alpha_factor,
+        trajectory=scene.trajectory(key.law),
+        collidability=collidability,
+    )
+    plant = dataclasses.replace(
+        base.plant,
+        q0=np.array(scene.q0),
+        v0=np.zeros(base.plant.robot.nv),
+        duration_s=scene.duration_s,
+    )
+    return dataclasses.replace(
+        base,
+        name=f'{spec.name}_{scene.index:05d}',
+        tracker=dataclasses.replace(base.tracker, scripted=scene.obstacles),
+        controller=dataclasses.replace(base.controller, controller=controller),
+        plant=plant,
+    )
+
+
+class _EffortSplit:
+    """Accumulates the law's split of the command over the ticks (``on_tick`` of simulate)."""
+
+    def __init__(self) -> None:
+        self.task = 0.0
+        self.null = 0.0
+        self.max_jump = 0.0
+        self._previous: np.ndarray | None = None
+
+    def __call__(self, out, state, obstacles, step_us) -> None:
+        law = out.law
+        if hasattr(law, 'tau_R'):
+            task, null = law.tau_R, law.tau_N_applied
+        else:
+            task, null = law.qdot_R, law.qdot_N_applied
+        self.task += float(np.linalg.norm(task))
+        self.null += float(np.linalg.norm(null))
+        if self._previous is not None:
+            self.max_jump = max(self.max_jump, float(np.linalg.norm(out.command - self._previous)))
+        self._previous = out.command.copy()
+
+
+def run_one(spec: SweepSpec, seed: int, key: RunKey) -> dict[str, Any]:
+    """Simulate one run and return its row (``status`` 'error' with the message on failure)."""
+    row: dict[str, Any] = dict(zip(KEY_COLUMNS, key.as_strings(), strict=True))
+    try:
+        scene = sample_scene(spec, seed, key.scene)
+        row.update(scene.describe())
+        scenario = build_scenario(spec, scene, key)
+        split = _EffortSplit()
+        started = time.perf_counter()
+        result = simulate(scenario, on_tick=split)
+        row['wall_s'] = time.perf_counter() - started
+    except CollidabilityError as err:
+        row.update(status='error', error=str(err))
+        return row
+    dt = result.info.control_period_s
+    prefix = 'tau' if key.law == 'dynamic' else 'qdot'
+    row.update(status='ok', error='', ticks=result.ticks)
+    row.update(compute_metrics(result).as_dict())
+    row[f'{prefix}_R_norm_integral'] = split.task * dt
+    row[f'{prefix}_N_applied_norm_integral'] = split.null * dt
+    row['max_command_jump'] = split.max_jump
+    return row
+
+
+def _run_task(args: tuple[SweepSpec, int, RunKey]) -> dict[str, Any]:
+    return run_one(*args)
+
+
+# --- the results file ---------------------------------------------------------------------------
+
+_SCENE_COLUMNS = (
+    'n_obstacles',
+    'path_length_m',
+    'path_duration_s',
+    'min_miss_distance_m',
+    'redraws',
+    'redraws_collision',
+    'redraws_singular',
+)
+_SPLIT_COLUMNS = (
+    'qdot_R_norm_integral',
+    'qdot_N_applied_norm_integral',
+    'tau_R_norm_integral',
+    'tau_N_applied_norm_integral',
+    'max_command_jump',
+)
+
+
+def _columns() -> list[str]:
+    metric_fields = [f.name for f in dataclasses.fields(RunMetrics)]
+    return [
+        *KEY_COLUMNS,
+        'status',
+        'error',
+        *_SCENE_COLUMNS,
+        'ticks',
+        'wall_s',
+        *metric_fields,
+        *_SPLIT_COLUMNS,
+    ]
+
+
+def _format(value: Any) -> str:
+    if isinstance(value, bool | np.bool_):
+        return str(bool(value))
+    if isinstance(value, float | np.floating):
+        return repr(float(value))
+    return str(value)
+
+
+def read_rows(path: Path) -> list[dict[str, str]]:
+    """The complete rows of a results file (a line cut short by an interruption is dropped)."""
+    if not path.is_file():
+        return []
+    text = path.read_text()
+    if text and not text.endswith('\n'):
+        text = text[: text.rfind('\n') + 1]
+    lines = text.splitlines(keepends=True)
+    return list(csv.DictReader(lines))
+
+
+def _open_results(path: Path) -> tuple[TextIO, csv.DictWriter, set[tuple[str, ...]]]:
+    """The results file opened for appending, its writer and the keys already done."""
+    rows = read_rows(path)
+    if path.is_file():
+        # Drop a torn last line (interrupted write) before appending.
+        text = path.read_text()
+        if text and not text.endswith('\n'):
+            path.write_text(text[: text.rfind('\n') + 1])
+    if rows or (path.is_file() and path.stat().st_size > 0):
+        with path.open() as f:
+            columns = next(csv.reader(f))
+        stream = path.open('a', newline='')
+        writer = csv.DictWriter(stream, columns, extrasaction='ignore', restval='')
+    else:
+        stream = path.open('w', newline='')
+        writer = csv.DictWriter(stream, _columns(), extrasaction='ignore', restval='')
+        writer.writeheader()
+        stream.flush()
+    done = {tuple(r[c] for c in KEY_COLUMNS) for r in rows}
+    return stream, writer, done
+
+
+def _check_manifest(out: Path, spec: SweepSpec, seed: int) -> None:
+    """Write the sweep's identity, or check that a resumed sweep is the same sweep."""
+    manifest = {'sweep': spec.raw, 'sweep_file': str(spec.path), 'seed': seed}
+    path = out / MANIFEST_FILE
+    if path.is_file():
+        previous = json.loads(path.read_text())
+        for name in ('sweep', 'seed'):
+            if previous.get(name) != manifest[name]:
+                raise ConfigError(
+                    f'--out {out}',
+                    name,
+                    f'a directory of the same sweep (its {name} differs from {MANIFEST_FILE}); '
+                    'use a new --out',
+                )
+        return
+    path.write_text(json.dumps(manifest, indent=2, default=str) + '\n')
+
+
+# --- progress -----------------------------------------------------------------------------------
+
+
+class Progress:
+    """A one-line progress bar on a text stream: done/total, rate and time left."""
+
+    def __init__(self, total: int, done: int = 0, stream: TextIO | None = None, width: int = 30):
+        self.total, self.done, self.width = total, done, width
+        self.stream = sys.stderr if stream is None else stream
+        self._start_done = done
+        self._start = time.perf_counter()
+        self._last = -math.inf
+
+    def update(self, count: int = 1, force: bool = False) -> None:
+        self.done += count
+        now = time.perf_counter()
+        if not force and now - self._last < 0.5 and self.done < self.total:
+            return
+        self._last = now
+        elapsed = max(now - self._start, 1e-9)
+        rate = (self.done - self._start_done) / elapsed
+        left = (self.total - self.done) / rate if rate > 0 else math.inf
+        filled = int(self.width * self.done / max(self.total, 1))
+        bar = '#' * filled + '.' * (self.width - filled)
+        eta = f'{left / 60:.1f} min' if math.isfinite(left) else '?'
+        self.stream.write(
+            f'\r[{bar}] {self.done}/{self.total} runs, {rate:.2f} runs/s, {eta} left  '
+        )
+        if self.done >= self.total:
+            self.stream.write('\n')
+        self.stream.flush()
+
+
+# --- the sweep ----------------------------------------------------------------------------------
+
+
+def _executor(workers: int, scheduler: str | None):
+    """ProcessPoolExecutor, or a dask.distributed client's executor (and the client)."""
+    if scheduler is None:
+        import multiprocessing
+
+        context = multiprocessing.get_context('spawn')
+        return cf.ProcessPoolExecutor(max_workers=workers, mp_context=context), None
+    try:
+        from distributed import Client
+    except ImportError as err:
+        raise ConfigError(
+            '--scheduler',
+            scheduler,
+            "dask.distributed installed (pip install 'dask[distributed]')",
+        ) from err
+    client = scheduler if not isinstance(scheduler, str) else Client(scheduler)
+    return client.get_executor(pure=False), (None if client is scheduler else client)
+
+
+def run_sweep(
+    spec: SweepSpec | str | Path,
+    out: Path,
+    scenes: int,
+    seed: int = 0,
+    workers: int = 1,
+    scheduler: Any = None,
+    progress: bool = True,
+    on_row: Callable[[dict[str, Any]], None] | None = None,
+    limit: int | None = None,
+) -> Path:
+    """Run every missing run of ``scenes`` scenes into ``out/results.csv``; return that path.
+
+    Args:
+        spec: The sweep (or its file).
+        out: Output directory (created; resumed if it holds the same sweep and seed).
+        scenes: Number of scenes (0 .. scenes - 1).
+        seed: Seed of the scenes.
+        workers: Worker processes of the default executor (1: in this process, no pool).
+        scheduler: ``tcp://HOST:PORT`` of a dask.distributed scheduler, or a
+            ``distributed.Client`` (its executor is used; the client is not closed).
+        progress: Draw the progress bar on stderr.
+        on_row: Called in this process with each row once it is written.
+        limit: Stop after this many new runs (e.g. to split a sweep in parts).
+    """
+    if not isinstance(spec, SweepSpec):
+        spec = load_sweep(spec)
+    if not isinstance(scenes, int) or scenes < 1:
+        raise ConfigError('--scenes', scenes, 'a whole number >= 1')
+    if not isinstance(workers, int) or workers < 1:
+        raise ConfigError('--workers', workers, 'a whole number >= 1')
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    _check_manifest(out, spec, seed)
+    path = out / RESULTS_FILE
+    stream, writer, done = _open_results(path)
+    todo = [k for k in planned_runs(spec, scenes) if k.as_strings() not in done]
+    if limit is not None:
+        todo = todo[:limit]
+    bar = Progress(len(todo)) if progress else None
+    try:
+        _execute(spec, seed, todo, workers, scheduler, stream, writer, bar, on_row)
+    finally:
+        stream.close()
+    return path
+
+
+def _execute(spec, seed, todo: Iterable[RunKey], workers, scheduler, stream, writer, bar, on_row):
+    def write(row: dict[str, Any]) -> None:
+        writer.writerow({k: _format(v) for k, v in row.items()})
+        stream.flush()
+        if bar is not None:
+            bar.update()
+        if on_row is not None:
+            on_row(row)
+
+    tasks = [(spec, seed, key) for key in todo]
+    if not tasks:
+        return
+    if scheduler is None and workers == 1:
+        for task in tasks:
+            write(_run_task(task))
+        return
+    executor, client = _executor(workers, scheduler)
+    try:
+        futures = [executor.submit(_run_task, task) for task in tasks]
+        try:
+            for future in cf.as_completed(futures):
+                write(future.result())
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
+    finally:
+        executor.shutdown(wait=True)
+        if client is not None:
+            client.close()

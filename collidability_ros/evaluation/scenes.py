@@ -1,0 +1,481 @@
+"""The sweep file and the random moving-obstacle scenes it describes.
+
+A sweep file (``config/sweeps/<arm>.yaml``) has one top-level mapping ``sweep:`` with the base
+parameter file per law, the measures and gain factors to run, and the distributions of a scene:
+
+- start configuration: uniform within the model's joint limits, manipulability
+  ``H = sqrt(det(J J^T))`` at least ``start.manipulability_min`` at the start and along the
+  task-only motion, no link-obstacle clearance below ``start.clearance_min_m`` at t = 0, and
+  (optionally) no two non-adjacent link axes closer than their radii plus
+  ``start.self_clearance_min_m``;
+- end-effector path: a straight line, direction uniform on the sphere or in the horizontal
+  plane, length and duration uniform; the kinematic law follows it at constant velocity, the
+  dynamic law rest to rest (bang-bang), over the same segment and time;
+- spheres: count, radius, speed uniform; each is aimed at a random point of the long axis of a
+  random link at a random time of the path, as that link moves under the task alone (a
+  kinematic roll-out of ``qdot = J^+ (xdot_d + K_p (x_d - x))``), and offset from that point by
+  a random miss distance perpendicular to its velocity; a miss of 0 sends the sphere's centre
+  through the link's axis.
+
+A draw that fails a start condition is redrawn (up to ``start.max_draws`` times); each scene
+counts its redraws by reason. Scene k depends only on (seed, k): its generator is seeded with
+``numpy.random.SeedSequence(seed, spawn_key=(k,))``, the k-th child of
+``SeedSequence(seed).spawn``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import yaml
+
+from ..core.config import Scenario, load_scenario
+from ..core.controller import TrajectorySpec
+from ..core.conventional import clearances
+from ..core.exceptions import ConfigError
+from ..core.obstacles import SphereObstacles
+from ..core.robot import RobotModel
+
+__all__ = [
+    'MEASURE_VARIANTS',
+    'Range',
+    'SweepSpec',
+    'Scene',
+    'load_sweep',
+    'scene_rng',
+    'sample_scene',
+    'base_scenario',
+]
+
+# Measure label of a sweep -> (controller measure, collidability transition).
+MEASURE_VARIANTS = {
+    'collidability': ('collidability', 'paper'),
+    'conventional': ('conventional', 'paper'),
+    'none': ('none', 'paper'),
+    'collidability_smooth': ('collidability', 'smooth'),
+}
+LAWS = ('kinematic', 'dynamic')
+DIRECTIONS = ('sphere', 'horizontal')
+# Task-only roll-out used to aim the spheres and to check the path: step [s] and gain [1/s].
+_ROLLOUT_STEP_S = 0.01
+_ROLLOUT_GAIN_PER_S = 20.0
+# The roll-out must end this close to the path's end [m], else the path is out of reach.
+_ROLLOUT_TOLERANCE_M = 0.05
+
+
+@dataclass(frozen=True)
+class Range:
+    """A closed interval [low, high] sampled uniformly (integers inclusive for counts)."""
+
+    low: float
+    high: float
+
+    def draw(self, rng: np.random.Generator) -> float:
+        return float(self.low + (self.high - self.low) * rng.random())
+
+    def draw_int(self, rng: np.random.Generator) -> int:
+        return int(rng.integers(int(self.low), int(self.high) + 1))
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep file.
+
+    Attributes:
+        name: Sweep name (the arm).
+        path: The sweep file.
+        base: Base parameter file per law, in the order of ``laws``.
+        laws: Laws to run.
+        measures: Measure labels to run (keys of :data:`MEASURE_VARIANTS`).
+        alpha_factors: Multiples of the base file's ``alpha_measure`` to run (the effort axis
+            of the matched-avoidance comparison); ``none`` runs once.
+        transition_band_rad: Band of the ``smooth`` transition [rad].
+        tail_s: Simulated time after the path ends [s].
+        manipulability_min: Lowest H at the start and along the task-only motion.
+        clearance_min_m: Lowest link-obstacle clearance at t = 0 [m].
+        self_clearance_min_m: Lowest distance between non-adjacent link capsules [m]; ``None``
+            disables the check.
+        max_draws: Draws per scene before giving up.
+        path_direction: ``'sphere'`` or ``'horizontal'``.
+        path_length_m: Path length [m].
+        path_duration_s: Path duration [s].
+        obstacle_count: Number of spheres.
+        obstacle_radius_m: Sphere radius [m].
+        obstacle_speed_m_s: Sphere speed [m/s].
+        obstacle_direction: ``'sphere'`` or ``'horizontal'``.
+        aim_time_fraction: Aim time as a fraction of the path duration.
+        miss_distance_m: Offset of the sphere's centre from the aimed point [m].
+    """
+
+    name: str
+    path: Path
+    base: tuple[Path, ...]
+    laws: tuple[str, ...]
+    measures: tuple[str, ...]
+    alpha_factors: tuple[float, ...]
+    transition_band_rad: float
+    tail_s: float
+    manipulability_min: float
+    clearance_min_m: float
+    self_clearance_min_m: float | None
+    max_draws: int
+    path_direction: str
+    path_length_m: Range
+    path_duration_s: Range
+    obstacle_count: Range
+    obstacle_radius_m: Range
+    obstacle_speed_m_s: Range
+    obstacle_direction: str
+    aim_time_fraction: Range
+    miss_distance_m: Range
+    raw: dict = field(default_factory=dict, compare=False, hash=False, repr=False)
+
+    def base_for(self, law: str) -> Path:
+        """The base parameter file of ``law``."""
+        return self.base[self.laws.index(law)]
+
+
+def _get(section: dict, key: str, where: str, default: Any = ...) -> Any:
+    if key in section:
+        return section[key]
+    if default is ...:
+        raise ConfigError(f'{where}.{key}', None, 'a value (missing)')
+    return default
+
+
+def _range(section: dict, key: str, where: str, low_min: float = 0.0) -> Range:
+    value = _get(section, key, where)
+    name = f'{where}.{key}'
+    if isinstance(value, int | float):
+        value = [value, value]
+    if (
+        not isinstance(value, list)
+        or len(value) != 2
+        or not all(isinstance(v, int | float) and np.isfinite(v) for v in value)
+        or not low_min <= value[0] <= value[1]
+    ):
+        raise ConfigError(name, value, f'[low, high] with {low_min} <= low <= high, or a number')
+    return Range(float(value[0]), float(value[1]))
+
+
+def _choice(section: dict, key: str, where: str, choices: tuple[str, ...], default: str) -> str:
+    value = section.get(key, default)
+    if value not in choices:
+        raise ConfigError(f'{where}.{key}', value, ' or '.join(choices))
+    return value
+
+
+def _positive(value: Any, name: str, allow_zero: bool = False) -> float:
+    ok = isinstance(value, int | float) and np.isfinite(value)
+    if not ok or value < 0.0 or (value == 0.0 and not allow_zero):
+        raise ConfigError(name, value, 'a finite number ' + ('>= 0' if allow_zero else '> 0'))
+    return float(value)
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read and validate a sweep file (base file paths are relative to it)."""
+    path = Path(path)
+    try:
+        document = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as err:
+        raise ConfigError('sweep file', str(path), f'a readable YAML file ({err})') from err
+    if not isinstance(document, dict) or not isinstance(document.get('sweep'), dict):
+        raise ConfigError('sweep file', str(path), 'a mapping with a top-level sweep: section')
+    s = document['sweep']
+    base_section = _get(s, 'base', 'sweep')
+    if not isinstance(base_section, dict) or not base_section:
+        raise ConfigError('sweep.base', base_section, 'a mapping law -> parameter file')
+    laws = tuple(s.get('laws', list(base_section)))
+    for law in laws:
+        if law not in LAWS or law not in base_section:
+            raise ConfigError('sweep.laws', list(laws), f'laws among {list(base_section)}')
+    base = tuple((path.parent / base_section[law]).resolve() for law in laws)
+    for law, file in zip(laws, base, strict=True):
+        if not file.is_file():
+            raise ConfigError(f'sweep.base.{law}', str(file), 'an existing parameter file')
+    measures = tuple(s.get('measures', ['collidability', 'conventional', 'none']))
+    for m in measures:
+        if m not in MEASURE_VARIANTS:
+            raise ConfigError('sweep.measures', m, ', '.join(MEASURE_VARIANTS))
+    factors = tuple(_positive(f, 'sweep.alpha_factors') for f in s.get('alpha_factors', [1]))
+    if not factors or len(set(factors)) != len(factors):
+        raise ConfigError('sweep.alpha_factors', list(factors), 'distinct numbers > 0')
+    start = s.get('start', {}) or {}
+    path_section = _get(s, 'path', 'sweep')
+    obstacles = _get(s, 'obstacles', 'sweep')
+    self_clearance = start.get('self_clearance_min_m', None)
+    max_draws = start.get('max_draws', 200)
+    if not isinstance(max_draws, int) or max_draws < 1:
+        raise ConfigError('sweep.start.max_draws', max_draws, 'a whole number >= 1')
+    count = _range(obstacles, 'count', 'sweep.obstacles', low_min=1.0)
+    aim = _range(obstacles, 'aim_time_fraction', 'sweep.obstacles')
+    if aim.high > 1.0:
+        raise ConfigError(
+            'sweep.obstacles.aim_time_fraction', [aim.low, aim.high], 'within [0, 1]'
+        )
+    return SweepSpec(
+        name=str(s.get('name', path.stem)),
+        path=path.resolve(),
+        base=base,
+        laws=laws,
+        measures=measures,
+        alpha_factors=factors,
+        transition_band_rad=_positive(
+            s.get('transition_band_rad', 0.1), 'sweep.transition_band_rad'
+        ),
+        tail_s=_positive(s.get('tail_s', 0.5), 'sweep.tail_s', allow_zero=True),
+        manipulability_min=_positive(
+            start.get('manipulability_min', 0.0), 'sweep.start.manipulability_min', True
+        ),
+        clearance_min_m=_positive(
+            start.get('clearance_min_m', 0.0), 'sweep.start.clearance_min_m', True
+        ),
+        self_clearance_min_m=None
+        if self_clearance is None
+        else _positive(self_clearance, 'sweep.start.self_clearance_min_m', True),
+        max_draws=max_draws,
+        path_direction=_choice(path_section, 'direction', 'sweep.path', DIRECTIONS, 'sphere'),
+        path_length_m=_range(path_section, 'length_m', 'sweep.path'),
+        path_duration_s=_range(path_section, 'duration_s', 'sweep.path'),
+        obstacle_count=count,
+        obstacle_radius_m=_range(obstacles, 'radius_m', 'sweep.obstacles'),
+        obstacle_speed_m_s=_range(obstacles, 'speed_m_s', 'sweep.obstacles'),
+        obstacle_direction=_choice(
+            obstacles, 'direction', 'sweep.obstacles', DIRECTIONS, 'sphere'
+        ),
+        aim_time_fraction=aim,
+        miss_distance_m=_range(obstacles, 'miss_distance_m', 'sweep.obstacles'),
+        raw=document,
+    )
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One random scene, the same for every law and measure.
+
+    Attributes:
+        index: k.
+        q0: Start configuration [rad], (n,).
+        path_m: End-effector displacement over the path [m], (3,).
+        path_duration_s: Path duration [s].
+        duration_s: Simulated time [s] (path plus tail).
+        p_WO: Sphere centres at t = 0 [m], (N, 3).
+        v_WO: Sphere velocities [m/s], (N, 3).
+        radius_m: Sphere radii [m], (N,).
+        aim_link: Aimed link per sphere, (N,).
+        aim_time_s: Aim time per sphere [s], (N,).
+        miss_distance_m: Miss distance per sphere [m], (N,).
+        redraws: Rejected draws before this one, by reason.
+    """
+
+    index: int
+    q0: tuple[float, ...]
+    path_m: tuple[float, float, float]
+    path_duration_s: float
+    duration_s: float
+    p_WO: tuple[tuple[float, float, float], ...]
+    v_WO: tuple[tuple[float, float, float], ...]
+    radius_m: tuple[float, ...]
+    aim_link: tuple[int, ...]
+    aim_time_s: tuple[float, ...]
+    miss_distance_m: tuple[float, ...]
+    redraws: dict[str, int] = field(hash=False)
+
+    @property
+    def obstacles(self) -> SphereObstacles:
+        """The spheres, stamped at t = 0."""
+        names = tuple(f'sphere{j}' for j in range(len(self.radius_m)))
+        return SphereObstacles(self.p_WO, self.v_WO, self.radius_m, 0.0, names)
+
+    def trajectory(self, law: str) -> TrajectorySpec:
+        """The path as the law follows it: constant velocity or rest-to-rest bang-bang."""
+        d = np.asarray(self.path_m)
+        T = self.path_duration_s
+        if law == 'kinematic':
+            return TrajectorySpec('constant_velocity', tuple(d / T), T)
+        # Bang-bang: the first half accelerates at a, so the length is a T^2 / 4.
+        return TrajectorySpec('bang_bang', tuple(4.0 * d / (T * T)), T)
+
+    def describe(self) -> dict[str, float]:
+        """Scalar descriptors of the scene for the results table."""
+        return {
+            'n_obstacles': len(self.radius_m),
+            'path_length_m': float(np.linalg.norm(self.path_m)),
+            'path_duration_s': self.path_duration_s,
+            'min_miss_distance_m': float(min(self.miss_distance_m)),
+            'redraws': int(sum(self.redraws.values())),
+            'redraws_collision': int(self.redraws.get('collision', 0)),
+            'redraws_singular': int(self.redraws.get('singular', 0)),
+        }
+
+
+_BASES: dict[Path, Scenario] = {}
+
+
+def base_scenario(path: Path) -> Scenario:
+    """The base parameter file, loaded once per process."""
+    path = Path(path)
+    if path not in _BASES:
+        _BASES[path] = load_scenario(path)
+    return _BASES[path]
+
+
+def scene_rng(seed: int, index: int) -> np.random.Generator:
+    """The generator of scene ``index``: the ``index``-th child of ``SeedSequence(seed)``."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index,)))
+
+
+def _direction(rng: np.random.Generator, kind: str) -> np.ndarray:
+    if kind == 'horizontal':
+        angle = rng.uniform(-np.pi, np.pi)
+        return np.array([np.cos(angle), np.sin(angle), 0.0])
+    v = rng.normal(size=3)
+    return v / np.linalg.norm(v)
+
+
+def _perpendicular(rng: np.random.Generator, d: np.ndarray) -> np.ndarray:
+    """A random unit vector perpendicular to the unit vector d."""
+    while True:
+        v = rng.normal(size=3)
+        v -= v.dot(d) * d
+        norm = np.linalg.norm(v)
+        if norm > 1e-6:
+            return v / norm
+
+
+def _joint_bounds(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
+    """Position bounds [rad]; unbounded joints get [-pi, pi]."""
+    low = np.array(robot.model.lowerPositionLimit, dtype=float)
+    high = np.array(robot.model.upperPositionLimit, dtype=float)
+    unbounded = ~(np.isfinite(low) & np.isfinite(high)) | (high - low > 2.0 * np.pi + 1e-6)
+    low[unbounded], high[unbounded] = -np.pi, np.pi
+    return low, high
+
+
+def _ee_jacobian(robot: RobotModel, data: pin.Data, q: np.ndarray):
+    pin.computeJointJacobians(robot.model, data, q)
+    pin.updateFramePlacements(robot.model, data)
+    J = pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+    return data.oMf[robot.ee_frame_id].translation.copy(), J
+
+
+def _rollout(robot: RobotModel, data: pin.Data, q0: np.ndarray, path_m, T: float):
+    """Task-only motion along the path: configurations, min H and the final error [m]."""
+    p0, _ = _ee_jacobian(robot, data, q0)
+    velocity = np.asarray(path_m) / T
+    steps = int(np.ceil(T / _ROLLOUT_STEP_S))
+    dt = T / steps
+    q = q0.copy()
+    qs, h_min = [q0.copy()], np.inf
+    for k in range(steps):
+        x, J = _ee_jacobian(robot, data, q)
+        h_min = min(h_min, float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0))))
+        x_d = p0 + velocity * (k * dt)
+        xdot = velocity + _ROLLOUT_GAIN_PER_S * (x_d - x)
+        q = pin.integrate(robot.model, q, np.linalg.pinv(J) @ xdot * dt)
+        qs.append(q.copy())
+    x, J = _ee_jacobian(robot, data, q)
+    h_min = min(h_min, float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0))))
+    error = float(np.linalg.norm(x - (p0 + np.asarray(path_m))))
+    return np.array(qs), dt, h_min, error
+
+
+def _capsules_clear(robot: RobotModel, kin, margin: float) -> bool:
+    """Non-adjacent link capsules (long axis +- a, radius b) at least ``margin`` apart."""
+    s = np.linspace(-1.0, 1.0, 15)
+    points = (
+        kin.p_WC[:, None, :] + (s[None, :, None] * kin.a[:, None, None]) * kin.R_WE[:, None, :, 0]
+    )
+    n = len(kin.a)
+    for i in range(n):
+        for j in range(i + 2, n):
+            gap = np.min(np.linalg.norm(points[i][:, None] - points[j][None], axis=-1))
+            if gap - kin.b[i] - kin.b[j] < margin:
+                return False
+    return True
+
+
+def sample_scene(spec: SweepSpec, seed: int, index: int) -> Scene:
+    """Scene ``index`` of the sweep with ``seed`` (a function of (seed, index) only).
+
+    Raises:
+        ConfigError: No draw met the start conditions within ``start.max_draws``.
+    """
+    rng = scene_rng(seed, index)
+    robot = base_scenario(spec.base[0]).controller.robot
+    data = robot.create_data()
+    low, high = _joint_bounds(robot)
+    redraws = {'collision': 0, 'singular': 0}
+    for _ in range(spec.max_draws):
+        # Every draw takes the same numbers in the same order, whatever is rejected later.
+        q0 = low + (high - low) * rng.random(robot.nq)
+        direction = _direction(rng, spec.path_direction)
+        path_m = direction * spec.path_length_m.draw(rng)
+        T = spec.path_duration_s.draw(rng)
+        n_obs = spec.obstacle_count.draw_int(rng)
+        draws = [
+            (
+                int(rng.integers(len(robot.ellipsoids))),
+                rng.uniform(-1.0, 1.0),
+                spec.aim_time_fraction.draw(rng),
+                spec.miss_distance_m.draw(rng),
+                spec.obstacle_radius_m.draw(rng),
+                spec.obstacle_speed_m_s.draw(rng),
+                _direction(rng, spec.obstacle_direction),
+                rng.normal(size=3),
+            )
+            for _ in range(n_obs)
+        ]
+        qs, dt, h_min, error = _rollout(robot, data, q0, path_m, T)
+        if h_min < spec.manipulability_min or error > _ROLLOUT_TOLERANCE_M:
+            redraws['singular'] += 1
+            continue
+        p_WO, v_WO, radius, links, times, misses = [], [], [], [], [], []
+        for link, s, fraction, miss, r, speed, d, normal in draws:
+            t_aim = fraction * T
+            q_aim = qs[min(int(round(t_aim / dt)), len(qs) - 1)]
+            kin = robot.ellipsoid_kinematics(data, q_aim)
+            p_aim = kin.p_WC[link] + s * kin.a[link] * kin.R_WE[link][:, 0]
+            offset = normal - normal.dot(d) * d
+            offset = offset / max(np.linalg.norm(offset), 1e-12)
+            centre = p_aim + miss * offset
+            p_WO.append(tuple((centre - speed * t_aim * d).tolist()))
+            v_WO.append(tuple((speed * d).tolist()))
+            radius.append(r)
+            links.append(link)
+            times.append(t_aim)
+            misses.append(float(miss))
+        obstacles = SphereObstacles(p_WO, v_WO, radius)
+        kin0 = robot.ellipsoid_kinematics(data, q0)
+        start_clear = np.min(clearances(kin0, obstacles).distance_m) >= spec.clearance_min_m
+        self_clear = spec.self_clearance_min_m is None or _capsules_clear(
+            robot, kin0, spec.self_clearance_min_m
+        )
+        if not (start_clear and self_clear):
+            redraws['collision'] += 1
+            continue
+        return Scene(
+            index=index,
+            q0=tuple(q0.tolist()),
+            path_m=tuple(path_m.tolist()),
+            path_duration_s=T,
+            duration_s=T + spec.tail_s,
+            p_WO=tuple(p_WO),
+            v_WO=tuple(v_WO),
+            radius_m=tuple(radius),
+            aim_link=tuple(links),
+            aim_time_s=tuple(times),
+            miss_distance_m=tuple(misses),
+            redraws=redraws,
+        )
+    raise ConfigError(
+        'sweep.start',
+        redraws,
+        f'distributions that meet the start conditions within {spec.max_draws} draws '
+        f'(scene {index})',
+        str(spec.path),
+    )
