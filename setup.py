@@ -33,6 +33,7 @@ setup(
             'replay = collidability_ros.nodes.replay:main',
             'collidability_sim = collidability_ros.cli.sim:main',
             'collidability_report = collidability_ros.cli.report:main',
+            'collidability_sweep = collidability_ros.cli.sweep:main',
         ],
     },
 )
