@@ -23,9 +23,9 @@ from .description import NAMED_ROBOTS, RobotDescription, named_robot
 from .dynamic_law import DynamicLawConfig
 from .exceptions import ConfigError, ModelError
 from .kinematic_law import KinematicLawConfig
+from .limits import JointLimitConfig
 from .obstacles import SphereObstacles
 from .params import CONTROLLER, PLANT, SCHEMAS, TRACKER, NodeSchema, flatten
-from .plane import PlaneParams
 from .plant import PlantConfig
 from .robot import (
     EllipsoidSource,
@@ -34,7 +34,6 @@ from .robot import (
     RobotModel,
     fit_ellipsoid_between_joints,
 )
-from .self_collision import SelfCollisionParams, self_collision_pairs
 
 __all__ = [
     'TrackerSettings',
@@ -204,10 +203,8 @@ def _collision_fit(p: dict[str, Any]) -> EllipsoidSource:
     """Fit 'collision': tight ellipsoids around each link's collision geometry."""
     from .ellipsoid_fit import fit_link_ellipsoids
 
-    margin, group = p['robot.ellipsoids.margin'], p['robot.ellipsoids.group']
-
     def fit(model, geometry):
-        return fit_link_ellipsoids(model, geometry, margin, group)[0]
+        return fit_link_ellipsoids(model, geometry)[0]
 
     return fit
 
@@ -334,36 +331,6 @@ def tracker_settings(p: dict[str, Any]) -> TrackerSettings:
     )
 
 
-def _plane_and_self_collision(
-    p: dict[str, Any], robot: RobotModel, base_dir: Path | None
-) -> dict[str, Any]:
-    """The keep-out plane and self-collision terms of the controller (absent when off)."""
-    out: dict[str, Any] = {}
-    if p['plane.enabled']:
-        out['plane'] = PlaneParams(
-            p['plane.normal'],
-            p['plane.offset_m'],
-            p['plane.distance_floor_m'],
-            p['plane.influence_distance_m'],
-        )
-        out['alpha_plane'] = p['alpha_plane']
-    if p['self_collision.enabled']:
-        srdf = p['self_collision.srdf']
-        path = _path(srdf, base_dir) if srdf else None
-        description = getattr(robot, 'description', None)
-        if path is None and description is not None:
-            path = getattr(description, 'srdf_path', None)
-        if path is not None and not path.is_file():
-            name = f'{CONTROLLER.node}.self_collision.srdf'
-            raise ConfigError(name, str(srdf), "'' or an existing SRDF file")
-        pairs = self_collision_pairs(robot.model, robot.ellipsoids, path)
-        out['self_collision'] = SelfCollisionParams(
-            pairs, p['self_collision.distance_floor_m'], p['self_collision.influence_distance_m']
-        )
-        out['alpha_self_collision'] = p['alpha_self_collision']
-    return out
-
-
 def controller_settings(p: dict[str, Any], base_dir: Path | None = None) -> ControllerSettings:
     """Controller settings from resolved :data:`~.params.CONTROLLER` values.
 
@@ -378,8 +345,12 @@ def controller_settings(p: dict[str, Any], base_dir: Path | None = None) -> Cont
     kinematic = dynamic = None
     if p['law'] == 'kinematic':
         limits = tuple(robot.limits.velocity_rad_s.tolist())
-        kinematic = KinematicLawConfig(p['kinematic.position_gain_per_s'], limits, **pinv)
+        kinematic = KinematicLawConfig(
+            p['kinematic.position_gain_per_s'], limits, **pinv, saturation=p['saturation']
+        )
     else:
+        if p['saturation'] != 'scale':
+            raise ConfigError(f'{node}.saturation', p['saturation'], "'scale' for law dynamic")
         limits = tuple(robot.limits.effort_nm.tolist())
         dynamic = DynamicLawConfig(
             p['dynamic.position_gain_per_s2'],
@@ -414,7 +385,12 @@ def controller_settings(p: dict[str, Any], base_dir: Path | None = None) -> Cont
         ),
         conventional=ConventionalParams(p['conventional.distance_floor_m']),
         safe_damping_nm_s_per_rad=p['safe_damping_nm_s_per_rad'],
-        **_plane_and_self_collision(p, robot, base_dir),
+        joint_limits=JointLimitConfig(
+            enabled=p['joint_limits.enabled'],
+            position_margin_rad=p['joint_limits.position_margin_rad'],
+            braking_deceleration_rad_s2=p['joint_limits.braking_deceleration_rad_s2'],
+        ),
+        alpha_joint_limits=p['alpha_joint_limits'],
     )
     return ControllerSettings(
         robot=robot,

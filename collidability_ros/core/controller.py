@@ -6,8 +6,7 @@ One step at time t from the joint state (q, v) and the obstacle states:
 2. the desired motion ``x_d(t), xdot_d(t), xddot_d(t)``;
 3. the obstacle-avoidance measure (collidability or conventional) and its gradient, with
    ``qdot_d = J^+ xdot_d`` as the collidability measure's predicted motion;
-4. ``g = alpha_measure grad C + alpha_manipulability grad H`` (+ ``alpha_plane grad P`` and
-   ``alpha_self_collision grad S`` when the keep-out plane and self-collision terms are on);
+4. ``g = alpha_measure grad C + alpha_manipulability grad H``;
 5. ``gdot`` by a backward difference of g over the last control period (0 on the first step);
 6. the velocity-bounded kinematic law or the torque-bounded dynamic law.
 
@@ -31,12 +30,18 @@ from .dynamic_law import (
 )
 from .exceptions import ConfigError
 from .kinematic_law import KinematicCommand, KinematicLawConfig, kinematic_step
+from .limits import (
+    JointLimitConfig,
+    acceleration_bounds,
+    joint_position_index,
+    joint_range_gradient,
+    limits_from_model,
+    velocity_bounds,
+)
 from .manipulability import manipulability
 from .obstacles import SphereObstacles
-from .plane import PlaneParams, PlaneTermResult, plane_term
 from .pseudoinverse import damped_pseudoinverse
 from .robot import RobotModel
-from .self_collision import SelfCollisionParams, SelfCollisionResult, self_collision_term
 from .task import TaskState, compute_task_state
 from .trajectory import BangBangLine, ConstantVelocityLine, EndEffectorTrajectory
 
@@ -99,10 +104,10 @@ class ControllerConfig:
         collidability: Collidability-measure parameters.
         conventional: Conventional-measure parameters.
         safe_damping_nm_s_per_rad: Damping of the safe torque command [N m s/rad].
-        plane: Keep-out half-space term (:mod:`.plane`), or None for none.
-        alpha_plane: Gain on grad P in g (< 0 descends P: links away from the plane).
-        self_collision: Self-collision term (:mod:`.self_collision`), or None for none.
-        alpha_self_collision: Gain on grad S in g (< 0 descends S: links apart).
+        joint_limits: How the laws bound the command by the joint position limits
+            (:mod:`.limits`; the limits are ``robot.limits``).
+        alpha_joint_limits: Gain on the joint-range gradient in g (> 0 towards mid-range;
+            0: no term) [rad/s].
     """
 
     law: str
@@ -116,10 +121,8 @@ class ControllerConfig:
     collidability: CollidabilityParams = field(default_factory=CollidabilityParams)
     conventional: ConventionalParams = field(default_factory=ConventionalParams)
     safe_damping_nm_s_per_rad: float = 20.0
-    plane: PlaneParams | None = None
-    alpha_plane: float = 0.0
-    self_collision: SelfCollisionParams | None = None
-    alpha_self_collision: float = 0.0
+    joint_limits: JointLimitConfig = field(default_factory=JointLimitConfig)
+    alpha_joint_limits: float = 0.0
 
     def __post_init__(self) -> None:
         if self.law not in LAWS:
@@ -132,6 +135,8 @@ class ControllerConfig:
             raise ConfigError('dynamic', None, 'dynamic-law parameters for law dynamic')
         if not (np.isfinite(self.control_period_s) and self.control_period_s > 0.0):
             raise ConfigError('control_period_s', self.control_period_s, 'a number > 0 [s]')
+        if not np.isfinite(self.alpha_joint_limits):
+            raise ConfigError('alpha_joint_limits', self.alpha_joint_limits, 'a finite number')
 
 
 @dataclass(frozen=True)
@@ -150,8 +155,6 @@ class ControllerOutput:
         x_e: End-effector position [m].
         qdot_N: Null-space joint velocity: applied part of the command (kinematic) or
             ``(I - J^+ J) v`` of the measured velocity (dynamic) [rad/s].
-        plane: The keep-out plane term (None when not configured).
-        self_collision: The self-collision term (None when not configured).
     """
 
     t_s: float
@@ -166,8 +169,6 @@ class ControllerOutput:
     xddot_d: np.ndarray
     x_e: np.ndarray
     qdot_N: np.ndarray
-    plane: PlaneTermResult | None = None
-    self_collision: SelfCollisionResult | None = None
 
     @property
     def task_scale(self) -> float:
@@ -183,6 +184,16 @@ class ControllerOutput:
     def damping(self) -> float:
         """Damping of the pseudoinverse."""
         return self.law.damping
+
+    @property
+    def saturated_joints(self) -> tuple[int, ...]:
+        """Joints whose command (or, dynamic law, acceleration) sits on a bound."""
+        return self.law.saturated_joints
+
+    @property
+    def sns_joints(self) -> tuple[int, ...]:
+        """Joints SNS removed from the task (kinematic law with saturation 'sns')."""
+        return tuple(getattr(self.law, 'sns_joints', ()))
 
     @property
     def infeasible(self) -> bool:
@@ -205,6 +216,10 @@ class RedundancyController:
         self._trajectory: EndEffectorTrajectory | None = None
         self._g_prev: np.ndarray | None = None
         self._t_prev = 0.0
+        # Joint limits per velocity DoF and where each DoF's coordinate sits in q.
+        limits = getattr(robot, 'limits', None)
+        self._limits = limits if limits is not None else limits_from_model(robot.model)
+        self._q_index = joint_position_index(robot.model)
 
     def reset(self) -> None:
         """Forget the trajectory start and the gdot history (e.g. after a hand-over)."""
@@ -234,36 +249,26 @@ class RedundancyController:
         measure = self._measure(task, J_ang, kin, obstacles.at(t_s), xdot_d, pinv.damping)
         manip = manipulability(task.J, J_ang)
         g = cfg.alpha_measure * measure.gradient + cfg.alpha_manipulability * manip.gradient
-        plane = self_coll = None
-        if cfg.plane is not None:
-            plane = plane_term(kin, cfg.plane)
-            g = g + cfg.alpha_plane * plane.gradient
-        if cfg.self_collision is not None:
-            self_coll = self_collision_term(kin, cfg.self_collision)
-            g = g + cfg.alpha_self_collision * self_coll.gradient
+        theta = task.q[self._q_index]  # joint coordinates of the limited joints [rad]
+        if cfg.alpha_joint_limits != 0.0:
+            g = g + cfg.alpha_joint_limits * joint_range_gradient(self._limits, theta)
         gdot = self._gdot(t_s, g)
 
+        jl, dt = cfg.joint_limits, cfg.control_period_s
         if dynamic:
-            law = dynamic_step(cfg.dynamic, task, x_d, xdot_d, xddot_d, g, gdot, pinv)
+            bounds = None
+            if jl.enabled:
+                bounds = acceleration_bounds(self._limits, theta, task.v, dt, jl)
+            law = dynamic_step(cfg.dynamic, task, x_d, xdot_d, xddot_d, g, gdot, pinv, bounds)
             command, qdot_N = law.tau, law.qdot_N
         else:
-            law = kinematic_step(cfg.kinematic, task, x_d, xdot_d, g, pinv)
+            bounds = None
+            if jl.enabled:
+                bounds = velocity_bounds(self._limits, theta, cfg.kinematic.velocity_limit, dt, jl)
+            law = kinematic_step(cfg.kinematic, task, x_d, xdot_d, g, pinv, bounds)
             command, qdot_N = law.qdot, law.qdot_N_applied
         return ControllerOutput(
-            t_s,
-            command,
-            law,
-            measure,
-            manip,
-            g,
-            gdot,
-            x_d,
-            xdot_d,
-            xddot_d,
-            task.p_WE,
-            qdot_N,
-            plane,
-            self_coll,
+            t_s, command, law, measure, manip, g, gdot, x_d, xdot_d, xddot_d, task.p_WE, qdot_N
         )
 
     def safe_command(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
