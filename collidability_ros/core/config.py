@@ -26,6 +26,7 @@ from .kinematic_law import KinematicLawConfig
 from .limits import JointLimitConfig
 from .obstacles import SphereObstacles
 from .params import CONTROLLER, PLANT, SCHEMAS, TRACKER, NodeSchema, flatten
+from .plane import PlaneParams
 from .plant import PlantConfig
 from .robot import (
     EllipsoidSource,
@@ -34,6 +35,7 @@ from .robot import (
     RobotModel,
     fit_ellipsoid_between_joints,
 )
+from .self_collision import SelfCollisionParams, self_collision_pairs
 
 __all__ = [
     'TrackerSettings',
@@ -203,8 +205,10 @@ def _collision_fit(p: dict[str, Any]) -> EllipsoidSource:
     """Fit 'collision': tight ellipsoids around each link's collision geometry."""
     from .ellipsoid_fit import fit_link_ellipsoids
 
+    margin, group = p['robot.ellipsoids.margin'], p['robot.ellipsoids.group']
+
     def fit(model, geometry):
-        return fit_link_ellipsoids(model, geometry)[0]
+        return fit_link_ellipsoids(model, geometry, margin, group)[0]
 
     return fit
 
@@ -331,6 +335,36 @@ def tracker_settings(p: dict[str, Any]) -> TrackerSettings:
     )
 
 
+def _plane_and_self_collision(
+    p: dict[str, Any], robot: RobotModel, base_dir: Path | None
+) -> dict[str, Any]:
+    """The keep-out plane and self-collision terms of the controller (absent when off)."""
+    out: dict[str, Any] = {}
+    if p['plane.enabled']:
+        out['plane'] = PlaneParams(
+            p['plane.normal'],
+            p['plane.offset_m'],
+            p['plane.distance_floor_m'],
+            p['plane.influence_distance_m'],
+        )
+        out['alpha_plane'] = p['alpha_plane']
+    if p['self_collision.enabled']:
+        srdf = p['self_collision.srdf']
+        path = _path(srdf, base_dir) if srdf else None
+        description = getattr(robot, 'description', None)
+        if path is None and description is not None:
+            path = getattr(description, 'srdf_path', None)
+        if path is not None and not path.is_file():
+            name = f'{CONTROLLER.node}.self_collision.srdf'
+            raise ConfigError(name, str(srdf), "'' or an existing SRDF file")
+        pairs = self_collision_pairs(robot.model, robot.ellipsoids, path)
+        out['self_collision'] = SelfCollisionParams(
+            pairs, p['self_collision.distance_floor_m'], p['self_collision.influence_distance_m']
+        )
+        out['alpha_self_collision'] = p['alpha_self_collision']
+    return out
+
+
 def controller_settings(p: dict[str, Any], base_dir: Path | None = None) -> ControllerSettings:
     """Controller settings from resolved :data:`~.params.CONTROLLER` values.
 
@@ -391,6 +425,7 @@ def controller_settings(p: dict[str, Any], base_dir: Path | None = None) -> Cont
             braking_deceleration_rad_s2=p['joint_limits.braking_deceleration_rad_s2'],
         ),
         alpha_joint_limits=p['alpha_joint_limits'],
+        **_plane_and_self_collision(p, robot, base_dir),
     )
     return ControllerSettings(
         robot=robot,

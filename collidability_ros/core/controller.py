@@ -6,7 +6,8 @@ One step at time t from the joint state (q, v) and the obstacle states:
 2. the desired motion ``x_d(t), xdot_d(t), xddot_d(t)``;
 3. the obstacle-avoidance measure (collidability or conventional) and its gradient, with
    ``qdot_d = J^+ xdot_d`` as the collidability measure's predicted motion;
-4. ``g = alpha_measure grad C + alpha_manipulability grad H``;
+4. ``g = alpha_measure grad C + alpha_manipulability grad H`` (+ ``alpha_plane grad P`` and
+   ``alpha_self_collision grad S`` when the keep-out plane and self-collision terms are on);
 5. ``gdot`` by a backward difference of g over the last control period (0 on the first step);
 6. the velocity-bounded kinematic law or the torque-bounded dynamic law.
 
@@ -40,8 +41,10 @@ from .limits import (
 )
 from .manipulability import manipulability
 from .obstacles import SphereObstacles
+from .plane import PlaneParams, PlaneTermResult, plane_term
 from .pseudoinverse import damped_pseudoinverse
 from .robot import RobotModel
+from .self_collision import SelfCollisionParams, SelfCollisionResult, self_collision_term
 from .task import TaskState, compute_task_state
 from .trajectory import BangBangLine, ConstantVelocityLine, EndEffectorTrajectory
 
@@ -104,6 +107,10 @@ class ControllerConfig:
         collidability: Collidability-measure parameters.
         conventional: Conventional-measure parameters.
         safe_damping_nm_s_per_rad: Damping of the safe torque command [N m s/rad].
+        plane: Keep-out half-space term (:mod:`.plane`), or None for none.
+        alpha_plane: Gain on grad P in g (< 0 descends P: links away from the plane).
+        self_collision: Self-collision term (:mod:`.self_collision`), or None for none.
+        alpha_self_collision: Gain on grad S in g (< 0 descends S: links apart).
         joint_limits: How the laws bound the command by the joint position limits
             (:mod:`.limits`; the limits are ``robot.limits``).
         alpha_joint_limits: Gain on the joint-range gradient in g (> 0 towards mid-range;
@@ -121,6 +128,10 @@ class ControllerConfig:
     collidability: CollidabilityParams = field(default_factory=CollidabilityParams)
     conventional: ConventionalParams = field(default_factory=ConventionalParams)
     safe_damping_nm_s_per_rad: float = 20.0
+    plane: PlaneParams | None = None
+    alpha_plane: float = 0.0
+    self_collision: SelfCollisionParams | None = None
+    alpha_self_collision: float = 0.0
     joint_limits: JointLimitConfig = field(default_factory=JointLimitConfig)
     alpha_joint_limits: float = 0.0
 
@@ -155,6 +166,8 @@ class ControllerOutput:
         x_e: End-effector position [m].
         qdot_N: Null-space joint velocity: applied part of the command (kinematic) or
             ``(I - J^+ J) v`` of the measured velocity (dynamic) [rad/s].
+        plane: The keep-out plane term (None when not configured).
+        self_collision: The self-collision term (None when not configured).
     """
 
     t_s: float
@@ -169,6 +182,8 @@ class ControllerOutput:
     xddot_d: np.ndarray
     x_e: np.ndarray
     qdot_N: np.ndarray
+    plane: PlaneTermResult | None = None
+    self_collision: SelfCollisionResult | None = None
 
     @property
     def task_scale(self) -> float:
@@ -252,6 +267,13 @@ class RedundancyController:
         theta = task.q[self._q_index]  # joint coordinates of the limited joints [rad]
         if cfg.alpha_joint_limits != 0.0:
             g = g + cfg.alpha_joint_limits * joint_range_gradient(self._limits, theta)
+        plane = self_coll = None
+        if cfg.plane is not None:
+            plane = plane_term(kin, cfg.plane)
+            g = g + cfg.alpha_plane * plane.gradient
+        if cfg.self_collision is not None:
+            self_coll = self_collision_term(kin, cfg.self_collision)
+            g = g + cfg.alpha_self_collision * self_coll.gradient
         gdot = self._gdot(t_s, g)
 
         jl, dt = cfg.joint_limits, cfg.control_period_s
@@ -268,7 +290,20 @@ class RedundancyController:
             law = kinematic_step(cfg.kinematic, task, x_d, xdot_d, g, pinv, bounds)
             command, qdot_N = law.qdot, law.qdot_N_applied
         return ControllerOutput(
-            t_s, command, law, measure, manip, g, gdot, x_d, xdot_d, xddot_d, task.p_WE, qdot_N
+            t_s,
+            command,
+            law,
+            measure,
+            manip,
+            g,
+            gdot,
+            x_d,
+            xdot_d,
+            xddot_d,
+            task.p_WE,
+            qdot_N,
+            plane,
+            self_coll,
         )
 
     def safe_command(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:

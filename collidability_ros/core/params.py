@@ -26,6 +26,7 @@ __all__ = [
     'PLANT',
     'SCHEMAS',
     'ROBOT_ITEMS',
+    'ROBOT_ITEMS_WHEN',
     'flatten',
 ]
 
@@ -47,6 +48,7 @@ class ParamSpec:
         max_value: Upper bound.
         exclusive_min: The lower bound itself is not allowed.
         length: Required array length, or ``None``.
+        allow_empty: An empty array is a valid value (arrays only).
     """
 
     name: str
@@ -58,6 +60,7 @@ class ParamSpec:
     max_value: float | None = None
     exclusive_min: bool = False
     length: int | None = None
+    allow_empty: bool = False
 
     def allowed(self) -> str:
         """Human-readable statement of what is allowed."""
@@ -97,7 +100,7 @@ class ParamSpec:
             if not isinstance(value, str) or (self.choices and value not in self.choices):
                 raise fail()
             return value
-        if not isinstance(value, list | tuple) or not value:
+        if not isinstance(value, list | tuple) or (not value and not self.allow_empty):
             raise fail()
         if self.length is not None and len(value) != self.length:
             raise fail()
@@ -129,11 +132,15 @@ class NodeSchema:
         node: Node name (section name in parameter files).
         params: Fixed parameters.
         items: Per-item groups: ``(list parameter name, specs with {item} in their names)``.
+        item_when: ``(list parameter name, parameter, value)``: that group's items are read
+            (and required) only when the parameter has that value; otherwise given item
+            values are accepted and ignored.
     """
 
     node: str
     params: tuple[ParamSpec, ...]
     items: tuple[tuple[str, tuple[ParamSpec, ...]], ...] = ()
+    item_when: tuple[tuple[str, str, Any], ...] = ()
 
     def spec(self, name: str) -> ParamSpec:
         """The spec of a fixed parameter."""
@@ -160,7 +167,16 @@ class NodeSchema:
             unset = raw is None and spec.default is None
             values[spec.name] = None if unset else spec.validate(raw, source=source)
         known = {spec.name for spec in self.params} | {'use_sim_time'}
-        for name, spec in self.item_specs(values):
+        inactive = {
+            list_name for list_name, param, value in self.item_when if values.get(param) != value
+        }
+        for list_name, specs in self.items:
+            if list_name in inactive:
+                for item in values.get(list_name, ()):
+                    known.update(spec.name.replace('{item}', item) for spec in specs)
+        groups = tuple(group for group in self.items if group[0] not in inactive)
+        active = NodeSchema(self.node, self.params, groups)
+        for name, spec in active.item_specs(values):
             if name not in given and spec.default is None:
                 raise ConfigError(name, None, f'required: {spec.description}', source)
             values[name] = spec.validate(given.get(name, spec.default), name, source)
@@ -262,9 +278,25 @@ _ROBOT = (
         'robot.ellipsoids.names',
         'string_array',
         ['link1', 'link2', 'link3', 'link4'],
-        "Names of the explicit link ellipsoids (fit 'explicit').",
+        "Names of the explicit link ellipsoids (fit 'explicit'; ignored by the other fits).",
+        allow_empty=True,
+    ),
+    ParamSpec(
+        'robot.ellipsoids.group',
+        'string',
+        'link',
+        "Fit 'collision': one ellipsoid per 'link', per moving 'joint' (links rigidly attached "
+        "to it merged) or per collision 'object'.",
+        choices=('link', 'joint', 'object'),
+    ),
+    _positive(
+        'robot.ellipsoids.margin',
+        1.0,
+        "Fit 'collision': scale factor on the fitted semi-axes (1: the tightest enclosing).",
     ),
 )
+# The explicit ellipsoid entries are read only with fit 'explicit'.
+ROBOT_ITEMS_WHEN = (('robot.ellipsoids.names', 'robot.ellipsoids.fit', 'explicit'),)
 ROBOT_ITEMS = (
     'robot.ellipsoids.names',
     (
@@ -449,6 +481,43 @@ CONTROLLER = NodeSchema(
             max_value=1.5707,
         ),
         _positive('conventional.distance_floor_m', 1e-3, 'Distance smoothing floor [m].'),
+        ParamSpec(
+            'plane.enabled',
+            'bool',
+            False,
+            'Keep every link ellipsoid on the free side n.x >= offset of a plane (floor, table) '
+            'with a null-space term alpha_plane grad P.',
+        ),
+        _vec3('plane.normal', [0.0, 0.0, 1.0], 'Plane normal n in world, towards the free side.'),
+        ParamSpec('plane.offset_m', 'double', 0.0, 'Plane offset d in n.x >= d [m].'),
+        _positive('plane.distance_floor_m', 1e-3, 'Plane barrier smoothing floor [m].'),
+        _positive(
+            'plane.influence_distance_m', 0.1, 'Links farther from the plane are ignored [m].'
+        ),
+        ParamSpec('alpha_plane', 'double', -0.05, 'Gain on grad P (< 0 pushes links away).'),
+        ParamSpec(
+            'self_collision.enabled',
+            'bool',
+            False,
+            'Keep pairs of link ellipsoids apart with a null-space term alpha_self_collision '
+            "grad S: the SRDF's enabled pairs (self_collision.srdf), else non-adjacent links.",
+        ),
+        ParamSpec(
+            'self_collision.srdf',
+            'string',
+            '',
+            "SRDF whose disable_collisions pairs are skipped ('': the robot's SRDF if it has "
+            'one, else every pair of non-adjacent links).',
+        ),
+        _positive('self_collision.distance_floor_m', 1e-3, 'Self barrier smoothing floor [m].'),
+        _positive(
+            'self_collision.influence_distance_m',
+            0.05,
+            'Ellipsoid pairs farther apart are ignored [m].',
+        ),
+        ParamSpec(
+            'alpha_self_collision', 'double', -0.01, 'Gain on grad S (< 0 pushes links apart).'
+        ),
         _positive('kinematic.position_gain_per_s', 20.0, 'K_p of the kinematic law [1/s].'),
         ParamSpec(
             'kinematic.velocity_limit_rad_s',
@@ -527,6 +596,7 @@ CONTROLLER = NodeSchema(
         _CPU,
     ),
     (ROBOT_ITEMS,),
+    ROBOT_ITEMS_WHEN,
 )
 
 PLANT = NodeSchema(
@@ -600,6 +670,7 @@ PLANT = NodeSchema(
         _CPU,
     ),
     (ROBOT_ITEMS,),
+    ROBOT_ITEMS_WHEN,
 )
 
 SCHEMAS = {schema.node: schema for schema in (TRACKER, CONTROLLER, PLANT)}
