@@ -9,6 +9,7 @@ import pinocchio as pin
 import pytest
 
 from collidability_ros.core.config import load_scenario
+from collidability_ros.core.description import NAMED_ROBOTS, RobotDescription
 from collidability_ros.core.exceptions import InputError
 from collidability_ros.core.obstacles import SphereObstacles
 from collidability_ros.messages import conversions as conv
@@ -404,3 +405,59 @@ def test_arrow_start_tolerance_and_propagation_are_those_of_numpy(
     else:
         err = _raised(conv.markers_to_spheres, msg, T_NS, 0.1)
         assert (err.field, err.value) == (f'{ARROW0}.points[0]', start)
+
+
+# --- joint_states of real robots (issue 8): extra joints, missing joints, continuous joints ----
+
+
+@settings(max_examples=150, deadline=None)
+@given(names=st.sampled_from([NAMES4, NAMES7]), data=st.data())
+def test_extra_joints_of_a_real_robot_are_ignored_in_any_order(names, data):
+    order = conv.JointOrder(names)
+    n = len(names)
+    extras = data.draw(
+        st.lists(st.sampled_from(['finger_1', 'finger_2', 'left_arm_1', 'head_pan']), unique=True)
+    )
+    finite = st.floats(-10.0, 10.0, allow_nan=False)
+    all_names = list(names) + extras
+    position = data.draw(st.lists(finite, min_size=len(all_names), max_size=len(all_names)))
+    velocity = data.draw(st.lists(finite, min_size=len(all_names), max_size=len(all_names)))
+    perm = data.draw(st.permutations(range(len(all_names))))
+    msg = JointState(
+        name=[all_names[i] for i in perm],
+        position=[position[i] for i in perm],
+        velocity=[velocity[i] for i in perm],
+    )
+    msg.header.stamp = conv.time_msg(T_NS)
+    _, q, v = conv.parse_joint_state(order, msg, T_NS, 0.1)
+    assert q.tolist() == position[:n] and v.tolist() == velocity[:n]
+
+
+def test_missing_joints_are_named_in_one_line():
+    order = conv.JointOrder(NAMES4)
+    msg = JointState(name=['finger', NAMES4[2], NAMES4[0]], position=[0.0] * 3)
+    msg.velocity = [0.0] * 3
+    err = _raised(conv.parse_joint_state, order, msg, None, 0.1)
+    assert err.field == 'joint_states.name'
+    assert f'missing joints {[NAMES4[1], NAMES4[3]]}' in err.problem and '\n' not in str(err)
+
+
+def test_commands_still_reject_unknown_joints():
+    order = conv.JointOrder(NAMES4)
+    msg = JointState(name=[*NAMES4, 'finger'], velocity=[0.0] * 5)
+    with pytest.raises(InputError, match='unknown joint names'):
+        conv.parse_command(order, msg, 'velocity')
+
+
+def test_continuous_joints_carry_one_angle_per_name():
+    model = RobotDescription.load(NAMED_ROBOTS['kinova'].urdf_path()).build_model()
+    names = tuple(model.names[1:])
+    order = conv.JointOrder(names, model)
+    angles = np.array([2.5, 1.0, 2.0, -3.0, 1.5, 0.25])
+    q = pin.integrate(model, pin.neutral(model), angles)  # continuous ones: (cos, sin)
+    assert q.shape == (9,)
+    msg = conv.joint_state_msg(order, T_NS, q, np.ones(6), np.zeros(6))
+    assert len(msg.name) == len(msg.position) == 6
+    np.testing.assert_allclose(msg.position, angles, atol=1e-12)
+    _, q_back, _ = conv.parse_joint_state(order, msg, T_NS, 0.1)
+    np.testing.assert_allclose(pin.difference(model, q, q_back), 0.0, atol=1e-12)
