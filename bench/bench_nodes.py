@@ -43,7 +43,7 @@ import numpy as np
 
 from collidability_ros.nodes.timing import LatencyStats
 from collidability_ros.runtime import Node, rclpy
-from collidability_ros.runtime.dds.context import loopback_config
+from collidability_ros.runtime.dds.discovery import loopback_environment
 from collidability_ros.runtime.msgs import DiagnosticArray
 
 HERE = Path(__file__).resolve().parent
@@ -73,11 +73,7 @@ def _command(name: str) -> list[str]:
 
 
 def _start(name: str, domain: int, log: Path, *ros_args: str) -> subprocess.Popen:
-    env = dict(
-        os.environ,
-        ROS_DOMAIN_ID=str(domain),
-        CYCLONEDDS_URI=os.environ.get('CYCLONEDDS_URI', loopback_config()),
-    )
+    env = loopback_environment(domain)  # ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, on lo
     out = log.open('w')
     return subprocess.Popen(
         _command(name) + ['--ros-args', *ros_args], env=env, stdout=out, stderr=subprocess.STDOUT

@@ -36,7 +36,7 @@ import time
 
 from collidability_ros.recording import inspect_recording, read_recording
 from collidability_ros.recording.wire import header_stamp_ns
-from collidability_ros.runtime.dds.context import loopback_config
+from collidability_ros.runtime.dds.discovery import loopback_environment
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
@@ -73,12 +73,8 @@ class _Proc:
 
 
 def run(rate_hz: float, seconds: float, domain: int) -> dict:
-    env = dict(
-        os.environ,
-        ROS_DOMAIN_ID=str(domain),
-        PYTHONPATH=str(REPO),
-        CYCLONEDDS_URI=os.environ.get('CYCLONEDDS_URI', loopback_config()),
-    )
+    # ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, on lo
+    env = dict(loopback_environment(domain), PYTHONPATH=str(REPO))
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / 'system.mcap'
         rec = _Proc(
@@ -149,12 +145,8 @@ def run(rate_hz: float, seconds: float, domain: int) -> dict:
 
 def run_nodes(config: Path, seconds: float, domain: int) -> dict:
     """The recorder recording the three nodes in lockstep (``seconds`` simulated)."""
-    env = dict(
-        os.environ,
-        ROS_DOMAIN_ID=str(domain),
-        PYTHONPATH=str(REPO),
-        CYCLONEDDS_URI=os.environ.get('CYCLONEDDS_URI', loopback_config()),
-    )
+    # ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, on lo
+    env = dict(loopback_environment(domain), PYTHONPATH=str(REPO))
 
     def node(name: str, *ros_args: str) -> _Proc:
         module = f'collidability_ros.nodes.{name}'

@@ -30,7 +30,7 @@ from cyclonedds.core import (
     ViewState,
     WaitSet,
 )
-from cyclonedds.domain import DomainParticipant
+from cyclonedds.domain import Domain, DomainParticipant
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import int64
 from cyclonedds.pub import DataWriter
@@ -38,6 +38,8 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 from cyclonedds.util import duration
 import numpy as np
+
+from collidability_ros.runtime.dds.discovery import domain_config, loopback_environment
 
 _ANY = SampleState.Any | ViewState.Any | InstanceState.Any
 _QOS = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(100))
@@ -54,7 +56,12 @@ class Ping(IdlStruct, typename='bench::Ping'):
     values: str
 
 
+_DOMAINS: list = []  # kept alive: deleting a Domain deletes its participants
+
+
 def _endpoints(domain: int, inbound: str, outbound: str):
+    # the configuration our nodes get on loopback: rmw_cyclonedds' LOCALHOST XML, lo interface
+    _DOMAINS.append(Domain(domain, domain_config(environ=loopback_environment())))
     participant = DomainParticipant(domain)
     reader = DataReader(participant, Topic(participant, inbound, Ping), qos=_QOS)
     writer = DataWriter(participant, Topic(participant, outbound, Ping), qos=_QOS)

@@ -48,6 +48,15 @@ if [ -n "$duration" ]; then
   [[ "$duration" == *.* ]] || duration="$duration.0"
 fi
 
+# Discovery as ROS 2 does it (both runtimes): ROS_AUTOMATIC_DISCOVERY_RANGE, ROS_STATIC_PEERS,
+# CYCLONEDDS_URI. Unless told otherwise, stay on this machine and on its loopback interface.
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+if [ "$ROS_AUTOMATIC_DISCOVERY_RANGE" = LOCALHOST ] && [ -z "${CYCLONEDDS_URI:-}" ]; then
+  # collidability_ros.runtime.dds.discovery.LOOPBACK_CONFIG: the lo interface (plus what
+  # LOCALHOST sets, for DDS programs that do not read the ROS variables)
+  export CYCLONEDDS_URI='<CycloneDDS><Domain><General><Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>32</MaxAutoParticipantIndex><Peers><Peer address="localhost"/></Peers></Discovery></Domain></CycloneDDS>'
+fi
+
 if command -v ros2 >/dev/null 2>&1 && ros2 pkg prefix collidability_ros >/dev/null 2>&1; then
   launcher=(ros2 run collidability_ros)
   has_recorder() { ros2 pkg executables collidability_ros | grep -qw recorder; }

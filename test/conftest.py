@@ -2,11 +2,24 @@
 
 Hypothesis runs derandomised (the same examples on every run), so that CI results are
 reproducible; ``HYPOTHESIS_PROFILE=explore`` searches with fresh random examples instead.
+
+DDS traffic stays on this machine's loopback for every process the suite starts (in process or
+as subprocesses, which inherit the environment): ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, as
+ROS 2 keeps discovery on the host, and the lo interface through ``CYCLONEDDS_URI`` (Cyclone would
+otherwise advertise the machine's network address; the same URI lets plain Cyclone DDS readers
+in the tests discover the nodes). Tests give each process a ROS_DOMAIN_ID.
 """
 
 import os
 
 from hypothesis import HealthCheck, settings
+
+from collidability_ros.runtime.dds.discovery import LOOPBACK_CONFIG
+
+os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+os.environ.pop('ROS_LOCALHOST_ONLY', None)
+if not os.environ.get('CYCLONEDDS_URI'):
+    os.environ['CYCLONEDDS_URI'] = LOOPBACK_CONFIG
 
 settings.register_profile(
     'repeatable', derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow]

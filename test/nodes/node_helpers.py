@@ -12,7 +12,7 @@ import threading
 import time
 
 from collidability_ros.recording import inspect_recording
-from collidability_ros.runtime.dds.context import loopback_config
+from collidability_ros.runtime.dds.discovery import loopback_environment
 
 REPO = Path(__file__).resolve().parents[2]
 PUBLISHER = str(Path(__file__).with_name('system_publisher.py'))
@@ -29,12 +29,8 @@ class Proc:
     """A subprocess whose output lines are queued."""
 
     def __init__(self, args: list[str], domain: int):
-        env = dict(
-            os.environ,
-            ROS_DOMAIN_ID=str(domain),
-            PYTHONPATH=str(REPO),
-            CYCLONEDDS_URI=os.environ.get('CYCLONEDDS_URI', loopback_config()),
-        )
+        # ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST on the lo interface, a domain per test
+        env = dict(loopback_environment(domain), PYTHONPATH=str(REPO))
         self.proc = subprocess.Popen(
             args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
         )

@@ -24,7 +24,7 @@ import time
 from typing import Any
 
 from collidability_ros.runtime import HistoryPolicy, Node, QoSProfile, ReliabilityPolicy, rclpy
-from collidability_ros.runtime.dds.context import loopback_config
+from collidability_ros.runtime.dds.discovery import loopback_environment
 
 REPO = Path(__file__).resolve().parents[2]
 CONFIG_DIR = REPO / 'config'
@@ -58,10 +58,9 @@ class NodeProc:
     def __init__(self, name: str, domain: int, *ros_args: str | Path, env: dict | None = None):
         self.name = name
         args = executable(name) + ['--ros-args', *(str(a) for a in ros_args)]
+        # ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST on the lo interface, a domain per test
         environment = dict(
-            os.environ,
-            ROS_DOMAIN_ID=str(domain),
-            CYCLONEDDS_URI=os.environ.get('CYCLONEDDS_URI', loopback_config()),
+            loopback_environment(domain),
             PYTHONUNBUFFERED='1',
             **(env or {}),
         )

@@ -6,6 +6,10 @@
 * ``sim_ticker``: a 0.1 s timer publishing ``std_msgs/String`` ``'<ROS time [ns]>'`` on ``tick``
   (start it with ``-p use_sim_time:=true``).
 * ``spinner``: only spins (for signal tests).
+* ``listener``: prints ``HEARD <frame_id>`` for the first ``joint_states`` message it receives.
+* ``graph``: publishes ``chatter`` (``std_msgs/String``) and subscribes ``graph_cmd``; on the
+  first ``graph_cmd`` it destroys the publisher, creates a second node ``late_node`` (in the
+  same namespace) and prints ``CHANGED``.
 
 Prints ``READY`` once its entities exist; exits 0 on SIGINT/SIGTERM.
 """
@@ -52,15 +56,45 @@ def _sim_ticker(node: Node) -> None:
     node.create_timer(0.1, tick)
 
 
+def _listener(node: Node) -> None:
+    heard: list[str] = []
+
+    def on_state(msg) -> None:
+        if not heard:
+            heard.append(msg.header.frame_id)
+            print(f'HEARD {msg.header.frame_id}', flush=True)
+
+    node.create_subscription(JointState, 'joint_states', on_state, 10)
+
+
+def _graph(node: Node) -> None:
+    pub = node.create_publisher(String, 'chatter', 10)
+    late: list[Node] = []
+
+    def on_cmd(msg) -> None:
+        if late:
+            return
+        pub.destroy()
+        late.append(Node('late_node', namespace=node.get_namespace()))
+        print('CHANGED', flush=True)
+
+    node.create_subscription(String, 'graph_cmd', on_cmd, TICK_QOS)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the node of ``argv[1]`` until shutdown."""
     argv = sys.argv if argv is None else argv
     try:
         with rclpy.init(args=argv):
             node = Node('test_node')
-            {'talker': _talker, 'sim_ticker': _sim_ticker, 'spinner': lambda n: None}[argv[1]](
-                node
-            )
+            modes = {
+                'talker': _talker,
+                'sim_ticker': _sim_ticker,
+                'spinner': lambda n: None,
+                'listener': _listener,
+                'graph': _graph,
+            }
+            modes[argv[1]](node)
             print('READY', flush=True)
             rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -27,7 +27,7 @@ import pytest
 
 from collidability_ros.runtime import create_raw_subscription, deserialize_message
 from collidability_ros.runtime.dds import rclpy
-from collidability_ros.runtime.dds.context import loopback_config
+from collidability_ros.runtime.dds.discovery import loopback_environment
 from collidability_ros.runtime.dds.interfaces import get_message
 from collidability_ros.runtime.dds.node import Node
 from collidability_ros.runtime.dds.qos import DurabilityPolicy, QoSProfile
@@ -35,7 +35,7 @@ from collidability_ros.runtime.dds.qos import DurabilityPolicy, QoSProfile
 NODE_SCRIPT = str(Path(__file__).with_name('dds_test_node.py'))
 REPO = str(Path(__file__).resolve().parents[2])
 _counter = itertools.count()
-os.environ.setdefault('CYCLONEDDS_URI', loopback_config())
+os.environ.update(loopback_environment())  # LOCALHOST on lo (also set by test/conftest.py)
 
 
 # -- hand-written DDS types (what a non-ROS DDS program would write) --------------------------

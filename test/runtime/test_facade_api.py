@@ -24,7 +24,7 @@ EXTENSIONS = {
     'Timer': {'uses_sim_time', 'clock', 'is_ready', 'destroy'},
     'Clock': {'now_ns'},
     'ROSClock': {'now_ns'},
-    'Node': {'get_fully_qualified_name'},
+    'Node': {'get_fully_qualified_name', 'list_parameters'},  # list_parameters: Jazzy's
     'SingleThreadedExecutor': set(),
 }
 

@@ -1,9 +1,11 @@
 """Process-wide state of the DDS runtime: init/shutdown, the DDS participant, signals.
 
 One :class:`Context` holds one Cyclone DDS participant on domain ``ROS_DOMAIN_ID`` (default
-0), shared by every node of the process (as rmw_cyclonedds does). Unless the user set
-``CYCLONEDDS_URI`` or ``COLLIDABILITY_DDS_LOOPBACK=0``, the participant is restricted to the
-loopback interface with unicast discovery on 127.0.0.1.
+0), shared by every node of the process (as rmw_cyclonedds does). The domain is created with the
+configuration rmw_cyclonedds_cpp generates from ``ROS_AUTOMATIC_DISCOVERY_RANGE`` and
+``ROS_STATIC_PEERS``, followed by ``CYCLONEDDS_URI`` (:mod:`.discovery`), so our processes and
+stock ROS 2 tools with the same environment discover each other. The participant announces its
+nodes and endpoints on ``ros_discovery_info`` (:mod:`.graph`).
 
 Signals (as rclpy Jazzy): SIGINT and SIGTERM shut the context down; a spinning executor then
 raises ``KeyboardInterrupt`` (SIGINT) or ``ExternalShutdownException`` (SIGTERM). The handler
@@ -25,25 +27,16 @@ import threading
 from typing import Any
 
 from cyclonedds.core import DDSException, GuardCondition
-from cyclonedds.domain import DomainParticipant
+from cyclonedds.domain import Domain, DomainParticipant
 
 from collidability_ros.core.exceptions import ConfigError
+from collidability_ros.runtime.dds.discovery import (
+    DiscoveryOptions,
+    discovery_options_from_env,
+    domain_config,
+)
 
-__all__ = ['Context', 'get_default_context', 'loopback_config', 'domain_id_from_env']
-
-_MAX_PARTICIPANTS = 64
-
-
-def loopback_config() -> str:
-    """Cyclone DDS XML: loopback interface only, unicast discovery over 127.0.0.1."""
-    return (
-        '<CycloneDDS xmlns="https://cdds.io/config"><Domain Id="any"><General>'
-        '<Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces>'
-        '<AllowMulticast>false</AllowMulticast></General><Discovery>'
-        '<ParticipantIndex>auto</ParticipantIndex>'
-        f'<MaxAutoParticipantIndex>{_MAX_PARTICIPANTS}</MaxAutoParticipantIndex>'
-        '<Peers><Peer address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>'
-    )
+__all__ = ['Context', 'get_default_context', 'domain_id_from_env']
 
 
 def domain_id_from_env() -> int:
@@ -69,7 +62,10 @@ class Context:
         self._shutdown = False
         self._signal: int | None = None
         self._participant: DomainParticipant | None = None
+        self._domain: Domain | None = None
+        self._graph = None
         self._guard: GuardCondition | None = None
+        self.discovery_options: DiscoveryOptions | None = None
         self._callbacks: list[Callable[[], None]] = []
         self.domain_id = 0
         self.args: Any = None
@@ -88,6 +84,8 @@ class Context:
             ros_logging.initialize(self.args.log_level, self.args.logger_levels)
             self.domain_id = domain_id_from_env() if domain_id is None else int(domain_id)
             self._participant = None  # a new participant (maybe another domain) per init
+            self._graph = None
+            self._domain = None
             self._guard = None
             self._initialized = True
             self._shutdown = False
@@ -104,12 +102,26 @@ class Context:
             if self._participant is None:
                 if not self.ok():
                     raise RuntimeError('the context is not initialized or already shut down')
-                loopback = os.environ.get('COLLIDABILITY_DDS_LOOPBACK', '1') != '0'
-                if loopback and not os.environ.get('CYCLONEDDS_URI'):
-                    os.environ['CYCLONEDDS_URI'] = loopback_config()
+                from collidability_ros.runtime.dds.graph import GraphPublisher
+
+                self.discovery_options = discovery_options_from_env()
+                try:
+                    # rmw_cyclonedds' check_create_domain: dds_create_domain(id, fragment + URI)
+                    self._domain = Domain(self.domain_id, domain_config(self.discovery_options))
+                except DDSException:
+                    # the domain already exists in this process (other DDS code made it):
+                    # join it with the configuration it was made with
+                    self._domain = None
                 self._participant = DomainParticipant(self.domain_id)
                 self._guard = GuardCondition(self._participant)
+                self._graph = GraphPublisher(self._participant)
             return self._participant
+
+    @property
+    def graph(self):
+        """The :class:`~.graph.GraphPublisher` of the participant (``ros_discovery_info``)."""
+        _ = self.participant
+        return self._graph
 
     @property
     def guard(self) -> GuardCondition:

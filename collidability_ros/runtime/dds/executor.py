@@ -1,6 +1,7 @@
 """Single-threaded executor over a Cyclone DDS WaitSet (``rclpy.executors`` subset).
 
-One WaitSet holds a ReadCondition per subscription and the context's guard condition; it waits
+One WaitSet holds a ReadCondition per subscription and service and the context's guard
+condition; it waits
 until data arrives, the next wall-clock timer deadline, the spin timeout, or a wake-up
 (shutdown, signal). Callbacks run in the spinning thread. Timers on simulated time (ROS time
 with ``use_sim_time``) are checked after ``/clock`` data is dispatched.
@@ -52,6 +53,7 @@ class SingleThreadedExecutor:
         # The nodes' subscriptions and timers, rebuilt when a node or the participant changes.
         self._work_key: tuple | None = None
         self._subs: list = []
+        self._services: list = []
         self._timers: list = []
 
     @property
@@ -92,15 +94,16 @@ class SingleThreadedExecutor:
         if self._attached.pop(id(subscription), None) is not None and self._waitset is not None:
             self._waitset.detach(subscription.read_condition)
 
-    def _work(self) -> tuple[list, list]:
-        """The nodes' subscriptions (their ReadConditions attached) and timers."""
+    def _work(self) -> tuple[list, list, list]:
+        """The nodes' subscriptions, services (ReadConditions attached) and timers."""
         participant = self._context.participant
         key = (id(participant), tuple((id(n), n.generation) for n in self._nodes))
         if key != self._work_key:
             self._subs = self._sync(participant)
+            self._services = [s for node in self._nodes for s in getattr(node, 'services', ())]
             self._timers = [t for node in self._nodes for t in node.timers]
             self._work_key = key
-        return self._subs, self._timers
+        return self._subs, self._services, self._timers
 
     def _sync(self, participant) -> list:
         """Attach the ReadConditions of all current subscriptions; return the subscriptions."""
@@ -111,7 +114,8 @@ class SingleThreadedExecutor:
             self._waitset.attach(self._guard)
             self._attached = {}
         subs = [s for node in self._nodes for s in node.subscriptions]
-        wanted = {id(s): s for s in subs}
+        services = [s for node in self._nodes for s in getattr(node, 'services', ())]
+        wanted = {id(s): s for s in subs + services}
         for key in list(self._attached):
             if key not in wanted:
                 self._waitset.detach(self._attached.pop(key).read_condition)
@@ -126,7 +130,7 @@ class SingleThreadedExecutor:
         if not self._context.ok() or self._is_shutdown:
             self._raise_if_signalled()
             return
-        subs, timers = self._work()
+        subs, services, timers = self._work()
         now = time.time_ns()
         wall = [t._next_ns for t in timers if not t._canceled and not t.uses_sim_time]
         wait_ns = _INFINITY_NS if timeout_sec is None else max(0, int(timeout_sec * 1e9))
@@ -139,6 +143,9 @@ class SingleThreadedExecutor:
             return
         for sub in subs:
             sub._take_and_dispatch()
+        for service in services:  # rarely used: take only when a request is waiting
+            if service.read_condition.is_triggered():
+                service._take_and_dispatch()
         for timer in timers:
             timer._fire_if_due()
 

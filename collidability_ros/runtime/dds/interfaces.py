@@ -29,7 +29,7 @@ from typing import Any
 
 from cyclonedds.idl import IdlMeta, IdlStruct
 from cyclonedds.idl import types as idl
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from collidability_ros.core.exceptions import InputError, ModelError
 from collidability_ros.runtime.dds._cdr import PRIMITIVES, FieldType, generate_codec
@@ -47,6 +47,9 @@ __all__ = [
     'serializer',
     'deserializer',
     'deserialize_message',
+    'register_service',
+    'get_service',
+    'ServiceTypes',
 ]
 
 #: Every ROS type the product uses (their dependencies are generated too).
@@ -231,7 +234,7 @@ def get_message(ros_type: str) -> type:
     for fname, ftype in fields:
         namespace['__annotations__'][fname] = _idl_annotation(ftype)
         namespace[fname] = _default(ros_type, fname, ftype)
-    namespace['__module__'] = f'{ros_type.split("/")[0]}.msg'
+    namespace['__module__'] = '.'.join(ros_type.split('/')[:2])
     namespace['__qualname__'] = name
     cls = dataclasses.dataclass(IdlMeta(name, bases, namespace))
     cls.__ros_type__ = ros_type
@@ -303,6 +306,74 @@ def get_module(package: str) -> _pytypes.SimpleNamespace:
     if not names:
         raise ModelError(f'unknown ROS message package {package!r}', name=package)
     return _pytypes.SimpleNamespace(**{t[len(prefix) :]: get_message(t) for t in names})
+
+
+@dataclasses.dataclass(frozen=True)
+class ServiceTypes:
+    """A service type (``srv_type.Request``/``Response`` as rclpy) and its DDS wire structs.
+
+    ``request_wire``/``response_wire`` are the DDS topic types rmw_cyclonedds uses: type names
+    ``<pkg>::srv::dds_::<Srv>_Request_``/``_Response_``, with the request header
+    (``cdds_request_header_t``: ``uint64 guid``, ``int64 seq``) in front of the fields.
+    """
+
+    name: str
+    Request: type
+    Response: type
+    request_wire: type
+    response_wire: type
+
+
+_services: dict[str, ServiceTypes] = {}
+
+
+def _wire_struct(ros_type: str) -> type:
+    """IdlStruct of ``ros_type`` (a service request or response) with the request header."""
+    name = ros_type.rsplit('/', 1)[1]
+    bases = (IdlStruct,)
+    namespace = IdlMeta.__prepare__(name, bases, typename=dds_type_name(ros_type))
+    namespace['__annotations__']['guid'] = idl.uint64
+    namespace['guid'] = dataclasses.field(default=0)
+    namespace['__annotations__']['seq'] = idl.int64
+    namespace['seq'] = dataclasses.field(default=0)
+    for fname, ftype in _fields_of(ros_type):
+        namespace['__annotations__'][fname] = _idl_annotation(ftype)
+        namespace[fname] = _default(ros_type, fname, ftype)
+    namespace['__module__'] = __name__
+    namespace['__qualname__'] = f'{name}Wire'
+    return dataclasses.dataclass(IdlMeta(f'{name}Wire', bases, namespace))
+
+
+def register_service(srv_type: str, definition: str) -> ServiceTypes:
+    """Register a ``.srv`` definition (request ``---`` response) as ``'pkg/srv/Name'``.
+
+    Message types the definition refers to must be known (the Jazzy type store has them).
+    """
+    if srv_type in _services:
+        return _services[srv_type]
+    pkg, kind, name = srv_type.split('/')
+    request_text, response_text = definition.split('\n---\n')
+    for suffix, text in (('Request', request_text), ('Response', response_text)):
+        # rosbags names every type pkg/msg/Name: parse under that name, store as pkg/srv/...
+        parsed = get_types_from_msg(text, f'{pkg}/msg/{name}_{suffix}')
+        _store.fielddefs[f'{pkg}/{kind}/{name}_{suffix}'] = parsed[f'{pkg}/msg/{name}_{suffix}']
+    request, response = f'{srv_type}_Request', f'{srv_type}_Response'
+    types = ServiceTypes(
+        srv_type,
+        get_message(request),
+        get_message(response),
+        _wire_struct(request),
+        _wire_struct(response),
+    )
+    _services[srv_type] = types
+    return types
+
+
+def get_service(srv_type: str) -> ServiceTypes:
+    """A registered service type (see :func:`register_service`)."""
+    if srv_type not in _services:
+        raise ModelError(f'unknown ROS service type {srv_type!r}', name=srv_type)
+    return _services[srv_type]
 
 
 for _t in USED_TYPES:

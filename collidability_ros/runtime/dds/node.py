@@ -5,6 +5,11 @@ ROS conventions as rmw_cyclonedds: a ROS topic ``/arm/joint_states`` is the DDS 
 :mod:`.qos`. Names are expanded and remapped by :mod:`.arguments` (``--ros-args -r``, ``__node``,
 ``__ns``); parameter overrides come from ``-p`` / ``--params-file``. With parameter
 ``use_sim_time`` true, the node's ROS clock follows ``/clock`` and its timers run on that time.
+
+Graph citizenship as rclpy on rmw_cyclonedds: the node and the GIDs of its readers and writers
+are announced on ``ros_discovery_info`` (:mod:`.graph`), so ``ros2 node list`` / ``ros2 node
+info`` show it, and it serves rclpy's six parameter services (:mod:`.parameter_service`) unless
+``start_parameter_services=False``, so ``ros2 param list/get/describe/set`` work.
 """
 
 from __future__ import annotations
@@ -24,15 +29,32 @@ from collidability_ros.runtime.dds import arguments, interfaces
 from collidability_ros.runtime.dds import logging as ros_logging
 from collidability_ros.runtime.dds.clock import ClockType, ROSClock, Time
 from collidability_ros.runtime.dds.context import Context, get_default_context
+from collidability_ros.runtime.dds.graph import entity_gid
 from collidability_ros.runtime.dds.parameters import (
     Parameter,
     ParameterDescriptor,
+    ParameterNotDeclaredException,
     ParameterStore,
     SetParametersResult,
 )
-from collidability_ros.runtime.dds.qos import QoSProfile, as_profile, qos_profile_clock, to_dds_qos
+from collidability_ros.runtime.dds.qos import (
+    QoSProfile,
+    as_profile,
+    qos_profile_clock,
+    qos_profile_services_default,
+    to_dds_qos,
+)
+from collidability_ros.runtime.dds.services import Service
 
-__all__ = ['Node', 'Publisher', 'Subscription', 'Timer', 'ROS_TOPIC_PREFIX', 'dds_topic_name']
+__all__ = [
+    'Node',
+    'Publisher',
+    'Subscription',
+    'Service',
+    'Timer',
+    'ROS_TOPIC_PREFIX',
+    'dds_topic_name',
+]
 
 ROS_TOPIC_PREFIX = 'rt'
 _ANY = SampleState.Any | ViewState.Any | InstanceState.Any
@@ -267,8 +289,11 @@ class Node:
         self._name, self._namespace = ident.name, ident.namespace
         self._fqn = ident.fully_qualified_name
         self._participant = self._context.participant
+        self._graph = self._context.graph
+        self._graph.add_node(id(self), self._namespace, self._name)
         self.publishers: list[Publisher] = []
         self.subscriptions: list[Subscription] = []
+        self.services: list[Service] = []
         self.timers: list[Timer] = []
         self.executor = None
         self.generation = 0  # counts changes of subscriptions and timers (executors cache them)
@@ -288,6 +313,10 @@ class Node:
         if automatically_declare_parameters_from_overrides:
             for name, ov in self._params.undeclared_overrides().items():
                 self.declare_parameter(name, ov.value)
+        if start_parameter_services:
+            from collidability_ros.runtime.dds.parameter_service import ParameterService
+
+            self._parameter_service = ParameterService(self)
 
     # -- identity -------------------------------------------------------------------------------
 
@@ -348,6 +377,7 @@ class Node:
         )
         pub = Publisher(self, msg_type, fq_name, writer, qos)
         self.publishers.append(pub)
+        self._graph.add_endpoints(id(self), writers=(entity_gid(writer),))
         return pub
 
     def create_subscription(
@@ -370,9 +400,33 @@ class Node:
         )
         sub = Subscription(self, msg_type, fq_name, reader, callback, qos, raw)
         self.subscriptions.append(sub)
+        self._graph.add_endpoints(id(self), readers=(entity_gid(reader),))
         self.generation += 1
         self._context.wake()
         return sub
+
+    def create_service(
+        self,
+        srv_type,
+        srv_name: str,
+        callback: Callable[[Any, Any], Any],
+        *,
+        qos_profile: QoSProfile = qos_profile_services_default,
+        **kwargs,
+    ) -> Service:
+        """Service server calling ``callback(request, response) -> response`` in the spin thread.
+
+        ``srv_type`` is a :class:`~.interfaces.ServiceTypes` (:func:`.interfaces.get_service`).
+        """
+        fq_name = self.resolve_topic_name(srv_name)
+        service = Service(self, srv_type, fq_name, callback, as_profile(qos_profile))
+        self.services.append(service)
+        self._graph.add_endpoints(
+            id(self), readers=(entity_gid(service.reader),), writers=(entity_gid(service.writer),)
+        )
+        self.generation += 1
+        self._context.wake()
+        return service
 
     def create_timer(self, timer_period_sec: float, callback: Callable[[], Any], **kwargs):
         """Timer calling ``callback()`` every ``timer_period_sec`` [s] on the node's clock."""
@@ -391,6 +445,7 @@ class Node:
         if publisher not in self.publishers:
             return False
         self.publishers.remove(publisher)
+        self._graph.remove_endpoints(id(self), writers=(entity_gid(publisher._writer),))
         _delete_entity(publisher._writer)
         return True
 
@@ -399,11 +454,29 @@ class Node:
         if subscription not in self.subscriptions:
             return False
         self.subscriptions.remove(subscription)
+        self._graph.remove_endpoints(id(self), readers=(entity_gid(subscription._reader),))
         self.generation += 1
         if self.executor is not None:
             self.executor._detach(subscription)
         _delete_entity(subscription.read_condition)
         _delete_entity(subscription._reader)
+        self._context.wake()
+        return True
+
+    def destroy_service(self, service: Service) -> bool:
+        """Delete a service's DDS reader and writer."""
+        if service not in self.services:
+            return False
+        self.services.remove(service)
+        self._graph.remove_endpoints(
+            id(self), readers=(entity_gid(service.reader),), writers=(entity_gid(service.writer),)
+        )
+        self.generation += 1
+        if self.executor is not None:
+            self.executor._detach(service)
+        _delete_entity(service.read_condition)
+        _delete_entity(service.reader)
+        _delete_entity(service.writer)
         self._context.wake()
         return True
 
@@ -422,6 +495,9 @@ class Node:
             self.destroy_publisher(pub)
         for sub in list(self.subscriptions):
             self.destroy_subscription(sub)
+        for service in list(self.services):
+            self.destroy_service(service)
+        self._graph.remove_node(id(self))
         for timer in list(self.timers):
             self.destroy_timer(timer)
         if self.executor is not None:
@@ -474,6 +550,26 @@ class Node:
     def get_parameters_by_prefix(self, prefix: str) -> dict[str, Parameter]:
         """Parameters under ``prefix.`` keyed by the rest of their name."""
         return self._params.get_by_prefix(prefix)
+
+    def get_parameter_type(self, name: str) -> int:
+        """``Parameter.Type`` value of a parameter (NOT_SET if undeclared ones are allowed)."""
+        if self._params.has(name):
+            return self._params.get_or(name).type_.value
+        if self._params._allow_undeclared:
+            return Parameter.Type.NOT_SET.value
+        raise ParameterNotDeclaredException(name)
+
+    def get_parameter_types(self, names: list[str]) -> list[int]:
+        """Type values of several parameters."""
+        return [self.get_parameter_type(n) for n in names]
+
+    def list_parameters(self, prefixes: list[str], depth: int):
+        """``rcl_interfaces/msg/ListParametersResult`` of the declared names (rclpy rules)."""
+        from collidability_ros.runtime.dds.parameter_service import list_parameters
+
+        result = interfaces.get_message('rcl_interfaces/msg/ListParametersResult')()
+        result.names, result.prefixes = list_parameters(self._params.names(), prefixes, depth)
+        return result
 
     def describe_parameter(self, name: str) -> ParameterDescriptor:
         """Descriptor of a declared parameter."""
