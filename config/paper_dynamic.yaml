@@ -46,6 +46,11 @@ redundancy_controller:
       velocity_gain_per_s: 40.0
       nullspace_gain_per_s: 20.0
       torque_limit_nm: [300.0]      # (paper)
+    joint_limits:
+      # The paper's law bounds the torque only. With the limits on, the law also keeps
+      # |qdot| <= 3 rad/s itself (acceleration bounds); only the conventional run reaches that
+      # speed, and its numbers then change (tracking 3.7 mm, torque 180.7 N m s, task scaled).
+      enabled: false
     trajectory:
       kind: bang_bang
       vector: [-1.0, 1.0, 0.0]      # (paper) first-half acceleration [m/s^2]
