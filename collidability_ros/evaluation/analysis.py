@@ -229,9 +229,7 @@ def format_markdown(summary: dict[str, Any]) -> str:
         if s['pairs']:
             lines += [
                 '',
-                '| ratio (median, 95 % CI, share lower, n) | '
-                + ' | '.join(RATIO_METRICS)
-                + ' |',
+                '| ratio (median, 95 % CI, share lower, n) | ' + ' | '.join(RATIO_METRICS) + ' |',
                 '|---|' + '---|' * len(RATIO_METRICS),
             ]
             for pair, metrics in s['pairs'].items():
@@ -280,7 +278,9 @@ def _figures(table: dict, summary: dict, out: Path) -> list[Path]:
                 y = np.array([at1['collidability'][c][metric] for c in common])
                 ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
                 if ok.any():
-                    ax.hist(np.log10(y[ok] / x[ok]), bins=30, histtype='step', label=metric)
+                    log_ratio = np.log10(y[ok] / x[ok])
+                    bins = 30 if np.ptp(log_ratio) > 1e-12 else 1  # one bin for equal ratios
+                    ax.hist(log_ratio, bins=bins, histtype='step', label=metric)
             ax.axvline(0.0, color='k', lw=0.8)
             ax.set(xlabel='log10(collidability / conventional)', ylabel='scenes')
             ax.legend(fontsize=7)

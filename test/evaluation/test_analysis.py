@@ -1,0 +1,115 @@
+"""Sweep statistics on synthetic results with known answers."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from collidability_ros.evaluation.analysis import (
+    bootstrap_median,
+    paired_ratio,
+    summarise,
+    write_report,
+)
+from collidability_ros.evaluation.runner import RESULTS_FILE
+
+
+def test_bootstrap_interval_covers_a_known_median_and_shrinks_with_n():
+    rng = np.random.default_rng(0)
+    true_median = 1.2  # of a log-normal with mu = log(1.2)
+    widths = []
+    for n in (100, 2000):
+        x = np.exp(rng.normal(np.log(true_median), 0.5, n))
+        median, low, high = bootstrap_median(x)
+        assert low <= true_median <= high
+        assert low <= median <= high
+        widths.append(high - low)
+    assert widths[1] < 0.5 * widths[0]
+
+
+def test_bootstrap_of_constant_data_is_degenerate_and_of_empty_data_nan():
+    assert bootstrap_median(np.full(7, 3.5)) == (3.5, 3.5, 3.5)
+    assert all(np.isnan(v) for v in bootstrap_median(np.array([np.nan])))
+
+
+def test_paired_ratio_counts_lower_pairs_and_skips_zero_denominators():
+    a = np.array([1.0, 2.0, 3.0, 4.0, 5.0])
+    b = np.array([2.0, 1.0, 6.0, 0.0, 10.0])
+    r = paired_ratio(a, b)
+    assert r['n'] == 4
+    assert r['share_lower'] == pytest.approx(3 / 4)
+    assert r['median'] == pytest.approx(0.5)
+
+
+def write_results(path, rows):
+    columns = sorted({k for r in rows for k in r})
+    with (path / RESULTS_FILE).open('w', newline='') as f:
+        writer = csv.DictWriter(f, columns)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def synthetic_rows(scenes=40):
+    """'none' collides in even scenes; conventional also in every fourth; collidability never.
+
+    Collidability's torque is 0.8 x conventional's, its null-space motion 0.5 x.
+    """
+    rows = []
+    for k in range(scenes):
+        base = 100.0 + k
+        for measure, collided, torque, null in (
+            ('none', k % 2 == 0, base, 0.1),
+            ('conventional', k % 4 == 0, base, 1.0),
+            ('collidability', False, 0.8 * base, 0.5),
+        ):
+            rows.append(
+                {
+                    'scene': k,
+                    'law': 'dynamic',
+                    'measure': measure,
+                    'alpha_factor': 1.0,
+                    'status': 'ok',
+                    'error': '',
+                    'redraws': 1,
+                    'collided': str(collided),
+                    'torque_norm_integral': torque,
+                    'nullspace_speed_integral': null,
+                    'joint_speed_integral': 2.0,
+                    'max_joint_speed_ratio': 1.5 if (measure == 'none' and k == 0) else 0.5,
+                    'max_joint_torque_ratio': 0.9,
+                    'max_tracking_error_m': 0.01,
+                    'min_task_scale': 1.0,
+                }
+            )
+    return rows
+
+
+def test_summary_of_synthetic_results(tmp_path):
+    write_results(tmp_path, synthetic_rows())
+    s = summarise(tmp_path)['dynamic']
+    assert s['scenes'] == 40
+    assert s['none_collision_share'] == pytest.approx(0.5)
+    assert s['redraw_share'] == pytest.approx(0.5)  # one rejected draw per accepted scene
+    m = s['measures']
+    assert m['none']['collision_rate'] == pytest.approx(0.5)
+    assert m['conventional']['collision_rate_where_none_collides'] == pytest.approx(0.5)
+    assert m['collidability']['collision_rate_where_none_collides'] == 0.0
+    assert m['none']['speed_violations'] == 1 and m['collidability']['speed_violations'] == 0
+    ratio = s['pairs']['collidability/conventional']
+    assert ratio['torque_norm_integral']['median'] == pytest.approx(0.8)
+    assert ratio['torque_norm_integral']['share_lower'] == 1.0
+    assert ratio['nullspace_speed_integral']['median'] == pytest.approx(0.5)
+    assert ratio['joint_speed_integral']['share_lower'] == 0.0
+    # Extra over none: collidability 0.8 base - base = -0.2 base, median over k = 0..39.
+    expected = np.median([-0.2 * (100.0 + k) for k in range(40)])
+    assert m['collidability']['torque_extra_over_none_median'] == pytest.approx(expected)
+
+
+def test_report_writes_summary_table_and_figures(tmp_path):
+    write_results(tmp_path, synthetic_rows(10))
+    write_report(tmp_path)
+    for name in ('summary.json', 'summary.md', 'paired_scatter_dynamic.png'):
+        assert (tmp_path / name).stat().st_size > 0
+    assert 'collidability/conventional' in (tmp_path / 'summary.md').read_text()

@@ -1,0 +1,107 @@
+"""Sweep runner: identical results for any workers and executor, resume without loss."""
+
+from __future__ import annotations
+
+import io
+
+import pytest
+from sweep_helpers import write_sweep
+
+from collidability_ros.core.exceptions import ConfigError
+from collidability_ros.evaluation.runner import (
+    KEY_COLUMNS,
+    RESULTS_FILE,
+    TIMING_COLUMNS,
+    Progress,
+    planned_runs,
+    read_rows,
+    run_sweep,
+)
+from collidability_ros.evaluation.scenes import load_sweep
+
+SCENES = 3
+
+
+def comparable(path):
+    """Rows without the machine's timings, in key order."""
+    rows = [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in read_rows(path)]
+    return sorted(rows, key=lambda r: tuple(r[c] for c in KEY_COLUMNS))
+
+
+@pytest.fixture(scope='module')
+def sweep_file(tmp_path_factory):
+    return write_sweep(tmp_path_factory.mktemp('sweep'))
+
+
+@pytest.fixture(scope='module')
+def serial(sweep_file, tmp_path_factory):
+    out = tmp_path_factory.mktemp('serial')
+    return comparable(run_sweep(sweep_file, out, SCENES, seed=5, workers=1, progress=False))
+
+
+def test_serial_sweep_runs_every_planned_run_once(sweep_file, serial):
+    spec = load_sweep(sweep_file)
+    planned = {k.as_strings() for k in planned_runs(spec, SCENES)}
+    keys = [tuple(r[c] for c in KEY_COLUMNS) for r in serial]
+    assert len(keys) == len(set(keys)) == len(planned)
+    assert set(keys) == planned
+    assert all(r['status'] == 'ok' for r in serial)
+
+
+def test_two_worker_processes_give_the_same_results(sweep_file, serial, tmp_path):
+    path = run_sweep(sweep_file, tmp_path, SCENES, seed=5, workers=2, progress=False)
+    assert comparable(path) == serial
+
+
+def test_dask_local_cluster_gives_the_same_results(sweep_file, serial, tmp_path):
+    distributed = pytest.importorskip('distributed')
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        path = run_sweep(sweep_file, tmp_path, SCENES, seed=5, scheduler=client, progress=False)
+    assert comparable(path) == serial
+
+
+def test_interrupted_sweep_resumes_where_it_stopped(sweep_file, serial, tmp_path):
+    half = len(serial) // 2
+    run_sweep(sweep_file, tmp_path, SCENES, seed=5, progress=False, limit=half)
+    assert len(read_rows(tmp_path / RESULTS_FILE)) == half
+    # A write cut short by the interruption: a torn last line is dropped, not kept.
+    with (tmp_path / RESULTS_FILE).open('a') as f:
+        f.write('2,kinematic,none,1.0,ok,,1,0.3')
+    new = []
+    run_sweep(sweep_file, tmp_path, SCENES, seed=5, progress=False, on_row=new.append)
+    assert len(new) == len(serial) - half
+    assert comparable(tmp_path / RESULTS_FILE) == serial
+    # Complete: a third call runs nothing.
+    run_sweep(sweep_file, tmp_path, SCENES, seed=5, progress=False, on_row=new.append)
+    assert len(new) == len(serial) - half
+
+
+def test_resume_with_another_seed_is_refused(sweep_file, tmp_path):
+    run_sweep(sweep_file, tmp_path, 1, seed=5, progress=False, limit=1)
+    with pytest.raises(ConfigError, match='seed'):
+        run_sweep(sweep_file, tmp_path, 1, seed=6, progress=False)
+
+
+def test_kinematic_null_split_is_the_recorded_null_space_motion(serial):
+    # The split integrates the law's applied null-space command; the run records the same
+    # vector as qdot_N, which the metrics integrate independently.
+    rows = [r for r in serial if r['law'] == 'kinematic']
+    assert rows
+    for row in rows:
+        split = float(row['qdot_N_applied_norm_integral'])
+        assert split == pytest.approx(float(row['nullspace_speed_integral']), rel=1e-9, abs=1e-12)
+
+
+def test_progress_line_shows_count_rate_and_time_left():
+    stream = io.StringIO()
+    bar = Progress(4, stream=stream)
+    for _ in range(4):
+        bar.update(force=True)
+    text = stream.getvalue()
+    assert '4/4 runs' in text and 'runs/s' in text and 'left' in text
+    assert text.endswith('\n')

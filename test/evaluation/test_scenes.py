@@ -1,0 +1,127 @@
+"""Scene sampling: seeded by (seed, k) alone, starts within limits and clear, aiming hits."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pinocchio as pin
+import pytest
+from sweep_helpers import write_sweep
+
+from collidability_ros.core.conventional import clearances
+from collidability_ros.core.exceptions import ConfigError
+from collidability_ros.evaluation.runner import RunKey, build_scenario, run_one
+from collidability_ros.evaluation.scenes import (
+    base_scenario,
+    load_sweep,
+    sample_scene,
+    scene_rng,
+)
+
+
+@pytest.fixture(scope='module')
+def spec(tmp_path_factory):
+    return load_sweep(write_sweep(tmp_path_factory.mktemp('sweep')))
+
+
+def test_scene_generator_is_the_kth_spawned_child():
+    children = np.random.SeedSequence(7).spawn(5)
+    for k in range(5):
+        expected = np.random.default_rng(children[k]).random(4)
+        assert np.array_equal(scene_rng(7, k).random(4), expected)
+
+
+def test_scene_depends_only_on_seed_and_index(spec):
+    first = sample_scene(spec, 3, 4)
+    sample_scene(spec, 3, 9)  # another scene in between changes nothing
+    assert sample_scene(spec, 3, 4) == first
+    assert sample_scene(spec, 3, 5) != first
+    assert sample_scene(spec, 4, 4) != first
+
+
+@settings(max_examples=15)
+@given(seed=st.integers(0, 2**32 - 1), index=st.integers(0, 10_000))
+def test_start_within_limits_clear_and_away_from_singularity(spec, seed, index):
+    scene = sample_scene(spec, seed, index)
+    robot = base_scenario(spec.base[0]).controller.robot
+    q0 = np.array(scene.q0)
+    assert np.all(q0 >= robot.model.lowerPositionLimit)
+    assert np.all(q0 <= robot.model.upperPositionLimit)
+    data = robot.create_data()
+    kin = robot.ellipsoid_kinematics(data, q0)
+    assert np.min(clearances(kin, scene.obstacles).distance_m) >= spec.clearance_min_m
+    J = pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
+    assert np.sqrt(np.linalg.det(J @ J.T)) >= spec.manipulability_min
+    n = len(scene.radius_m)
+    assert spec.obstacle_count.low <= n <= spec.obstacle_count.high
+    speeds = np.linalg.norm(np.array(scene.v_WO), axis=1)
+    assert np.all(speeds >= spec.obstacle_speed_m_s.low - 1e-12)
+    assert np.all(speeds <= spec.obstacle_speed_m_s.high + 1e-12)
+    assert np.allclose(np.array(scene.v_WO)[:, 2], 0.0)  # horizontal
+    length = np.linalg.norm(scene.path_m)
+    assert spec.path_length_m.low - 1e-12 <= length <= spec.path_length_m.high + 1e-12
+
+
+def test_both_laws_follow_the_same_segment_in_the_same_time(spec):
+    scene = sample_scene(spec, 0, 1)
+    start = np.zeros(3)
+    ends = []
+    for law in ('kinematic', 'dynamic'):
+        trajectory = scene.trajectory(law).build(start)
+        x_end, xdot_end, _ = trajectory.sample(scene.path_duration_s)
+        ends.append(x_end)
+        assert np.allclose(xdot_end, 0.0)
+    assert np.allclose(ends[0], scene.path_m) and np.allclose(ends[1], scene.path_m)
+
+
+def test_aim_with_zero_miss_collides_without_avoidance(tmp_path):
+    spec = load_sweep(
+        write_sweep(
+            tmp_path,
+            obstacles={'count': 1, 'miss_distance_m': 0.0, 'radius_m': 0.2, 'speed_m_s': 0.5},
+        )
+    )
+    collided = [
+        run_one(spec, 0, RunKey(k, 'kinematic', 'none', 1.0))['collided'] for k in range(6)
+    ]
+    assert np.mean(collided) > 0.0
+
+
+def test_scenario_of_a_run_keeps_the_base_gains_and_takes_the_scene(spec):
+    scene = sample_scene(spec, 0, 2)
+    scenario = build_scenario(spec, scene, RunKey(2, 'dynamic', 'conventional', 2.0))
+    base = base_scenario(spec.base_for('dynamic'))
+    cfg, base_cfg = scenario.controller.controller, base.controller.controller
+    assert cfg.measure == 'conventional'
+    assert cfg.alpha_measure == 2.0 * base_cfg.alpha_measure
+    assert cfg.dynamic == base_cfg.dynamic
+    assert np.array_equal(scenario.plant.q0, scene.q0)
+    assert scenario.plant.duration_s == scene.duration_s
+    assert np.array_equal(scenario.tracker.scripted.p_WO, np.array(scene.p_WO))
+
+
+@pytest.mark.parametrize(
+    'change',
+    [
+        {'measures': ['collidability', 'cheap']},
+        {'laws': ['quasistatic']},
+        {'alpha_factors': [1.0, -2.0]},
+        {'obstacles': {'count': [0, 2]}},
+        {'obstacles': {'aim_time_fraction': [0.5, 1.5]}},
+        {'obstacles': {'radius_m': [0.3, 0.1]}},
+    ],
+)
+def test_invalid_sweep_files_are_rejected(tmp_path, change):
+    with pytest.raises(ConfigError):
+        load_sweep(write_sweep(tmp_path, **change))
+
+
+def test_impossible_start_conditions_name_the_sweep(tmp_path):
+    path = write_sweep(tmp_path, start={'manipulability_min': 1e6, 'max_draws': 3})
+    spec = load_sweep(path)
+    with pytest.raises(ConfigError, match='sweep.start'):
+        sample_scene(spec, 0, 0)
+    assert dataclasses.replace(spec, manipulability_min=0.0)  # the rest is valid
