@@ -51,6 +51,12 @@ def build_parser() -> argparse.ArgumentParser:
         help='run on this dask.distributed scheduler instead (needs dask[distributed])',
     )
     parser.add_argument(
+        '--law',
+        action='append',
+        choices=('kinematic', 'dynamic'),
+        help="run only this law of the sweep file (repeat for both; default: the file's)",
+    )
+    parser.add_argument(
         '--report', type=Path, metavar='DIR', help='only analyse the results in DIR'
     )
     parser.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
@@ -76,6 +82,7 @@ def main(argv: list[str] | None = None) -> int:
                 workers=args.workers,
                 scheduler=args.scheduler,
                 progress=not args.quiet,
+                laws=tuple(args.law) if args.law else None,
             )
         summary = write_report(out, figures=not args.no_figures)
         print(format_markdown(summary))

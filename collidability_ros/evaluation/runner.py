@@ -328,6 +328,7 @@ def run_sweep(
     progress: bool = True,
     on_row: Callable[[dict[str, Any]], None] | None = None,
     limit: int | None = None,
+    laws: tuple[str, ...] | None = None,
 ) -> Path:
     """Run every missing run of ``scenes`` scenes into ``out/results.csv``; return that path.
 
@@ -342,9 +343,16 @@ def run_sweep(
         progress: Draw the progress bar on stderr.
         on_row: Called in this process with each row once it is written.
         limit: Stop after this many new runs (e.g. to split a sweep in parts).
+        laws: Run only these of the sweep's laws (default: all).
     """
     if not isinstance(spec, SweepSpec):
         spec = load_sweep(spec)
+    if laws:
+        for law in laws:
+            if law not in spec.laws:
+                raise ConfigError('--law', law, ' or '.join(spec.laws))
+        base = tuple(spec.base_for(law) for law in laws)
+        spec = dataclasses.replace(spec, laws=tuple(laws), base=base)
     if not isinstance(scenes, int) or scenes < 1:
         raise ConfigError('--scenes', scenes, 'a whole number >= 1')
     if not isinstance(workers, int) or workers < 1:
