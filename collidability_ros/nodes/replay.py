@@ -1,7 +1,8 @@
 """``replay FILE.mcap [options] [--ros-args ...]``: publish a recording with its original timing.
 
 Each recorded topic gets a publisher of its type with the first recorded offered QoS profile;
-messages are published as recorded (raw CDR) at ``log_time`` spacing divided by ``--rate``.
+messages are published as recorded (raw CDR) at ``log_time`` spacing divided by ``--rate``,
+scheduled from the moment the first one went out.
 ``/clock`` is published from the recording's log time (before each message whose log time is
 new), so that nodes with ``use_sim_time`` follow the recording; the recorded ``/clock`` channel
 itself is not re-published (for a lockstep recording both are the same times). ``--no-clock``
@@ -21,7 +22,9 @@ recorded trajectory into a controller in lockstep mode) and ``--lockstep-timeout
 from __future__ import annotations
 
 import argparse
+import queue
 import sys
+import threading
 import time
 import warnings
 
@@ -47,6 +50,8 @@ __all__ = ['Replay', 'build_parser', 'main']
 _TICK_S = 0.05  # longest uninterrupted wait [s]: shutdown is noticed at least this often
 _REPUBLISH_S = 0.05  # lockstep: re-publish an unanswered joint state this often [s]
 _STATE_TYPE = 'sensor_msgs/msg/JointState'
+# Messages read before playback starts and then kept ahead of it (rosbag2's default).
+_READ_AHEAD = 1000
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -90,6 +95,79 @@ def _qos(profiles: tuple[QosProfile, ...]) -> QoSProfile:
     )
 
 
+class _ReadAhead:
+    """The records to play, read on a thread of their own up to ``size`` messages ahead.
+
+    As rosbag2's player does (``rosbag2_transport/src/rosbag2_transport/player.cpp``: a
+    storage-loading thread fills a message queue of ``read_ahead_queue_size``, 1000 by default,
+    and playback starts once it is full or the file is read): decompressing and parsing a chunk
+    then happens while the player sleeps, not at the moment its messages are due.
+    """
+
+    _END = object()
+
+    def __init__(self, path: str, topics: set[str], start_ns: int, size: int):
+        self._queue: queue.Queue = queue.Queue(maxsize=size)
+        self._filled = threading.Event()
+        self._stop = threading.Event()
+        self._error: Exception | None = None
+        self._thread = threading.Thread(
+            target=self._fill, args=(path, topics, start_ns), name='replay-read', daemon=True
+        )
+        self._thread.start()
+
+    def _put(self, item) -> bool:
+        while not self._stop.is_set():
+            try:
+                self._queue.put(item, timeout=_TICK_S)
+            except queue.Full:
+                self._filled.set()
+                continue
+            if self._queue.full():
+                self._filled.set()
+            return True
+        return False
+
+    def _fill(self, path: str, topics: set[str], start_ns: int) -> None:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter('ignore')  # the recovery was logged at start
+                for record in read_recording(path, topics=sorted(topics) or None):
+                    if record.log_time_ns >= start_ns and record.topic in topics:
+                        if not self._put(record):
+                            return
+        except Exception as exc:  # handed to the player thread, which raises it
+            self._error = exc
+        self._put(self._END)
+        self._filled.set()
+
+    def wait_filled(self) -> bool:
+        """Wait until ``size`` messages are read or the file is; False on shutdown."""
+        while rclpy.ok():
+            if self._filled.wait(_TICK_S):
+                return True
+        return False
+
+    def get(self):
+        """The next record, or None at the end of the file or on shutdown."""
+        while rclpy.ok():
+            try:
+                item = self._queue.get(timeout=_TICK_S)
+            except queue.Empty:
+                continue
+            if item is self._END:
+                if self._error is not None:
+                    raise self._error
+                return None
+            return item
+        return None
+
+    def close(self) -> None:
+        """Stop the reading thread (it may be blocked on a full queue) and wait for it."""
+        self._stop.set()
+        self._thread.join()
+
+
 class Replay(Node):
     """Publishers for the selected channels of a recording, and the replay loop."""
 
@@ -123,6 +201,9 @@ class Replay(Node):
         if not args.no_clock:
             clock_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
             self.clock_pub = self.create_publisher(Clock, '/clock', clock_qos)
+            # Build one /clock message now: its first build imports the message conversions
+            # (tens to hundreds of ms), which must not fall inside the paced playback.
+            clock_msg(0)
         self.published = 0
         self._answered: set[int] = set()
         self.lockstep_timeouts = 0
@@ -172,28 +253,39 @@ class Replay(Node):
         """Publish the recording once; False if interrupted by shutdown."""
         args = self._options
         start_ns = (self.info.start_ns or 0) + round(args.start_offset * 1e9)
-        wall0_ns = time.monotonic_ns()
-        last_clock = None
-        topics = list(self.publishers_by_topic)
-        with warnings.catch_warnings():
-            warnings.simplefilter('ignore')  # recovery was logged at start
-            for record in read_recording(args.recording, topics=topics or None):
-                if record.log_time_ns < start_ns or record.topic not in self.publishers_by_topic:
-                    continue
-                due = wall0_ns + round((record.log_time_ns - start_ns) / args.rate)
-                if not args.lockstep and not self._sleep_until(due):
+        topics = set(self.publishers_by_topic)
+        records = _ReadAhead(args.recording, topics, start_ns, _READ_AHEAD)
+        try:
+            if not records.wait_filled():
+                return False
+            return self._play(records)
+        finally:
+            records.close()
+
+    def _play(self, records: _ReadAhead) -> bool:
+        # The schedule starts when the first message has gone out. Anchored before the file was
+        # read, reading the first chunks (15-50 ms, more under load: the cause of a flaky replay
+        # test) made the first messages late, then sent them in a burst: a shorter span.
+        args = self._options
+        wall0_ns = first_ns = last_clock = None
+        while (record := records.get()) is not None:
+            if wall0_ns is not None and not args.lockstep:
+                due = wall0_ns + round((record.log_time_ns - first_ns) / args.rate)
+                if not self._sleep_until(due):
                     return False
-                if self.clock_pub is not None and record.log_time_ns != last_clock:
-                    self.clock_pub.publish(clock_msg(record.log_time_ns))
-                    last_clock = record.log_time_ns
-                pub = self.publishers_by_topic[record.topic]
-                pub.publish(record.data)
-                self.published += 1
-                lockstep = args.lockstep and record.type_name == _STATE_TYPE
-                if lockstep and record.topic.endswith('/joint_states'):
-                    if not self._await_answer(pub, record):
-                        return False
-        return True
+            if self.clock_pub is not None and record.log_time_ns != last_clock:
+                self.clock_pub.publish(clock_msg(record.log_time_ns))
+                last_clock = record.log_time_ns
+            pub = self.publishers_by_topic[record.topic]
+            pub.publish(record.data)
+            self.published += 1
+            if wall0_ns is None:
+                wall0_ns, first_ns = time.monotonic_ns(), record.log_time_ns
+            lockstep = args.lockstep and record.type_name == _STATE_TYPE
+            if lockstep and record.topic.endswith('/joint_states'):
+                if not self._await_answer(pub, record):
+                    return False
+        return rclpy.ok()
 
     def run(self) -> None:
         """Wait (``--wait-subscribers``, ``--delay``), then play (``--loop``: until shutdown)."""
