@@ -7,7 +7,12 @@ import pytest
 
 from collidability_ros.core.exceptions import InputError, NumericalError
 from collidability_ros.core.pseudoinverse import damped_pseudoinverse
-from collidability_ros.core.saturation import max_feasible_step, saturate
+from collidability_ros.core.saturation import (
+    max_feasible_step,
+    max_feasible_step_bounds,
+    saturate,
+    saturate_bounds,
+)
 
 
 @st.composite
@@ -143,3 +148,86 @@ def test_invalid_inputs():
         saturate(one * 0.1, np.array([np.inf, 0.0, 0.0]), one)
     with pytest.raises(NumericalError):
         saturate(one * 0.1, one, one, bias=np.array([np.nan, 0.0, 0.0]))
+
+
+# --- asymmetric bounds (joint position limits, issue 8) ------------------------------------------
+
+
+@st.composite
+def asymmetric_problems(draw, biased=False, zero_inside=True):
+    """(r, z, lower, upper, bias): bounds of any sign; 0 inside them when ``zero_inside``."""
+    r, z, bound, bias = draw(problems(biased=biased))
+    n = r.size
+    rng = np.random.default_rng(draw(st.integers(0, 2**31)))
+    width = bound * rng.uniform(0.05, 2.0, n)
+    if zero_inside:
+        lower = -width * rng.uniform(0.0, 1.0, n)
+        lower[rng.random(n) < 0.2] = 0.0  # a joint at its margin: no motion that way
+    else:
+        lower = bound * rng.uniform(-1.5, 1.0, n)
+    upper = lower + width
+    upper[rng.random(n) < 0.1] = np.inf
+    return r, z, lower, upper, bias
+
+
+@settings(max_examples=3000, deadline=None)
+@given(problem=problems(biased=False), biased=st.booleans(), seed=st.integers(0, 2**31))
+def test_symmetric_bounds_give_the_papers_sat_bit_for_bit(problem, biased, seed):
+    r, z, bound, _ = problem
+    bias = None
+    if biased:
+        bias = np.random.default_rng(seed).normal(size=r.size) * bound * 0.7
+    paper = saturate(r, z, bound, bias=bias)
+    general = saturate_bounds(r, z, -bound, bound, bias=bias)
+    np.testing.assert_array_equal(general.command, paper.command)
+    assert general.task_scale == paper.task_scale and general.null_scale == paper.null_scale
+    assert general.infeasible == paper.infeasible and general.saturated == paper.saturated
+    base = np.clip(r, -bound, bound)
+    assert max_feasible_step_bounds(base, z, -bound, bound) == max_feasible_step(base, z, bound)
+
+
+@settings(max_examples=3000, deadline=None)
+@given(problem=asymmetric_problems(), biased=st.booleans())
+def test_asymmetric_sat_keeps_every_bound_and_is_maximal(problem, biased):
+    r, z, lower, upper, _ = problem
+    bias = None
+    if biased:  # a bias inside the bounds (the dynamic law's braking base)
+        bias = lower + (np.minimum(upper, lower + 10.0) - lower) * 0.5
+    res = saturate_bounds(r, z, lower, upper, bias=bias)
+    assert np.all(lower <= res.command) and np.all(res.command <= upper)
+    assert not res.infeasible
+    assert 0.0 <= res.task_scale <= 1.0 and 0.0 <= res.null_scale <= 1.0
+    beta = np.zeros_like(r) if bias is None else bias
+    expected = beta + res.task_scale * (r - beta) + res.null_scale * z
+    scale = np.abs(np.concatenate((r, z, beta))).max() + 1.0
+    np.testing.assert_allclose(res.command, expected, rtol=1e-10, atol=1e-10 * scale)
+    # Maximality: a slightly larger scale breaks some bound (beyond rounding).
+    tol = 1e-13 * scale
+    if res.null_scale < 1.0:
+        bigger = expected + 1e-6 * z
+        assert np.any((bigger > upper + tol) | (bigger < lower - tol))
+    if res.task_scale < 1.0:
+        bigger = beta + (res.task_scale + 1e-6) * (r - beta)
+        assert np.any((bigger > upper + tol) | (bigger < lower - tol))
+
+
+@settings(max_examples=1000, deadline=None)
+@given(problem=asymmetric_problems(zero_inside=False))
+def test_zero_outside_the_bounds_is_infeasible_and_moves_back_least(problem):
+    r, z, lower, upper, _ = problem
+    res = saturate_bounds(r, z, lower, upper)
+    outside = np.any((lower > 0.0) | (upper < 0.0))
+    assert res.infeasible == outside
+    assert np.all(lower <= res.command) and np.all(res.command <= upper)
+    if outside:
+        np.testing.assert_array_equal(res.command, np.clip(0.0, lower, upper))
+
+
+def test_asymmetric_example_by_hand():
+    # Joint 0 may only move in [-0.5, 0]; the task asks +1 there: s = 0, and z pushes back.
+    lower, upper = np.array([-0.5, -2.0]), np.array([0.0, 2.0])
+    res = saturate_bounds(np.array([1.0, 1.0]), np.array([-1.0, 0.0]), lower, upper)
+    assert res.task_scale == 0.0 and res.null_scale == 0.5
+    np.testing.assert_array_equal(res.command, [-0.5, 0.0])
+    with pytest.raises(InputError):
+        saturate_bounds(np.ones(2), np.ones(2), upper, lower)
