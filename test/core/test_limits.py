@@ -75,3 +75,133 @@ def test_arrays_are_read_only():
     limits = JointLimits([-1.0], [1.0], [2.0], [3.0])
     with pytest.raises(ValueError):
         limits.lower_rad[0] = 0.0
+
+
+# --- command bounds from the limits (issue 8) ----------------------------------------------------
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from collidability_ros.core.limits import (  # noqa: E402
+    JointLimitConfig,
+    acceleration_bounds,
+    joint_range_gradient,
+    velocity_bounds,
+)
+
+
+@st.composite
+def joint_states(draw):
+    """Random limits, positions near (and sometimes beyond) them, margins, periods."""
+    n = draw(st.integers(1, 8))
+    rng = np.random.default_rng(draw(st.integers(0, 2**31)))
+    lower = rng.uniform(-3.0, 0.5, n)
+    upper = lower + rng.uniform(0.01, 6.0, n)
+    continuous = rng.random(n) < 0.15
+    lower[continuous], upper[continuous] = -np.inf, np.inf
+    span = np.where(continuous, 1.0, upper - lower)
+    base = np.where(continuous, 0.0, lower)
+    # Positions mostly inside, a fifth of them within 1e-4 of a limit, some just beyond.
+    theta = base + span * rng.uniform(-0.05, 1.05, n)
+    near = rng.random(n) < 0.2
+    theta[near] = np.where(rng.random(near.sum()) < 0.5, lower[near], upper[near]) + rng.uniform(
+        -1e-4, 1e-4, near.sum()
+    )
+    theta = np.where(continuous, rng.uniform(-4, 4, n), theta)
+    v_max = rng.uniform(0.1, 4.0, n)
+    config = JointLimitConfig(
+        position_margin_rad=float(draw(st.sampled_from([0.0, 1e-3, 0.05, 0.3]))),
+        braking_deceleration_rad_s2=float(10.0 ** rng.uniform(-1, 2)),
+    )
+    dt = float(10.0 ** rng.uniform(-4, -1.5))
+    limits = JointLimits(lower, upper, v_max, np.ones(n))
+    return limits, theta, v_max, dt, config, rng
+
+
+@settings(max_examples=3000, deadline=None)
+@given(state=joint_states())
+def test_one_period_of_any_bounded_velocity_never_crosses_a_limit(state):
+    limits, theta, v_max, dt, config, rng = state
+    lo, hi = velocity_bounds(limits, theta, v_max, dt, config)
+    lower, upper = limits.lower_rad, limits.upper_rad
+    assert np.all(lo <= hi) and np.all(-v_max <= lo) and np.all(hi <= v_max)
+    inside = (lower <= theta) & (theta <= upper)
+    assert np.all((lo[inside] <= 0.0) & (hi[inside] >= 0.0))
+    # Beyond a limit the bounds only allow motion back.
+    above, below = theta > upper, theta < lower
+    assert np.all(hi[above] < 0.0) and np.all(lo[below] > 0.0)
+    # Rounding of theta + qdot dt: a few ulp of the coordinate (margin 0 reaches the limit).
+    ulp = 4 * np.finfo(float).eps * np.maximum(np.abs(theta), 1.0)
+    for qdot in (lo, hi, lo + rng.random(lo.size) * (hi - lo)):
+        after = theta + qdot * dt
+        assert np.all(after[inside] <= upper[inside] + ulp[inside])
+        assert np.all(after[inside] >= lower[inside] - ulp[inside])
+        # Beyond a limit: back towards the range, never further out, never past the other.
+        assert np.all(after[above] < theta[above]) and np.all(after[below] > theta[below])
+        assert np.all(after[above] >= lower[above]) and np.all(after[below] <= upper[below])
+    free = ~limits.position_bounded
+    np.testing.assert_array_equal(hi[free], v_max[free])
+    np.testing.assert_array_equal(lo[free], -v_max[free])
+
+
+@settings(max_examples=400, deadline=None)
+@given(state=joint_states(), push=st.sampled_from(['up', 'down', 'random']))
+def test_acceleration_bounds_keep_limits_and_always_leave_a_way_to_stop(state, push):
+    """Closed loop of the semi-implicit Euler step with any acceleration the bounds allow."""
+    limits, theta, v_max, dt, config, rng = state
+    lower, upper = limits.lower_rad, limits.upper_rad
+    theta = np.clip(theta, lower, upper)  # start inside the limits, at rest
+    v = np.zeros_like(theta)
+    b = config.braking_deceleration_rad_s2
+    ulp = 8 * np.finfo(float).eps * (np.abs(theta) + 1.0)
+    for _ in range(300):
+        lo, hi = acceleration_bounds(limits, theta, v, dt, config, v_max)
+        assert np.all(lo <= hi)
+        # The deceleration the bounds demand stays within (1 + sqrt 5) b (module docstring).
+        demand = np.maximum(np.maximum(lo, 0.0), np.maximum(-hi, 0.0))
+        assert np.all(demand <= (1.0 + np.sqrt(5.0)) * b * (1 + 1e-9) + 1e-9 / dt)
+        if push == 'up':
+            a = hi
+        elif push == 'down':
+            a = lo
+        else:
+            a = lo + rng.random(lo.size) * (hi - lo)
+        v = v + a * dt
+        theta = theta + v * dt
+        assert np.all(theta <= upper + ulp) and np.all(theta >= lower - ulp)
+        assert np.all(np.abs(v) <= v_max * (1 + 1e-12))
+
+
+def test_pushed_joint_approaches_its_margin_and_stops():
+    limits = JointLimits([-1.0], [1.0], [2.0], [1.0])
+    config = JointLimitConfig(position_margin_rad=0.1, braking_deceleration_rad_s2=4.0)
+    theta, v, dt = np.array([0.0]), np.array([0.0]), 1e-3
+    for _ in range(3000):
+        lo, hi = acceleration_bounds(limits, theta, v, dt, config)
+        v = v + hi * dt
+        theta = theta + v * dt
+    # Ends at rest within a hair of the margin, never past it.
+    assert 0.9 - 1e-3 < theta[0] <= 0.9 + 1e-12 and abs(v[0]) < 1e-2
+
+
+def test_joint_range_gradient_matches_finite_differences_of_the_criterion():
+    limits = JointLimits([-1.0, 0.0, -np.inf], [2.0, 0.5, np.inf], [1.0] * 3, [1.0] * 3)
+
+    def criterion(theta):  # Liégeois 1977, over the two bounded joints
+        mid = np.array([0.5, 0.25])
+        span = np.array([3.0, 0.5])
+        return -np.sum(((theta[:2] - mid) / span) ** 2) / (2 * 2)
+
+    theta = np.array([1.3, 0.1, 7.0])
+    h = 1e-6
+    fd = [(criterion(theta + h * e) - criterion(theta - h * e)) / (2 * h) for e in np.eye(3)]
+    np.testing.assert_allclose(joint_range_gradient(limits, theta), fd, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    'field, value',
+    [('position_margin_rad', -0.1), ('braking_deceleration_rad_s2', 0.0), ('enabled', 'yes')],
+)
+def test_invalid_joint_limit_config_names_the_parameter(field, value):
+    with pytest.raises(ConfigError, match=f'joint_limits.{field}'):
+        JointLimitConfig(**{field: value})
