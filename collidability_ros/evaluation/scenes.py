@@ -3,7 +3,8 @@
 A sweep file (``config/sweeps/<arm>.yaml``) has one top-level mapping ``sweep:`` with the base
 parameter file per law, the measures and gain factors to run, and the distributions of a scene:
 
-- start configuration: uniform within the model's joint limits, manipulability
+- start configuration: joint positions uniform within the robot's joint limits (less
+  ``start.joint_margin_rad``; continuous joints in [-pi, pi]), manipulability
   ``H = sqrt(det(J J^T))`` at least ``start.manipulability_min`` at the start and along the
   task-only motion, no link-obstacle clearance below ``start.clearance_min_m`` at t = 0, and
   (optionally) no two non-adjacent link axes closer than their radii plus
@@ -97,6 +98,7 @@ class SweepSpec:
         tail_s: Simulated time after the path ends [s].
         manipulability_min: Lowest H at the start and along the task-only motion.
         clearance_min_m: Lowest link-obstacle clearance at t = 0 [m].
+        joint_margin_rad: Start this far inside each bounded joint's limits [rad or m].
         self_clearance_min_m: Lowest distance between non-adjacent link capsules [m]; ``None``
             disables the check.
         max_draws: Draws per scene before giving up.
@@ -121,6 +123,7 @@ class SweepSpec:
     tail_s: float
     manipulability_min: float
     clearance_min_m: float
+    joint_margin_rad: float
     self_clearance_min_m: float | None
     max_draws: int
     path_direction: str
@@ -234,6 +237,9 @@ def load_sweep(path: str | Path) -> SweepSpec:
         clearance_min_m=_positive(
             start.get('clearance_min_m', 0.0), 'sweep.start.clearance_min_m', True
         ),
+        joint_margin_rad=_positive(
+            start.get('joint_margin_rad', 0.0), 'sweep.start.joint_margin_rad', True
+        ),
         self_clearance_min_m=None
         if self_clearance is None
         else _positive(self_clearance, 'sweep.start.self_clearance_min_m', True),
@@ -259,7 +265,7 @@ class Scene:
 
     Attributes:
         index: k.
-        q0: Start configuration [rad], (n,).
+        q0: Start configuration, Pinocchio's q (nq,) (continuous joints as (cos, sin)).
         path_m: End-effector displacement over the path [m], (3,).
         path_duration_s: Path duration [s].
         duration_s: Simulated time [s] (path plus tail).
@@ -347,13 +353,31 @@ def _perpendicular(rng: np.random.Generator, d: np.ndarray) -> np.ndarray:
             return v / norm
 
 
-def _joint_bounds(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
-    """Position bounds [rad]; unbounded joints get [-pi, pi]."""
-    low = np.array(robot.model.lowerPositionLimit, dtype=float)
-    high = np.array(robot.model.upperPositionLimit, dtype=float)
+def _joint_bounds(robot: RobotModel, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the joint positions per velocity DoF [rad or m], ``margin`` inside the limits.
+
+    Continuous (unbounded) joints, and ranges wider than a turn, draw their angle in [-pi, pi].
+    """
+    if getattr(robot, 'limits', None) is not None:
+        low = np.array(robot.limits.lower_rad, dtype=float)
+        high = np.array(robot.limits.upper_rad, dtype=float)
+    else:
+        low = np.array(robot.model.lowerPositionLimit, dtype=float)
+        high = np.array(robot.model.upperPositionLimit, dtype=float)
     unbounded = ~(np.isfinite(low) & np.isfinite(high)) | (high - low > 2.0 * np.pi + 1e-6)
     low[unbounded], high[unbounded] = -np.pi, np.pi
+    low[~unbounded] += margin
+    high[~unbounded] -= margin
+    if not np.all(low < high):
+        raise ConfigError('sweep.start.joint_margin_rad', margin, 'less than half of each range')
     return low, high
+
+
+def _configuration(robot: RobotModel, x: np.ndarray) -> np.ndarray:
+    """Pinocchio's q of joint positions x (continuous joints as (cos, sin))."""
+    if hasattr(robot, 'configuration'):
+        return robot.configuration(x)
+    return x
 
 
 def _ee_jacobian(robot: RobotModel, data: pin.Data, q: np.ndarray):
@@ -408,11 +432,11 @@ def sample_scene(spec: SweepSpec, seed: int, index: int) -> Scene:
     rng = scene_rng(seed, index)
     robot = base_scenario(spec.base[0]).controller.robot
     data = robot.create_data()
-    low, high = _joint_bounds(robot)
+    low, high = _joint_bounds(robot, spec.joint_margin_rad)
     redraws = {'collision': 0, 'singular': 0}
     for _ in range(spec.max_draws):
         # Every draw takes the same numbers in the same order, whatever is rejected later.
-        q0 = low + (high - low) * rng.random(robot.nq)
+        q0 = _configuration(robot, low + (high - low) * rng.random(robot.nv))
         direction = _direction(rng, spec.path_direction)
         path_m = direction * spec.path_length_m.draw(rng)
         T = spec.path_duration_s.draw(rng)

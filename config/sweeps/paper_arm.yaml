@@ -16,6 +16,7 @@ sweep:
   start:
     manipulability_min: 0.5      # H = sqrt(det(J J^T)) at the start and along the path [m^3]
     clearance_min_m: 0.05        # link-sphere clearance at t = 0 [m]
+    joint_margin_rad: 0.1        # start this far inside the joint limits [rad]
     self_clearance_min_m: 0.0    # non-adjacent link capsules must not overlap [m]
     max_draws: 500
   path:

@@ -33,6 +33,7 @@ def write_sweep(tmp_path: Path, **changes) -> Path:
         'start': {
             'manipulability_min': 0.5,
             'clearance_min_m': 0.05,
+            'joint_margin_rad': 0.1,
             'self_clearance_min_m': 0.0,
             'max_draws': 500,
         },

@@ -48,8 +48,9 @@ def test_start_within_limits_clear_and_away_from_singularity(spec, seed, index):
     scene = sample_scene(spec, seed, index)
     robot = base_scenario(spec.base[0]).controller.robot
     q0 = np.array(scene.q0)
-    assert np.all(q0 >= robot.model.lowerPositionLimit)
-    assert np.all(q0 <= robot.model.upperPositionLimit)
+    x0 = robot.positions(q0)
+    assert np.all(x0 >= robot.limits.lower_rad + spec.joint_margin_rad)
+    assert np.all(x0 <= robot.limits.upper_rad - spec.joint_margin_rad)
     data = robot.create_data()
     kin = robot.ellipsoid_kinematics(data, q0)
     assert np.min(clearances(kin, scene.obstacles).distance_m) >= spec.clearance_min_m
