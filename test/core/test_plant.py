@@ -13,8 +13,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from collidability_ros.core.description import NAMED_ROBOTS
 from collidability_ros.core.exceptions import ConfigError, InputError, ModelError
 from collidability_ros.core.plant import EndEffectorWrench, Plant, PlantConfig
+from collidability_ros.core.robot import RobotModel
 
 PAPER_ARM = Path(__file__).parents[2] / 'collidability_ros' / 'description' / 'paper_arm.urdf'
 
@@ -198,3 +200,23 @@ def test_invalid_configuration_and_inputs():
         plant.step(np.full(MODEL.nv, np.nan))
     with pytest.raises(InputError):
         EndEffectorWrench(expressed_in='base')
+
+
+def test_plant_of_a_robot_with_continuous_joints_and_its_urdf_limits():
+    robot = RobotModel.from_urdf(NAMED_ROBOTS['kinova'].urdf_path(), 'j2s6s200_end_effector', None)
+    effort = tuple(robot.limits.effort_nm.tolist())
+    assert effort == (40.0, 80.0, 40.0, 20.0, 20.0, 20.0)  # kinova.urdf <limit effort=...>
+    x0 = np.array([0.0, 3.0, 3.0, 0.0, 3.0, 0.0])
+    q0, ee = robot.configuration(x0), robot.ee_frame
+    torque = Plant(robot.model, PlantConfig(torque_limit_nm=effort), q0, None, ee)
+    state = torque.step(np.full(6, 1000.0))
+    assert state.torque_clipped and state.tau_applied.tolist() == list(effort)
+    # Velocity mode: joint 1 (continuous) turns 4 rad at 0.5 rad/s; its angle wraps.
+    config = PlantConfig(mode='velocity', velocity_limit_rad_s=tuple(robot.limits.velocity_rad_s))
+    plant = Plant(robot.model, config, q0, None, ee)
+    for _ in range(8000):
+        state = plant.step(np.array([0.5, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    x = robot.positions(state.q)
+    assert x[0] == pytest.approx(4.0 - 2.0 * np.pi, abs=1e-9)
+    assert np.allclose(x[1:], x0[1:])
+    assert np.linalg.norm(state.q[0:2]) == pytest.approx(1.0, abs=1e-12)
