@@ -6,9 +6,10 @@ parameter file per law, the measures and gain factors to run, and the distributi
 - start configuration: joint positions uniform within the robot's joint limits (less
   ``start.joint_margin_rad``; continuous joints in [-pi, pi]), manipulability
   ``H = sqrt(det(J J^T))`` at least ``start.manipulability_min`` at the start and along the
-  task-only motion, no link-obstacle clearance below ``start.clearance_min_m`` at t = 0, and
-  (optionally) no two non-adjacent link axes closer than their radii plus
-  ``start.self_clearance_min_m``;
+  task-only motion, no link-obstacle clearance below ``start.clearance_min_m`` at t = 0,
+  (optionally) no two link ellipsoids that may collide closer than
+  ``start.self_clearance_min_m`` (exact distances, :mod:`~collidability_ros.core.
+  self_collision`), and no link below the base file's keep-out plane, if it has one;
 - end-effector path: a straight line, direction uniform on the sphere or in the horizontal
   plane, length and duration uniform; the kinematic law follows it at constant velocity, the
   dynamic law rest to rest (bang-bang), over the same segment and time;
@@ -39,7 +40,9 @@ from ..core.controller import TrajectorySpec
 from ..core.conventional import clearances
 from ..core.exceptions import ConfigError
 from ..core.obstacles import SphereObstacles
+from ..core.plane import ellipsoid_plane_distance
 from ..core.robot import RobotModel
+from ..core.self_collision import ellipsoid_pair_distances, self_collision_pairs
 
 __all__ = [
     'MEASURE_VARIANTS',
@@ -99,8 +102,9 @@ class SweepSpec:
         manipulability_min: Lowest H at the start and along the task-only motion.
         clearance_min_m: Lowest link-obstacle clearance at t = 0 [m].
         joint_margin_rad: Start this far inside each bounded joint's limits [rad or m].
-        self_clearance_min_m: Lowest distance between non-adjacent link capsules [m]; ``None``
-            disables the check.
+        self_clearance_min_m: Lowest distance between two link ellipsoids that may collide
+            (the base file's self-collision pairs, else links not on adjacent joints) [m];
+            ``None`` disables the check.
         max_draws: Draws per scene before giving up.
         path_direction: ``'sphere'`` or ``'horizontal'``.
         path_length_m: Path length [m].
@@ -408,18 +412,30 @@ def _rollout(robot: RobotModel, data: pin.Data, q0: np.ndarray, path_m, T: float
     return np.array(qs), dt, h_min, error
 
 
-def _capsules_clear(robot: RobotModel, kin, margin: float) -> bool:
-    """Non-adjacent link capsules (long axis +- a, radius b) at least ``margin`` apart."""
-    s = np.linspace(-1.0, 1.0, 15)
-    points = (
-        kin.p_WC[:, None, :] + (s[None, :, None] * kin.a[:, None, None]) * kin.R_WE[:, None, :, 0]
-    )
-    n = len(kin.a)
-    for i in range(n):
-        for j in range(i + 2, n):
-            gap = np.min(np.linalg.norm(points[i][:, None] - points[j][None], axis=-1))
-            if gap - kin.b[i] - kin.b[j] < margin:
-                return False
+def _self_pairs(spec: SweepSpec) -> tuple[tuple[int, int], ...]:
+    """The ellipsoid pairs the start keeps apart: the controller's, else the core's default.
+
+    The default: pairs whose links are neither on the same joint nor on a parent and child joint.
+    """
+    controller = base_scenario(spec.base[0]).controller
+    configured = getattr(controller.controller, 'self_collision', None)
+    if configured is not None:
+        return configured.pairs
+    robot = controller.robot
+    return self_collision_pairs(robot.model, robot.ellipsoids)
+
+
+def _start_clear(spec: SweepSpec, kin, obstacles: SphereObstacles, pairs) -> bool:
+    """Spheres, other links and the keep-out plane (if the base file has one) clear at t = 0."""
+    if np.min(clearances(kin, obstacles).distance_m) < spec.clearance_min_m:
+        return False
+    if spec.self_clearance_min_m is not None and pairs:
+        if np.min(ellipsoid_pair_distances(kin, pairs)[0]) < spec.self_clearance_min_m:
+            return False
+    plane = getattr(base_scenario(spec.base[0]).controller.controller, 'plane', None)
+    if plane is not None:
+        if np.min(ellipsoid_plane_distance(kin, np.array(plane.normal), plane.offset_m)[0]) < 0:
+            return False
     return True
 
 
@@ -433,6 +449,7 @@ def sample_scene(spec: SweepSpec, seed: int, index: int) -> Scene:
     robot = base_scenario(spec.base[0]).controller.robot
     data = robot.create_data()
     low, high = _joint_bounds(robot, spec.joint_margin_rad)
+    pairs = _self_pairs(spec)
     redraws = {'collision': 0, 'singular': 0}
     for _ in range(spec.max_draws):
         # Every draw takes the same numbers in the same order, whatever is rejected later.
@@ -475,11 +492,7 @@ def sample_scene(spec: SweepSpec, seed: int, index: int) -> Scene:
             misses.append(float(miss))
         obstacles = SphereObstacles(p_WO, v_WO, radius)
         kin0 = robot.ellipsoid_kinematics(data, q0)
-        start_clear = np.min(clearances(kin0, obstacles).distance_m) >= spec.clearance_min_m
-        self_clear = spec.self_clearance_min_m is None or _capsules_clear(
-            robot, kin0, spec.self_clearance_min_m
-        )
-        if not (start_clear and self_clear):
+        if not _start_clear(spec, kin0, obstacles, pairs):
             redraws['collision'] += 1
             continue
         return Scene(
