@@ -1,0 +1,382 @@
+"""A node's parameter services, called by a plain Cyclone DDS client the way rmw_cyclonedds does.
+
+The client is stock cyclonedds with hand-written types (Jazzy's ``rcl_interfaces/srv/*.srv`` and
+``msg/*.msg``), laid out as rmw_cyclonedds_cpp puts requests on the wire: topics
+``rq/<node>/<service>Request`` / ``rr/<node>/<service>Reply``, type names
+``rcl_interfaces::srv::dds_::<Srv>_Request_`` / ``_Response_``, and every sample starting with
+``cdds_request_header_t`` (``serdata.hpp``: ``uint64 guid``, ``int64 seq``; ``rmw_send_request``
+puts the request writer's instance handle and a counter there, ``rmw_send_response`` echoes both).
+The server is a real ``obstacle_tracker`` process with the paper's parameter file; answers are
+judged against that file and the parameter table of ``core/params.py``, and the refusals against
+rclpy's texts (``rclpy/node.py`` ``_apply_descriptor``; ``rclpy/exceptions.py``).
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+import struct
+import sys
+
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.idl import IdlStruct
+from cyclonedds.idl.types import byte, float64, int64, sequence, uint8, uint64
+from cyclonedds.pub import DataWriter
+from cyclonedds.qos import Policy, Qos
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from dds_helpers import REPO, Matched, Proc, new_domain, take_until
+import pytest
+import yaml
+
+from collidability_ros.core.params import TRACKER
+from collidability_ros.runtime.dds.discovery import loopback_environment
+
+PARAMS_FILE = Path(REPO) / 'config' / 'paper_kinematic.yaml'
+NODE = '/obstacle_tracker'
+
+
+# -- rcl_interfaces messages ------------------------------------------------------------------
+
+
+@dataclass
+class ParameterValue_(IdlStruct, typename='rcl_interfaces::msg::dds_::ParameterValue_'):  # noqa: N801
+    type: uint8
+    bool_value: bool
+    integer_value: int64
+    double_value: float64
+    string_value: str
+    byte_array_value: sequence[byte]
+    bool_array_value: sequence[bool]
+    integer_array_value: sequence[int64]
+    double_array_value: sequence[float64]
+    string_array_value: sequence[str]
+
+
+def value(**fields) -> ParameterValue_:
+    base = dict(
+        type=0,
+        bool_value=False,
+        integer_value=0,
+        double_value=0.0,
+        string_value='',
+        byte_array_value=[],
+        bool_array_value=[],
+        integer_array_value=[],
+        double_array_value=[],
+        string_array_value=[],
+    )
+    return ParameterValue_(**{**base, **fields})
+
+
+@dataclass
+class Parameter_(IdlStruct, typename='rcl_interfaces::msg::dds_::Parameter_'):  # noqa: N801
+    name: str
+    value: ParameterValue_
+
+
+@dataclass
+class FloatingPointRange_(IdlStruct, typename='rcl_interfaces::msg::dds_::FloatingPointRange_'):  # noqa: N801
+    from_value: float64
+    to_value: float64
+    step: float64
+
+
+@dataclass
+class IntegerRange_(IdlStruct, typename='rcl_interfaces::msg::dds_::IntegerRange_'):  # noqa: N801
+    from_value: int64
+    to_value: int64
+    step: uint64
+
+
+@dataclass
+class ParameterDescriptor_(IdlStruct, typename='rcl_interfaces::msg::dds_::ParameterDescriptor_'):  # noqa: N801
+    name: str
+    type: uint8
+    description: str
+    additional_constraints: str
+    read_only: bool
+    dynamic_typing: bool
+    floating_point_range: sequence[FloatingPointRange_]
+    integer_range: sequence[IntegerRange_]
+
+
+@dataclass
+class SetParametersResult_(IdlStruct, typename='rcl_interfaces::msg::dds_::SetParametersResult_'):  # noqa: N801
+    successful: bool
+    reason: str
+
+
+@dataclass
+class ListParametersResult_(  # noqa: N801
+    IdlStruct, typename='rcl_interfaces::msg::dds_::ListParametersResult_'
+):
+    names: sequence[str]
+    prefixes: sequence[str]
+
+
+# -- service samples: cdds_request_header_t (guid, seq), then the fields ----------------------
+
+_SRV = 'rcl_interfaces::srv::dds_::'
+
+
+@dataclass
+class GetParametersRequest(IdlStruct, typename=f'{_SRV}GetParameters_Request_'):
+    guid: uint64
+    seq: int64
+    names: sequence[str]
+
+
+@dataclass
+class GetParametersReply(IdlStruct, typename=f'{_SRV}GetParameters_Response_'):
+    guid: uint64
+    seq: int64
+    values: sequence[ParameterValue_]
+
+
+@dataclass
+class GetParameterTypesRequest(IdlStruct, typename=f'{_SRV}GetParameterTypes_Request_'):
+    guid: uint64
+    seq: int64
+    names: sequence[str]
+
+
+@dataclass
+class GetParameterTypesReply(IdlStruct, typename=f'{_SRV}GetParameterTypes_Response_'):
+    guid: uint64
+    seq: int64
+    types: sequence[uint8]
+
+
+@dataclass
+class DescribeParametersRequest(IdlStruct, typename=f'{_SRV}DescribeParameters_Request_'):
+    guid: uint64
+    seq: int64
+    names: sequence[str]
+
+
+@dataclass
+class DescribeParametersReply(IdlStruct, typename=f'{_SRV}DescribeParameters_Response_'):
+    guid: uint64
+    seq: int64
+    descriptors: sequence[ParameterDescriptor_]
+
+
+@dataclass
+class ListParametersRequest(IdlStruct, typename=f'{_SRV}ListParameters_Request_'):
+    guid: uint64
+    seq: int64
+    prefixes: sequence[str]
+    depth: uint64
+
+
+@dataclass
+class ListParametersReply(IdlStruct, typename=f'{_SRV}ListParameters_Response_'):
+    guid: uint64
+    seq: int64
+    result: ListParametersResult_
+
+
+@dataclass
+class SetParametersRequest(IdlStruct, typename=f'{_SRV}SetParameters_Request_'):
+    guid: uint64
+    seq: int64
+    parameters: sequence[Parameter_]
+
+
+@dataclass
+class SetParametersReply(IdlStruct, typename=f'{_SRV}SetParameters_Response_'):
+    guid: uint64
+    seq: int64
+    results: sequence[SetParametersResult_]
+
+
+@dataclass
+class SetParametersAtomicallyRequest(
+    IdlStruct, typename=f'{_SRV}SetParametersAtomically_Request_'
+):
+    guid: uint64
+    seq: int64
+    parameters: sequence[Parameter_]
+
+
+@dataclass
+class SetParametersAtomicallyReply(IdlStruct, typename=f'{_SRV}SetParametersAtomically_Response_'):
+    guid: uint64
+    seq: int64
+    result: SetParametersResult_
+
+
+# rmw_qos_profile_services_default / qos_profile_parameters: reliable, volatile, keep last
+SERVICE_QOS = Qos(
+    Policy.Reliability.Reliable(10**9),
+    Policy.Durability.Volatile,
+    Policy.History.KeepLast(1000),
+    Policy.DataRepresentation(use_cdrv0_representation=True),
+)
+
+
+class PlainClient:
+    """A service client as rmw_cyclonedds_cpp makes one, on plain cyclonedds."""
+
+    def __init__(self, participant, service: str, request_type, reply_type):
+        self.participant = participant
+        self.request_type = request_type
+        self.matched = Matched()
+        self.writer = DataWriter(
+            participant,
+            Topic(participant, f'rq{service}Request', request_type),
+            qos=SERVICE_QOS,
+            listener=self.matched.listener,
+        )
+        self.reader = DataReader(
+            participant,
+            Topic(participant, f'rr{service}Reply', reply_type),
+            qos=SERVICE_QOS,
+            listener=self.matched.listener,
+        )
+        self.guid = self.writer.instance_handle % 2**64  # rmw_send_request: pub->pubiid
+        self.seq = 0
+
+    def call(self, **fields):
+        # rmw_service_server_is_available (no serviceid match needed): both sides matched
+        assert self.matched.wait(
+            lambda: (
+                self.writer.get_matched_subscriptions() and self.reader.get_matched_publications()
+            ),
+            timeout=90,
+        ), 'service not available'
+        self.seq += 1
+        request = self.request_type(guid=self.guid, seq=self.seq, **fields)
+        data = request.serialize(use_version_2=False)
+        assert data[:2] == b'\x00\x01'  # XCDR1 little endian, as ROS 2
+        assert data[4:20] == struct.pack('<Qq', self.guid, self.seq)  # the request header
+        self.writer.write(request)
+        reply = take_until(
+            self.participant,
+            self.reader,
+            lambda s: s if (s.guid, s.seq) == (self.guid, self.seq) else None,
+        )
+        assert reply is not None, 'no reply'
+        return reply
+
+
+@pytest.fixture(scope='module')
+def tracker():
+    """An obstacle_tracker process with the paper's parameters; a plain participant."""
+    domain = new_domain()
+    proc = Proc(
+        [
+            sys.executable,
+            '-m',
+            'collidability_ros.nodes.obstacle_tracker',
+            '--ros-args',
+            '--params-file',
+            str(PARAMS_FILE),
+        ],
+        loopback_environment(domain),
+    )
+    participant = DomainParticipant(domain)
+    yield participant, proc
+    proc.stop()
+
+
+@pytest.fixture(scope='module')
+def file_params():
+    return yaml.safe_load(PARAMS_FILE.read_text())['obstacle_tracker']['ros__parameters']
+
+
+def client(participant, service: str, request_type, reply_type) -> PlainClient:
+    return PlainClient(participant, f'{NODE}/{service}', request_type, reply_type)
+
+
+def test_get_parameters_returns_the_files_values(tracker, file_params):
+    participant, proc = tracker
+    get = client(participant, 'get_parameters', GetParametersRequest, GetParametersReply)
+    reply = get.call(names=['publish_rate_hz', 'source', 'obstacles.names', 'use_sim_time'])
+    rate, source, names, sim_time = reply.values
+    assert (rate.type, rate.double_value) == (3, file_params['publish_rate_hz'])
+    assert (source.type, source.string_value) == (4, file_params['source'])
+    assert (names.type, names.string_array_value) == (9, file_params['obstacles']['names'])
+    assert (sim_time.type, sim_time.bool_value) == (1, False)
+    item = get.call(names=['obstacles.oncoming.position_m']).values[0]
+    assert item.type == 8
+    assert item.double_array_value == file_params['obstacles']['oncoming']['position_m']
+    # rclpy: one unknown name empties the whole answer
+    assert get.call(names=['publish_rate_hz', 'no_such_parameter']).values == []
+
+
+def test_get_parameter_types(tracker):
+    participant, _ = tracker
+    types = client(
+        participant, 'get_parameter_types', GetParameterTypesRequest, GetParameterTypesReply
+    )
+    reply = types.call(names=['publish_rate_hz', 'noise.seed', 'source', 'obstacles.names'])
+    assert list(reply.types) == [3, 2, 4, 9]  # rcl_interfaces/msg/ParameterType
+    assert list(types.call(names=['no_such_parameter']).types) == []
+
+
+def test_describe_parameters_gives_the_declared_descriptions_units_and_ranges(tracker):
+    participant, _ = tracker
+    describe = client(
+        participant, 'describe_parameters', DescribeParametersRequest, DescribeParametersReply
+    )
+    reply = describe.call(names=['publish_rate_hz', 'noise.seed', 'source'])
+    rate, seed, source = reply.descriptors
+    rate_spec, seed_spec, source_spec = (
+        TRACKER.spec(n) for n in ('publish_rate_hz', 'noise.seed', 'source')
+    )
+    assert (rate.name, rate.type, rate.read_only) == ('publish_rate_hz', 3, True)
+    assert rate.description == rate_spec.description and '[Hz]' in rate.description
+    assert rate.additional_constraints == rate_spec.allowed()
+    assert [(r.from_value, r.to_value) for r in rate.floating_point_range] == [
+        (rate_spec.min_value, sys.float_info.max)  # no upper bound: the largest double
+    ]
+    assert rate.integer_range == []
+    assert (seed.type, seed.description) == (2, seed_spec.description)
+    assert [(r.from_value, r.to_value) for r in seed.integer_range] == [
+        (seed_spec.min_value, 2**63 - 1)
+    ]
+    assert (source.type, source.description) == (4, source_spec.description)
+    assert all(c in source.additional_constraints for c in source_spec.choices)
+    assert describe.call(names=['source', 'no_such_parameter']).descriptors == []
+
+
+def test_list_parameters_by_prefix_and_depth(tracker):
+    participant, _ = tracker
+    lister = client(participant, 'list_parameters', ListParametersRequest, ListParametersReply)
+    everything = lister.call(prefixes=[], depth=0).result  # DEPTH_RECURSIVE
+    expected = {s.name for s in TRACKER.params} | {'use_sim_time'}
+    for item in ('oncoming', 'receding'):
+        expected |= {s.name.replace('{item}', item) for s in TRACKER.items[0][1]}
+    assert expected <= set(everything.names)
+    assert {'obstacles', 'obstacles.oncoming', 'noise', 'kalman'} <= set(everything.prefixes)
+    top = lister.call(prefixes=[], depth=1).result
+    assert set(top.names) == {n for n in everything.names if '.' not in n}
+    under = lister.call(prefixes=['obstacles'], depth=1).result
+    assert (list(under.names), list(under.prefixes)) == (['obstacles.names'], ['obstacles'])
+    deep = lister.call(prefixes=['obstacles.oncoming'], depth=0).result
+    assert set(deep.names) == {n for n in expected if n.startswith('obstacles.oncoming.')}
+
+
+def test_set_parameters_is_refused_as_rclpy_refuses_read_only_and_undeclared(tracker):
+    participant, _ = tracker
+    setter = client(participant, 'set_parameters', SetParametersRequest, SetParametersReply)
+    rate = Parameter_('publish_rate_hz', value(type=3, double_value=5.0))
+    unknown = Parameter_('no_such_parameter', value(type=3, double_value=1.0))
+    results = setter.call(parameters=[rate, unknown]).results
+    assert [(r.successful, r.reason) for r in results] == [
+        (False, 'Trying to set a read-only parameter: publish_rate_hz.'),
+        (False, "Invalid access to undeclared parameter(s): ['no_such_parameter']"),
+    ]
+    atomic = client(
+        participant,
+        'set_parameters_atomically',
+        SetParametersAtomicallyRequest,
+        SetParametersAtomicallyReply,
+    )
+    result = atomic.call(parameters=[rate]).result
+    assert (result.successful, result.reason) == (
+        False,
+        'Trying to set a read-only parameter: publish_rate_hz.',
+    )
+    get = client(participant, 'get_parameters', GetParametersRequest, GetParametersReply)
+    assert get.call(names=['publish_rate_hz']).values[0].double_value == 100.0  # unchanged
