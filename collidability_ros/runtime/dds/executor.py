@@ -144,7 +144,7 @@ class SingleThreadedExecutor:
         for sub in subs:
             sub._take_and_dispatch()
         for service in services:  # rarely used: take only when a request is waiting
-            if service.read_condition.is_triggered():
+            if service.pending:
                 service._take_and_dispatch()
         for timer in timers:
             timer._fire_if_due()

@@ -130,7 +130,9 @@ class Service:
     """A service server (``rclpy.service.Service`` subset): ``callback(request, response)``.
 
     The executor takes requests (``read_condition``) and runs the callback in its thread; the
-    returned response is written back with the request's header.
+    returned response is written back with the request's header. ``pending`` is set by the
+    reader's data-available listener, so that the executor only takes from a service with a
+    request waiting (a flag test instead of a DDS call per service and spin).
     """
 
     def __init__(
@@ -156,7 +158,13 @@ class Service:
         )
         self._reply_topic = Topic(participant, reply_topic_name(fq_name), srv_type.response_wire)
         self._matched = threading.Condition()
-        self._reader = DataReader(participant, self._request_topic, dds_qos)
+        self.pending = False
+        self._reader = DataReader(
+            participant,
+            self._request_topic,
+            dds_qos,
+            listener=Listener(on_data_available=self._on_data_available),
+        )
         self._writer = DataWriter(
             participant,
             self._reply_topic,
@@ -176,6 +184,9 @@ class Service:
     def writer(self) -> DataWriter:
         """The reply writer."""
         return self._writer
+
+    def _on_data_available(self, reader) -> None:
+        self.pending = True
 
     def _on_matched(self, writer, status) -> None:
         with self._matched:
@@ -209,6 +220,7 @@ class Service:
                 self._matched.wait(remaining)
 
     def _take_and_dispatch(self) -> int:
+        self.pending = False  # before the take: a request arriving after it sets it again
         samples = ddspy_take(self._reader_ref, _ANY, _TAKE_MAX)
         if isinstance(samples, int):
             raise RuntimeError(f'DDS take failed on {self.service_name} (code {samples})')
