@@ -206,3 +206,91 @@ def test_configuration_validation_and_input_shapes():
             np.zeros(3),
             np.zeros(N_JOINTS),
         )
+
+
+# --- joint position limits and SNS (issue 8) -----------------------------------------------------
+
+from dataclasses import replace  # noqa: E402
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from collidability_ros.core.limits import JointLimitConfig, JointLimits, velocity_bounds  # noqa: E402
+
+
+@st.composite
+def states_near_limits(draw):
+    """A paper-arm state, tight limits around it (some joints at or in the margin), a task."""
+    rng = np.random.default_rng(draw(st.integers(0, 2**31)))
+    q = Q_START + rng.uniform(-0.5, 0.5, N_JOINTS)
+    # Each joint's limits 0-0.3 rad away on either side; a third of them touching q.
+    lower = q - rng.uniform(0.0, 0.3, N_JOINTS) * (rng.random(N_JOINTS) > 0.3)
+    upper = q + rng.uniform(0.0, 0.3, N_JOINTS) * (rng.random(N_JOINTS) > 0.3)
+    upper = np.maximum(upper, lower + 1e-3)
+    limits = JointLimits(lower, upper, np.full(N_JOINTS, VMAX), np.ones(N_JOINTS))
+    jl = JointLimitConfig(
+        position_margin_rad=float(rng.choice([0.0, 0.01, 0.05])),
+        braking_deceleration_rad_s2=float(10 ** rng.uniform(-0.5, 1.5)),
+    )
+    offset = rng.normal(size=3) * 10 ** rng.uniform(-2, 0)
+    g = rng.normal(size=N_JOINTS) * 10 ** rng.uniform(-1, 1.5)
+    return q, limits, jl, offset, g
+
+
+@settings(max_examples=1500, deadline=None)
+@given(state=states_near_limits(), mode=st.sampled_from(['scale', 'sns']))
+def test_one_control_period_never_crosses_a_position_limit(state, mode):
+    q, limits, jl, offset, g = state
+    cfg = replace(config(), saturation=mode)
+    data = MODEL.createData()
+    task = compute_task_state(MODEL, data, q, np.zeros(N_JOINTS), FID, with_dynamics=False)
+    theta = q  # all joints of the paper arm are revolute with nq = nv = 1
+    bounds = velocity_bounds(limits, theta, cfg.velocity_limit, DT, jl)
+    cmd = kinematic_step(cfg, task, task.p_WE + offset, np.zeros(3), g, bounds=bounds)
+    after = q + cmd.qdot * DT  # the velocity-mode plant's step
+    ulp = 4 * np.finfo(float).eps * np.maximum(np.abs(q), 1.0)
+    assert np.all(after <= limits.upper_rad + ulp) and np.all(after >= limits.lower_rad - ulp)
+    assert np.all(np.abs(cmd.qdot) <= VMAX)
+    assert not cmd.infeasible
+    if mode == 'sns' and cmd.task_scale == 1.0 and cmd.damping == 0.0:
+        np.testing.assert_allclose(task.J @ cmd.qdot, cmd.xdot_cmd, atol=1e-9)
+    lo, hi = bounds
+    on_bound = np.flatnonzero((cmd.qdot >= hi) | (cmd.qdot <= lo))
+    assert cmd.saturated_joints == tuple(on_bound.tolist())
+
+
+@settings(max_examples=500, deadline=None)
+@given(state=states_near_limits())
+def test_symmetric_bounds_reproduce_the_papers_law_bit_for_bit(state):
+    q, _, _, offset, g = state
+    cfg = config()
+    task = compute_task_state(MODEL, MODEL.createData(), q, np.zeros(N_JOINTS), FID, False)
+    x_d = task.p_WE + offset
+    paper = kinematic_step(cfg, task, x_d, np.zeros(3), g)
+    bounds = (-cfg.velocity_limit, cfg.velocity_limit)
+    general = kinematic_step(cfg, task, x_d, np.zeros(3), g, bounds=bounds)
+    np.testing.assert_array_equal(general.qdot, paper.qdot)
+    np.testing.assert_array_equal(general.qdot_N_applied, paper.qdot_N_applied)
+    assert (general.task_scale, general.null_scale) == (paper.task_scale, paper.null_scale)
+
+
+def test_sns_keeps_a_task_that_task_scaling_slows_down():
+    # A 20 cm error at K_p = 10 asks 2 m/s: joint 0 would need 0.59 rad/s, allowed 0.2.
+    cfg = config()
+    task = compute_task_state(MODEL, MODEL.createData(), Q_START, np.zeros(4), FID, False)
+    x_d = task.p_WE + np.array([0.0, 0.2, 0.0])
+    lower, upper = np.full(4, -3.0), np.array([0.2, 3.0, 3.0, 3.0])
+    bounds = (lower, upper)
+    scaled = kinematic_step(cfg, task, x_d, np.zeros(3), np.zeros(4), bounds=bounds)
+    sns = kinematic_step(
+        replace(cfg, saturation='sns'), task, x_d, np.zeros(3), np.zeros(4), bounds=bounds
+    )
+    assert scaled.task_scale < 1.0
+    assert sns.task_scale == 1.0 and sns.sns_joints == (0,) and sns.qdot[0] == 0.2
+    assert np.all(sns.qdot >= lower) and np.all(sns.qdot <= upper)
+    np.testing.assert_allclose(task.J @ sns.qdot, sns.task_scale * sns.xdot_cmd, atol=1e-9)
+
+
+def test_saturation_mode_is_validated():
+    with pytest.raises(ConfigError, match="'saturation'.*scale or sns"):
+        replace(config(), saturation='clip')
