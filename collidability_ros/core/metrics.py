@@ -25,13 +25,29 @@ class RunMetrics:
         max_joint_torque_ratio: max of ``|tau_i| / tau_max_i`` of the command (dynamic law;
             NaN for the kinematic law).
         max_tracking_error_m: max of ``|x_d - x_e|`` [m].
-        min_clearance_m: Smallest exact link-obstacle distance over pairs and time [m].
+        min_clearance_m: Smallest distance between the robot's own collision geometry (the
+            URDF's meshes and primitives, coal) and an obstacle over the run [m]; the link
+            ellipsoids' when the run has no geometry.
         collided: ``min_clearance_m <= 0``.
         nullspace_speed_integral: ``int |qdot_N| dt`` [rad].
         joint_speed_integral: ``int |qdot| dt`` [rad].
         torque_norm_integral: ``int |tau| dt`` [N m s].
         min_task_scale: Smallest primary-task scale.
         controller_step_us_median: Median wall time of a controller step [us].
+        min_ellipsoid_clearance_m: Smallest exact link-ellipsoid to obstacle distance [m]
+            (what the controller's ellipsoids kept).
+        min_self_clearance_m: Smallest distance between checked pairs of collision objects
+            (the SRDF's enabled pairs, else non-adjacent links) [m]; NaN without geometry.
+        self_collided: ``min_self_clearance_m <= 0``.
+        max_joint_limit_excess_rad: Largest excess of a joint position over its limits [rad
+            or m]; must be 0; NaN without limits.
+        min_plane_clearance_m: Smallest distance of a moving collision object to the keep-out
+            plane [m]; NaN without a plane.
+        plant_clamp_steps: Control ticks at which the plant clamped the command: a commanded
+            velocity (kinematic law) or torque (dynamic law) beyond the plant's bound, or a
+            velocity sitting on the plant's bound (dynamic law).
+        min_clearance_after_start_m: Per obstacle, ``(name, smallest robot clearance over
+            t > 0)`` [m]; in ``as_dict`` as ``min_clearance_after_start_m.<name>``.
     """
 
     max_joint_speed_ratio: float
@@ -44,17 +60,53 @@ class RunMetrics:
     torque_norm_integral: float
     min_task_scale: float
     controller_step_us_median: float
+    min_ellipsoid_clearance_m: float = float('nan')
+    min_self_clearance_m: float = float('nan')
+    self_collided: bool = False
+    max_joint_limit_excess_rad: float = float('nan')
+    min_plane_clearance_m: float = float('nan')
+    plant_clamp_steps: int = 0
+    min_clearance_after_start_m: tuple[tuple[str, float], ...] = ()
 
     def as_dict(self) -> dict:
-        """Plain JSON-serialisable values."""
-        return {
-            k: (bool(v) if isinstance(v, bool | np.bool_) else float(v))
-            for k, v in asdict(self).items()
-        }
+        """Plain JSON-serialisable values (per-obstacle values as ``<metric>.<name>``)."""
+        out = {}
+        for k, v in asdict(self).items():
+            if isinstance(v, tuple):
+                out.update((f'{k}.{name}', float(value)) for name, value in v)
+            elif isinstance(v, bool | np.bool_):
+                out[k] = bool(v)
+            else:
+                out[k] = float(v)
+        return out
 
 
 def _integral(x: np.ndarray, dt: float) -> float:
     return float(np.sum(np.linalg.norm(x, axis=1)) * dt)
+
+
+def _nanmin(x: np.ndarray) -> float:
+    """Smallest finite value, or NaN when there is none."""
+    x = np.asarray(x, dtype=float)
+    finite = x[np.isfinite(x)] if x.size else x
+    return float(np.min(finite)) if finite.size else float('nan')
+
+
+def _plant_clamp_steps(result: RunResult) -> int:
+    """Ticks at which the plant clamped what the controller sent (see RunMetrics)."""
+    info = result.info
+    clamped = np.zeros(result.ticks, dtype=bool)
+    v_max = np.asarray(info.plant_velocity_limit_rad_s, dtype=float)
+    tau_max = np.asarray(info.plant_torque_limit_nm, dtype=float)
+    if info.law == 'kinematic' and v_max.size:
+        clamped |= np.any(np.abs(result.command) > v_max, axis=1)
+    if info.law == 'dynamic':
+        if tau_max.size:
+            clamped |= np.any(np.abs(result.command) > tau_max, axis=1)
+        if v_max.size:
+            # A clamped integrated velocity shows as a velocity exactly on the bound.
+            clamped |= np.any(np.abs(result.qdot) >= v_max * (1.0 - 1e-12), axis=1)
+    return int(np.count_nonzero(clamped))
 
 
 def compute_metrics(result: RunResult) -> RunMetrics:
@@ -68,7 +120,16 @@ def compute_metrics(result: RunResult) -> RunMetrics:
     else:
         torque_ratio = float('nan')
     clearance = result.clearance_m
-    min_clearance = float(np.min(clearance)) if clearance.size else float('inf')
+    min_ellipsoid = float(np.min(clearance)) if clearance.size else float('inf')
+    robot = result.robot_clearance_m
+    min_clearance = _nanmin(robot) if robot.size else min_ellipsoid
+    after_start = []
+    if robot.size:
+        later = result.t_s > 0.0
+        for j, name in enumerate(result.info.obstacle_names):
+            after_start.append((name, _nanmin(robot[later, j])))
+    min_self = _nanmin(result.self_clearance_m)
+    excess = result.joint_limit_excess_rad
     steps = result.controller_step_us
     return RunMetrics(
         max_joint_speed_ratio=speed_ratio,
@@ -81,4 +142,11 @@ def compute_metrics(result: RunResult) -> RunMetrics:
         torque_norm_integral=_integral(result.tau, dt),
         min_task_scale=float(np.min(result.task_scale)),
         controller_step_us_median=float(np.median(steps)) if steps.size else float('nan'),
+        min_ellipsoid_clearance_m=min_ellipsoid,
+        min_self_clearance_m=min_self,
+        self_collided=bool(min_self <= 0.0),
+        max_joint_limit_excess_rad=float(np.max(excess)) if excess.size else float('nan'),
+        min_plane_clearance_m=_nanmin(result.plane_clearance_m),
+        plant_clamp_steps=_plant_clamp_steps(result),
+        min_clearance_after_start_m=tuple(after_start),
     )

@@ -29,6 +29,9 @@ class RunInfo:
         velocity_limit_rad_s: Joint velocity bound per joint [rad/s].
         torque_limit_nm: Joint torque bound per joint [N m] (empty for the kinematic law).
         control_period_s: Control period [s].
+        plant_velocity_limit_rad_s: The plant's velocity clamp per joint [rad/s] (empty: none).
+        plant_torque_limit_nm: The plant's torque clamp per joint [N m] (torque mode; empty:
+            none or velocity mode).
     """
 
     name: str
@@ -40,6 +43,8 @@ class RunInfo:
     velocity_limit_rad_s: tuple[float, ...]
     torque_limit_nm: tuple[float, ...]
     control_period_s: float
+    plant_velocity_limit_rad_s: tuple[float, ...] = ()
+    plant_torque_limit_nm: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -74,6 +79,15 @@ class RunResult:
         R_WE: Link ellipsoid axes, (T, L, 3, 3).
         semi_axes_m: Link ellipsoid semi-axes (a, b) [m], (L, 2).
         controller_step_us: Wall time of each controller step [us], (T,).
+        robot_clearance_m: Smallest distance between the robot's collision geometry (the
+            URDF's meshes and primitives) and each obstacle [m], (T, N); NaN at ticks not
+            evaluated (:func:`~.geometry.clearance_series`); empty without geometry.
+        self_clearance_m: Smallest distance between checked pairs of collision objects [m],
+            (T,); NaN where not evaluated; empty without geometry.
+        plane_clearance_m: Smallest distance of a moving collision object to the keep-out
+            plane [m], (T,); empty without a plane or geometry.
+        joint_limit_excess_rad: Largest excess of a joint position over its limits [rad or
+            m], (T,) (0 inside the limits); empty without limits.
     """
 
     info: RunInfo
@@ -102,6 +116,10 @@ class RunResult:
     R_WE: np.ndarray
     semi_axes_m: np.ndarray
     controller_step_us: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    robot_clearance_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    self_clearance_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    plane_clearance_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    joint_limit_excess_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def ticks(self) -> int:
@@ -121,5 +139,7 @@ class RunResult:
 
         with np.load(path) as npz:
             info = RunInfo(**ast.literal_eval(str(npz['info'])))
-            arrays = {f.name: npz[f.name] for f in fields(cls) if f.name != 'info'}
+            # Fields added later have defaults: files written before them still load.
+            names = [f.name for f in fields(cls) if f.name != 'info' and f.name in npz.files]
+            arrays = {name: npz[name] for name in names}
         return cls(info=info, **arrays)

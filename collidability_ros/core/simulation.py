@@ -18,12 +18,20 @@ from .config import Scenario
 from .controller import ControllerOutput, RedundancyController
 from .conventional import clearances
 from .exceptions import ConfigError
+from .geometry import RobotGeometry, clearance_series
 from .obstacles import SphereObstacles
 from .plant import Plant, PlantState
 from .run_result import RunInfo, RunResult
 from .tracking import ScriptedSource
 
-__all__ = ['simulate', 'chain_points', 'period_ns', 'TickRecorder', 'build_run_result']
+__all__ = [
+    'simulate',
+    'chain_points',
+    'period_ns',
+    'TickRecorder',
+    'build_run_result',
+    'robot_safety_series',
+]
 
 
 def period_ns(rate_hz: float) -> int:
@@ -155,12 +163,63 @@ def build_run_result(scenario: Scenario, rec: TickRecorder) -> RunResult:
         velocity_limit_rad_s=velocity_limit,
         torque_limit_nm=tuple(limits.torque_limit_nm) if law == 'dynamic' else (),
         control_period_s=ps.plant.time_step_s * ps.steps_per_joint_state,
+        plant_velocity_limit_rad_s=tuple(ps.plant.velocity_limit_rad_s or ()),
+        plant_torque_limit_nm=(
+            tuple(ps.plant.torque_limit_nm or ()) if ps.plant.mode == 'torque' else ()
+        ),
     )
     semi = np.column_stack([cs.robot.a, cs.robot.b])
     arrays = {key: rec.array(key) for key in rec.rows}
+    arrays.update(robot_safety_series(scenario, arrays))
     return RunResult(
         info=info,
         obstacle_radius_m=ts.scripted.radius,
         semi_axes_m=semi,
         **arrays,
     )
+
+
+# Robot-geometry clearances are evaluated every GEOMETRY_STRIDE_TICKS ticks, then at every tick
+# around each coarse minimum and at the ellipsoid-clearance minimum (see geometry.py).
+GEOMETRY_STRIDE_TICKS = 10
+
+
+def robot_safety_series(scenario: Scenario, arrays: dict[str, np.ndarray]) -> dict:
+    """Clearances of the plant robot's own geometry and joint-limit excess along a run.
+
+    From the recorded joint positions (one per DoF) and obstacle centres alone, so that a run
+    rebuilt from a recording gets the same values as the simulated one.
+    """
+    robot, out = scenario.plant.robot, {}
+    if 'q' not in arrays or len(arrays['q']) == 0:
+        return out
+    x = np.asarray(arrays['q'], dtype=float)
+    limits = getattr(robot, 'limits', None)
+    if limits is not None:
+        lower, upper = np.asarray(limits.lower_rad), np.asarray(limits.upper_rad)
+        excess = np.maximum(np.maximum(lower - x, x - upper), 0.0)
+        out['joint_limit_excess_rad'] = np.max(excess, axis=1) if x.shape[1] else np.zeros(len(x))
+    geometry = RobotGeometry.of(robot)
+    if geometry is None:
+        return out
+    q = np.array([robot.configuration(row) for row in x]) if hasattr(robot, 'configuration') else x
+    also = ()
+    clearance = arrays.get('clearance_m')
+    if clearance is not None and clearance.size:
+        also = (int(np.argmin(clearance.reshape(len(clearance), -1).min(axis=1))),)
+    plane = scenario.controller.controller.plane
+    series = clearance_series(
+        geometry,
+        q,
+        arrays['obstacle_p_W'],
+        scenario.tracker.scripted.radius,
+        GEOMETRY_STRIDE_TICKS,
+        also,
+        None if plane is None else (np.asarray(plane.normal), plane.offset_m),
+    )
+    out['robot_clearance_m'] = series.obstacle_m
+    if geometry.self_pairs:
+        out['self_clearance_m'] = series.self_m
+    if plane is not None:
+        out['plane_clearance_m'] = series.plane_m
+    return out
