@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 from cyclonedds.builtin import (
     BuiltinDataReader,
+    BuiltinTopicDcpsParticipant,
     BuiltinTopicDcpsPublication,
     BuiltinTopicDcpsSubscription,
 )
@@ -130,6 +131,13 @@ def test_nodes_and_endpoints_are_announced_with_their_dds_gids(grapher):
     # ros_discovery_info itself belongs to no node; six services = 6 readers and 6 writers more
     assert publications['ros_discovery_info'] not in writers
     assert (len(readers), len(writers)) == (1 + 6, 1 + 6)
+    # the participant carries rmw_cyclonedds' "enclave=/;" user data
+    ppant = take_until(
+        participant,
+        BuiltinDataReader(participant, BuiltinTopicDcpsParticipant),
+        lambda p: p if p.key.bytes == gid else None,
+    )
+    assert ppant is not None and ppant.qos[Policy.Userdata].data == b'enclave=/;'
 
 
 def test_entry_follows_endpoints_and_nodes_that_come_and_go(grapher):

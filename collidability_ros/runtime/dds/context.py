@@ -28,6 +28,7 @@ from typing import Any
 
 from cyclonedds.core import DDSException, GuardCondition
 from cyclonedds.domain import Domain, DomainParticipant
+from cyclonedds.qos import Policy, Qos
 
 from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.runtime.dds.discovery import (
@@ -112,7 +113,10 @@ class Context:
                     # the domain already exists in this process (other DDS code made it):
                     # join it with the configuration it was made with
                     self._domain = None
-                self._participant = DomainParticipant(self.domain_id)
+                # rmw_context_impl_s::init: participant user data "enclave=<enclave>;"
+                self._participant = DomainParticipant(
+                    self.domain_id, qos=Qos(Policy.Userdata(b'enclave=/;'))
+                )
                 self._guard = GuardCondition(self._participant)
                 self._graph = GraphPublisher(self._participant)
             return self._participant
