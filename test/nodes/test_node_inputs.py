@@ -81,7 +81,8 @@ JOINT_STATE_CASES = {
     'nan_position': (lambda m, t: _set(m, position=[NAN] + m.position[1:]), 'NaN or Inf'),
     'inf_velocity': (lambda m, t: _set(m, velocity=m.velocity[:3] + [INF]), 'NaN or Inf'),
     'wrong_length': (lambda m, t: _set(m, position=m.position[:3]), 'expected 4 values'),
-    'unknown_name': (lambda m, t: _set(m, name=m.name[:3] + ['elbow']), 'unknown joint names'),
+    # An extra name is ignored (a real robot's fingers); the joint it replaced is then missing.
+    'unknown_name': (lambda m, t: _set(m, name=m.name[:3] + ['elbow']), 'missing joints'),
     'empty_arrays': (lambda m, t: _set(m, name=[], position=[], velocity=[]), 'empty joint name'),
     'future_stamp': (lambda m, t: _set(m.header, stamp=conv.time_msg(t + 5 * 10**9)), 'future'),
 }
