@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 import sys
 import warnings
@@ -90,23 +91,59 @@ def write_report(
 
 
 def _fmt(value) -> str:
+    if value is None:
+        return ''
     if isinstance(value, bool):
         return 'yes' if value else 'no'
     return f'{value:.6g}'
 
 
+# Safety first (robot geometry, limits, plant clamps), then the rest in RunMetrics' order.
+SAFETY_METRICS = (
+    'collided',
+    'min_clearance_m',
+    'min_ellipsoid_clearance_m',
+    'self_collided',
+    'min_self_clearance_m',
+    'min_plane_clearance_m',
+    'max_joint_limit_excess_rad',
+    'plant_clamp_steps',
+)
+
+
+def _ratio(a, b) -> str:
+    """``b / a`` for two finite numbers with a != 0, else ''."""
+    if isinstance(a, bool) or isinstance(b, bool) or a is None or b is None:
+        return ''
+    if not (math.isfinite(a) and math.isfinite(b)) or a == 0.0:
+        return ''
+    return _fmt(b / a)
+
+
 def comparison_table(metrics: dict[str, RunMetrics]) -> str:
-    """Markdown table: one row per metric, one column per run (plus B - A for two runs)."""
+    """Markdown table: one row per metric, one column per run (plus B - A and B / A for two).
+
+    Safety metrics come first. Metrics one run lacks (e.g. the per-obstacle minima of
+    different scenes) are left blank.
+    """
     labels = list(metrics)
     rows = {label: m.as_dict() for label, m in metrics.items()}
+    keys: list[str] = []
+    for label in labels:
+        keys += [k for k in rows[label] if k not in keys]
+    keys = [k for k in SAFETY_METRICS if k in keys] + [k for k in keys if k not in SAFETY_METRICS]
     two = len(labels) == 2
-    header = ['metric', *labels] + ([f'{labels[1]} - {labels[0]}'] if two else [])
+    extra = [f'{labels[1]} - {labels[0]}', f'{labels[1]} / {labels[0]}'] if two else []
+    header = ['metric', *labels, *extra]
     lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
-    for key in rows[labels[0]]:
-        cells = [key] + [_fmt(rows[label][key]) for label in labels]
+    for key in keys:
+        values = [rows[label].get(key) for label in labels]
+        cells = [key] + [_fmt(v) for v in values]
         if two:
-            a, b = rows[labels[0]][key], rows[labels[1]][key]
-            cells.append('' if isinstance(a, bool) else _fmt(b - a))
+            a, b = values
+            numbers = not (isinstance(a, bool) or a is None or b is None)
+            cells.append(_fmt(b - a) if numbers else '')
+            cells.append(_ratio(a, b))
         lines.append('| ' + ' | '.join(cells) + ' |')
     return '\n'.join(lines) + '\n'
 

@@ -113,3 +113,23 @@ def test_bad_file_gives_one_error_line_and_exit_2(tmp_path, kind):
     assert len(lines) == 1, proc.stderr
     assert lines[0].startswith('collidability_report: error: ') and str(path) in lines[0]
     assert 'Traceback' not in proc.stderr
+
+
+def test_table_puts_safety_first_and_shows_the_ratio_of_two_runs():
+    from collidability_ros.cli.report import SAFETY_METRICS, comparison_table
+    from collidability_ros.core.metrics import RunMetrics
+
+    def metrics(null, obstacle):
+        return RunMetrics(
+            0.5, float('nan'), 0.01, 0.1, False, null, 3.0, 0.0, 1.0, 10.0,
+            min_clearance_after_start_m=((obstacle, 0.2),),
+        )  # fmt: skip
+
+    table = comparison_table({'a': metrics(2.0, 'x'), 'b': metrics(6.4, 'y')})
+    rows = [[c.strip() for c in line.strip('|').split('|')] for line in table.splitlines()[2:]]
+    assert [r[0] for r in rows[: len(SAFETY_METRICS)]] == list(SAFETY_METRICS)
+    null = next(r for r in rows if r[0] == 'nullspace_speed_integral')
+    assert float(null[3]) == pytest.approx(4.4) and float(null[4]) == pytest.approx(3.2)
+    # A metric only one run has is blank in the other.
+    x = next(r for r in rows if r[0] == 'min_clearance_after_start_m.x')
+    assert x[1] == '0.2' and x[2] == '' and x[3] == ''
