@@ -10,8 +10,9 @@ compute_metrics`, whatever fields it has), the wall time and the effort split of
   ``tau_N_applied_norm_integral = int |Sat tau_N| dt`` (avoidance and manipulability) [N m s];
 - kinematic: ``qdot_R_norm_integral`` and ``qdot_N_applied_norm_integral``, the same split of
   the commanded joint speed [rad];
-- both: ``max_command_jump``, the largest change of the command between two ticks (|.| over the
-  joints; [N m] or [rad/s]), which shows the one-tick bursts of a gradient jump.
+- both: ``max_command_jump``, the largest change of the command between two consecutive ticks
+  after the second (|.| over the joints; [N m] or [rad/s]), which shows the one-tick bursts of
+  a gradient jump (the step into the second tick is the backward difference's start-up).
 
 The extra over 'none' needs the pair of runs and is computed by :mod:`.analysis`.
 
@@ -127,6 +128,7 @@ class _EffortSplit:
         self.task = 0.0
         self.null = 0.0
         self.max_jump = 0.0
+        self._ticks = 0
         self._previous: np.ndarray | None = None
 
     def __call__(self, out, state, obstacles, step_us) -> None:
@@ -137,8 +139,12 @@ class _EffortSplit:
             task, null = law.qdot_R, law.qdot_N_applied
         self.task += float(np.linalg.norm(task))
         self.null += float(np.linalg.norm(null))
-        if self._previous is not None:
-            self.max_jump = max(self.max_jump, float(np.linalg.norm(out.command - self._previous)))
+        # From the third tick: gdot is 0 at the first (no previous g), so the step from the
+        # first tick to the second is the start-up of the backward difference, not a burst.
+        if self._ticks >= 2:
+            jump = float(np.linalg.norm(out.command - self._previous))
+            self.max_jump = max(self.max_jump, jump)
+        self._ticks += 1
         self._previous = out.command.copy()
 
 
