@@ -69,7 +69,7 @@ from collidability_ros.core.pseudoinverse import (
     DampedPseudoinverse,
     pseudoinverse_for,
 )
-from collidability_ros.core.saturation import saturate, saturate_bounds
+from collidability_ros.core.saturation import joints_on_bound, saturate, saturate_bounds
 from collidability_ros.core.task import TaskState
 
 __all__ = [
@@ -225,7 +225,7 @@ def dynamic_step(
     if accel_bounds is None:
         sat = saturate(tau_R, tau_N, bound, bias=task.nle)
         tau = sat.command
-        at_bound = np.flatnonzero(np.abs(tau) >= bound)
+        at_bound = joints_on_bound(tau, -bound, bound)
     else:
         a_lo = joint_vector('accel_bounds[0]', accel_bounds[0], n)
         a_hi = joint_vector('accel_bounds[1]', accel_bounds[1], n)
@@ -237,8 +237,7 @@ def dynamic_step(
         upper = np.concatenate((bound, a_hi))
         sat = saturate_bounds(rows_r, rows_z, lower, upper, bias=base)
         tau = sat.command[:n]
-        on = (sat.command >= upper) | (sat.command <= lower)
-        at_bound = np.flatnonzero(on[:n] | on[n:])
+        at_bound = np.unique(joints_on_bound(sat.command, lower, upper) % n)
     return DynamicCommand(
         tau=tau,
         tau_R=tau_R,

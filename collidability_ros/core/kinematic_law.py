@@ -39,7 +39,7 @@ from collidability_ros.core.pseudoinverse import (
     DampedPseudoinverse,
     pseudoinverse_for,
 )
-from collidability_ros.core.saturation import saturate, saturate_bounds
+from collidability_ros.core.saturation import joints_on_bound, saturate, saturate_bounds
 from collidability_ros.core.sns import sns_velocity
 from collidability_ros.core.task import TaskState
 
@@ -190,7 +190,7 @@ def kinematic_step(
             qdot, task_scale, null_scale = res.command, res.task_scale, res.null_scale
             infeasible, sns_joints, qdot_N = res.infeasible, res.sns_joints, res.qdot_null
             applied = null_scale * qdot_N
-    at_bound = np.flatnonzero((qdot >= upper) | (qdot <= lower))
+    at_bound = joints_on_bound(qdot, lower, upper)
     return KinematicCommand(
         qdot=qdot,
         qdot_R=qdot_R,

@@ -50,6 +50,7 @@ __all__ = [
     'max_feasible_step_bounds',
     'saturate',
     'saturate_bounds',
+    'joints_on_bound',
 ]
 
 
@@ -174,6 +175,18 @@ def saturate_bounds(
     if status == kernels().SATURATION_INFEASIBLE:
         return SaturationResult(command, 0.0, 0.0, True, True)
     return SaturationResult(command, s, k, False, s < 1.0 or k < 1.0)
+
+
+def joints_on_bound(
+    command: np.ndarray, lower: np.ndarray, upper: np.ndarray, rtol: float = 1e-9
+) -> np.ndarray:
+    """Indices i where ``command_i`` is on ``lower_i`` or ``upper_i`` within ``rtol (1 + |b|)``.
+
+    The scales are exact ratios, so a command on a bound can sit a few ulp inside it.
+    """
+    tol_hi = rtol * (1.0 + np.abs(upper))
+    tol_lo = rtol * (1.0 + np.abs(lower))
+    return np.flatnonzero((command >= upper - tol_hi) | (command <= lower + tol_lo))
 
 
 def _check_inputs(r, z, bound, bias) -> None:

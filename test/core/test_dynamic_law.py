@@ -235,3 +235,96 @@ def test_configuration_validation_and_inputs():
         dynamic_step(config(), task, z3, z3, z3, zn, np.zeros(N_JOINTS + 1))
     with pytest.raises(ConfigError):
         dynamic_step(DynamicLawConfig(1, 1, 1, (1.0,) * (N_JOINTS + 1)), task, z3, z3, z3, zn, zn)
+
+
+# --- joint position and velocity limits (issue 8) ------------------------------------------------
+
+from hypothesis import assume, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from collidability_ros.core.limits import (  # noqa: E402
+    JointLimitConfig,
+    JointLimits,
+    acceleration_bounds,
+    velocity_bounds,
+)
+
+VMAX = 3.0
+
+
+@st.composite
+def states_near_limits(draw):
+    """A paper-arm state moving within its braking profile, near tight limits, and a task."""
+    rng = np.random.default_rng(draw(st.integers(0, 2**31)))
+    q = Q_START + rng.uniform(-0.5, 0.5, N_JOINTS)
+    lower = q - rng.uniform(0.0, 0.4, N_JOINTS) * (rng.random(N_JOINTS) > 0.3)
+    upper = np.maximum(q + rng.uniform(0.0, 0.4, N_JOINTS) * (rng.random(N_JOINTS) > 0.3), q)
+    upper = np.maximum(upper, lower + 1e-3)
+    limits = JointLimits(lower, upper, np.full(N_JOINTS, VMAX), np.full(N_JOINTS, TAU_MAX))
+    jl = JointLimitConfig(
+        position_margin_rad=float(rng.choice([0.0, 0.02])),
+        braking_deceleration_rad_s2=float(10 ** rng.uniform(-0.5, 0.7)),
+    )
+    # A velocity that met the bounds one period ago (the closed loop's invariant).
+    lo, hi = velocity_bounds(limits, q, np.full(N_JOINTS, VMAX), DT, jl)
+    v = lo + rng.uniform(0, 1, N_JOINTS) * (hi - lo)
+    offset = rng.normal(size=3) * 10 ** rng.uniform(-2, -0.5)
+    g = rng.normal(size=N_JOINTS) * 10 ** rng.uniform(-1, 1)
+    return q, v, limits, jl, offset, g
+
+
+@settings(max_examples=1000, deadline=None)
+@given(state=states_near_limits())
+def test_torque_within_acceleration_bounds_keeps_the_plant_inside_its_limits(state):
+    """Stopping condition: the plant's step (its own ABA) never leaves the limits."""
+    q, v, limits, jl, offset, g = state
+    task = compute_task_state(MODEL, MODEL.createData(), q, v, FID)
+    bounds = acceleration_bounds(limits, q, v, DT, jl)
+    x_d, zero = task.p_WE + offset, np.zeros(3)
+    cmd = dynamic_step(config(), task, x_d, zero, zero, g, g, None, bounds)
+    assume(not cmd.infeasible)
+    assert np.all(np.abs(cmd.tau) <= TAU_MAX)
+    plant = Plant(MODEL, PlantConfig(time_step_s=DT), q, v, FID)
+    after = plant.step(cmd.tau)
+    lo, hi = bounds
+    tol = 1e-7 * (1.0 + np.abs(lo) + np.abs(hi))  # ABA vs the law's M and N: rounding only
+    assert np.all(after.a >= lo - tol) and np.all(after.a <= hi + tol)
+    slack = 1e-9
+    assert np.all(after.q <= limits.upper_rad + slack)
+    assert np.all(after.q >= limits.lower_rad - slack)
+    assert np.all(np.abs(after.v) <= VMAX + slack)
+
+
+@settings(max_examples=300, deadline=None)
+@given(state=states_near_limits())
+def test_wide_acceleration_bounds_reproduce_the_papers_law_bit_for_bit(state):
+    q, v, _, _, offset, g = state
+    task = compute_task_state(MODEL, MODEL.createData(), q, v, FID)
+    x_d = task.p_WE + offset
+    paper = dynamic_step(config(), task, x_d, np.zeros(3), np.zeros(3), g, g)
+    wide = (np.full(N_JOINTS, -1e12), np.full(N_JOINTS, 1e12))
+    general = dynamic_step(config(), task, x_d, np.zeros(3), np.zeros(3), g, g, None, wide)
+    np.testing.assert_array_equal(general.tau, paper.tau)
+    assert (general.task_scale, general.null_scale) == (paper.task_scale, paper.null_scale)
+    assert general.infeasible == paper.infeasible
+
+
+def test_a_joint_too_fast_for_its_limit_is_braked_by_the_base():
+    # Joint 0 0.1 rad before its limit, 2 mrad/s faster than the braking profile
+    # sqrt(2 b d) allows: the law must decelerate it by 2 rad/s^2 (= b) this period
+    # (joint 0's inertia is 73.5 kg m^2 here: 147 N m of the 300 available).
+    limits = JointLimits(
+        Q_START - 1.0, Q_START + np.array([0.1, 1, 1, 1]), np.full(4, VMAX), np.full(4, TAU_MAX)
+    )
+    jl = JointLimitConfig(position_margin_rad=0.0, braking_deceleration_rad_s2=2.0)
+    v = np.array([np.sqrt(0.4) + 2e-3, 0.0, 0.0, 0.0])
+    task = compute_task_state(MODEL, MODEL.createData(), Q_START, v, FID)
+    bounds = acceleration_bounds(limits, Q_START, v, DT, jl)
+    assert bounds[1][0] == pytest.approx(-2.0, rel=1e-9)  # must brake
+    zero3, zero4 = np.zeros(3), np.zeros(4)
+    cmd = dynamic_step(config(), task, task.p_WE, zero3, zero3, zero4, zero4, None, bounds)
+    plant = Plant(MODEL, PlantConfig(time_step_s=DT), Q_START, v, FID)
+    after = plant.step(cmd.tau)
+    # The task (hold still) would let joint 0 coast on; the law scales it to brake in time.
+    assert not cmd.infeasible and cmd.task_scale < 1.0
+    assert after.a[0] <= -2.0 + 1e-9 and after.v[0] <= np.sqrt(2 * 2.0 * 0.1) + 1e-12

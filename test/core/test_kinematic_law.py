@@ -255,8 +255,11 @@ def test_one_control_period_never_crosses_a_position_limit(state, mode):
     if mode == 'sns' and cmd.task_scale == 1.0 and cmd.damping == 0.0:
         np.testing.assert_allclose(task.J @ cmd.qdot, cmd.xdot_cmd, atol=1e-9)
     lo, hi = bounds
-    on_bound = np.flatnonzero((cmd.qdot >= hi) | (cmd.qdot <= lo))
+    gap = np.minimum(hi - cmd.qdot, cmd.qdot - lo)
+    on_bound = np.flatnonzero(gap <= 1e-9 * (1 + np.maximum(np.abs(lo), np.abs(hi))))
     assert cmd.saturated_joints == tuple(on_bound.tolist())
+    if cmd.null_scale < 1.0:
+        assert cmd.saturated_joints  # the null scale stops where some joint reaches a bound
 
 
 @settings(max_examples=500, deadline=None)
