@@ -108,3 +108,51 @@ def test_params_are_validated_and_normalised():
         PlaneParams((0.0, 0.0, 0.0))
     with pytest.raises(ConfigError, match='plane.influence_distance_m'):
         PlaneParams(influence_distance_m=0.0)
+
+
+def test_closed_loop_the_plane_term_moves_the_links_away_and_keeps_the_task():
+    """Paper arm holding its end effector under a ceiling 3 cm above its highest ellipsoid."""
+    from pathlib import Path
+
+    from collidability_ros.core.config import load_scenario
+    from collidability_ros.core.metrics import compute_metrics
+    from collidability_ros.core.simulation import simulate
+
+    config = Path(__file__).resolve().parents[2] / 'config' / 'paper_kinematic.yaml'
+    hold = {'measure': 'none', 'alpha_manipulability': 0.0, 'trajectory.vector': [0.0] * 3}
+    paper = load_scenario(config)
+    robot, q0 = paper.controller.robot, paper.plant.q0
+    ceiling = np.array([0.0, 0.0, -1.0])  # free side below: n.x >= d is z <= -d
+
+    # The controller's own (explicit) ellipsoids, not the joint fit of ROBOT.
+    def kin(q):
+        return robot.ellipsoid_kinematics(robot.create_data(), q)
+
+    h0, _ = ellipsoid_plane_distance(kin(q0), ceiling, 0.0)
+    offset = float(h0.min() - 0.03)
+
+    def run(enabled):
+        ctrl = dict(hold)
+        ctrl.update({
+            'plane.enabled': enabled, 'plane.normal': ceiling.tolist(), 'plane.offset_m': offset,
+            'plane.influence_distance_m': 0.1, 'alpha_plane': -0.05,
+        })  # fmt: skip
+        scenario = load_scenario(
+            config, {'redundancy_controller': ctrl, 'simulated_plant': {'duration_s': 1.0}}
+        )
+        return simulate(scenario)
+
+    off, on = run(False), run(True)
+    # Without the term nothing moves (the task holds still); with it the closest link
+    # ellipsoid, 3 cm from the plane at the start, ends farther, with the task kept.
+    last = [
+        ellipsoid_plane_distance(kin(robot.configuration(r.q[-1])), ceiling, offset)[0]
+        for r in (off, on)
+    ]
+    assert np.min(last[0]) == pytest.approx(0.03, abs=1e-9)
+    assert np.min(last[1]) > 0.045
+    assert compute_metrics(on).max_tracking_error_m < 1e-4
+    # The robot's own geometry (cylinders) never reaches the plane and gets farther from it.
+    plane = on.plane_clearance_m
+    assert np.all(plane > 0.0) and plane[-1] > plane[0] + 0.01
+    assert off.plane_clearance_m.size == 0  # no plane configured, no plane series

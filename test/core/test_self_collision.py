@@ -34,7 +34,9 @@ def test_paper_arm_pairs_are_the_non_adjacent_links():
 def test_srdf_pairs_are_pinocchios_enabled_pairs():
     urdf, srdf = PANDA / 'urdf/panda.urdf', PANDA / 'srdf/panda.srdf'
     model = pin.buildModelFromUrdf(str(urdf))
-    geom = pin.buildGeomFromUrdf(model, str(urdf), pin.GeometryType.COLLISION, [str(SHARE)])
+    geom = pin.buildGeomFromUrdf(
+        model, str(urdf), pin.GeometryType.COLLISION, package_dirs=[str(SHARE)]
+    )
     ellipsoids, _ = fit_link_ellipsoids(model, geom)
     names = [e.frame for e in ellipsoids]
     pairs = self_collision_pairs(model, ellipsoids, srdf)
@@ -93,3 +95,36 @@ def test_params_are_validated():
         SelfCollisionParams(((1, 1),))
     with pytest.raises(ConfigError, match='influence_distance_m'):
         SelfCollisionParams((), 1e-3, -1.0)
+
+
+def test_closed_loop_the_self_term_opens_a_folded_arm_and_keeps_the_task():
+    from collidability_ros.core.config import load_scenario
+    from collidability_ros.core.metrics import compute_metrics
+    from collidability_ros.core.simulation import simulate
+
+    config = Path(__file__).resolve().parents[2] / 'config' / 'paper_kinematic.yaml'
+    hold = {'measure': 'none', 'alpha_manipulability': 0.0, 'trajectory.vector': [0.0] * 3}
+    folded = [0.0, 0.4, 2.8, 0.8]  # link 3 folded back over link 1: pairs ~0.2 m apart
+    robot = load_scenario(config).controller.robot  # its explicit ellipsoids
+    pairs = self_collision_pairs(robot.model, robot.ellipsoids)
+
+    def run(enabled):
+        ctrl = dict(hold)
+        ctrl.update({
+            'self_collision.enabled': enabled, 'self_collision.influence_distance_m': 0.3,
+            'alpha_self_collision': -0.05,
+        })  # fmt: skip
+        plant = {'duration_s': 1.0, 'initial_position_rad': folded}
+        scenario = load_scenario(config, {'redundancy_controller': ctrl, 'simulated_plant': plant})
+        return simulate(scenario)
+
+    def pair_distances(x):
+        return ellipsoid_pair_distances(kinematics(robot, robot.configuration(x)), pairs)[0]
+
+    off, on = run(False), run(True)
+    start = pair_distances(off.q[0])
+    assert np.allclose(pair_distances(off.q[-1]), start)
+    assert np.all(pair_distances(on.q[-1]) > start + 0.01)
+    assert compute_metrics(on).max_tracking_error_m < 1e-4
+    # The robot's own geometry (cylinders) opens up as well.
+    assert np.nanmin(on.self_clearance_m[-20:]) > np.nanmin(on.self_clearance_m[:10]) + 0.01
