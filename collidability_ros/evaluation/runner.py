@@ -396,16 +396,20 @@ def _execute(spec, seed, todo: Iterable[RunKey], workers, scheduler, stream, wri
             write(_run_task(task))
         return
     executor, client = _executor(workers, scheduler)
+    finished, futures = False, []
     try:
         futures = [executor.submit(_run_task, task) for task in tasks]
-        try:
-            for future in cf.as_completed(futures):
-                write(future.result())
-        except BaseException:
-            for future in futures:
-                future.cancel()
-            raise
+        for future in cf.as_completed(futures):
+            write(future.result())
+        finished = True
     finally:
-        executor.shutdown(wait=True)
+        # Interrupted (Ctrl-C, a failed run): drop the queued runs and return at once; the
+        # runs in flight are lost, everything written stays (the next call resumes).
+        for future in futures if not finished else ():
+            future.cancel()
+        if isinstance(executor, cf.ProcessPoolExecutor):
+            executor.shutdown(wait=finished, cancel_futures=not finished)
+        else:
+            executor.shutdown(wait=finished)
         if client is not None:
             client.close()
