@@ -1,0 +1,40 @@
+"""Parameter schema: per-item groups read only when their condition holds, empty arrays."""
+
+import pytest
+
+from collidability_ros.core.exceptions import ConfigError
+from collidability_ros.core.params import CONTROLLER, PLANT
+
+
+@pytest.mark.parametrize('schema', [CONTROLLER, PLANT], ids=lambda s: s.node)
+def test_fit_collision_needs_no_explicit_entries(schema):
+    # Default names (link1..link4) and no entries: fine for a fit, which ignores them.
+    values = schema.resolve({'robot.ellipsoids.fit': 'collision'})
+    assert not any(k.startswith('robot.ellipsoids.link1.') for k in values)
+    # An empty list of names is a valid value (issue 8 item 5: was 'allowed: string array').
+    values = schema.resolve({'robot.ellipsoids.fit': 'collision', 'robot.ellipsoids.names': []})
+    assert values['robot.ellipsoids.names'] == ()
+    # Entries left over from an explicit setup are accepted and ignored, not 'unknown'.
+    given = {'robot.ellipsoids.fit': 'joints', 'robot.ellipsoids.link1.frame': 'link1'}
+    assert 'robot.ellipsoids.link1.frame' not in schema.resolve(given)
+
+
+def test_fit_explicit_still_requires_every_entry():
+    with pytest.raises(ConfigError, match='robot.ellipsoids.link1.frame') as err:
+        CONTROLLER.resolve({'robot.ellipsoids.fit': 'explicit'})
+    assert 'required' in str(err.value)
+    values = CONTROLLER.resolve({'robot.ellipsoids.fit': 'explicit', 'robot.ellipsoids.names': []})
+    assert values['robot.ellipsoids.names'] == ()
+
+
+def test_other_arrays_stay_non_empty_and_new_parameters_are_validated():
+    with pytest.raises(ConfigError, match='obstacles.names'):
+        from collidability_ros.core.params import TRACKER
+
+        TRACKER.resolve({'obstacles.names': []})
+    with pytest.raises(ConfigError, match='robot.ellipsoids.group'):
+        CONTROLLER.resolve({'robot.ellipsoids.group': 'body'})
+    with pytest.raises(ConfigError, match='plane.influence_distance_m'):
+        CONTROLLER.resolve({'plane.influence_distance_m': 0.0})
+    defaults = CONTROLLER.resolve({'robot.ellipsoids.fit': 'collision'})
+    assert defaults['plane.enabled'] is False and defaults['self_collision.enabled'] is False
