@@ -205,3 +205,96 @@ def test_joint_range_gradient_matches_finite_differences_of_the_criterion():
 def test_invalid_joint_limit_config_names_the_parameter(field, value):
     with pytest.raises(ConfigError, match=f'joint_limits.{field}'):
         JointLimitConfig(**{field: value})
+
+
+# --- closed loop on the Panda: a strong null-space push towards the limits ----------------------
+
+import xml.etree.ElementTree as ET  # noqa: E402
+
+from collidability_ros.core.controller import (  # noqa: E402
+    ControllerConfig,
+    RedundancyController,
+    TrajectorySpec,
+)
+from collidability_ros.core.dynamic_law import DynamicLawConfig  # noqa: E402
+from collidability_ros.core.kinematic_law import KinematicLawConfig  # noqa: E402
+from collidability_ros.core.obstacles import SphereObstacles  # noqa: E402
+from collidability_ros.core.plant import Plant, PlantConfig  # noqa: E402
+from collidability_ros.core.robot import RobotModel  # noqa: E402
+
+PANDA_URDF = ROBOTS / 'panda_description/urdf/panda.urdf'
+PANDA_ARM = [f'panda_joint{i}' for i in range(1, 8)]
+PANDA_QR = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, np.pi / 4])
+
+
+def urdf_limits(path: Path, joints: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) of the named joints, read from the URDF text (not through Pinocchio)."""
+    root = ET.parse(path).getroot()
+    by_name = {j.get('name'): j.find('limit') for j in root.iter('joint')}
+    lower = np.array([float(by_name[name].get('lower')) for name in joints])
+    upper = np.array([float(by_name[name].get('upper')) for name in joints])
+    return lower, upper
+
+
+def panda_loop(law: str, enabled: bool, saturation: str = 'scale', seconds: float = 2.0):
+    """Closed loop: no measure, a strong push away from mid-range (alpha_joint_limits < 0)."""
+    robot = RobotModel.from_urdf(
+        PANDA_URDF,
+        'panda_hand',
+        None,
+        locked_joints={'panda_finger_joint1': 0.0, 'panda_finger_joint2': 0.0},
+    )
+    assert robot.joint_names == tuple(PANDA_ARM)
+    limits = robot.limits
+    kinematic = dynamic = None
+    if law == 'kinematic':
+        kinematic = KinematicLawConfig(20.0, tuple(limits.velocity_rad_s), saturation=saturation)
+    else:
+        dynamic = DynamicLawConfig(400.0, 40.0, 20.0, tuple(limits.effort_nm))
+    cfg = ControllerConfig(
+        law,
+        'none',
+        0.0,
+        0.0,
+        1e-3,
+        TrajectorySpec('constant_velocity', (0.0, -0.1, 0.0), seconds),
+        kinematic=kinematic,
+        dynamic=dynamic,
+        joint_limits=JointLimitConfig(enabled=enabled),
+        alpha_joint_limits=-3000.0,  # |g| of several rad/s towards the nearest limit
+    )
+    controller = RedundancyController(robot, cfg)
+    plant_cfg = PlantConfig(
+        1e-3,
+        'velocity' if law == 'kinematic' else 'torque',
+        (0.0, 0.0, -9.81),
+        torque_limit_nm=tuple(limits.effort_nm),
+        velocity_limit_rad_s=tuple(limits.velocity_rad_s),
+    )
+    plant = Plant(robot.model, plant_cfg, PANDA_QR, None, 'panda_hand')
+    none = SphereObstacles(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
+    state, q, outputs = plant.state, [], []
+    for _ in range(int(round(seconds / 1e-3))):
+        out = controller.step(state.t, state.q, state.v, none)
+        state = plant.step(out.command)
+        q.append(state.q.copy())
+        outputs.append(out)
+    return np.array(q), outputs
+
+
+@pytest.mark.skipif(not PANDA_URDF.is_file(), reason='example-robot-data not installed')
+@pytest.mark.parametrize(
+    'law, saturation',
+    [('kinematic', 'scale'), ('kinematic', 'sns'), ('dynamic', 'scale')],
+)
+def test_panda_pushed_towards_its_limits_never_crosses_them(law, saturation):
+    lower, upper = urdf_limits(PANDA_URDF, PANDA_ARM)
+    q, outputs = panda_loop(law, True, saturation)
+    excess = np.maximum(q - upper, lower - q)
+    assert excess.max() <= 0.0, f'joint past its URDF limit by {excess.max():.3g} rad'
+    # The push is real: some joint ends within twice the default margin (0.05 rad) of a limit.
+    assert np.minimum(upper - q[-1], q[-1] - lower).min() < 0.1
+    assert not any(out.infeasible for out in outputs)
+    # And without the limits the same push drives joints far past them (the test can fail).
+    q_free, _ = panda_loop(law, False, saturation, seconds=1.0)
+    assert np.maximum(q_free - upper, lower - q_free).max() > 0.2
