@@ -298,3 +298,46 @@ def test_panda_pushed_towards_its_limits_never_crosses_them(law, saturation):
     # And without the limits the same push drives joints far past them (the test can fail).
     q_free, _ = panda_loop(law, False, saturation, seconds=1.0)
     assert np.maximum(q_free - upper, lower - q_free).max() > 0.2
+
+
+# --- parameters ----------------------------------------------------------------------------------
+
+from collidability_ros.core.config import load_scenario  # noqa: E402
+
+PAPER_KINEMATIC = Path(__file__).parents[2] / 'config' / 'paper_kinematic.yaml'
+
+
+@pytest.mark.parametrize(
+    'name, value, allowed',
+    [
+        ('joint_limits.position_margin_rad', -0.1, '>= 0'),
+        ('joint_limits.braking_deceleration_rad_s2', 0.0, '> 0'),
+        ('joint_limits.enabled', 'yes', 'bool'),
+        ('saturation', 'clip', "'scale', 'sns'"),
+        ('alpha_joint_limits', 1, 'double'),
+    ],
+)
+def test_bad_joint_limit_parameters_name_the_parameter_value_and_allowed(name, value, allowed):
+    with pytest.raises(ConfigError) as err:
+        load_scenario(PAPER_KINEMATIC, {'redundancy_controller': {name: value}})
+    message = str(err.value)
+    assert name in message and repr(value) in message and allowed in message
+    assert '\n' not in message
+
+
+def test_joint_limit_parameters_reach_the_controller():
+    given = {
+        'joint_limits.position_margin_rad': 0.1,
+        'joint_limits.braking_deceleration_rad_s2': 2.0,
+        'saturation': 'sns',
+        'alpha_joint_limits': 0.5,
+    }
+    cfg = load_scenario(PAPER_KINEMATIC, {'redundancy_controller': given}).controller.controller
+    assert cfg.joint_limits == JointLimitConfig(True, 0.1, 2.0)
+    assert cfg.kinematic.saturation == 'sns' and cfg.alpha_joint_limits == 0.5
+    dynamic = {'law': 'dynamic', 'saturation': 'sns'}
+    with pytest.raises(ConfigError, match="saturation.*'scale' for law dynamic"):
+        load_scenario(
+            PAPER_KINEMATIC,
+            {'redundancy_controller': dynamic, 'simulated_plant': {'mode': 'torque'}},
+        )
