@@ -20,9 +20,9 @@ import os
 from pathlib import Path
 import sys
 
-from ..core.exceptions import CollidabilityError
+from ..core.exceptions import CollidabilityError, ConfigError
 from ..evaluation.analysis import format_markdown, write_report
-from ..evaluation.runner import run_sweep
+from ..evaluation.runner import RESULTS_FILE, run_sweep
 
 __all__ = ['main', 'build_parser']
 
@@ -84,6 +84,8 @@ def main(argv: list[str] | None = None) -> int:
                 progress=not args.quiet,
                 laws=tuple(args.law) if args.law else None,
             )
+        if not (out / RESULTS_FILE).is_file():
+            raise ConfigError('--report', str(out), f'a sweep directory with {RESULTS_FILE}')
         summary = write_report(out, figures=not args.no_figures)
         print(format_markdown(summary))
     except CollidabilityError as err:
