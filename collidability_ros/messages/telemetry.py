@@ -11,7 +11,12 @@ the block name, ``layout.dim[k].size`` its length):
 - ``qdot_N`` (n): null-space joint velocity [rad/s];
 - ``pair_region`` (L x N, row-major by link): collidability region codes
   (:class:`~collidability_ros.core.collidability.Region`);
-- ``pair_distance_m`` (L x N): predicted distance per pair [m].
+- ``pair_distance_m`` (L x N): predicted distance per pair [m];
+- ``joint_saturation`` (n): per joint 0 (free), 1 (command, or for the dynamic law its torque
+  or acceleration, on a bound) or 2 (held at a bound by SNS, removed from the task).
+
+Recordings made before ``joint_saturation`` existed (four blocks) still decode, with an empty
+``joint_saturation``.
 
 The first dimension's ``stride`` holds L (links) and the second's N (obstacles) is implied by
 ``size / L`` of the pair blocks.
@@ -19,7 +24,7 @@ The first dimension's ``stride`` holds L (links) and the second's N (obstacles) 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -38,7 +43,9 @@ SCALARS = (
     'infeasible',
     'controller_step_us',
 )
-BLOCKS = ('scalars', 'qdot_N', 'pair_region', 'pair_distance_m')
+BLOCKS = ('scalars', 'qdot_N', 'pair_region', 'pair_distance_m', 'joint_saturation')
+_LEGACY_BLOCKS = BLOCKS[:4]
+JOINT_FREE, JOINT_ON_BOUND, JOINT_SNS = 0, 1, 2
 
 
 @dataclass(frozen=True)
@@ -50,12 +57,25 @@ class Telemetry:
         qdot_N: Null-space joint velocity [rad/s], (n,).
         pair_region: Region codes, (L, N).
         pair_distance_m: Predicted distances [m], (L, N).
+        joint_saturation: Per-joint saturation codes (``JOINT_*``), (n,); empty for old
+            recordings.
     """
 
     scalars: dict[str, float]
     qdot_N: np.ndarray
     pair_region: np.ndarray
     pair_distance_m: np.ndarray
+    joint_saturation: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int8))
+
+
+def _joint_saturation(output) -> list[float]:
+    """The ``joint_saturation`` block of a controller output."""
+    codes = [float(JOINT_FREE)] * len(output.qdot_N)
+    for j in getattr(output, 'saturated_joints', ()):
+        codes[j] = float(JOINT_ON_BOUND)
+    for j in getattr(output, 'sns_joints', ()):
+        codes[j] = float(JOINT_SNS)
+    return codes
 
 
 def pack(output, step_us: float, n_links: int) -> tuple[list[tuple[str, int, int]], list[float]]:
@@ -76,7 +96,13 @@ def pack(output, step_us: float, n_links: int) -> tuple[list[tuple[str, int, int
         float(output.infeasible),
         step_us,
     ]
-    blocks = [scalars, list(output.qdot_N), region.ravel().tolist(), distance.ravel().tolist()]
+    blocks = [
+        scalars,
+        list(output.qdot_N),
+        region.ravel().tolist(),
+        distance.ravel().tolist(),
+        _joint_saturation(output),
+    ]
     dims = [(label, len(b), n_links) for label, b in zip(BLOCKS, blocks, strict=True)]
     return dims, [float(x) for b in blocks for x in b]
 
@@ -84,7 +110,7 @@ def pack(output, step_us: float, n_links: int) -> tuple[list[tuple[str, int, int
 def unpack(dims: list[tuple[str, int, int]], data: list[float]) -> Telemetry:
     """Inverse of :func:`pack`; a wrong layout raises InputError naming what is wrong."""
     labels = tuple(d[0] for d in dims)
-    if labels != BLOCKS:
+    if labels not in (BLOCKS, _LEGACY_BLOCKS):
         raise InputError('telemetry.layout.dim', labels, f'expected blocks {BLOCKS}')
     sizes = [d[1] for d in dims]
     if sum(sizes) != len(data) or sizes[0] != len(SCALARS):
@@ -92,11 +118,12 @@ def unpack(dims: list[tuple[str, int, int]], data: list[float]) -> Telemetry:
     n_links = dims[0][2]
     values = np.asarray(data, dtype=float)
     edges = np.cumsum([0] + sizes)
-    parts = [values[edges[k] : edges[k + 1]] for k in range(len(BLOCKS))]
+    parts = [values[edges[k] : edges[k + 1]] for k in range(len(labels))]
     n_obs = sizes[2] // n_links if n_links else 0
     return Telemetry(
         scalars=dict(zip(SCALARS, parts[0].tolist(), strict=True)),
         qdot_N=parts[1],
         pair_region=parts[2].reshape(n_links, n_obs).astype(np.int8),
         pair_distance_m=parts[3].reshape(n_links, n_obs),
+        joint_saturation=(parts[4] if len(parts) > 4 else np.zeros(0)).astype(np.int8),
     )
