@@ -10,22 +10,51 @@
   </description>
   <maintainer email="maintainers@collidability-ros.invalid">collidability_ros maintainers</maintainer>
   <license>Apache-2.0</license>
+  <!-- Placeholder in the reserved .invalid domain, as the maintainer address, until the
+       repository has a public home. -->
+  <url type="repository">https://collidability-ros.invalid/collidability_ros.git</url>
 
+  <!-- Every third-party import of the package has a key here, or a pip-only line below
+       (test/test_packaging.py checks both lists against the imports). -->
+
+  <!-- ROS (the rclpy runtime; without rclpy the package's own Cyclone DDS runtime is used). -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>rosidl_runtime_py</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+
+  <!-- Python libraries with rosdep keys. -->
   <exec_depend>python3-numpy</exec_depend>
-  <!-- Compiled kernels of the measures (core/_kernels.py); pip: numba, see constraints.txt. -->
+  <!-- Pinocchio and coal: released into Jazzy (pip: pin, which brings coal). -->
+  <exec_depend>pinocchio</exec_depend>
+  <exec_depend>coal</exec_depend>
+  <!-- Compiled kernels of the measures (core/_kernels.py). -->
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- Pinocchio (pip `pin`), mcap and rosbags come from PyPI: see requirements.txt. -->
+  <exec_depend>python3-pil</exec_depend>
+  <!-- rosbags: the Jazzy message definitions and type hashes of the recordings. -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
+
+  <!-- pip-only (no rosdep key; install with `pip install -r requirements.txt`, versions in
+       constraints.txt):
+       pip-only: mcap (MCAP reading and writing; brings zstandard and lz4)
+       pip-only: cyclonedds (only without rclpy: the standalone DDS runtime, runtime/dds/)
+       pip-only: example-robot-data (named robots panda, ur5, ...: no key, not released into
+         Jazzy; the paper's arm needs none)
+       pip-only: dask[distributed] (optional: collidability_sweep scheduler tcp://HOST:PORT)
+  -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-packaging</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

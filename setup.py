@@ -1,4 +1,9 @@
-"""ament_python build of collidability_ros (also a plain pip-installable package)."""
+"""ament_python build of collidability_ros (also a plain pip-installable package).
+
+Runtime dependencies: the names of requirements.txt with minimum versions (the tested pins are
+in constraints.txt; test/test_packaging.py keeps the two lists the same). A ROS 2 install gets
+the same packages through package.xml and rosdep, except the pip-only ones noted there.
+"""
 
 from glob import glob
 
@@ -15,15 +20,33 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/urdf', glob('collidability_ros/description/*.urdf')),
+        # Next to the node executables, so that `ros2 run collidability_ros run_nodes.sh` works.
+        ('lib/' + package_name, ['scripts/run_nodes.sh']),
     ],
     package_data={package_name: ['description/*.urdf']},
-    install_requires=['setuptools'],
+    python_requires='>=3.10',
+    install_requires=[
+        'numpy>=1.26',
+        'pin>=4.1',  # Pinocchio with coal (collision geometry) and the example robots' loaders
+        'numba>=0.59',
+        'PyYAML>=6.0',
+        'matplotlib>=3.8',
+        'pillow>=10.0',
+        'cyclonedds>=0.10.5',  # the standalone DDS runtime (used when rclpy is absent)
+        'mcap>=1.1',
+        'rosbags>=0.10',
+        'example-robot-data>=4.1',
+    ],
+    extras_require={
+        'test': ['pytest>=8.0', 'hypothesis>=6.100'],
+        # collidability_sweep --scheduler tcp://HOST:PORT (dask.distributed)
+        'dask': ['dask[distributed]>=2024.1'],
+    },
     zip_safe=True,
     maintainer='collidability_ros maintainers',
     maintainer_email='maintainers@collidability-ros.invalid',
     description='Obstacle avoidance for redundant arms with the collidability measure.',
     license='Apache-2.0',
-    tests_require=['pytest'],
     entry_points={
         'console_scripts': [
             'obstacle_tracker = collidability_ros.nodes.obstacle_tracker:main',
