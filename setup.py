@@ -18,7 +18,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.srdf')),
         ('share/' + package_name + '/urdf', glob('collidability_ros/description/*.urdf')),
         # Next to the node executables, so that `ros2 run collidability_ros run_nodes.sh` works.
         ('lib/' + package_name, ['scripts/run_nodes.sh']),
