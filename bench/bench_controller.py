@@ -7,7 +7,10 @@ Cases (each law, kinematic and dynamic, collidability measure with the exact gra
   link fitted between joints (:func:`fit_ellipsoid_between_joints`), end effector
   ``panda_hand``, starting at NEO's ``qr``, with 1, 8, 64 and 256 spheres moving towards the arm;
 * ``panda_neo_scene``: the Panda against NEO's two moving spheres (``bench/neo_peer.py``), the
-  case compared with NEO's step.
+  case compared with NEO's step;
+* ``panda_limits``: the ``panda/<law>/8`` case with the joint position limits as hard bounds
+  (``joint_limits.enabled``, the URDF limits; the ``panda`` cases run without them, as before
+  issue 8), and ``panda_sns``: the same with ``saturation: sns`` (kinematic law).
 
 Every case runs a closed loop (Euler integration of the commanded velocity, or of the forward
 dynamics for torques, at the control period) and times only the ``step`` calls, so the samples
@@ -35,7 +38,7 @@ Writes ``bench/results_controller.json`` and prints a table. Not a test: no pass
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
+from dataclasses import fields, replace
 import gc
 import json
 import os
@@ -140,10 +143,23 @@ def build_cases():
         )
     for law in ('kinematic', 'dynamic'):
         robot, cfg = panda_controllers(law)
-        cases[f'panda_neo_scene/{law}/2'] = (robot, cfg, PANDA_QR, neo_scene_obstacles())
+        limited = without_limits = cfg
+        if 'joint_limits' in {f.name for f in fields(cfg)}:  # a baseline may predate them
+            from collidability_ros.core.limits import JointLimitConfig
+
+            without_limits = replace(cfg, joint_limits=JointLimitConfig(enabled=False))
+            limited = replace(cfg, joint_limits=JointLimitConfig(enabled=True))
+        neo_scene = neo_scene_obstacles()
+        cases[f'panda_neo_scene/{law}/2'] = (robot, without_limits, PANDA_QR, neo_scene)
         for count in OBSTACLE_COUNTS:
             obstacles = panda_obstacles(robot, count)
-            cases[f'panda/{law}/{count}'] = (robot, cfg, PANDA_QR, obstacles)
+            cases[f'panda/{law}/{count}'] = (robot, without_limits, PANDA_QR, obstacles)
+        if limited is not without_limits:
+            obstacles = panda_obstacles(robot, 8)
+            cases[f'panda_limits/{law}/8'] = (robot, limited, PANDA_QR, obstacles)
+            if law == 'kinematic':
+                sns = replace(limited, kinematic=replace(limited.kinematic, saturation='sns'))
+                cases[f'panda_sns/{law}/8'] = (robot, sns, PANDA_QR, obstacles)
     return cases
 
 

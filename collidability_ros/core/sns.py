@@ -67,26 +67,21 @@ def _task_scaling(a, b, lower, upper) -> tuple[float, int]:
     """Largest s in [0, 1] with ``lower <= s a + b <= upper``, and the joint that limits it.
 
     Returns (-1, j) when no s in [0, 1] is feasible; j = -1 when no joint limits s below 1.
+    (b may sit a rounding error outside a bound of 0: its interval then starts just above 0.)
     """
-    s_max, s_min, critical = np.inf, 0.0, -1
-    for i in range(a.shape[0]):
-        ai, bi = a[i], b[i]
-        if ai > 0.0:
-            up, low = (upper[i] - bi) / ai, (lower[i] - bi) / ai
-        elif ai < 0.0:
-            up, low = (lower[i] - bi) / ai, (upper[i] - bi) / ai
-        else:
-            if not lower[i] <= bi <= upper[i]:
-                s_min = np.inf
-            continue
-        if up < s_max:
-            s_max, critical = up, i
-        s_min = max(s_min, low)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        to_upper, to_lower = (upper - b) / a, (lower - b) / a
+    up = np.where(a > 0.0, to_upper, np.where(a < 0.0, to_lower, np.inf))
+    low = np.where(a > 0.0, to_lower, np.where(a < 0.0, to_upper, -np.inf))
+    still = a == 0.0
+    critical = int(np.argmin(up))
+    s_max = float(up[critical])
     if s_max >= 1.0:
         s_max, critical = 1.0, -1
-    if s_min > s_max or s_max < 0.0:
+    s_min = max(0.0, float(low.max()))
+    if np.any(still & ((b < lower) | (b > upper))) or s_min > s_max or s_max < 0.0:
         return -1.0, critical
-    return float(s_max), critical
+    return s_max, critical
 
 
 def sns_velocity(
@@ -113,10 +108,13 @@ def sns_velocity(
     """
     m, n = J.shape
     r = pinv.J_pinv @ xdot
-    if not (np.all(lower <= 0.0) and np.all(upper >= 0.0)):
+    zero_inside = np.all(lower <= 0.0) and np.all(upper >= 0.0)
+    if not zero_inside or (np.all(lower <= r) and np.all(r <= upper)):
+        # 0 outside the bounds (infeasible), or no bound broken by the task: the paper's Sat.
         z = pinv.null_projector @ g
         sat = saturate_bounds(r, z, lower, upper)
-        return SNSResult(sat.command, r, z, sat.task_scale, sat.null_scale, (), True)
+        result = (sat.command, r, z, sat.task_scale, sat.null_scale, (), sat.infeasible)
+        return SNSResult(*result)
     weight = np.ones(n)
     q_sat = np.zeros(n)
     order: list[int] = []
