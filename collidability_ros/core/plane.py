@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._compiled import call_kernel
 from .exceptions import ConfigError
 from .robot import EllipsoidKinematics
 
@@ -117,11 +118,35 @@ def ellipsoid_plane_distance(
     return h, grad
 
 
+_KERNELS = None
+
+
+def term_kernels():
+    """The compiled loops of :mod:`._term_kernels`, imported (and cached) on first use."""
+    global _KERNELS
+    if _KERNELS is None:
+        from ._compiled import kernels
+
+        kernels()  # sets up Numba's cache directory as for the measures' kernels
+        from . import _term_kernels
+
+        _KERNELS = _term_kernels
+    return _KERNELS
+
+
 def plane_term(kin: EllipsoidKinematics, params: PlaneParams) -> PlaneTermResult:
-    """``P(q) = sum_i c(h_i)`` over the link ellipsoids, with its exact gradient."""
-    nv = kin.J_lin.shape[-1]
-    if len(kin.a) == 0:
+    """``P(q) = sum_i c(h_i)`` over the link ellipsoids, with its exact gradient.
+
+    One compiled loop over the links (:func:`._term_kernels.plane_links`), the same formulas
+    as :func:`ellipsoid_plane_distance` and :func:`inverse_distance_barrier`.
+    """
+    nv, n_links = kin.J_lin.shape[-1], len(kin.a)
+    if n_links == 0:
         return PlaneTermResult(0.0, np.zeros(nv), np.zeros(0))
-    h, dh_dq = ellipsoid_plane_distance(kin, np.asarray(params.normal), params.offset_m)
-    c, dc_dh = inverse_distance_barrier(h, params.distance_floor_m, params.influence_distance_m)
-    return PlaneTermResult(float(c.sum()), dc_dh @ dh_dq, h)
+    gradient, distance = np.empty(nv), np.empty(n_links)
+    arrays = (
+        kin.p_WC, kin.R_WE, kin.J_lin, kin.J_ang, kin.a, kin.b, np.asarray(params.normal),
+    )  # fmt: skip
+    scalars = (params.offset_m, params.distance_floor_m, params.influence_distance_m)
+    value = call_kernel(term_kernels().plane_links, arrays, *scalars, gradient, distance)
+    return PlaneTermResult(float(value), gradient, distance)

@@ -25,9 +25,10 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from ._compiled import call_kernel
 from .conventional import _REQUEST
 from .exceptions import ConfigError, ModelError
-from .plane import inverse_distance_barrier
+from .plane import inverse_distance_barrier, term_kernels
 from .robot import EllipsoidKinematics, LinkEllipsoid
 
 __all__ = [
@@ -63,6 +64,8 @@ class SelfCollisionParams:
         if any(i == j or i < 0 or j < 0 for i, j in pairs):
             raise ConfigError('self_collision.pairs', pairs, 'pairs of distinct indices >= 0')
         object.__setattr__(self, 'pairs', pairs)
+        index = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+        object.__setattr__(self, '_pair_index', np.ascontiguousarray(index))
 
 
 @dataclass(frozen=True)
@@ -72,7 +75,8 @@ class SelfCollisionResult:
     Attributes:
         value: ``S = sum c(d_ij)`` [1/m].
         gradient: ``dS/dq``, shape (n,).
-        distance_m: Signed distance of each checked pair [m], (P,).
+        distance_m: Signed distance of each checked pair [m], (P,); for pairs beyond the
+            influence distance, a lower bound (bounding spheres).
     """
 
     value: float
@@ -121,6 +125,17 @@ def self_collision_pairs(
     return tuple(pairs)
 
 
+# coal shapes by semi-axes (a, b): a link's ellipsoid is built once, not at every step.
+_ELLIPSOIDS: dict[tuple[float, float], coal.Ellipsoid] = {}
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``u x v`` of two 3-vectors (np.cross costs ~10 us of axis handling a call)."""
+    return np.array(
+        (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+    )
+
+
 def ellipsoid_pair_distances(
     kin: EllipsoidKinematics, pairs: tuple[tuple[int, int], ...]
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -128,13 +143,22 @@ def ellipsoid_pair_distances(
     nv = kin.J_lin.shape[-1]
     distance = np.empty(len(pairs))
     grad = np.zeros((len(pairs), nv))
-    semi = zip(kin.a, kin.b, strict=True)
-    shapes = [coal.Ellipsoid(float(a), float(b), float(b)) for a, b in semi]
-    poses = [coal.Transform3s(R, p) for R, p in zip(kin.R_WE, kin.p_WC, strict=True)]
+    shapes: dict[int, object] = {}
+
+    def shape(i: int):
+        if i not in shapes:
+            a, b = float(kin.a[i]), float(kin.b[i])
+            ellipsoid = _ELLIPSOIDS.get((a, b))
+            if ellipsoid is None:
+                ellipsoid = _ELLIPSOIDS.setdefault((a, b), coal.Ellipsoid(a, b, b))
+            shapes[i] = (ellipsoid, coal.Transform3s(kin.R_WE[i], kin.p_WC[i]))
+        return shapes[i]
+
     result = coal.DistanceResult()
     for k, (i, j) in enumerate(pairs):
         result.clear()
-        d = coal.distance(shapes[i], poses[i], shapes[j], poses[j], _REQUEST, result)
+        (shape_i, pose_i), (shape_j, pose_j) = shape(i), shape(j)
+        d = coal.distance(shape_i, pose_i, shape_j, pose_j, _REQUEST, result)
         if np.isfinite(d) and d > -1e3:
             n = np.asarray(result.normal, dtype=float)
             p_i, p_j = result.getNearestPoint1(), result.getNearestPoint2()
@@ -149,9 +173,9 @@ def ellipsoid_pair_distances(
         r_i, r_j = p_i - kin.p_WC[i], p_j - kin.p_WC[j]
         grad[k] = (
             n @ kin.J_lin[j]
-            + np.cross(r_j, n) @ kin.J_ang[j]
+            + _cross(r_j, n) @ kin.J_ang[j]
             - n @ kin.J_lin[i]
-            - np.cross(r_i, n) @ kin.J_ang[i]
+            - _cross(r_i, n) @ kin.J_ang[i]
         )
     return distance, grad
 
@@ -159,10 +183,21 @@ def ellipsoid_pair_distances(
 def self_collision_term(
     kin: EllipsoidKinematics, params: SelfCollisionParams
 ) -> SelfCollisionResult:
-    """``S(q) = sum_ij c(d_ij)`` over the checked pairs, with its gradient."""
+    """``S(q) = sum_ij c(d_ij)`` over the checked pairs, with its gradient.
+
+    Pairs whose bounding spheres (radius ``max(a, b)``) are farther apart than the influence
+    distance contribute nothing and skip coal; their ``distance_m`` is that lower bound.
+    """
     nv = kin.J_lin.shape[-1]
     if not params.pairs:
         return SelfCollisionResult(0.0, np.zeros(nv), np.zeros(0))
-    d, dd_dq = ellipsoid_pair_distances(kin, params.pairs)
+    arrays = (kin.p_WC, kin.a, kin.b)
+    gaps = call_kernel(term_kernels().bounding_sphere_gaps, arrays, params._pair_index)
+    near = np.flatnonzero(gaps < params.influence_distance_m)
+    distance = gaps.copy()
+    if near.size == 0:
+        return SelfCollisionResult(0.0, np.zeros(nv), distance)
+    d, dd_dq = ellipsoid_pair_distances(kin, tuple(params.pairs[k] for k in near))
+    distance[near] = d
     c, dc_dd = inverse_distance_barrier(d, params.distance_floor_m, params.influence_distance_m)
-    return SelfCollisionResult(float(c.sum()), dc_dd @ dd_dq, d)
+    return SelfCollisionResult(float(c.sum()), dc_dd @ dd_dq, distance)

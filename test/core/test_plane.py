@@ -156,3 +156,21 @@ def test_closed_loop_the_plane_term_moves_the_links_away_and_keeps_the_task():
     plane = on.plane_clearance_m
     assert np.all(plane > 0.0) and plane[-1] > plane[0] + 0.01
     assert off.plane_clearance_m.size == 0  # no plane configured, no plane series
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_compiled_term_is_the_numpy_reference(seed):
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-np.pi, np.pi, ROBOT.nq)
+    n = unit(rng.normal(size=3))
+    kin = kinematics(q)
+    h_ref, dh_ref = ellipsoid_plane_distance(kin, n, 0.0)
+    # Offsets that put links in penetration, in the influence zone and beyond it.
+    params = PlaneParams(tuple(n), float(np.median(h_ref)), 1e-3, 0.4)
+    result = plane_term(kin, params)
+    h = h_ref - params.offset_m
+    c, dc = inverse_distance_barrier(h, params.distance_floor_m, params.influence_distance_m)
+    assert np.allclose(result.distance_m, h, atol=1e-12)
+    assert result.value == pytest.approx(c.sum(), rel=1e-12, abs=1e-12)
+    assert np.allclose(result.gradient, dc @ dh_ref, rtol=1e-10, atol=1e-9)

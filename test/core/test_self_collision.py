@@ -128,3 +128,17 @@ def test_closed_loop_the_self_term_opens_a_folded_arm_and_keeps_the_task():
     assert compute_metrics(on).max_tracking_error_m < 1e-4
     # The robot's own geometry (cylinders) opens up as well.
     assert np.nanmin(on.self_clearance_m[-20:]) > np.nanmin(on.self_clearance_m[:10]) + 0.01
+
+
+def test_far_pairs_skip_coal_and_report_a_lower_bound():
+    pairs = self_collision_pairs(ROBOT.model, ROBOT.ellipsoids)
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        kin = kinematics(ROBOT, rng.uniform(-np.pi, np.pi, ROBOT.nq))
+        exact, _ = ellipsoid_pair_distances(kin, pairs)
+        result = self_collision_term(kin, SelfCollisionParams(pairs, 1e-3, 0.05))
+        # Pairs within the influence distance: coal's value; the others: a bound below it.
+        near = exact < 0.05
+        assert np.allclose(result.distance_m[near], exact[near])
+        assert np.all(result.distance_m <= exact + 1e-9)
+        assert np.all((result.distance_m >= 0.05) | near)

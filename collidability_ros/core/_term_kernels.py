@@ -1,0 +1,91 @@
+"""Compiled loops of the plane and self-collision terms (private; Numba, cached).
+
+Same formulas as the numpy reference in :mod:`.plane` (``inverse_distance_barrier``,
+``ellipsoid_plane_distance``); numpy costs ~80 us a step for the Panda's links, nearly all of
+it per-operation overhead, the loop a few us. Loaded on first use through :func:`load`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+__all__ = ['barrier', 'plane_links', 'bounding_sphere_gaps']
+
+_f8 = nb.float64
+
+
+@nb.njit(cache=True, inline='always')
+def barrier(h, eps, h0):
+    """``(c(h), dc/dh)`` of :func:`.plane.inverse_distance_barrier` for one distance."""
+    if h >= h0:
+        return 0.0, 0.0
+    inv0 = 1.0 / math.sqrt(h0 * h0 + eps * eps)
+    f0, df0 = inv0, -h0 * inv0 * inv0 * inv0
+    if h > 0.0:
+        inv = 1.0 / math.sqrt(h * h + eps * eps)
+        f, df = inv, -h * inv * inv * inv
+    else:
+        f, df = (1.0 - h / eps) / eps, -1.0 / (eps * eps)
+    return f - f0 - df0 * (h - h0), df - df0
+
+
+@nb.njit(
+    _f8(_f8[:, ::1], _f8[:, :, ::1], _f8[:, :, ::1], _f8[:, :, ::1], _f8[::1], _f8[::1],
+        _f8[::1], _f8, _f8, _f8, _f8[::1], _f8[::1]),
+    cache=True,
+)  # fmt: skip
+def plane_links(p_WC, R_WE, J_lin, J_ang, a, b, n, offset, eps, h0, gradient, distance):
+    """Plane term over the links: fills ``gradient`` (n,) and ``distance`` (L,), returns P."""
+    nv = gradient.shape[0]
+    for k in range(nv):
+        gradient[k] = 0.0
+    total = 0.0
+    m = np.empty(3)
+    s = np.empty(3)
+    for i in range(p_WC.shape[0]):
+        semi = (a[i], b[i], b[i])
+        norm2 = 0.0
+        for c in range(3):
+            w = R_WE[i, 0, c] * n[0] + R_WE[i, 1, c] * n[1] + R_WE[i, 2, c] * n[2]
+            m[c] = semi[c] * w
+            norm2 += m[c] * m[c]
+        norm = math.sqrt(norm2)
+        h = p_WC[i, 0] * n[0] + p_WC[i, 1] * n[1] + p_WC[i, 2] * n[2] - offset - norm
+        distance[i] = h
+        value, slope = barrier(h, eps, h0)
+        if slope == 0.0 and value == 0.0:
+            continue
+        total += value
+        # s = R D m / |m| (centre to support point, W); torque axis t = n x s.
+        for r in range(3):
+            s[r] = (
+                R_WE[i, r, 0] * semi[0] * m[0]
+                + R_WE[i, r, 1] * semi[1] * m[1]
+                + R_WE[i, r, 2] * semi[2] * m[2]
+            ) / norm
+        t0 = n[1] * s[2] - n[2] * s[1]
+        t1 = n[2] * s[0] - n[0] * s[2]
+        t2 = n[0] * s[1] - n[1] * s[0]
+        for k in range(nv):
+            dh = (
+                n[0] * J_lin[i, 0, k] + n[1] * J_lin[i, 1, k] + n[2] * J_lin[i, 2, k]
+                + t0 * J_ang[i, 0, k] + t1 * J_ang[i, 1, k] + t2 * J_ang[i, 2, k]
+            )  # fmt: skip
+            gradient[k] += slope * dh
+    return total
+
+
+@nb.njit(_f8[::1](_f8[:, ::1], _f8[::1], _f8[::1], nb.int64[:, ::1]), cache=True)
+def bounding_sphere_gaps(p_WC, a, b, pairs):
+    """Lower bound of each pair's distance: centre distance minus both largest semi-axes [m]."""
+    out = np.empty(pairs.shape[0])
+    for k in range(pairs.shape[0]):
+        i, j = pairs[k, 0], pairs[k, 1]
+        dx = p_WC[j, 0] - p_WC[i, 0]
+        dy = p_WC[j, 1] - p_WC[i, 1]
+        dz = p_WC[j, 2] - p_WC[i, 2]
+        out[k] = math.sqrt(dx * dx + dy * dy + dz * dz) - max(a[i], b[i]) - max(a[j], b[j])
+    return out
