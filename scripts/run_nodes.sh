@@ -5,9 +5,10 @@
 #   scripts/run_nodes.sh CONFIG [--mode lockstep|realtime] [--duration S] [--record FILE.mcap]
 #                               [--measure collidability|conventional|none] [--pin] [--busy-wait]
 #
-# With `ros2` on PATH (a sourced colcon install) the nodes start with
-# `ros2 run collidability_ros <node>`, else with the console scripts that scripts/setup_env.sh
-# installs in .venv. Overrides go to the nodes that own them: --mode -> timing.mode
+# Runs from a checkout (scripts/run_nodes.sh) or from an install (colcon or pip:
+# PREFIX/lib/collidability_ros/run_nodes.sh, also `ros2 run collidability_ros run_nodes.sh`).
+# The nodes start with `ros2 run collidability_ros <node>` where the ros2 CLI is there, else
+# from the ament prefix or PATH (see below). Overrides go to the nodes that own them: --mode -> timing.mode
 # (controller, plant; lockstep also sets use_sim_time for tracker, controller and recorder),
 # --duration -> simulated_plant.duration_s, --measure -> redundancy_controller.measure,
 # --pin -> timing.cpu (controller on the last CPU it may use, plant on the first),
@@ -17,7 +18,8 @@
 # the failure of any; the exit status is non-zero if any node failed. With a duration the
 # script returns when the plant has finished.
 set -euo pipefail
-repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+repo="$(cd "$here/.." && pwd)"  # a source checkout, when run from its scripts/
 
 usage() {
   sed -n '5,6p' "${BASH_SOURCE[0]}" | sed 's/^# *//' >&2
@@ -57,30 +59,51 @@ if [ "$ROS_AUTOMATIC_DISCOVERY_RANGE" = LOCALHOST ] && [ -z "${CYCLONEDDS_URI:-}
   export CYCLONEDDS_URI='<CycloneDDS><Domain><General><Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>32</MaxAutoParticipantIndex><Peers><Peer address="localhost"/></Peers></Discovery></Domain></CycloneDDS>'
 fi
 
-if command -v ros2 >/dev/null 2>&1 && ros2 pkg prefix collidability_ros >/dev/null 2>&1; then
-  launcher=(ros2 run collidability_ros)
-  has_recorder() { ros2 pkg executables collidability_ros | grep -qw recorder; }
+# Where the nodes come from, in this order: `ros2 run` when the ros2 CLI knows the package;
+# else PREFIX/lib/collidability_ros/NODE, the file `ros2 run` would start, of the first ament
+# prefix holding the package's ament index marker: from AMENT_PREFIX_PATH (a sourced colcon
+# install) or the prefix this script is installed in (PREFIX/lib/collidability_ros/); else the
+# console scripts of the prefix (pip: PREFIX/bin) or on PATH (the .venv of scripts/setup_env.sh
+# in a checkout).
+package=collidability_ros
+ament_bindir() {
+  local prefix IFS=:
+  for prefix in ${AMENT_PREFIX_PATH:-} "$(cd "$here/../.." && pwd)"; do
+    if [ -n "$prefix" ] && [ -e "$prefix/share/ament_index/resource_index/packages/$package" ] &&
+      [ -x "$prefix/lib/$package/simulated_plant" ]; then
+      echo "$prefix/lib/$package"
+      return 0
+    fi
+  done
+  return 1
+}
+launcher=()
+if command -v ros2 >/dev/null 2>&1 && ros2 pkg prefix "$package" >/dev/null 2>&1; then
+  launcher=(ros2 run "$package")
+  bindir="$(ros2 pkg prefix "$package")/lib/$package"
+elif bindir="$(ament_bindir)"; then
+  :
+elif [ -x "$here/../../bin/simulated_plant" ]; then  # pip: PREFIX/bin, PATH or not
+  bindir="$(cd "$here/../../bin" && pwd)"
 else
   [ -x "$repo/.venv/bin/python" ] && export PATH="$repo/.venv/bin:$PATH"
   command -v simulated_plant >/dev/null 2>&1 || {
-    echo "[run_nodes] node executables not found: run 'source scripts/setup_env.sh' first" >&2
+    echo "[run_nodes] node executables not found: source a colcon install (install/setup.bash)," \
+      "install the package (pip), or run 'source scripts/setup_env.sh' in a checkout" >&2
     exit 2
   }
-  launcher=()
-  has_recorder() {
-    command -v recorder >/dev/null 2>&1 &&
-      "$(dirname "$(command -v recorder)")/python" -c 'import collidability_ros.nodes.recorder' \
-        >/dev/null 2>&1
-  }
+  bindir="$(dirname "$(command -v simulated_plant)")"
 fi
-if [ -n "$record" ] && ! has_recorder; then
-  echo "[run_nodes] --record needs the 'recorder' node (collidability_ros.nodes.recorder)," \
-    "which is not installed here" >&2
+if [ -n "$record" ] && [ ! -x "$bindir/recorder" ]; then
+  echo "[run_nodes] --record needs the 'recorder' node, which is not in $bindir" >&2
   exit 2
 fi
+# The Python the nodes run with (their shebang), to read the file's mode below.
+node_python="$(sed -n '1s/^#!//p' "$bindir/simulated_plant")"
 
 if [ -z "$mode" ]; then  # the file's own mode decides use_sim_time
-  mode="$("${PYTHON:-python3}" - "$config" 2>/dev/null <<'PY' || true
+  # shellcheck disable=SC2086  # the shebang may be "/usr/bin/env python3"
+  mode="$(${node_python:-python3} - "$config" 2>/dev/null <<'PY' || true
 import sys
 from collidability_ros.core.config import load_scenario
 print(load_scenario(sys.argv[1]).plant.timing_mode)
@@ -113,7 +136,9 @@ start() {  # start NAME ARGS...: one node, its output in $logs/NAME.log
   local name="$1"
   shift
   # Own session: a Ctrl-C reaches the script only, which then stops each node once.
-  $detach "${launcher[@]}" "$name" --ros-args --params-file "$config" "$@" \
+  local cmd=("$bindir/$name")
+  [ ${#launcher[@]} -eq 0 ] || cmd=("${launcher[@]}" "$name")
+  $detach "${cmd[@]}" --ros-args --params-file "$config" "$@" \
     >"$logs/$name.log" 2>&1 &
   pids[$name]=$!
   echo "[run_nodes] started $name (pid ${pids[$name]})"

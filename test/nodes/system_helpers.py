@@ -1,7 +1,7 @@
 """Helpers of the multi-process tests of the three nodes (tracker, controller, plant).
 
-- :class:`NodeProc`: one node executable (the console script in the venv, or ``python -m``
-  when the script is missing) with its output lines queued;
+- :class:`NodeProc`: one node executable (from a colcon install's ament index, the console
+  script in the venv, or ``python -m`` when neither is there) with its output lines queued;
 - :class:`Observer`: a node of our runtime in the test process that records topics and
   publishes test input; ``spin_until`` waits on a condition with a timeout (never a sleep);
 - :func:`system_domain`: a ROS_DOMAIN_ID per test.
@@ -30,10 +30,13 @@ REPO = Path(__file__).resolve().parents[2]
 CONFIG_DIR = REPO / 'config'
 KINEMATIC = CONFIG_DIR / 'paper_kinematic.yaml'
 DYNAMIC = CONFIG_DIR / 'paper_dynamic.yaml'
+PACKAGE = 'collidability_ros'
 MODULES = {
     'obstacle_tracker': 'collidability_ros.nodes.obstacle_tracker',
     'redundancy_controller': 'collidability_ros.nodes.redundancy_controller',
     'simulated_plant': 'collidability_ros.nodes.simulated_plant',
+    'recorder': 'collidability_ros.nodes.recorder',
+    'replay': 'collidability_ros.nodes.replay',
 }
 KEEP_ALL = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 _counter = itertools.count()
@@ -44,9 +47,27 @@ def system_domain() -> int:
     return (os.getpid() * 13 + 7 * next(_counter)) % 190 + 30
 
 
+def ament_executable(name: str) -> Path | None:
+    """The file ``ros2 run collidability_ros NAME`` starts, in a colcon install.
+
+    ``PREFIX/lib/collidability_ros/NAME`` of the first prefix on ``AMENT_PREFIX_PATH`` that
+    holds the package's ament index marker; None outside such an install.
+    """
+    for prefix in filter(None, os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep)):
+        marker = Path(prefix, 'share', 'ament_index', 'resource_index', 'packages', PACKAGE)
+        script = Path(prefix, 'lib', PACKAGE, name)
+        if marker.is_file() and os.access(script, os.X_OK):
+            return script
+    return None
+
+
 def executable(name: str) -> list[str]:
-    """Command of a node: its console script next to this Python, else ``python -m``."""
-    script = Path(sys.executable).with_name(name)
+    """Command of a node.
+
+    As ``ros2 run`` finds it (ament index), else its console script next to this Python (the
+    .venv), else ``python -m`` its module.
+    """
+    script = ament_executable(name) or Path(sys.executable).with_name(name)
     if script.is_file():
         return [str(script)]
     return [sys.executable, '-m', MODULES[name]]
