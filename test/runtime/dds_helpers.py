@@ -11,12 +11,17 @@ import os
 from pathlib import Path
 import queue
 import signal
+import struct
 import subprocess
 import sys
 import threading
 import time
 
 from cyclonedds.core import InstanceState, Listener, ReadCondition, SampleState, ViewState, WaitSet
+from cyclonedds.pub import DataWriter
+from cyclonedds.qos import Policy, Qos
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
 
 __all__ = [
     'NODE_SCRIPT',
@@ -26,6 +31,8 @@ __all__ = [
     'Proc',
     'Matched',
     'take_until',
+    'SERVICE_QOS',
+    'PlainClient',
 ]
 
 NODE_SCRIPT = str(Path(__file__).with_name('dds_test_node.py'))
@@ -139,3 +146,57 @@ def take_until(participant, reader, accept, timeout: float = 30.0):
         return None
     finally:
         waitset.detach(condition)
+
+
+# rmw_qos_profile_services_default / qos_profile_parameters: reliable, volatile, keep last
+SERVICE_QOS = Qos(
+    Policy.Reliability.Reliable(10**9),
+    Policy.Durability.Volatile,
+    Policy.History.KeepLast(1000),
+    Policy.DataRepresentation(use_cdrv0_representation=True),
+)
+
+
+class PlainClient:
+    """A service client as rmw_cyclonedds_cpp makes one, on plain cyclonedds."""
+
+    def __init__(self, participant, service: str, request_type, reply_type):
+        self.participant = participant
+        self.request_type = request_type
+        self.matched = Matched()
+        self.writer = DataWriter(
+            participant,
+            Topic(participant, f'rq{service}Request', request_type),
+            qos=SERVICE_QOS,
+            listener=self.matched.listener,
+        )
+        self.reader = DataReader(
+            participant,
+            Topic(participant, f'rr{service}Reply', reply_type),
+            qos=SERVICE_QOS,
+            listener=self.matched.listener,
+        )
+        self.guid = self.writer.instance_handle % 2**64  # rmw_send_request: pub->pubiid
+        self.seq = 0
+
+    def call(self, **fields):
+        # rmw_service_server_is_available (no serviceid match needed): both sides matched
+        assert self.matched.wait(
+            lambda: (
+                self.writer.get_matched_subscriptions() and self.reader.get_matched_publications()
+            ),
+            timeout=90,
+        ), 'service not available'
+        self.seq += 1
+        request = self.request_type(guid=self.guid, seq=self.seq, **fields)
+        data = request.serialize(use_version_2=False)
+        assert data[:2] == b'\x00\x01'  # XCDR1 little endian, as ROS 2
+        assert data[4:20] == struct.pack('<Qq', self.guid, self.seq)  # the request header
+        self.writer.write(request)
+        reply = take_until(
+            self.participant,
+            self.reader,
+            lambda s: s if (s.guid, s.seq) == (self.guid, self.seq) else None,
+        )
+        assert reply is not None, 'no reply'
+        return reply

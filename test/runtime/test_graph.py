@@ -128,9 +128,9 @@ def test_nodes_and_endpoints_are_announced_with_their_dds_gids(grapher):
     assert publications['rr/graph_ns/grapher/get_parametersReply'] in writers
     assert subscriptions['rt/graph_ns/graph_cmd'] in readers
     assert subscriptions['rq/graph_ns/grapher/get_parametersRequest'] in readers
-    # ros_discovery_info itself belongs to no node; six services = 6 readers and 6 writers more
+    # ros_discovery_info belongs to no node; 6 parameter services + get_type_description
     assert publications['ros_discovery_info'] not in writers
-    assert (len(readers), len(writers)) == (1 + 6, 1 + 6)
+    assert (len(readers), len(writers)) == (1 + 7, 1 + 7)
     # the participant carries rmw_cyclonedds' "enclave=/;" user data
     ppant = take_until(
         participant,
@@ -167,9 +167,9 @@ def test_entry_follows_endpoints_and_nodes_that_come_and_go(grapher):
     assert proc.wait_line('CHANGED') is not None, proc.text
 
     def changed(sample):
-        # the late node appears first bare, then with each of its parameter services
+        # the late node appears first bare, then with each of its 7 services
         late = _entry(sample, 'late_node')
-        if late is None or len(late[1].reader_gid_seq) < 6:
+        if late is None or len(late[1].reader_gid_seq) < 7:
             return None
         return {n.node_name: n for n in sample.node_entities_info_seq}
 
@@ -180,4 +180,4 @@ def test_entry_follows_endpoints_and_nodes_that_come_and_go(grapher):
         bytes(g.data) for g in nodes['grapher'].writer_gid_seq
     }
     late = nodes['late_node']
-    assert (len(late.reader_gid_seq), len(late.writer_gid_seq)) == (6, 6)
+    assert (len(late.reader_gid_seq), len(late.writer_gid_seq)) == (7, 7)

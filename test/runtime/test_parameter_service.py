@@ -13,17 +13,12 @@ rclpy's texts (``rclpy/node.py`` ``_apply_descriptor``; ``rclpy/exceptions.py``)
 
 from dataclasses import dataclass
 from pathlib import Path
-import struct
 import sys
 
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.types import byte, float64, int64, sequence, uint8, uint64
-from cyclonedds.pub import DataWriter
-from cyclonedds.qos import Policy, Qos
-from cyclonedds.sub import DataReader
-from cyclonedds.topic import Topic
-from dds_helpers import REPO, Matched, Proc, new_domain, take_until
+from dds_helpers import REPO, PlainClient, Proc, new_domain
 import pytest
 import yaml
 
@@ -203,60 +198,6 @@ class SetParametersAtomicallyReply(IdlStruct, typename=f'{_SRV}SetParametersAtom
     guid: uint64
     seq: int64
     result: SetParametersResult_
-
-
-# rmw_qos_profile_services_default / qos_profile_parameters: reliable, volatile, keep last
-SERVICE_QOS = Qos(
-    Policy.Reliability.Reliable(10**9),
-    Policy.Durability.Volatile,
-    Policy.History.KeepLast(1000),
-    Policy.DataRepresentation(use_cdrv0_representation=True),
-)
-
-
-class PlainClient:
-    """A service client as rmw_cyclonedds_cpp makes one, on plain cyclonedds."""
-
-    def __init__(self, participant, service: str, request_type, reply_type):
-        self.participant = participant
-        self.request_type = request_type
-        self.matched = Matched()
-        self.writer = DataWriter(
-            participant,
-            Topic(participant, f'rq{service}Request', request_type),
-            qos=SERVICE_QOS,
-            listener=self.matched.listener,
-        )
-        self.reader = DataReader(
-            participant,
-            Topic(participant, f'rr{service}Reply', reply_type),
-            qos=SERVICE_QOS,
-            listener=self.matched.listener,
-        )
-        self.guid = self.writer.instance_handle % 2**64  # rmw_send_request: pub->pubiid
-        self.seq = 0
-
-    def call(self, **fields):
-        # rmw_service_server_is_available (no serviceid match needed): both sides matched
-        assert self.matched.wait(
-            lambda: (
-                self.writer.get_matched_subscriptions() and self.reader.get_matched_publications()
-            ),
-            timeout=90,
-        ), 'service not available'
-        self.seq += 1
-        request = self.request_type(guid=self.guid, seq=self.seq, **fields)
-        data = request.serialize(use_version_2=False)
-        assert data[:2] == b'\x00\x01'  # XCDR1 little endian, as ROS 2
-        assert data[4:20] == struct.pack('<Qq', self.guid, self.seq)  # the request header
-        self.writer.write(request)
-        reply = take_until(
-            self.participant,
-            self.reader,
-            lambda s: s if (s.guid, s.seq) == (self.guid, self.seq) else None,
-        )
-        assert reply is not None, 'no reply'
-        return reply
 
 
 @pytest.fixture(scope='module')

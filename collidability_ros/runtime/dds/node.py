@@ -9,7 +9,8 @@ ROS conventions as rmw_cyclonedds: a ROS topic ``/arm/joint_states`` is the DDS 
 Graph citizenship as rclpy on rmw_cyclonedds: the node and the GIDs of its readers and writers
 are announced on ``ros_discovery_info`` (:mod:`.graph`), so ``ros2 node list`` / ``ros2 node
 info`` show it, and it serves rclpy's six parameter services (:mod:`.parameter_service`) unless
-``start_parameter_services=False``, so ``ros2 param list/get/describe/set`` work.
+``start_parameter_services=False``, so ``ros2 param list/get/describe/set`` work, and
+``~/get_type_description`` for the message types of its topics (:mod:`.type_description`).
 """
 
 from __future__ import annotations
@@ -317,6 +318,9 @@ class Node:
             from collidability_ros.runtime.dds.parameter_service import ParameterService
 
             self._parameter_service = ParameterService(self)
+        from collidability_ros.runtime.dds.type_description import TypeDescriptionService
+
+        self._type_description_service = TypeDescriptionService(self)
 
     # -- identity -------------------------------------------------------------------------------
 

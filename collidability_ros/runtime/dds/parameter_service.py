@@ -9,8 +9,7 @@ each result (a read-only parameter: ``Trying to set a read-only parameter: <name
 ``Node._apply_descriptor``); an undeclared one is refused with the exception text. The service
 definitions are Jazzy's ``rcl_interfaces/srv/*.srv`` (field names as rclpy uses them).
 
-``~/get_type_description`` (Jazzy's type description service) is not offered: it needs the full
-``type_description_interfaces`` description of every type the node uses.
+``~/get_type_description`` is in :mod:`.type_description`.
 """
 
 from __future__ import annotations
