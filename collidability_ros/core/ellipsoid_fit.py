@@ -29,6 +29,7 @@ object, and reports each ellipsoid's volume against the convex hull of its point
 from __future__ import annotations
 
 from dataclasses import dataclass
+import hashlib
 
 import coal
 import numpy as np
@@ -223,14 +224,15 @@ def convex_hull_volume(points: np.ndarray) -> float:
     return 0.0 if hull is None else float(hull.computeVolume())
 
 
-def mvee(points: np.ndarray, tolerance: float = 1e-3, max_iterations: int = 20000):
+def mvee(points: np.ndarray, tolerance: float = 3e-3, max_iterations: int = 20000):
     """Minimum-volume enclosing ellipsoid of the points (Khachiyan), containing all of them.
 
     Args:
         points: Points [m], shape (n, 3), not all in one plane.
         tolerance: Stop at a ``(1 + tolerance)``-approximate optimum: when no point has a
             normalised squared radius above ``(1 + tolerance)`` times the current ellipsoid's
-            (Todd and Yildirim's criterion) [1].
+            (Todd and Yildirim's criterion; with their away steps, which take weight off the
+            points deepest inside and make the iteration converge linearly) [1].
         max_iterations: Iteration cap (the result still contains every point).
 
     Returns:
@@ -240,20 +242,32 @@ def mvee(points: np.ndarray, tolerance: float = 1e-3, max_iterations: int = 2000
     n, d = P.shape
     if n <= d:
         raise ModelError(f'an enclosing ellipsoid needs at least {d + 1} points, got {n}')
-    Q = np.vstack((P.T, np.ones(n)))  # lifted points, (d + 1, n)
+    Qt = np.column_stack((P, np.ones(n)))  # lifted points as rows, (n, d + 1)
     u = np.full(n, 1.0 / n)
     for _ in range(max_iterations):
-        X = (Q * u) @ Q.T
+        X = (Qt.T * u) @ Qt
         try:
-            M = np.einsum('ij,ji->i', Q.T, np.linalg.solve(X, Q))
+            X_inv = np.linalg.inv(X)
         except np.linalg.LinAlgError as err:
             raise ModelError(f'points are degenerate (flat) for an ellipsoid: {err}') from err
+        M = np.sum((Qt @ X_inv) * Qt, axis=1)  # q_i^T X^-1 q_i
         j = int(np.argmax(M))
-        if M[j] <= (d + 1.0) * (1.0 + tolerance):
+        forward = M[j] / (d + 1.0) - 1.0
+        # Away step (Todd and Yildirim): take weight off the support point deepest inside.
+        support = np.flatnonzero(u > 0.0)
+        k = int(support[np.argmin(M[support])])
+        away = 1.0 - M[k] / (d + 1.0)
+        if forward <= tolerance and away <= tolerance:
             break
-        step = (M[j] - d - 1.0) / ((d + 1.0) * (M[j] - 1.0))
-        u = (1.0 - step) * u
-        u[j] += step
+        if away > forward and M[k] > 1.0 and u[k] < 1.0:
+            step = min((d + 1.0 - M[k]) / ((d + 1.0) * (M[k] - 1.0)), u[k] / (1.0 - u[k]))
+            u = (1.0 + step) * u
+            u[k] -= step
+            u[k] = max(u[k], 0.0)
+        else:
+            step = (M[j] - d - 1.0) / ((d + 1.0) * (M[j] - 1.0))
+            u = (1.0 - step) * u
+            u[j] += step
     c = P.T @ u
     cov = (P.T * u) @ P - np.outer(c, c)
     A = np.linalg.inv(cov) / d
@@ -337,6 +351,25 @@ def enclosing_prolate(points: np.ndarray, general: EnclosingEllipsoid | None = N
     return best
 
 
+# Fits by the bytes of their points: a scenario builds the same robot for the controller and
+# the plant, and a sweep for every run; the fit is a pure function of the points.
+_FITS: dict[bytes, tuple[EnclosingEllipsoid, ProlateFit, float]] = {}
+_FITS_MAX = 512
+
+
+def _fit_points(p_L: np.ndarray) -> tuple[EnclosingEllipsoid, ProlateFit, float]:
+    """``(MVEE, prolate fit, hull volume)`` of the points, computed once per point set."""
+    key = hashlib.sha1(np.ascontiguousarray(p_L).tobytes()).digest()
+    cached = _FITS.get(key)
+    if cached is None:
+        general = mvee(p_L)
+        cached = (general, enclosing_prolate(p_L, general), convex_hull_volume(p_L))
+        if len(_FITS) >= _FITS_MAX:
+            _FITS.clear()
+        _FITS[key] = cached
+    return cached
+
+
 def fit_link_ellipsoids(
     model: pin.Model,
     geom_model: pin.GeometryModel,
@@ -381,8 +414,7 @@ def fit_link_ellipsoids(
             points.append(p_G @ L_M_G.rotation.T + L_M_G.translation)
         p_L = np.vstack(points)
         try:
-            general = mvee(p_L)
-            fit = enclosing_prolate(p_L, general)
+            general, fit, hull_volume = _fit_points(p_L)
         except ModelError as err:
             names = [o.name for o in objects]
             raise ModelError(f'cannot fit an ellipsoid to {names}: {err}') from err
@@ -403,7 +435,7 @@ def fit_link_ellipsoids(
                 objects=tuple(o.name for o in objects),
                 volume_m3=fit.volume_m3 * margin**3,
                 mvee_volume_m3=general.volume_m3,
-                hull_volume_m3=convex_hull_volume(p_L),
+                hull_volume_m3=hull_volume,
                 semi_axes_m=(ellipsoid.a, ellipsoid.b),
             )
         )

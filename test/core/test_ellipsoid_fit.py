@@ -67,7 +67,8 @@ def test_mvee_contains_every_point_and_is_no_bigger_than_the_box_ellipsoid(point
     _, _, Vt = np.linalg.svd(points - c)
     local = (points - c) @ Vt.T
     half = 0.5 * (local.max(axis=0) - local.min(axis=0))
-    assert e.volume_m3 <= 4 / 3 * np.pi * np.prod(np.sqrt(3) * half) * (1 + 1e-6)
+    # (Khachiyan stops at a (1 + 3e-3)-approximation: volume within 1.003^(3/2) of optimal.)
+    assert e.volume_m3 <= 4 / 3 * np.pi * np.prod(np.sqrt(3) * half) * 1.003**1.5
 
 
 @settings(max_examples=60, deadline=None)
@@ -164,7 +165,8 @@ def test_link_ellipsoids_contain_every_mesh_vertex(robot):
             assert np.all(radius <= 1.0 + 1e-9), (robot, obj.name, radius.max())
         # Tightness against the hull: no worse than 3.5x (the sqrt(3) box fit was up to ~10x).
         assert 1.0 <= report.volume_ratio < 3.5, (robot, report)
-        assert report.mvee_volume_m3 <= report.volume_m3 * (1 + 1e-3)
+        # The MVEE is (1 + 3e-3)-approximate: its volume within (1.003)^(3/2) of the optimum.
+        assert report.mvee_volume_m3 <= report.volume_m3 * 1.003**1.5 * (1 + 1e-9)
 
 
 def test_ur5_forearm_is_much_tighter_than_the_box_fit():
