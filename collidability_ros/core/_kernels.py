@@ -58,6 +58,7 @@ __all__ = [
     'max_feasible_step_bounds',
     'saturate_bounds',
     'joint_limit_bounds',
+    'bounds_contain',
     'all_finite',
 ]
 
@@ -922,6 +923,19 @@ def joint_limit_bounds(theta, v, lower, upper, v_max, margin, deceleration, dt, 
         else:
             lo[i] = lo_i
             hi[i] = hi_i
+
+
+@njit(int64(_IV, _IV, _IV), **_OPTIONS)
+def bounds_contain(x, lower, upper):
+    """0: 0 is outside ``[lower, upper]``; 1: 0 inside, x outside; 2: both inside (SNS test)."""
+    n = x.shape[0]
+    for i in range(n):
+        if not (lower[i] <= 0.0 <= upper[i]):
+            return 0
+    for i in range(n):
+        if not (lower[i] <= x[i] <= upper[i]):
+            return 1
+    return 2
 
 
 @njit(types.boolean(_IV), **_OPTIONS)

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from collidability_ros.core._compiled import call_kernel, kernels
 from collidability_ros.core.exceptions import InputError
 from collidability_ros.core.pseudoinverse import DampedPseudoinverse, damped_pseudoinverse
 from collidability_ros.core.saturation import max_feasible_step_bounds, saturate_bounds
@@ -108,8 +109,8 @@ def sns_velocity(
     """
     m, n = J.shape
     r = pinv.J_pinv @ xdot
-    zero_inside = np.all(lower <= 0.0) and np.all(upper >= 0.0)
-    if not zero_inside or (np.all(lower <= r) and np.all(r <= upper)):
+    contained = call_kernel(kernels().bounds_contain, (r, lower, upper))
+    if contained != 1:
         # 0 outside the bounds (infeasible), or no bound broken by the task: the paper's Sat.
         z = pinv.null_projector @ g
         sat = saturate_bounds(r, z, lower, upper)
