@@ -1,0 +1,152 @@
+"""Closed loop on every shipped real-arm setup, judged by test/closed_loop/judge.py.
+
+Each parameter file (Panda, UR5, Kinova; kinematic and dynamic law) is simulated in process
+with measure 'none', 'collidability' and 'conventional'. The judge, which loads the URDF,
+its meshes and its limits itself, checks that:
+
+- with 'none' the sphere hits the robot's real meshes (the scene is meaningful);
+- with either measure nothing hits, no joint leaves its URDF range, the commanded velocity
+  (kinematic law) or torque and velocity (dynamic law) stay within the URDF limits, the plant
+  clamps nothing, no moving mesh goes below the base plane z = 0 and no enabled pair of
+  links touches;
+- the run's own real-geometry metrics agree with the judge's.
+
+The robots' files are looked up here, in example-robot-data, not through the package.
+Wall time: 18 runs of 3 s simulated at 1 kHz, about 1-2 minutes on a 2-core machine.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from judge import Judge, Sphere, example_robot_data_share
+import numpy as np
+import pytest
+import yaml
+
+from collidability_ros.core.config import load_scenario
+from collidability_ros.core.metrics import compute_metrics
+from collidability_ros.core.simulation import simulate
+
+CONFIG = Path(__file__).resolve().parents[2] / 'config'
+SETUPS = tuple(
+    f'{robot}_{law}' for robot in ('panda', 'ur5', 'kinova') for law in ('kinematic', 'dynamic')
+)
+AVOIDING = ('collidability', 'conventional')
+
+# The named robots' files inside example-robot-data, and what each setup holds fixed.
+ROBOTS = {
+    'panda': (
+        'panda_description/urdf/panda.urdf',
+        'panda_description/srdf/panda.srdf',
+        {'panda_finger_joint1': 0.0, 'panda_finger_joint2': 0.0},
+    ),
+    'ur5': ('ur_description/urdf/ur5_robot.urdf', 'ur_description/srdf/ur5.srdf', {}),
+    'kinova': ('kinova_description/robots/kinova.urdf', 'kinova_description/srdf/kinova.srdf', {}),
+}
+
+
+def _document(setup: str) -> dict:
+    return yaml.safe_load((CONFIG / f'{setup}.yaml').read_text())
+
+
+def _spheres(document: dict) -> list[Sphere]:
+    obstacles = document['obstacle_tracker']['ros__parameters']['obstacles']
+    return [
+        Sphere(
+            name,
+            np.array(obstacles[name]['position_m'], float),
+            np.array(obstacles[name].get('velocity_m_s', [0.0, 0.0, 0.0]), float),
+            float(obstacles[name]['radius_m']),
+        )
+        for name in obstacles['names']
+    ]
+
+
+_JUDGES: dict[str, Judge] = {}
+_RUNS: dict[tuple[str, str], tuple] = {}
+
+
+def _judge(setup: str) -> Judge:
+    robot = setup.split('_')[0]
+    if robot not in _JUDGES:
+        urdf, srdf, locked = ROBOTS[robot]
+        root = example_robot_data_share() / 'example-robot-data' / 'robots'
+        plant = _document(setup)['simulated_plant']['ros__parameters']
+        _JUDGES[robot] = Judge(
+            root / urdf,
+            root / srdf,
+            [example_robot_data_share()],
+            locked,
+            gravity_m_s2=plant['robot']['gravity_m_s2'],
+        )
+    return _JUDGES[robot]
+
+
+def _run(setup: str, measure: str):
+    """(RunResult, its metrics, the judge's verdict), computed once per setup and measure."""
+    key = (setup, measure)
+    if key not in _RUNS:
+        scenario = load_scenario(
+            CONFIG / f'{setup}.yaml', {'redundancy_controller': {'measure': measure}}
+        )
+        result = simulate(scenario)
+        verdict = _judge(setup).judge(result, _spheres(_document(setup)))
+        _RUNS[key] = (result, compute_metrics(result), verdict)
+    return _RUNS[key]
+
+
+@pytest.mark.parametrize('setup', SETUPS)
+def test_the_file_is_what_it_claims(setup):
+    """Gravity on, a keep-out plane and self-collision on, the URDF's limits (none given)."""
+    document = _document(setup)
+    controller = document['redundancy_controller']['ros__parameters']
+    plant = document['simulated_plant']['ros__parameters']
+    for section in (controller, plant):
+        assert section['robot']['gravity_m_s2'][2] < -9.0
+    assert controller['plane']['enabled'] and controller['self_collision']['enabled']
+    assert controller.get('joint_limits', {}).get('enabled', True)
+    assert 'velocity_limit_rad_s' not in controller.get('kinematic', {})
+    assert 'torque_limit_nm' not in controller.get('dynamic', {})
+    assert 'velocity_limit_rad_s' not in plant and 'torque_limit_nm' not in plant
+    assert controller['law'] == setup.split('_')[1]
+
+
+@pytest.mark.parametrize('setup', SETUPS)
+def test_the_arm_moves_only_its_free_joints(setup):
+    """The run's joints are the URDF's moving joints minus the locked ones, in any order."""
+    result, _, _ = _run(setup, 'collidability')
+    judge = _judge(setup)
+    free = set(judge.limits) - set(judge.locked)
+    assert set(result.info.joint_names) == free
+    assert result.q.shape[1] == len(free)
+
+
+@pytest.mark.parametrize('setup', SETUPS)
+def test_without_a_measure_the_sphere_hits_the_real_meshes(setup):
+    _, _, verdict = _run(setup, 'none')
+    assert verdict.collided, verdict
+
+
+@pytest.mark.parametrize('measure', AVOIDING)
+@pytest.mark.parametrize('setup', SETUPS)
+def test_both_measures_avoid_within_every_limit(setup, measure):
+    _, _, verdict = _run(setup, measure)
+    assert verdict.problems() == [], verdict
+    # The end-effector task is kept: the sphere is avoided in the null space.
+    result, metrics, _ = _run(setup, measure)
+    assert metrics.max_tracking_error_m < 0.05
+
+
+@pytest.mark.parametrize('measure', ('none', *AVOIDING))
+@pytest.mark.parametrize('setup', SETUPS)
+def test_reported_real_geometry_metrics_match_the_judge(setup, measure):
+    """min_clearance_m and collided describe the robot's meshes, as the judge measures them."""
+    _, metrics, verdict = _run(setup, measure)
+    values = metrics.as_dict()
+    # The judge evaluates the meshes at the closest approaches only (convex hulls elsewhere):
+    # its minimum can be a little above the run's, never below it.
+    assert values['min_clearance_m'] <= verdict.min_clearance_m + 1e-6
+    assert values['min_clearance_m'] >= verdict.min_clearance_m - 2e-3
+    assert values['collided'] == verdict.collided
+    assert values['max_joint_limit_excess_rad'] <= max(verdict.max_position_excess_rad, 1e-9)
