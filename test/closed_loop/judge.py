@@ -43,9 +43,10 @@ __all__ = [
 ]
 
 # Ticks either side of a stride sample are re-checked one by one when the sample's clearance is
-# below this [m]: link points and spheres move well under 5 m/s, so a contact between two
-# samples 10 ms apart cannot hide behind a larger clearance.
-_REFINE_BELOW_M = 0.05
+# below the distance a link point and a sphere can close in one stride at this relative speed
+# [m/s]: link points and the scenes' spheres move well under it, so a contact between two
+# samples cannot hide behind a larger clearance.
+MAX_RELATIVE_SPEED_M_S = 5.0
 # The reported clearance is the mesh distance at the closest approaches: the ticks whose hull
 # clearance is within this band [m] of the run's smallest, at most _MESH_TICKS of them.
 _MESH_BAND_M = 0.01
@@ -363,7 +364,9 @@ class Judge:
             return self.sphere_clearances(at(k), [s.at(t[k]) for s in spheres], radii, hulls=True)
 
         bound = {k: hull(k) for k in sorted(set(range(0, ticks, stride)) | {ticks - 1})}
-        for k0 in [k for k, c in bound.items() if c.min() < _REFINE_BELOW_M]:
+        dt_s = float(t[1] - t[0]) if ticks > 1 else 0.0
+        refine_below_m = MAX_RELATIVE_SPEED_M_S * stride * dt_s
+        for k0 in [k for k, c in bound.items() if c.min() < refine_below_m]:
             for k in range(max(0, k0 - stride), min(ticks, k0 + stride + 1)):
                 if k not in bound:
                     bound[k] = hull(k)
