@@ -1,12 +1,12 @@
 # Random moving-obstacle scenes on the Franka Emika Panda (issue 11), for collidability_sweep:
 #   collidability_sweep config/sweeps/panda.yaml --out out/sweep_panda --scenes 1000
-# Kinematic law only so far: add `dynamic: ../panda_dynamic.yaml` under base (and to laws)
-# once that parameter file exists. Ranges are [low, high], drawn uniformly.
+# Ranges are [low, high], drawn uniformly; counts are whole numbers, both ends included.
 sweep:
   name: panda
   base:                          # relative to this file; gains, limits, plane, self-collision
     kinematic: ../panda_kinematic.yaml
-  laws: [kinematic]
+    dynamic: ../panda_dynamic.yaml
+  laws: [kinematic, dynamic]
   measures: [collidability, conventional, none, collidability_smooth]
   alpha_factors: [1.0]           # multiples of the base alpha_measure (log-spaced for curves)
   transition_band_rad: 0.1
