@@ -212,7 +212,7 @@ class ControllerOutput:
 
     @property
     def infeasible(self) -> bool:
-        """The bias torque alone violated a bound (dynamic law only)."""
+        """The unscalable part alone broke a bound (bias torque, or a joint past its limit)."""
         return bool(getattr(self.law, 'infeasible', False))
 
 
