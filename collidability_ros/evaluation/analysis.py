@@ -214,8 +214,9 @@ def format_markdown(summary: dict[str, Any]) -> str:
             f'{_cell(100 * s["redraw_share"], ".1f")} %; failed runs: {s["failed_runs"]}.',
             '',
             '| measure | collision rate | where none collides | speed / torque violations '
-            '| tracking error median / max [m] | task scaled | extra torque over none [N m s] |',
-            '|---|---|---|---|---|---|---|',
+            '| tracking error median / max [m] | task scaled | extra torque over none [N m s] '
+            '| max command jump (median) |',
+            '|---|---|---|---|---|---|---|---|',
         ]
         for m, r in s['measures'].items():
             lines.append(
@@ -224,7 +225,8 @@ def format_markdown(summary: dict[str, Any]) -> str:
                 f'| {r["speed_violations"]} / {r["torque_violations"]} '
                 f'| {_cell(r["tracking_error_m_median"])} / {_cell(r["tracking_error_m_max"])} '
                 f'| {_cell(100 * r["task_scaled_share"], ".1f")} % '
-                f'| {_cell(r["torque_extra_over_none_median"])} |'
+                f'| {_cell(r["torque_extra_over_none_median"])} '
+                f'| {_cell(r["max_command_jump_median"])} |'
             )
         if s['pairs']:
             lines += [
@@ -264,8 +266,15 @@ def _figures(table: dict, summary: dict, out: Path) -> list[Path]:
                 x = np.array([at1['conventional'][c][metric] for c in common])
                 y = np.array([at1['collidability'][c][metric] for c in common])
                 ax.scatter(x, y, s=8, alpha=0.6)
-                top = np.nanmax(np.concatenate([x, y, [1e-9]]))
-                ax.plot([0, top], [0, top], 'k--', lw=0.8)
+                both = np.concatenate([x, y])
+                both = both[np.isfinite(both)]
+                if both.size and np.all(both > 0.0):
+                    # Effort spans decades (kinematic-law torque: command jumps): log axes.
+                    ax.set(xscale='log', yscale='log')
+                    low, top = both.min(), both.max()
+                else:
+                    low, top = 0.0, both.max() if both.size else 1.0
+                ax.plot([low, top], [low, top], 'k--', lw=0.8)
                 ax.set(xlabel=f'conventional {metric}', ylabel='collidability', title=metric)
             fig.suptitle(f'{law} law: paired runs (one dot per scene)')
             fig.tight_layout()
