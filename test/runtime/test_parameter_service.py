@@ -321,3 +321,13 @@ def test_set_parameters_is_refused_as_rclpy_refuses_read_only_and_undeclared(tra
     )
     get = client(participant, 'get_parameters', GetParametersRequest, GetParametersReply)
     assert get.call(names=['publish_rate_hz']).values[0].double_value == 100.0  # unchanged
+
+
+def test_a_malformed_parameter_is_refused_and_the_node_keeps_serving(tracker):
+    participant, _ = tracker
+    setter = client(participant, 'set_parameters', SetParametersRequest, SetParametersReply)
+    bogus = Parameter_('use_sim_time', value(type=42))  # 42: no rcl_interfaces ParameterType
+    (result,) = setter.call(parameters=[bogus]).results
+    assert not result.successful and '42' in result.reason
+    get = client(participant, 'get_parameters', GetParametersRequest, GetParametersReply)
+    assert get.call(names=['use_sim_time']).values[0].type == 1

@@ -231,20 +231,23 @@ class ParameterService:
     def _set(self, request, response):
         results = []
         for p in request.parameters:
-            param = value_from_msg(p.name, p.value)
             try:
-                result = self._node.set_parameters_atomically([param])
+                result = self._node.set_parameters_atomically([value_from_msg(p.name, p.value)])
             except ParameterNotDeclaredException as exc:
+                result = SetParametersResult(successful=False, reason=str(exc))
+            except ValueError as exc:  # a type id that is no ParameterType (rclpy would raise)
                 result = SetParametersResult(successful=False, reason=str(exc))
             results.append(_result_to_msg(result))
         response.results = results
         return response
 
     def _set_atomically(self, request, response):
-        params = [value_from_msg(p.name, p.value) for p in request.parameters]
         try:
+            params = [value_from_msg(p.name, p.value) for p in request.parameters]
             result = self._node.set_parameters_atomically(params)
         except ParameterNotDeclaredException as exc:
+            result = SetParametersResult(successful=False, reason=str(exc))
+        except ValueError as exc:  # a type id that is no ParameterType (rclpy would raise)
             result = SetParametersResult(successful=False, reason=str(exc))
         response.result = _result_to_msg(result)
         return response
