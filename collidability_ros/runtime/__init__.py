@@ -2,7 +2,9 @@
 
 ``COLLIDABILITY_RUNTIME=rclpy|dds`` forces a runtime; by default rclpy is used if it imports,
 else the standalone Cyclone DDS runtime (:mod:`collidability_ros.runtime.dds`), which follows
-ROS 2 wire conventions (``rt/`` topics, ``pkg::msg::dds_::T_`` types, XCDR1, ROS_DOMAIN_ID).
+ROS 2 wire conventions (``rt/`` topics, ``pkg::msg::dds_::T_`` types, XCDR1, ROS_DOMAIN_ID) and
+its graph conventions: discovery from ``ROS_AUTOMATIC_DISCOVERY_RANGE`` / ``ROS_STATIC_PEERS`` as
+rmw_cyclonedds configures it, ``ros_discovery_info``, parameter and type description services.
 
 Typical use::
 
