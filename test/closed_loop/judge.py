@@ -107,7 +107,12 @@ class Sphere:
 
 @dataclass(frozen=True)
 class Verdict:
-    """What the judge found in one run (lengths [m], angles [rad], ratios [1])."""
+    """What the judge found in one run (lengths [m], angles [rad], ratios [1]).
+
+    ``plant_velocity_clamps`` counts ticks where the applied torque, through the judge's own
+    forward dynamics, would have driven a joint past its URDF velocity (the plant then clamps);
+    ``max_predicted_velocity_ratio`` is the largest such predicted ``|v| / limit`` (dynamic law).
+    """
 
     min_clearance_m: float
     min_clearance_where: str
@@ -119,6 +124,7 @@ class Verdict:
     max_velocity_ratio: float
     max_torque_ratio: float
     plant_velocity_clamps: int
+    max_predicted_velocity_ratio: float = float('nan')
 
     @property
     def collided(self) -> bool:
@@ -395,7 +401,7 @@ class Judge:
             d, hit = self.self_clearance(at(k))
             self_min, self_hit = min(self_min, d), self_hit or hit
         excess, worst = self._position_excess(names, q)
-        velocity_ratio, torque_ratio, clamps = self._rates(result, names, q)
+        velocity_ratio, torque_ratio, clamps, predicted = self._rates(result, names, q)
         return Verdict(
             min_clearance_m=float(mesh[k_min].min()),
             min_clearance_where=where,
@@ -407,6 +413,7 @@ class Judge:
             max_velocity_ratio=velocity_ratio,
             max_torque_ratio=torque_ratio,
             plant_velocity_clamps=clamps,
+            max_predicted_velocity_ratio=predicted,
         )
 
     def _position_excess(self, names, q) -> tuple[float, str]:
@@ -423,12 +430,12 @@ class Judge:
                 worst, worst_name = over, name
         return worst, worst_name
 
-    def _rates(self, result, names, q) -> tuple[float, float, int]:
+    def _rates(self, result, names, q) -> tuple[float, float, int, float]:
         velocity = np.array([self.limits[n].velocity for n in names])
         effort = np.array([self.limits[n].effort for n in names])
         if result.info.law == 'kinematic':
             ratio = float(np.max(np.abs(result.command) / velocity))
-            return ratio, math.nan, 0
+            return ratio, math.nan, 0, math.nan
         ratio = float(np.max(np.abs(result.qdot) / velocity))
         torque = float(np.max(np.abs(result.command) / effort))
         # The velocity the applied torque produces over one control period, by the judge's own
@@ -436,14 +443,15 @@ class Judge:
         model = self._reduced
         data = model.createData()
         dt = float(result.info.control_period_s)
-        clamps = 0
+        clamps, predicted = 0, 0.0
         for k in range(len(q) - 1):
             qk = self._reduced_configuration(names, q[k])
             a = pin.aba(model, data, qk, result.qdot[k], result.tau[k])
             v_next = result.qdot[k] + a * dt
+            predicted = max(predicted, float(np.max(np.abs(v_next) / velocity)))
             if np.any(np.abs(v_next) > velocity * (1.0 + 1e-6) + 1e-9):
                 clamps += 1
-        return ratio, torque, clamps
+        return ratio, torque, clamps, predicted
 
     def _reduced_configuration(self, names, angles_row) -> np.ndarray:
         model = self._reduced
