@@ -14,8 +14,15 @@ import os
 
 from hypothesis import HealthCheck, settings
 
-from collidability_ros.runtime.dds.discovery import LOOPBACK_CONFIG
-
+# = collidability_ros.runtime.dds.discovery.LOOPBACK_CONFIG (written out: importing the package
+# here would load the ROS runtime for every test; test/runtime/test_discovery.py checks it)
+LOOPBACK_CONFIG = (
+    '<CycloneDDS><Domain><General><Interfaces><NetworkInterface address="127.0.0.1"/>'
+    '</Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery>'
+    '<ParticipantIndex>auto</ParticipantIndex>'
+    '<MaxAutoParticipantIndex>32</MaxAutoParticipantIndex><Peers><Peer address="localhost"/>'
+    '</Peers></Discovery></Domain></CycloneDDS>'
+)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.pop('ROS_LOCALHOST_ONLY', None)
 if not os.environ.get('CYCLONEDDS_URI'):

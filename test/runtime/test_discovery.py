@@ -19,6 +19,7 @@ the generated configuration, never by sending traffic.
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 from cyclonedds.domain import Domain
 from dds_helpers import LO_ONLY, Proc, new_domain
@@ -140,6 +141,14 @@ def test_loopback_environment_is_localhost_on_lo():
     assert loopback_environment(1, {'CYCLONEDDS_URI': 'file:///x.xml'})['CYCLONEDDS_URI'] == (
         'file:///x.xml'
     )
+
+
+def test_the_suites_conftest_uses_the_loopback_config():
+    conftest = Path(__file__).resolve().parents[1] / 'conftest.py'
+    namespace: dict = {}
+    text = conftest.read_text(encoding='utf-8')
+    exec(text[text.index('LOOPBACK_CONFIG = (') : text.index('os.environ[')], namespace)  # noqa: S102
+    assert namespace['LOOPBACK_CONFIG'] == LOOPBACK_CONFIG
 
 
 # -- two node processes -----------------------------------------------------------------------
