@@ -45,7 +45,15 @@ joint stays within its position limits and its velocity limit at every control s
 (:mod:`.limits`). ``infeasible`` happens when the braking deceleration parameter asks more than
 the torques give (the needed deceleration is at most ``(1 + sqrt 5) b``, see :mod:`.limits`)
 or gravity alone exceeds the torque bound; the command is then the base clipped to the torque
-bound. SNS is not implemented for this law (task scaling only).
+bound.
+
+SNS (``saturation: 'sns'``, :mod:`.sns`) works on the acceleration rows: when the task's joint
+acceleration ``J^+ a`` breaks an acceleration bound, the most critical joints are held at
+their bound and the task acceleration is solved with the others around the braking base,
+``θddot = a_b + q̈_sat + (J W)^+ (s_SNS (a - J a_b) - J q̈_sat)``; the null-space term moves only
+the free joints. The stacked Sat above then enforces the torque rows (and scales that command
+towards the base if needed), so the reported task scale is ``s_SNS`` times the Sat's. The torque
+bounds themselves are not handled by SNS (they couple all joints through M).
 """
 
 from __future__ import annotations
@@ -70,6 +78,7 @@ from collidability_ros.core.pseudoinverse import (
     pseudoinverse_for,
 )
 from collidability_ros.core.saturation import joints_on_bound, saturate, saturate_bounds
+from collidability_ros.core.sns import sns_velocity
 from collidability_ros.core.task import TaskState
 
 __all__ = [
@@ -92,6 +101,8 @@ class DynamicLawConfig:
         torque_limit_nm: τ_max, one bound [N m] > 0 per joint (stored as a tuple).
         singular_value_threshold: ε [m/rad] > 0 of the damped pseudoinverse.
         max_damping: λ_max [m/rad] >= 0 of the damped pseudoinverse.
+        saturation: ``'scale'`` (task scaling, the paper's) or ``'sns'`` (saturation in the
+            null space of the acceleration rows first; used with acceleration bounds only).
     """
 
     position_gain_per_s2: float
@@ -100,6 +111,7 @@ class DynamicLawConfig:
     torque_limit_nm: tuple[float, ...]
     singular_value_threshold: float = DEFAULT_SINGULAR_VALUE_THRESHOLD
     max_damping: float = DEFAULT_MAX_DAMPING
+    saturation: str = 'scale'
     _torque_limit: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -111,6 +123,8 @@ class DynamicLawConfig:
         set_positive_field(self, 'velocity_gain_per_s', '[1/s]')
         set_positive_field(self, 'nullspace_gain_per_s', '[1/s]')
         set_pseudoinverse_fields(self)
+        if self.saturation not in ('scale', 'sns'):
+            raise ConfigError('saturation', self.saturation, 'scale or sns')
 
     @property
     def torque_limit(self) -> np.ndarray:
@@ -140,6 +154,7 @@ class DynamicCommand:
         damping: λ of the pseudoinverse [m/rad] (0: exact).
         sigma_min: Smallest singular value of J [m/rad].
         saturated_joints: Joints whose torque or acceleration sits on a bound (increasing).
+        sns_joints: Joints SNS held at an acceleration bound, removed from the task.
     """
 
     tau: np.ndarray
@@ -158,6 +173,7 @@ class DynamicCommand:
     damping: float
     sigma_min: float
     saturated_joints: tuple[int, ...] = ()
+    sns_joints: tuple[int, ...] = ()
 
     @property
     def edot_N_norm(self) -> float:
@@ -219,8 +235,11 @@ def dynamic_step(
     edot_N = P @ g - qdot_N
     # (J^+ Jdot)^T (θdot_R - g) evaluated as Jdot^T ((J^+)^T (θdot_R - g)): no n x n product.
     coupling = task.Jdot.T @ (J_pinv.T @ (qdot_R - g))
-    phi_N = P @ (gdot + coupling + cfg.nullspace_gain_per_s * edot_N)
+    inner = gdot + coupling + cfg.nullspace_gain_per_s * edot_N
+    phi_N = P @ inner
     tau_N = task.M @ phi_N
+    sns_joints: tuple[int, ...] = ()
+    sns_scale = 1.0
 
     if accel_bounds is None:
         sat = saturate(tau_R, tau_N, bound, bias=task.nle)
@@ -230,8 +249,24 @@ def dynamic_step(
         a_lo = joint_vector('accel_bounds[0]', accel_bounds[0], n)
         a_hi = joint_vector('accel_bounds[1]', accel_bounds[1], n)
         a_brake = np.clip(0.0, a_lo, a_hi)
-        rows_r = np.concatenate((tau_R, qddot_R))
-        rows_z = np.concatenate((tau_N, phi_N))
+        qddot_task, qddot_null, tau_task, tau_null = qddot_R, phi_N, tau_R, tau_N
+        if cfg.saturation == 'sns' and not (np.all(a_lo <= qddot_R) and np.all(qddot_R <= a_hi)):
+            res = sns_velocity(
+                task.J,
+                a - task.J @ a_brake,
+                inner,
+                a_lo - a_brake,
+                a_hi - a_brake,
+                pinv,
+                cfg.singular_value_threshold,
+                cfg.max_damping,
+            )
+            qddot_task, qddot_null = a_brake + res.qdot_task, res.qdot_null
+            tau_task = task.M @ qddot_task + task.nle
+            tau_null = task.M @ qddot_null
+            sns_joints, sns_scale = res.sns_joints, res.task_scale
+        rows_r = np.concatenate((tau_task, qddot_task))
+        rows_z = np.concatenate((tau_null, qddot_null))
         base = np.concatenate((task.nle + task.M @ a_brake, a_brake))
         lower = np.concatenate((-bound, a_lo))
         upper = np.concatenate((bound, a_hi))
@@ -242,11 +277,11 @@ def dynamic_step(
         tau=tau,
         tau_R=tau_R,
         tau_N=tau_N,
-        tau_N_applied=sat.null_scale * tau_N,
-        task_scale=sat.task_scale,
+        tau_N_applied=sat.null_scale * (tau_N if accel_bounds is None else tau_null),
+        task_scale=sns_scale * sat.task_scale,
         null_scale=sat.null_scale,
         infeasible=sat.infeasible,
-        saturated=sat.saturated,
+        saturated=sat.saturated or sns_scale < 1.0,
         tracking_error=e,
         tracking_error_rate=edot,
         task_acceleration=a,
@@ -255,6 +290,7 @@ def dynamic_step(
         damping=pinv.damping,
         sigma_min=pinv.sigma_min,
         saturated_joints=tuple(at_bound.tolist()),
+        sns_joints=sns_joints,
     )
 
 

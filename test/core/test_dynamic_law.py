@@ -274,14 +274,15 @@ def states_near_limits(draw):
 
 
 @settings(max_examples=1000, deadline=None)
-@given(state=states_near_limits())
-def test_torque_within_acceleration_bounds_keeps_the_plant_inside_its_limits(state):
+@given(state=states_near_limits(), mode=st.sampled_from(['scale', 'sns']))
+def test_torque_within_acceleration_bounds_keeps_the_plant_inside_its_limits(state, mode):
     """Stopping condition: the plant's step (its own ABA) never leaves the limits."""
     q, v, limits, jl, offset, g = state
     task = compute_task_state(MODEL, MODEL.createData(), q, v, FID)
     bounds = acceleration_bounds(limits, q, v, DT, jl)
     x_d, zero = task.p_WE + offset, np.zeros(3)
-    cmd = dynamic_step(config(), task, x_d, zero, zero, g, g, None, bounds)
+    cfg = DynamicLawConfig(KP, KV, KN, (TAU_MAX,) * N_JOINTS, saturation=mode)
+    cmd = dynamic_step(cfg, task, x_d, zero, zero, g, g, None, bounds)
     assume(not cmd.infeasible)
     assert np.all(np.abs(cmd.tau) <= TAU_MAX)
     plant = Plant(MODEL, PlantConfig(time_step_s=DT), q, v, FID)
@@ -293,6 +294,13 @@ def test_torque_within_acceleration_bounds_keeps_the_plant_inside_its_limits(sta
     assert np.all(after.q <= limits.upper_rad + slack)
     assert np.all(after.q >= limits.lower_rad - slack)
     assert np.all(np.abs(after.v) <= VMAX + slack)
+    if mode == 'sns' and cmd.task_scale == 1.0 and cmd.damping == 0.0:
+        # The task acceleration is realised exactly (the null term does not leak into it).
+        scale = 1.0 + np.abs(cmd.task_acceleration).max() + np.abs(after.a).max()
+        np.testing.assert_allclose(task.J @ after.a, cmd.task_acceleration, atol=1e-8 * scale)
+    if cmd.task_scale == 1.0:  # (a scale < 1 blends them towards the braking base)
+        for j in cmd.sns_joints:
+            assert min(abs(after.a[j] - lo[j]), abs(after.a[j] - hi[j])) <= tol[j]
 
 
 @settings(max_examples=300, deadline=None)
@@ -328,3 +336,20 @@ def test_a_joint_too_fast_for_its_limit_is_braked_by_the_base():
     # The task (hold still) would let joint 0 coast on; the law scales it to brake in time.
     assert not cmd.infeasible and cmd.task_scale < 1.0
     assert after.a[0] <= -2.0 + 1e-9 and after.v[0] <= np.sqrt(2 * 2.0 * 0.1) + 1e-12
+
+
+def test_sns_keeps_a_task_acceleration_that_task_scaling_slows_down():
+    # Joint 0 may not accelerate (its bound is 0 both ways): scaling stops the whole task,
+    # SNS holds joint 0 and accelerates the others.
+    task = compute_task_state(MODEL, MODEL.createData(), Q_START, np.zeros(4), FID)
+    x_d = task.p_WE + np.array([0.02, 0.02, 0.0])
+    lo, hi = np.array([0.0, -50, -50, -50]), np.array([0.0, 50, 50, 50])
+    zero3, zero4 = np.zeros(3), np.zeros(4)
+    scaled = dynamic_step(config(), task, x_d, zero3, zero3, zero4, zero4, None, (lo, hi))
+    cfg = DynamicLawConfig(KP, KV, KN, (TAU_MAX,) * N_JOINTS, saturation='sns')
+    sns = dynamic_step(cfg, task, x_d, zero3, zero3, zero4, zero4, None, (lo, hi))
+    assert scaled.task_scale == 0.0
+    assert sns.task_scale == 1.0 and sns.sns_joints == (0,)
+    qddot = np.linalg.solve(task.M, sns.tau - task.nle)
+    assert abs(qddot[0]) < 1e-9
+    np.testing.assert_allclose(task.J @ qddot, sns.task_acceleration, atol=1e-8)
