@@ -28,6 +28,7 @@ from collections.abc import Callable, Iterable
 import concurrent.futures as cf
 import csv
 import dataclasses
+import functools
 import json
 import math
 from pathlib import Path
@@ -148,11 +149,17 @@ class _EffortSplit:
         self._previous = out.command.copy()
 
 
+@functools.lru_cache(maxsize=16)
+def _scene(spec: SweepSpec, seed: int, index: int) -> Scene:
+    """Scene ``index``, sampled once per process for its runs (they arrive scene by scene)."""
+    return sample_scene(spec, seed, index)
+
+
 def run_one(spec: SweepSpec, seed: int, key: RunKey) -> dict[str, Any]:
     """Simulate one run and return its row (``status`` 'error' with the message on failure)."""
     row: dict[str, Any] = dict(zip(KEY_COLUMNS, key.as_strings(), strict=True))
     try:
-        scene = sample_scene(spec, seed, key.scene)
+        scene = _scene(spec, seed, key.scene)
         row.update(scene.describe())
         scenario = build_scenario(spec, scene, key)
         split = _EffortSplit()

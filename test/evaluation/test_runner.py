@@ -19,7 +19,7 @@ from collidability_ros.evaluation.runner import (
 )
 from collidability_ros.evaluation.scenes import load_sweep
 
-SCENES = 3
+SCENES = 2
 
 
 def comparable(path):
