@@ -17,6 +17,7 @@ import numpy as np
 import yaml
 
 from .collidability import CollidabilityParams
+from .command_io import CommandIO, command_io
 from .controller import ControllerConfig, TrajectorySpec
 from .conventional import ConventionalParams
 from .description import NAMED_ROBOTS, RobotDescription, named_robot
@@ -24,6 +25,7 @@ from .dynamic_law import DynamicLawConfig
 from .exceptions import ConfigError, ModelError
 from .kinematic_law import KinematicLawConfig
 from .limits import JointLimitConfig
+from .live_command import LiveLimits
 from .obstacles import SphereObstacles
 from .params import CONTROLLER, PLANT, SCHEMAS, TRACKER, NodeSchema, flatten
 from .plane import PlaneParams
@@ -96,6 +98,9 @@ class ControllerSettings:
         trigger: Realtime mode: ``'timer'`` or ``'joint_states'`` (answer on arrival).
         busy_wait: Spin without sleeping (one full core; lower latency on virtual machines).
         cpu: CPU the node's threads are pinned to (-1: any).
+        command_in: ``'scripted'``, ``'twist'`` or ``'pose'`` (live commands, issue 10).
+        live: Bounds of live commands.
+        command_out: The joint command's message type, topic and joint order.
     """
 
     robot: RobotModel
@@ -107,6 +112,9 @@ class ControllerSettings:
     trigger: str = 'timer'
     busy_wait: bool = False
     cpu: int = -1
+    command_in: str = 'scripted'
+    live: LiveLimits = LiveLimits()
+    command_out: CommandIO = CommandIO()
 
 
 @dataclass(frozen=True)
@@ -127,6 +135,7 @@ class PlantSettings:
         timing_mode: ``'realtime'`` or ``'lockstep'``.
         busy_wait: Spin without sleeping (one full core; lower latency on virtual machines).
         cpu: CPU the node's threads are pinned to (-1: any).
+        command_in: The joint command's message type, topic and joint order.
     """
 
     robot: RobotModel
@@ -142,6 +151,7 @@ class PlantSettings:
     timing_mode: str
     busy_wait: bool = False
     cpu: int = -1
+    command_in: CommandIO = CommandIO()
 
     @property
     def steps_per_joint_state(self) -> int:
@@ -383,8 +393,6 @@ def controller_settings(p: dict[str, Any], base_dir: Path | None = None) -> Cont
             p['kinematic.position_gain_per_s'], limits, **pinv, saturation=p['saturation']
         )
     else:
-        if p['saturation'] != 'scale':
-            raise ConfigError(f'{node}.saturation', p['saturation'], "'scale' for law dynamic")
         limits = tuple(robot.limits.effort_nm.tolist())
         dynamic = DynamicLawConfig(
             p['dynamic.position_gain_per_s2'],
@@ -392,6 +400,7 @@ def controller_settings(p: dict[str, Any], base_dir: Path | None = None) -> Cont
             p['dynamic.nullspace_gain_per_s'],
             limits,
             **pinv,
+            saturation=p['saturation'],
         )
     trajectory = TrajectorySpec(
         kind=p['trajectory.kind'],
@@ -437,6 +446,22 @@ def controller_settings(p: dict[str, Any], base_dir: Path | None = None) -> Cont
         trigger=p['timing.trigger'],
         busy_wait=p['timing.busy_wait'],
         cpu=p['timing.cpu'],
+        command_in=p.get('command_in.type', 'scripted'),
+        live=LiveLimits(
+            max_speed_m_s=p.get('command_in.max_speed_m_s', 0.25),
+            max_angular_speed_rad_s=p.get('command_in.max_angular_speed_rad_s', 1.0),
+            max_acceleration_m_s2=p.get('command_in.max_acceleration_m_s2', 1.0),
+            timeout_s=p.get('command_in.timeout_s', 0.1),
+            goal_tolerance_m=p.get('command_in.goal_tolerance_m', 1e-3),
+        ),
+        command_out=command_io(
+            f'{node}.command_out',
+            p.get('command_out.type', 'joint_state'),
+            p.get('command_out.topic', 'joint_command'),
+            p.get('command_out.joints'),
+            robot.joint_names,
+            p.get('command_out.effort_includes_gravity', True),
+        ),
     )
 
 
@@ -498,6 +523,13 @@ def plant_settings(p: dict[str, Any], base_dir: Path | None = None) -> PlantSett
         timing_mode=p['timing.mode'],
         busy_wait=p['timing.busy_wait'],
         cpu=p['timing.cpu'],
+        command_in=command_io(
+            f'{node}.command_in',
+            p.get('command_in.type', 'joint_state'),
+            p.get('command_in.topic', 'joint_command'),
+            p.get('command_in.joints'),
+            robot.joint_names,
+        ),
     )
 
 

@@ -442,7 +442,7 @@ CONTROLLER = NodeSchema(
             'scale',
             "When the range-space part alone breaks a bound: 'scale' (scale the task, the "
             "paper's Sat) or 'sns' (saturation in the null space first, Flacco et al. 2015; "
-            'kinematic law only).',
+            'dynamic law: on the acceleration bounds of the joint limits).',
             choices=('scale', 'sns'),
         ),
         ParamSpec(
@@ -582,6 +582,62 @@ CONTROLLER = NodeSchema(
         _positive('joint_state_timeout_s', 0.1, 'Joint states older than this are stale [s].'),
         _positive('obstacle_timeout_s', 0.5, 'Obstacle states older than this are stale [s].'),
         _positive('diagnostics_rate_hz', 1.0, 'Rate of diagnostics [Hz].'),
+        # -- live commands (MoveIt Servo's names and types) and ros2_control outputs (issue 10)
+        ParamSpec(
+            'command_in.type',
+            'string',
+            'scripted',
+            "'scripted' (the trajectory.* line), 'twist' (~/delta_twist_cmds) or 'pose' "
+            '(~/pose_target_cmds); switched at run time by ~/switch_command_type (1 twist, '
+            '2 pose).',
+            choices=('scripted', 'twist', 'pose'),
+        ),
+        _positive(
+            'command_in.max_speed_m_s', 0.25, 'Live commands: end-effector speed bound [m/s].'
+        ),
+        _positive(
+            'command_in.max_angular_speed_rad_s',
+            1.0,
+            'Live commands: angular speed bound [rad/s].',
+        ),
+        _positive(
+            'command_in.max_acceleration_m_s2',
+            1.0,
+            'Live commands: end-effector acceleration bound of the desired motion [m/s^2].',
+        ),
+        _positive(
+            'command_in.timeout_s',
+            0.1,
+            'A twist older than this (by header.stamp) is stale: the desired velocity decelerates '
+            "to zero [s] (Servo's incoming_command_timeout).",
+        ),
+        _positive(
+            'command_in.goal_tolerance_m', 1e-3, 'Pose input: goal reached within this [m].'
+        ),
+        ParamSpec(
+            'command_out.type',
+            'string',
+            'joint_state',
+            "'joint_state' (sensor_msgs/JointState by name), 'float64_multi_array' (ros2_control "
+            "forward controllers' ~/commands) or 'joint_trajectory' (one point, "
+            'joint_trajectory_controller).',
+            choices=('joint_state', 'float64_multi_array', 'joint_trajectory'),
+        ),
+        ParamSpec('command_out.topic', 'string', 'joint_command', 'Topic of the joint command.'),
+        ParamSpec(
+            'command_out.joints',
+            'string_array',
+            None,
+            "Joint order of the command (the ros2_control controller's joints; unset: the "
+            "model's order).",
+        ),
+        ParamSpec(
+            'command_out.effort_includes_gravity',
+            'bool',
+            True,
+            'Effort commands include gravity compensation (false: g(q) is subtracted, for '
+            'drivers that compensate gravity themselves, e.g. Franka).',
+        ),
         _TIMING,
         ParamSpec(
             'timing.trigger',
@@ -662,6 +718,21 @@ PLANT = NodeSchema(
         ),
         _positive('markers_rate_hz', 30.0, 'Rate of robot_markers [Hz].'),
         _positive('lockstep_timeout_s', 2.0, 'Lockstep: longest wait for a command [s].'),
+        ParamSpec(
+            'command_in.type',
+            'string',
+            'joint_state',
+            "Command message type: 'joint_state', 'float64_multi_array' or 'joint_trajectory' "
+            "(as the controller's command_out.type).",
+            choices=('joint_state', 'float64_multi_array', 'joint_trajectory'),
+        ),
+        ParamSpec('command_in.topic', 'string', 'joint_command', 'Topic of the joint command.'),
+        ParamSpec(
+            'command_in.joints',
+            'string_array',
+            None,
+            "Joint order of a float64_multi_array command (unset: the model's order).",
+        ),
         ParamSpec(
             'duration_s', 'double', 0.0, 'Run length [s]; 0 runs until stopped.', min_value=0.0
         ),

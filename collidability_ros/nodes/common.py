@@ -128,6 +128,21 @@ def spin_busy(node: Node) -> None:
         executor.shutdown()
 
 
+def _before_exit(node: Node) -> None:
+    """The node's last words (``before_exit()``, e.g. zero velocities), if it has any.
+
+    On the DDS runtime the publishers still work after a signal shut the context down; on
+    rclpy a publish after shutdown raises RuntimeError (RCLError), logged and skipped.
+    """
+    hook = getattr(node, 'before_exit', None)
+    if hook is None:
+        return
+    try:
+        hook()
+    except RuntimeError as err:
+        rclpy.logging.get_logger(node.get_name()).warning(f'before exit: {err}')
+
+
 def run(node_class: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
     """Init, construct ``node_class()``, spin until shutdown; the process exit status."""
     rclpy.init(args=args)
@@ -153,6 +168,7 @@ def run(node_class: Callable[[], Node], name: str, args: list[str] | None = None
     finally:
         gc.unfreeze()  # frozen objects would be finalized in no order at exit: DDS entities too
         if node is not None:
+            _before_exit(node)
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

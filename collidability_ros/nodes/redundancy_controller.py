@@ -1,8 +1,11 @@
 """``redundancy_controller``: the bounded law with an obstacle measure, as a node.
 
-Subscribes ``joint_states`` and ``obstacles``; publishes ``joint_command`` (velocity or effort in
-the model's joint order, stamped with the ``joint_states`` stamp it answers), ``ee_target``,
-``~/telemetry`` (layout: :mod:`collidability_ros.telemetry`) and ``diagnostics``.
+Subscribes ``joint_states`` and ``obstacles``; publishes ``joint_command`` (velocity or effort,
+stamped with the ``joint_states`` stamp it answers; message type, topic and joint order by
+``command_out.*``: :mod:`.command_output`), ``ee_target``, ``~/telemetry`` (layout:
+:mod:`collidability_ros.telemetry`), ``~/status`` and ``diagnostics``. With
+``command_in.type`` ``twist`` or ``pose`` the desired end-effector motion comes live from
+MoveIt Servo's topics (:mod:`.live_input`) instead of the scripted line.
 
 - ``timing.mode: realtime``: a wall-clock timer at ``control_rate_hz`` runs the law on the
   latest joint state and obstacle state (latest message wins); its ticks are placed just
@@ -22,6 +25,7 @@ compensation with damping) is published until valid input returns.
 
 from __future__ import annotations
 
+from dataclasses import replace
 import sys
 import time
 
@@ -30,10 +34,13 @@ import numpy as np
 from collidability_ros.core.config import ControllerSettings, controller_settings
 from collidability_ros.core.controller import RedundancyController
 from collidability_ros.core.exceptions import CollidabilityError, InputError, NumericalError
+from collidability_ros.core.live_command import STATUS, LiveTrajectory, status_code
 from collidability_ros.core.obstacles import SphereObstacles
 from collidability_ros.core.params import CONTROLLER
 from collidability_ros.messages import conversions as conv
+from collidability_ros.nodes.command_output import CommandOutput
 from collidability_ros.nodes.common import LATEST, RELIABLE, Warnings, input_kind, now_ns, run
+from collidability_ros.nodes.live_input import LiveInput
 from collidability_ros.nodes.parameters import load_settings
 from collidability_ros.nodes.timing import TickPlacer
 from collidability_ros.runtime import Node
@@ -58,7 +65,11 @@ class RedundancyControllerNode(Node):
         self._lockstep = s.timing_mode == 'lockstep'
         self._law = s.controller.law
         self._order = conv.JointOrder(s.robot.joint_names, s.robot.model)
-        self._controller = RedundancyController(s.robot, s.controller)
+        config, self._live = s.controller, None
+        if s.command_in != 'scripted':
+            live = LiveTrajectory(s.live, s.controller.control_period_s)
+            config = replace(config, trajectory=live)
+        self._controller = RedundancyController(s.robot, config)
         self._warm_up()
         self._n_links = len(s.robot.ellipsoids)
         # Latest inputs: (stamp_ns, q, v) and (stamp_ns, spheres), and their current problems.
@@ -71,7 +82,13 @@ class RedundancyControllerNode(Node):
         self._acted_on: int | None = None
         self._stats = {'steps': 0, 'safe': 0, 'scaled': 0, 'step_us_max': 0.0}
 
-        self._cmd_pub = self.create_publisher(JointState, 'joint_command', RELIABLE)
+        self._out = CommandOutput(
+            self, s.command_out, self._law, s.robot, s.controller.control_period_s, RELIABLE
+        )
+        if s.command_in != 'scripted':
+            self._live = LiveInput(
+                self, live, s.command_in, s.robot, lambda: self._epoch_ns, self._latest_q
+            )
         self._target_pub = self.create_publisher(PointStamped, 'ee_target', RELIABLE)
         self._telemetry_pub = self.create_publisher(Float64MultiArray, '~/telemetry', RELIABLE)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
@@ -92,6 +109,13 @@ class RedundancyControllerNode(Node):
             f'{self._law} law, {s.controller.measure} measure, {s.timing_mode} at '
             f'{self._rate_hz:g} Hz'
         )
+
+    def _latest_q(self) -> np.ndarray | None:
+        return None if self._state is None else self._state[1]
+
+    def before_exit(self) -> None:
+        """SIGINT/SIGTERM (called by :func:`.common.run`): zeros to a velocity interface."""
+        self._out.before_exit(self._latest_q())
 
     def _warm_up(self) -> None:
         """One step on the neutral configuration, then a reset: compiled kernels load now."""
@@ -182,7 +206,7 @@ class RedundancyControllerNode(Node):
     def _answer(self, t_ns: int) -> None:
         """Publish the command for the joint state stamped ``t_ns`` (the latest one)."""
         if self._answered is not None and self._answered[0] == t_ns and self._lockstep:
-            self._cmd_pub.publish(self._answered[1])
+            self._out.publish(self._answered[1])
             return
         if self._obstacles is None:
             if not self._lockstep and 'obstacles' not in self._problems:
@@ -214,6 +238,8 @@ class RedundancyControllerNode(Node):
             shifted = SphereObstacles(spheres.p_WO, spheres.v_WO, spheres.radius, stamp_s)
             self._shifted = (key, shifted)
         predicted = self._shifted[1]
+        if self._live is not None:
+            self._live.before_step()
         start = time.perf_counter_ns()
         try:
             out = self._controller.step(t_s, q, v, predicted)
@@ -223,9 +249,12 @@ class RedundancyControllerNode(Node):
             return
         step_us = (time.perf_counter_ns() - start) * 1e-3
         self._problems.pop('control', None)
-        cmd = conv.command_msg(self._order, t_ns, out.command, self._law)
-        self._cmd_pub.publish(cmd)
+        cmd = self._out.send(t_ns, out.command, q)
         self._answered, self._acted_on = (t_ns, cmd), t_ns
+        if self._live is not None:
+            scaled = out.task_scale < 1.0
+            code = status_code(False, self._live.stale, scaled, bool(out.saturated_joints))
+            self._live.publish_status(code)
         self._target_pub.publish(conv.ee_target_msg(out, t_ns))
         self._telemetry_pub.publish(conv.telemetry_msg(out, step_us, self._n_links))
         st = self._stats
@@ -242,9 +271,10 @@ class RedundancyControllerNode(Node):
             command = self._controller.safe_command(self._state[1], self._state[2])
         else:
             return  # no joint state to compensate gravity at: the plant's watchdog holds
-        cmd = conv.command_msg(self._order, t_ns, command, self._law)
-        self._cmd_pub.publish(cmd)
+        cmd = self._out.send(t_ns, command, self._latest_q())
         self._answered = (t_ns, cmd)
+        if self._live is not None:
+            self._live.publish_status(STATUS['INVALID'])
         self._stats['safe'] += 1
 
     # -- diagnostics -----------------------------------------------------------------------------
@@ -260,6 +290,8 @@ class RedundancyControllerNode(Node):
         else:
             level, message = 'OK', 'tracking'
         values = dict(st, law=self._law, measure=self.settings.controller.measure)
+        if self._live is not None:
+            values.update(command_type=self._live.kind, status=self._live.status)
         status = conv.diagnostic_status(
             f'{self.get_name()}: control', level, message, values, self.get_name()
         )

@@ -1,6 +1,8 @@
 """``simulated_plant``: the core plant as a node, in wall-clock or lockstep time.
 
-Subscribes ``joint_command`` (velocity or effort, by ``mode``) and ``external_wrench`` (an end
+Subscribes ``joint_command`` (velocity or effort, by ``mode``; message type, topic and joint
+order by ``command_in.*``: JointState, ros2_control's Float64MultiArray or a one-point
+JointTrajectory, :mod:`collidability_ros.messages.commands`) and ``external_wrench`` (an end
 effector wrench, in ``world`` or in the end-effector frame; it acts until replaced, torque mode
 only); publishes ``joint_states``, ``robot_markers`` (the link ellipsoids), ``diagnostics`` and,
 in lockstep, ``/clock``.
@@ -38,6 +40,7 @@ from collidability_ros.core.exceptions import ConfigError, InputError
 from collidability_ros.core.params import PLANT
 from collidability_ros.core.plant import EndEffectorWrench, Plant
 from collidability_ros.core.simulation import period_ns
+from collidability_ros.messages import commands
 from collidability_ros.messages import conversions as conv
 from collidability_ros.nodes.common import (
     LATEST,
@@ -102,8 +105,9 @@ class SimulatedPlant(Node):
         self._state_pub = self.create_publisher(JointState, 'joint_states', RELIABLE)
         self._markers_pub = self.create_publisher(MarkerArray, 'robot_markers', 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, 'diagnostics', 10)
-        commands = RELIABLE if self._lockstep else LATEST
-        self.create_subscription(JointState, 'joint_command', self._on_command, commands)
+        qos = RELIABLE if self._lockstep else LATEST
+        io = s.command_in
+        self.create_subscription(commands.message_class(io), io.topic, self._on_command, qos)
         self.create_subscription(WrenchStamped, 'external_wrench', self._on_wrench, 10)
         if self._lockstep:
             self.create_timer(1.0 / s.markers_rate_hz, self._publish_markers)
@@ -135,9 +139,12 @@ class SimulatedPlant(Node):
 
     # -- commands and disturbances ---------------------------------------------------------------
 
-    def _on_command(self, msg: JointState) -> None:
+    def _on_command(self, msg) -> None:
+        field = 'velocity' if self.settings.plant.mode == 'velocity' else 'effort'
         try:
-            t_ns, command = conv.parse_command(self._order, msg, self.settings.plant.mode)
+            t_ns, command = commands.parse_command_message(
+                self.settings.command_in, self._order, msg, field, now_ns(self)
+            )
             if not self._lockstep:  # a future stamp would defeat the watchdog
                 limit_s = self.settings.command_timeout_s
                 conv.check_stamp('joint_command.header.stamp', t_ns, now_ns(self), limit_s)

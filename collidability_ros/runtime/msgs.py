@@ -34,6 +34,12 @@ __all__ = [
     'DiagnosticStatus',
     'KeyValue',
     'Clock',
+    'Int8',
+    'Twist',
+    'TwistStamped',
+    'PoseStamped',
+    'JointTrajectory',
+    'JointTrajectoryPoint',
     'RUNTIME',
 ]
 
@@ -62,3 +68,9 @@ DiagnosticArray = get_message_class('diagnostic_msgs/msg/DiagnosticArray')
 DiagnosticStatus = get_message_class('diagnostic_msgs/msg/DiagnosticStatus')
 KeyValue = get_message_class('diagnostic_msgs/msg/KeyValue')
 Clock = get_message_class('rosgraph_msgs/msg/Clock')
+Int8 = get_message_class('std_msgs/msg/Int8')
+Twist = get_message_class('geometry_msgs/msg/Twist')
+TwistStamped = get_message_class('geometry_msgs/msg/TwistStamped')
+PoseStamped = get_message_class('geometry_msgs/msg/PoseStamped')
+JointTrajectory = get_message_class('trajectory_msgs/msg/JointTrajectory')
+JointTrajectoryPoint = get_message_class('trajectory_msgs/msg/JointTrajectoryPoint')

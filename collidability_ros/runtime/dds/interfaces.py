@@ -79,6 +79,11 @@ USED_TYPES = (
     'diagnostic_msgs/msg/DiagnosticStatus',
     'diagnostic_msgs/msg/KeyValue',
     'rosgraph_msgs/msg/Clock',
+    # live commands and ros2_control outputs (issue 10)
+    'std_msgs/msg/Int8',
+    'geometry_msgs/msg/TwistStamped',
+    'geometry_msgs/msg/PoseStamped',
+    'trajectory_msgs/msg/JointTrajectory',
 )
 
 # Non-zero defaults of the .msg files (rosbags' field definitions do not carry defaults).

@@ -1,0 +1,167 @@
+"""Live end-effector commands of ``redundancy_controller`` with MoveIt Servo's names and types.
+
+Topics (relative to the node, as Servo's defaults ``~/delta_twist_cmds``,
+``~/pose_target_cmds``, ``~/status``; moveit/moveit2
+moveit_ros/moveit_servo/config/servo_parameters.yaml):
+
+- ``~/delta_twist_cmds`` (geometry_msgs/TwistStamped): end-effector velocity in
+  ``header.frame_id``: ``''`` or ``world`` (the base/world frame) or the end-effector frame
+  (rotated to world with the latest measured orientation); any other frame is warned about and
+  ignored. A zero ``header.stamp`` means "now" (the arrival time).
+- ``~/pose_target_cmds`` (geometry_msgs/PoseStamped): a goal in ``''`` or ``world`` (its
+  orientation is not used: the task is the position).
+- ``~/switch_command_type`` (std_msgs/Int8, Servo's CommandType numbering: 1 twist, 2 pose):
+  the topic form of Servo's ``~/switch_command_type`` service.
+- ``~/status`` (std_msgs/Int8, :data:`~collidability_ros.core.live_command.STATUS`): published
+  on change (reliable, transient local, so a late subscriber gets the current code).
+
+The shaping itself (limits, staleness, the online path) is the pure
+:class:`~collidability_ros.core.live_command.LiveTrajectory`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from collidability_ros.core.live_command import (
+    COMMAND_TYPE_POSE,
+    COMMAND_TYPE_TWIST,
+    STATUS_TEXT,
+    LiveTrajectory,
+    clamp_norm,
+)
+from collidability_ros.messages.conversions import WORLD_FRAME, stamp_ns
+from collidability_ros.nodes.common import Warnings, now_ns
+from collidability_ros.runtime import DurabilityPolicy, Node, QoSProfile, ReliabilityPolicy
+from collidability_ros.runtime.msgs import Int8, PoseStamped, TwistStamped
+
+__all__ = ['LiveInput', 'STATUS_QOS']
+
+#: ``~/status``: the latest code for late subscribers.
+STATUS_QOS = QoSProfile(
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+_TYPES = {COMMAND_TYPE_TWIST: 'twist', COMMAND_TYPE_POSE: 'pose'}
+
+
+class LiveInput:
+    """Subscriptions of live commands feeding a :class:`LiveTrajectory`.
+
+    Args:
+        node: The controller node.
+        trajectory: The live trajectory the controller samples.
+        kind: Initial input type, ``'twist'`` or ``'pose'``.
+        robot: The controller's robot model (end-effector frame).
+        epoch_ns: Callable returning the control-time origin [ns] (None before the first state).
+        latest_q: Callable returning the latest joint configuration (or None).
+    """
+
+    def __init__(
+        self, node: Node, trajectory: LiveTrajectory, kind: str, robot, epoch_ns, latest_q
+    ):
+        self.trajectory = trajectory
+        self.kind = kind
+        self._node = node
+        self._robot = robot
+        self._data = robot.model.createData()
+        self._epoch_ns = epoch_ns
+        self._latest_q = latest_q
+        self._warnings = Warnings(node.get_logger())
+        self._pending: tuple | None = None
+        self.status = None
+        node.create_subscription(TwistStamped, '~/delta_twist_cmds', self._on_twist, 10)
+        node.create_subscription(PoseStamped, '~/pose_target_cmds', self._on_pose, 10)
+        node.create_subscription(Int8, '~/switch_command_type', self._on_switch, 10)
+        self._status_pub = node.create_publisher(Int8, '~/status', STATUS_QOS)
+
+    # -- inputs ----------------------------------------------------------------------------------
+
+    def _on_switch(self, msg: Int8) -> None:
+        kind = _TYPES.get(int(msg.data))
+        if kind is None:
+            self._warnings.warn('switch', f'~/switch_command_type {msg.data}: 1 twist or 2 pose')
+            return
+        self.kind = kind
+        self._node.get_logger().info(f'command type switched to {kind}')
+
+    def _wrong_type(self, topic: str) -> bool:
+        if topic == self.kind:
+            return False
+        text = f'ignoring a {topic} command: the command type is {self.kind}'
+        self._warnings.warn(f'type:{topic}', text)
+        return True
+
+    def _on_twist(self, msg: TwistStamped) -> None:
+        if self._wrong_type('twist'):
+            return
+        frame, lin = msg.header.frame_id, msg.twist.linear
+        v = np.array([lin.x, lin.y, lin.z], dtype=float)
+        if not np.all(np.isfinite(v)):
+            self._warnings.warn('twist:nan', 'ignoring a delta_twist_cmds with NaN/Inf')
+            return
+        if frame == self._robot.ee_frame:
+            q = self._latest_q()
+            if q is None:
+                return
+            pin.framesForwardKinematics(self._robot.model, self._data, q)
+            v = self._data.oMf[self._robot.ee_frame_id].rotation @ v
+        elif frame not in ('', WORLD_FRAME):
+            self._warnings.warn(
+                f'twist:frame:{frame}',
+                f"ignoring delta_twist_cmds in frame '{frame}': expected '{WORLD_FRAME}' "
+                f"(or '') or the end-effector frame '{self._robot.ee_frame}'",
+            )
+            return
+        t_ns = stamp_ns(msg.header.stamp) or now_ns(self._node)
+        self._apply(('twist', v, t_ns))
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        if self._wrong_type('pose'):
+            return
+        frame, p = msg.header.frame_id, msg.pose.position
+        goal = np.array([p.x, p.y, p.z], dtype=float)
+        if frame not in ('', WORLD_FRAME) or not np.all(np.isfinite(goal)):
+            self._warnings.warn(
+                f'pose:frame:{frame}',
+                f"ignoring pose_target_cmds in frame '{frame}' (expected '{WORLD_FRAME}' or '') "
+                'or with NaN/Inf',
+            )
+            return
+        self._apply(('pose', goal, 0))
+
+    def _apply(self, command: tuple) -> None:
+        motion, epoch = self.trajectory.motion, self._epoch_ns()
+        if motion is None or epoch is None:
+            self._pending = command  # before the first state: applied at the first step
+            return
+        kind, x, t_ns = command
+        if kind == 'twist':
+            v = clamp_norm(x, self.trajectory.limits.max_speed_m_s)
+            motion.set_twist(v, (t_ns - epoch) * 1e-9)
+        else:
+            motion.set_goal(x)
+
+    def before_step(self) -> None:
+        """Apply a command that arrived before the motion was anchored."""
+        if self._pending is not None and self.trajectory.motion is not None:
+            command, self._pending = self._pending, None
+            self._apply(command)
+
+    # -- status ----------------------------------------------------------------------------------
+
+    @property
+    def stale(self) -> bool:
+        """The live twist is stale (the motion is decelerating to rest)."""
+        motion = self.trajectory.motion
+        return bool(motion is not None and motion.stale)
+
+    def publish_status(self, code: int) -> None:
+        """Publish ``code`` on ``~/status`` if it changed."""
+        if code != self.status:
+            self.status = code
+            self._status_pub.publish(Int8(data=code))
+            if code:
+                self._warnings.warn(f'status:{code}', f'status {code}: {STATUS_TEXT[code]}')
