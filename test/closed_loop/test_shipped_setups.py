@@ -150,3 +150,26 @@ def test_reported_real_geometry_metrics_match_the_judge(setup, measure):
     assert values['min_clearance_m'] >= verdict.min_clearance_m - 2e-3
     assert values['collided'] == verdict.collided
     assert values['max_joint_limit_excess_rad'] <= max(verdict.max_position_excess_rad, 1e-9)
+
+
+def test_the_joint_limits_hold_where_the_papers_gain_would_cross_them():
+    """The Panda with the paper's obstacle gain (-0.4): joint 2 stays inside its range.
+
+    The same run without the joint-limit bounds takes it well past, so the bounds are exercised.
+    """
+    judge, spheres = _judge('panda_kinematic'), _spheres(_document('panda_kinematic'))
+    verdicts = {}
+    for enabled in (True, False):
+        scenario = load_scenario(
+            CONFIG / 'panda_kinematic.yaml',
+            {
+                'redundancy_controller': {
+                    'alpha_measure': -0.4,
+                    'joint_limits.enabled': enabled,
+                }
+            },
+        )
+        verdicts[enabled] = judge.judge(simulate(scenario), spheres)
+    assert verdicts[False].max_position_excess_rad > 0.05
+    assert verdicts[False].worst_position_joint == 'panda_joint2'
+    assert verdicts[True].problems() == [], verdicts[True]
