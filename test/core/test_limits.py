@@ -250,7 +250,9 @@ def panda_loop(law: str, enabled: bool, saturation: str = 'scale', seconds: floa
     if law == 'kinematic':
         kinematic = KinematicLawConfig(20.0, tuple(limits.velocity_rad_s), saturation=saturation)
     else:
-        dynamic = DynamicLawConfig(400.0, 40.0, 20.0, tuple(limits.effort_nm))
+        dynamic = DynamicLawConfig(
+            400.0, 40.0, 20.0, tuple(limits.effort_nm), saturation=saturation
+        )
     cfg = ControllerConfig(
         law,
         'none',
@@ -285,7 +287,7 @@ def panda_loop(law: str, enabled: bool, saturation: str = 'scale', seconds: floa
 @pytest.mark.skipif(not PANDA_URDF.is_file(), reason='example-robot-data not installed')
 @pytest.mark.parametrize(
     'law, saturation',
-    [('kinematic', 'scale'), ('kinematic', 'sns'), ('dynamic', 'scale')],
+    [('kinematic', 'scale'), ('kinematic', 'sns'), ('dynamic', 'scale'), ('dynamic', 'sns')],
 )
 def test_panda_pushed_towards_its_limits_never_crosses_them(law, saturation):
     lower, upper = urdf_limits(PANDA_URDF, PANDA_ARM)
@@ -336,8 +338,6 @@ def test_joint_limit_parameters_reach_the_controller():
     assert cfg.joint_limits == JointLimitConfig(True, 0.1, 2.0)
     assert cfg.kinematic.saturation == 'sns' and cfg.alpha_joint_limits == 0.5
     dynamic = {'law': 'dynamic', 'saturation': 'sns'}
-    with pytest.raises(ConfigError, match="saturation.*'scale' for law dynamic"):
-        load_scenario(
-            PAPER_KINEMATIC,
-            {'redundancy_controller': dynamic, 'simulated_plant': {'mode': 'torque'}},
-        )
+    overrides = {'redundancy_controller': dynamic, 'simulated_plant': {'mode': 'torque'}}
+    cfg = load_scenario(PAPER_KINEMATIC, overrides).controller.controller
+    assert cfg.dynamic.saturation == 'sns'
