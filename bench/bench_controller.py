@@ -10,7 +10,7 @@ Cases (each law, kinematic and dynamic, collidability measure with the exact gra
   case compared with NEO's step;
 * ``panda_limits``: the ``panda/<law>/8`` case with the joint position limits as hard bounds
   (``joint_limits.enabled``, the URDF limits; the ``panda`` cases run without them, as before
-  issue 8), and ``panda_sns``: the same with ``saturation: sns`` (kinematic law).
+  issue 8), and ``panda_sns``: the same with ``saturation: sns``.
 
 Every case runs a closed loop (Euler integration of the commanded velocity, or of the forward
 dynamics for torques, at the control period) and times only the ``step`` calls, so the samples
@@ -157,8 +157,9 @@ def build_cases():
         if limited is not without_limits:
             obstacles = panda_obstacles(robot, 8)
             cases[f'panda_limits/{law}/8'] = (robot, limited, PANDA_QR, obstacles)
-            if law == 'kinematic':
-                sns = replace(limited, kinematic=replace(limited.kinematic, saturation='sns'))
+            law_cfg = getattr(limited, law)
+            if 'saturation' in {f.name for f in fields(law_cfg)}:
+                sns = replace(limited, **{law: replace(law_cfg, saturation='sns')})
                 cases[f'panda_sns/{law}/8'] = (robot, sns, PANDA_QR, obstacles)
     return cases
 

@@ -1,4 +1,4 @@
-"""Saturation in the Null Space (SNS) for the velocity-bounded kinematic law.
+"""Saturation in the Null Space (SNS) for the kinematic law (and the dynamic law's accelerations).
 
 Flacco, De Luca and Khatib, "Control of redundant robots under hard joint constraints:
 saturation in the null space", IEEE T-RO 31(3), 2015, Algorithm 1 (one task). When the
@@ -20,6 +20,10 @@ the plain task scaling, SNS never scales the task more than :func:`.saturation.s
 The null-space term of the law is then applied on the remaining joints only,
 ``z = W (I - (J W)^+ J W) g``, which leaves the task and the saturated joints unchanged
 (``J z = 0`` and ``z_j = 0``), scaled by the null scale k of eq. 41 within the bounds.
+
+The routine is written for velocities but only needs bounds that contain 0 on a joint vector
+with ``J q = x``: the dynamic law calls it for joint accelerations about its braking base
+(:mod:`.dynamic_law`).
 
 Exactness: where the reduced pseudoinverse is undamped, ``J q̇ = s ẋ`` holds to rounding (the
 zeroed columns give zero rows of ``(J W)^+``). Bounds: the returned command is within
