@@ -172,7 +172,16 @@ def run_one(spec: SweepSpec, seed: int, key: RunKey) -> dict[str, Any]:
     dt = result.info.control_period_s
     prefix = 'tau' if key.law == 'dynamic' else 'qdot'
     row.update(status='ok', error='', ticks=result.ticks)
-    row.update(compute_metrics(result).as_dict())
+    metrics = compute_metrics(result).as_dict()
+    row.update(metrics)
+    # Per-obstacle metrics (``<metric>.<sphere>``) also as their minimum over the spheres.
+    per_obstacle: dict[str, list[float]] = {}
+    for name, value in metrics.items():
+        if '.' in name:
+            per_obstacle.setdefault(name.split('.', 1)[0], []).append(value)
+    for name, values in per_obstacle.items():
+        finite = [v for v in values if math.isfinite(v)]
+        row[name] = min(finite) if finite else math.nan
     row[f'{prefix}_R_norm_integral'] = split.task * dt
     row[f'{prefix}_N_applied_norm_integral'] = split.null * dt
     row['max_command_jump'] = split.max_jump
@@ -203,8 +212,14 @@ _SPLIT_COLUMNS = (
 )
 
 
-def _columns() -> list[str]:
-    metric_fields = [f.name for f in dataclasses.fields(RunMetrics)]
+def _columns(spec: SweepSpec) -> list[str]:
+    metric_fields = []
+    for f in dataclasses.fields(RunMetrics):
+        metric_fields.append(f.name)
+        if str(f.type).startswith('tuple'):
+            # Per-obstacle metric: the minimum over the spheres, then one column a sphere.
+            spheres = range(int(spec.obstacle_count.high))
+            metric_fields.extend(f'{f.name}.sphere{j}' for j in spheres)
     return [
         *KEY_COLUMNS,
         'status',
@@ -236,7 +251,9 @@ def read_rows(path: Path) -> list[dict[str, str]]:
     return list(csv.DictReader(lines))
 
 
-def _open_results(path: Path) -> tuple[TextIO, csv.DictWriter, set[tuple[str, ...]]]:
+def _open_results(
+    path: Path, spec: SweepSpec
+) -> tuple[TextIO, csv.DictWriter, set[tuple[str, ...]]]:
     """The results file opened for appending, its writer and the keys already done."""
     rows = read_rows(path)
     if path.is_file():
@@ -251,7 +268,7 @@ def _open_results(path: Path) -> tuple[TextIO, csv.DictWriter, set[tuple[str, ..
         writer = csv.DictWriter(stream, columns, extrasaction='ignore', restval='')
     else:
         stream = path.open('w', newline='')
-        writer = csv.DictWriter(stream, _columns(), extrasaction='ignore', restval='')
+        writer = csv.DictWriter(stream, _columns(spec), extrasaction='ignore', restval='')
         writer.writeheader()
         stream.flush()
     done = {tuple(r[c] for c in KEY_COLUMNS) for r in rows}
@@ -374,7 +391,7 @@ def run_sweep(
     out.mkdir(parents=True, exist_ok=True)
     _check_manifest(out, spec, seed)
     path = out / RESULTS_FILE
-    stream, writer, done = _open_results(path)
+    stream, writer, done = _open_results(path, spec)
     todo = [k for k in planned_runs(spec, scenes) if k.as_strings() not in done]
     if limit is not None:
         todo = todo[:limit]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 
+import numpy as np
 import pytest
 from sweep_helpers import write_sweep
 
@@ -95,6 +96,18 @@ def test_kinematic_null_split_is_the_recorded_null_space_motion(serial):
     for row in rows:
         split = float(row['qdot_N_applied_norm_integral'])
         assert split == pytest.approx(float(row['nullspace_speed_integral']), rel=1e-9, abs=1e-12)
+
+
+def test_per_obstacle_minimum_after_the_start_is_a_column_and_bounds_the_overall(serial):
+    for row in serial:
+        names = [k for k in row if k.startswith('min_clearance_after_start_m.') and row[k]]
+        assert len(names) == int(row['n_obstacles'])  # blank for the spheres a scene lacks
+        spheres = [v for v in (float(row[k]) for k in names) if np.isfinite(v)]
+        assert spheres
+        after = float(row['min_clearance_after_start_m'])
+        assert after == min(spheres)
+        # Over t > 0 only: never below the minimum over the whole run.
+        assert after >= float(row['min_clearance_m']) - 1e-12
 
 
 def test_progress_line_shows_count_rate_and_time_left():
