@@ -137,6 +137,9 @@ def _law_summary(table: dict, law: str) -> dict[str, Any]:
             else math.nan,
             'torque_extra_over_none_median': _median(extra),
             'max_command_jump_median': _median([r.get('max_command_jump') for r in runs]),
+            'min_clearance_after_start_m_median': _median(
+                [r.get('min_clearance_after_start_m') for r in runs]
+            ),
         }
     for num, den in PAIRS:
         if num not in measures or den not in measures:
