@@ -54,6 +54,8 @@ setup(
             'simulated_plant = collidability_ros.nodes.simulated_plant:main',
             'recorder = collidability_ros.nodes.recorder:main',
             'replay = collidability_ros.nodes.replay:main',
+            'target_sequencer = collidability_ros.nodes.target_sequencer:main',
+            'twist_keyboard = collidability_ros.cli.twist_keyboard:main',
             'collidability_sim = collidability_ros.cli.sim:main',
             'collidability_report = collidability_ros.cli.report:main',
             'collidability_sweep = collidability_ros.cli.sweep:main',

@@ -24,6 +24,7 @@ __all__ = [
     'TRACKER',
     'CONTROLLER',
     'PLANT',
+    'SEQUENCER',
     'SCHEMAS',
     'ROBOT_ITEMS',
     'ROBOT_ITEMS_WHEN',
@@ -745,3 +746,46 @@ PLANT = NodeSchema(
 )
 
 SCHEMAS = {schema.node: schema for schema in (TRACKER, CONTROLLER, PLANT)}
+
+#: ``target_sequencer`` (issue 10): goals for ``pose_target_cmds``; its own parameter file (not
+#: one of the three nodes' :data:`SCHEMAS`). The robot parameters give the end effector.
+SEQUENCER = NodeSchema(
+    'target_sequencer',
+    _ROBOT
+    + (
+        ParamSpec('targets.names', 'string_array', None, 'Goal names, in order.'),
+        _positive('tolerance_m', 0.01, 'A goal is reached within this distance [m].'),
+        ParamSpec(
+            'topic',
+            'string',
+            'redundancy_controller/pose_target_cmds',
+            "Topic of the goals (the controller's ~/pose_target_cmds).",
+        ),
+        ParamSpec('frame_id', 'string', 'world', 'header.frame_id of the goals.'),
+        _positive('republish_rate_hz', 1.0, 'The current goal is re-sent at this rate [Hz].'),
+        ParamSpec('exit_when_done', 'bool', False, 'Exit 0 once the last goal is reached.'),
+    ),
+    (
+        ROBOT_ITEMS,
+        (
+            'targets.names',
+            (
+                ParamSpec(
+                    'targets.{item}.position_m',
+                    'double_array',
+                    None,
+                    'Goal position in world [m].',
+                    length=3,
+                ),
+                ParamSpec(
+                    'targets.{item}.time_s',
+                    'double',
+                    -1.0,
+                    'Sent at this time since the first joint state [s]; < 0: on arrival at '
+                    'the previous goal.',
+                ),
+            ),
+        ),
+    ),
+    ROBOT_ITEMS_WHEN,
+)

@@ -37,6 +37,7 @@ MODULES = {
     'simulated_plant': 'collidability_ros.nodes.simulated_plant',
     'recorder': 'collidability_ros.nodes.recorder',
     'replay': 'collidability_ros.nodes.replay',
+    'target_sequencer': 'collidability_ros.nodes.target_sequencer',
 }
 KEEP_ALL = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 _counter = itertools.count()
