@@ -59,6 +59,8 @@ __all__ = [
     'saturate_bounds',
     'joint_limit_bounds',
     'bounds_contain',
+    'all_within',
+    'task_scaling',
     'all_finite',
 ]
 
@@ -936,6 +938,51 @@ def bounds_contain(x, lower, upper):
         if not (lower[i] <= x[i] <= upper[i]):
             return 1
     return 2
+
+
+@njit(types.boolean(_IV, _IV, _IV), **_OPTIONS)
+def all_within(x, lower, upper):
+    """True when ``lower_i <= x_i <= upper_i`` for every i (NaN: False)."""
+    for i in range(x.shape[0]):
+        if not (lower[i] <= x[i] <= upper[i]):
+            return False
+    return True
+
+
+@njit(types.Tuple((float64, int64))(_IV, _IV, _IV, _IV), **_OPTIONS)
+def task_scaling(a, b, lower, upper):
+    """SNS task scale: largest s in [0, 1] with ``lower <= s a + b <= upper`` (see .sns).
+
+    Returns ``(s, critical)``: s = -1 when no s in [0, 1] is feasible; critical is the joint
+    whose bound limits s (the smallest upper ratio), -1 when s = 1 (no joint limits it).
+    """
+    s_max = math.inf
+    s_min = 0.0
+    critical = -1
+    infeasible = False
+    for i in range(a.shape[0]):
+        ai = a[i]
+        if ai > 0.0:
+            up = (upper[i] - b[i]) / ai
+            low = (lower[i] - b[i]) / ai
+        elif ai < 0.0:
+            up = (lower[i] - b[i]) / ai
+            low = (upper[i] - b[i]) / ai
+        else:
+            if not (lower[i] <= b[i] <= upper[i]):
+                infeasible = True
+            continue
+        if up < s_max:
+            s_max = up
+            critical = i
+        if low > s_min:
+            s_min = low
+    if s_max >= 1.0:
+        s_max = 1.0
+        critical = -1
+    if infeasible or s_min > s_max or s_max < 0.0:
+        return -1.0, critical
+    return s_max, critical
 
 
 @njit(types.boolean(_IV), **_OPTIONS)

@@ -70,6 +70,7 @@ from collidability_ros.core._checks import (
     set_pseudoinverse_fields,
     task_vector,
 )
+from collidability_ros.core._compiled import call_kernel, kernels
 from collidability_ros.core.exceptions import ConfigError, InputError
 from collidability_ros.core.pseudoinverse import (
     DEFAULT_MAX_DAMPING,
@@ -248,9 +249,10 @@ def dynamic_step(
     else:
         a_lo = joint_vector('accel_bounds[0]', accel_bounds[0], n)
         a_hi = joint_vector('accel_bounds[1]', accel_bounds[1], n)
-        a_brake = np.clip(0.0, a_lo, a_hi)
+        a_brake = np.minimum(np.maximum(a_lo, 0.0), a_hi)  # clip(0, a_lo, a_hi)
         qddot_task, qddot_null, tau_task, tau_null = qddot_R, phi_N, tau_R, tau_N
-        if cfg.saturation == 'sns' and not (np.all(a_lo <= qddot_R) and np.all(qddot_R <= a_hi)):
+        within = call_kernel(kernels().all_within, (qddot_R, a_lo, a_hi))
+        if cfg.saturation == 'sns' and not within:
             res = sns_velocity(
                 task.J,
                 a - task.J @ a_brake,
@@ -272,7 +274,7 @@ def dynamic_step(
         upper = np.concatenate((bound, a_hi))
         sat = saturate_bounds(rows_r, rows_z, lower, upper, bias=base)
         tau = sat.command[:n]
-        at_bound = np.unique(joints_on_bound(sat.command, lower, upper) % n)
+        at_bound = np.array(sorted(set((joints_on_bound(sat.command, lower, upper) % n).tolist())))
     return DynamicCommand(
         tau=tau,
         tau_R=tau_R,

@@ -71,22 +71,12 @@ class SNSResult:
 def _task_scaling(a, b, lower, upper) -> tuple[float, int]:
     """Largest s in [0, 1] with ``lower <= s a + b <= upper``, and the joint that limits it.
 
-    Returns (-1, j) when no s in [0, 1] is feasible; j = -1 when no joint limits s below 1.
-    (b may sit a rounding error outside a bound of 0: its interval then starts just above 0.)
+    Returns (-1, j) when no s in [0, 1] is feasible; j = -1 when no joint limits s below 1
+    (one compiled loop, :func:`._kernels.task_scaling`). b may sit a rounding error outside a
+    bound of 0: its interval then starts just above 0.
     """
-    with np.errstate(divide='ignore', invalid='ignore'):
-        to_upper, to_lower = (upper - b) / a, (lower - b) / a
-    up = np.where(a > 0.0, to_upper, np.where(a < 0.0, to_lower, np.inf))
-    low = np.where(a > 0.0, to_lower, np.where(a < 0.0, to_upper, -np.inf))
-    still = a == 0.0
-    critical = int(np.argmin(up))
-    s_max = float(up[critical])
-    if s_max >= 1.0:
-        s_max, critical = 1.0, -1
-    s_min = max(0.0, float(low.max()))
-    if np.any(still & ((b < lower) | (b > upper))) or s_min > s_max or s_max < 0.0:
-        return -1.0, critical
-    return s_max, critical
+    s, critical = call_kernel(kernels().task_scaling, (a, b, lower, upper))
+    return float(s), int(critical)
 
 
 def sns_velocity(
