@@ -6,7 +6,8 @@
 * ``sim_ticker``: a 0.1 s timer publishing ``std_msgs/String`` ``'<ROS time [ns]>'`` on ``tick``
   (start it with ``-p use_sim_time:=true``).
 * ``spinner``: only spins (for signal tests).
-* ``listener``: prints ``HEARD <frame_id>`` for the first ``joint_states`` message it receives.
+* ``listener``: prints ``HEARD <frame_id>`` for the first ``joint_states`` message of each
+  ``frame_id`` (the talker's node name) it receives.
 * ``graph``: publishes ``chatter`` (``std_msgs/String``) and subscribes ``graph_cmd``; on the
   first ``graph_cmd`` it destroys the publisher, creates a second node ``late_node`` (in the
   same namespace) and prints ``CHANGED``.
@@ -57,11 +58,11 @@ def _sim_ticker(node: Node) -> None:
 
 
 def _listener(node: Node) -> None:
-    heard: list[str] = []
+    heard: set[str] = set()
 
     def on_state(msg) -> None:
-        if not heard:
-            heard.append(msg.header.frame_id)
+        if msg.header.frame_id not in heard:
+            heard.add(msg.header.frame_id)
             print(f'HEARD {msg.header.frame_id}', flush=True)
 
     node.create_subscription(JointState, 'joint_states', on_state, 10)

@@ -165,7 +165,9 @@ def pair():
     started: list[Proc] = []
 
     def start(env: dict[str, str]) -> tuple[Proc, Proc]:
-        talker = Proc.node('talker', env, '-r', '__node:=talker')
+        # the talker is named after its domain: a stray talker of another suite on the same
+        # domain (they run concurrently on this machine) is heard under another name
+        talker = Proc.node('talker', env, '-r', f'__node:=talker_{env["ROS_DOMAIN_ID"]}')
         listener = Proc.node('listener', env, '-r', '__node:=listener')
         started.extend((talker, listener))
         for proc in (talker, listener):
@@ -177,19 +179,26 @@ def pair():
         proc.stop()
 
 
+def heard(listener: Proc, domain: int, timeout: float = 30.0) -> bool:
+    """Whether ``listener`` hears the talker of ``domain`` within ``timeout`` [s]."""
+    return listener.wait_line(f'HEARD /talker_{domain}', timeout) is not None
+
+
 def test_two_processes_with_localhost_find_each_other(pair):
     # only the generated LOCALHOST fragment gives them a peer (LO_ONLY has none)
-    _, listener = pair(_env(new_domain(), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'))
-    assert listener.wait_line('HEARD') == 'HEARD /talker', listener.text
+    domain = new_domain()
+    _, listener = pair(_env(domain, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'))
+    assert heard(listener, domain), listener.text
 
 
 def test_processes_with_discovery_off_do_not_find_each_other(pair):
     # a LOCALHOST pair started alongside shows how soon discovery happens on this machine
-    _, control = pair(_env(new_domain(), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'))
-    _, listener = pair(_env(new_domain(), ROS_AUTOMATIC_DISCOVERY_RANGE='OFF'))
-    assert control.wait_line('HEARD') is not None, control.text
+    control_domain, domain = new_domain(), new_domain()
+    _, control = pair(_env(control_domain, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'))
+    _, listener = pair(_env(domain, ROS_AUTOMATIC_DISCOVERY_RANGE='OFF'))
+    assert heard(control, control_domain), control.text
     # ... and the OFF pair, started at the same time, still has not met a few seconds later
-    assert listener.wait_line('HEARD', timeout=3.0) is None, listener.text
+    assert not heard(listener, domain, timeout=3.0), listener.text
 
 
 def test_static_peer_reaches_a_peer_and_nothing_else_does(pair):
@@ -200,14 +209,15 @@ def test_static_peer_reaches_a_peer_and_nothing_else_does(pair):
         '</CycloneDDS>'
     )
     uri = f'{LO_ONLY},{no_auto_localhost}'
+    domain, alone_domain = new_domain(), new_domain()
     _, listener = pair(
         _env(
-            new_domain(),
+            domain,
             ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET',
             ROS_STATIC_PEERS='127.0.0.1',
             CYCLONEDDS_URI=uri,
         )
     )
-    _, alone = pair(_env(new_domain(), ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', CYCLONEDDS_URI=uri))
-    assert listener.wait_line('HEARD') == 'HEARD /talker', listener.text
-    assert alone.wait_line('HEARD', timeout=3.0) is None, alone.text
+    _, alone = pair(_env(alone_domain, ROS_AUTOMATIC_DISCOVERY_RANGE='SUBNET', CYCLONEDDS_URI=uri))
+    assert heard(listener, domain), listener.text
+    assert not heard(alone, alone_domain, timeout=3.0), alone.text

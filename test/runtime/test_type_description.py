@@ -120,14 +120,16 @@ def rihs01(description: TypeDescription_) -> str:
 @pytest.fixture
 def talker():
     domain = new_domain()
-    proc = Proc.node('talker', loopback_environment(domain), '-r', '__node:=talker')
+    # named after its domain, so that no other suite's node can answer in its place
+    name = f'talker_{domain}'
+    proc = Proc.node('talker', loopback_environment(domain), '-r', f'__node:={name}')
     assert proc.wait_line('READY') is not None, proc.text
-    yield DomainParticipant(domain), proc
+    yield DomainParticipant(domain), proc, name
     proc.stop()
 
 
 def test_type_description_of_a_topic_type_hashes_to_the_announced_hash(talker):
-    participant, proc = talker
+    participant, proc, name = talker
     writer = take_until(
         participant,
         BuiltinDataReader(participant, BuiltinTopicDcpsPublication),
@@ -141,7 +143,7 @@ def test_type_description_of_a_topic_type_hashes_to_the_announced_hash(talker):
     )['typehash']
     client = PlainClient(
         participant,
-        '/talker/get_type_description',
+        f'/{name}/get_type_description',
         GetTypeDescriptionRequest,
         GetTypeDescriptionReply,
     )
