@@ -49,7 +49,7 @@ redundancy_controller:
     # can always stop before its limit with the torque it has (joint_limits.* defaults).
     joint_limits:
       enabled: true
-    saturation: scale               # the dynamic law scales the task (SNS: kinematic law only)
+    saturation: sns                 # saturate offending joints first, scale the task last
     # Keep-out plane: the base plane z = 0 (the mounting surface).
     plane:
       enabled: true

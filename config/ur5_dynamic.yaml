@@ -44,7 +44,7 @@ redundancy_controller:
     # can always stop before its limit with the torque it has (joint_limits.* defaults).
     joint_limits:
       enabled: true
-    saturation: scale               # the dynamic law scales the task (SNS: kinematic law only)
+    saturation: sns                 # saturate offending joints first, scale the task last
     # Keep-out plane. The term acts on the link ellipsoids, and the upper arm's (it encloses
     # the shoulder housing, which pivots 9 cm above the mounting surface) reaches 7-8 cm below
     # z = 0 whenever the upper arm is upright: a plane at z = 0 would push it for ever, even
