@@ -302,12 +302,32 @@ def _clean_env(venv: Path, domain: int) -> dict[str, str]:
     )
 
 
+def source_copy(target: Path) -> Path:
+    """The files a clone of this tree has (tracked and new, nothing ignored), under ``target``.
+
+    The wheel is built from such a copy: an in-tree build would also pack whatever a previous
+    build left in build/ (modules since moved or deleted).
+    """
+    listing = subprocess.run(
+        ['git', 'ls-files', '-z', '--cached', '--others', '--exclude-standard'],
+        cwd=REPO,
+        capture_output=True,
+        check=True,
+    ).stdout.decode()
+    for name in filter(None, listing.split('\0')):
+        if (REPO / name).is_file():
+            (target / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(REPO / name, target / name)
+    return target
+
+
 @pytest.fixture(scope='module')
 def pip_install(tmp_path_factory):
     dist = tmp_path_factory.mktemp('dist')
+    source = source_copy(tmp_path_factory.mktemp('source'))
     build = subprocess.run(
         [sys.executable, '-m', 'pip', 'wheel', '-q', '--no-deps', '--no-build-isolation']
-        + ['-w', str(dist), str(REPO)],
+        + ['-w', str(dist), str(source)],
         capture_output=True,
         text=True,
         timeout=300,
