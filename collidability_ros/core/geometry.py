@@ -16,9 +16,10 @@ question about its collision geometry. :class:`RobotGeometry` holds a Pinocchio
   plane ``n.x = d`` (the lowest of the points of :func:`.ellipsoid_fit.shape_points`: exact
   for meshes and boxes, within the circumscribed polygons for round primitives).
 
-:func:`clearance_series` evaluates a run's recorded configurations at a stride, then every tick
-around each coarse minimum and at the ellipsoid-clearance minimum, so that the reported minimum
-is the minimum over every tick up to the motion within one stride of a local minimum.
+:func:`clearance_series` gives a run's exact minimum obstacle clearance over every tick: convex
+hulls (which contain their meshes, so their distances are lower bounds) at every tick, then mesh
+distances only for the (tick, object) candidates whose hull bound is below the smallest mesh
+distance found.
 """
 
 from __future__ import annotations
@@ -39,6 +40,17 @@ __all__ = ['RobotGeometry', 'ClearanceSeries', 'clearance_series']
 
 def _transform(M: pin.SE3) -> coal.Transform3s:
     return coal.Transform3s(M.rotation, M.translation)
+
+
+_SPHERES: dict[float, coal.Sphere] = {}
+
+
+def _sphere(radius_m: float) -> coal.Sphere:
+    """A coal sphere of this radius, built once."""
+    sphere = _SPHERES.get(radius_m)
+    if sphere is None:
+        sphere = _SPHERES.setdefault(radius_m, coal.Sphere(radius_m))
+    return sphere
 
 
 def _convex(shape):
@@ -77,10 +89,10 @@ class RobotGeometry:
         objects = self.geom_model.geometryObjects
         # Per object: points in its own frame whose lowest one is its lowest point (plane).
         lowest = tuple(convex_hull_points(shape_points(o.geometry)) for o in objects)
-        shapes = tuple(
-            _convex(o.geometry) if self.self_shape == 'convex' else o.geometry for o in objects
-        )
+        hulls = tuple(_convex(o.geometry) for o in objects)
+        shapes = hulls if self.self_shape == 'convex' else tuple(o.geometry for o in objects)
         object.__setattr__(self, '_points', lowest)
+        object.__setattr__(self, '_hulls', hulls)
         object.__setattr__(self, '_self_shapes', shapes)
 
     @property
@@ -148,21 +160,50 @@ class RobotGeometry:
         pin.updateGeometryPlacements(self.model, data, self.geom_model, geom_data, q)
         return [pin.SE3(M) for M in geom_data.oMg]
 
+    def is_mesh(self, i: int) -> bool:
+        """Object i is a mesh (its hull is only a bound of it)."""
+        return isinstance(self.geom_model.geometryObjects[i].geometry, coal.BVHModelBase)
+
     def obstacle_clearances(
-        self, placements: list[pin.SE3], p_WO: np.ndarray, radius_m: np.ndarray
+        self,
+        placements: list[pin.SE3],
+        p_WO: np.ndarray,
+        radius_m: np.ndarray,
+        hulls: bool = False,
     ) -> np.ndarray:
-        """Signed distance [m] of each object to each sphere, shape (G, N)."""
+        """Signed distance [m] of each object to each sphere, shape (G, N).
+
+        ``hulls``: meshes as their convex hulls (a lower bound of the mesh distance, ~10x
+        cheaper); primitives are exact either way.
+        """
         p_WO = np.asarray(p_WO, dtype=float).reshape(-1, 3)
         out = np.empty((self.count, len(p_WO)))
         result = coal.DistanceResult()
-        spheres = [coal.Sphere(float(r)) for r in np.asarray(radius_m).reshape(-1)]
+        spheres = [_sphere(float(r)) for r in np.asarray(radius_m).reshape(-1)]
         poses = [coal.Transform3s(np.eye(3), p) for p in p_WO]
-        for i, obj in enumerate(self.geom_model.geometryObjects):
+        shapes = self._hulls if hulls else [o.geometry for o in self.geom_model.geometryObjects]
+        for i, shape in enumerate(shapes):
             pose = _transform(placements[i])
             for j, sphere in enumerate(spheres):
                 result.clear()
-                out[i, j] = coal.distance(obj.geometry, pose, sphere, poses[j], _REQUEST, result)
+                out[i, j] = coal.distance(shape, pose, sphere, poses[j], _REQUEST, result)
         return out
+
+    def object_sphere_distance(
+        self, i: int, placement: pin.SE3, p_WO: np.ndarray, radius_m: float
+    ) -> float:
+        """Signed distance [m] of object i (as it is: mesh or primitive) to one sphere."""
+        result = coal.DistanceResult()
+        return float(
+            coal.distance(
+                self.geom_model.geometryObjects[i].geometry,
+                _transform(placement),
+                _sphere(float(radius_m)),
+                coal.Transform3s(np.eye(3), np.asarray(p_WO, dtype=float)),
+                _REQUEST,
+                result,
+            )
+        )
 
     def self_clearances(self, placements: list[pin.SE3]) -> np.ndarray:
         """Signed distance [m] of each checked object pair, shape (P,)."""
@@ -202,19 +243,27 @@ class RobotGeometry:
 
 @dataclass(frozen=True)
 class ClearanceSeries:
-    """Clearances of the robot's geometry along a run (NaN at ticks not evaluated).
+    """Clearances of the robot's geometry along a run.
 
     Attributes:
-        obstacle_m: Smallest object-sphere distance per tick and obstacle [m], (T, N).
-        self_m: Smallest self-clearance per tick [m], (T,) (NaN everywhere without pairs).
+        obstacle_m: Smallest object-sphere distance per tick and obstacle [m], (T, N): exact
+            (meshes as meshes) at the ticks where it was resolved, NaN elsewhere; its minimum
+            over the run (and over t > 0) is the minimum over every tick.
+        obstacle_lower_m: A lower bound of it at every tick (meshes as their convex hulls,
+            which contain them) [m], (T, N).
+        self_m: Smallest self-clearance [m], (T,), at the evaluated ticks (NaN elsewhere and
+            everywhere without pairs).
         plane_m: Smallest object-plane distance per tick [m], (T,) (empty without a plane).
-        evaluated: Ticks at which the obstacle and self clearances were evaluated, (T,).
+        evaluated: Ticks at which the self-clearance was evaluated, (T,).
+        mesh_queries: Number of mesh-sphere distances the exact minima needed.
     """
 
     obstacle_m: np.ndarray
+    obstacle_lower_m: np.ndarray
     self_m: np.ndarray
     plane_m: np.ndarray
     evaluated: np.ndarray
+    mesh_queries: int = 0
 
 
 def clearance_series(
@@ -225,55 +274,93 @@ def clearance_series(
     stride: int = 10,
     also: tuple[int, ...] = (),
     plane: tuple[np.ndarray, float] | None = None,
+    t_s: np.ndarray | None = None,
 ) -> ClearanceSeries:
-    """Clearances of a run: every ``stride`` ticks, then densely around each coarse minimum.
+    """Clearances of a run, with the exact minimum over every tick at a fraction of the cost.
+
+    Obstacles: at every tick the distance of every object's convex hull to every sphere
+    (GJK, ~10 us a pair), a lower bound of the mesh's distance since the hull contains the mesh
+    (primitives are their own hull: exact). Then, per obstacle, the (tick, object) candidates in
+    increasing hull distance get their mesh distance (a BVH query, ~0.1-2 ms) until the next
+    hull distance is no smaller than the smallest mesh distance found: that is the exact
+    minimum over every tick and object; the same for the ticks with t > 0 when ``t_s`` is given.
+    A tick's exact value is kept where every object whose hull is closer than it was resolved.
+
+    Self-clearance (convex hulls by default, see :class:`RobotGeometry`): every ``stride``
+    ticks, at ``also``, then at every tick within one stride of the coarse minimum. Plane:
+    every tick (object vertices, cheap).
 
     Args:
         geometry: The robot's collision geometry.
         configurations: Pinocchio configurations q per tick, (T, nq).
         obstacle_p_W: Obstacle centres per tick [m], (T, N, 3).
         obstacle_radius_m: Obstacle radii [m], (N,).
-        stride: Coarse evaluation stride [ticks] (1: every tick).
-        also: Ticks evaluated in any case (e.g. the ellipsoid-clearance minimum).
-        plane: ``(normal, offset_m)`` of a keep-out plane, evaluated at every tick (cheap).
+        stride: Self-clearance evaluation stride [ticks] (1: every tick).
+        also: Ticks where the self-clearance is evaluated in any case.
+        plane: ``(normal, offset_m)`` of a keep-out plane.
+        t_s: Tick times [s], (T,), for the minimum over t > 0.
     """
     if stride < 1:
         raise ConfigError('stride', stride, 'an integer >= 1 [ticks]')
     T = len(configurations)
-    N = int(np.asarray(obstacle_radius_m).size)
-    obstacle = np.full((T, N), np.nan)
-    self_m = np.full(T, np.nan)
-    plane_m = np.full(T, np.nan) if plane is not None else np.zeros(0)
-    evaluated = np.zeros(T, dtype=bool)
+    radius = np.asarray(obstacle_radius_m, dtype=float).reshape(-1)
+    N, G = radius.size, geometry.count
     data, geom_data = geometry.model.createData(), geometry.geom_model.createData()
-    has_pairs = bool(geometry.self_pairs)
+    placements = [geometry.placements(configurations[k], data, geom_data) for k in range(T)]
 
-    def evaluate(k: int) -> None:
-        if evaluated[k]:
-            return
-        evaluated[k] = True
-        M = geometry.placements(configurations[k], data, geom_data)
-        if N:
-            obstacle[k] = geometry.obstacle_clearances(M, obstacle_p_W[k], obstacle_radius_m).min(
-                axis=0
+    # Obstacles: hull lower bounds at every tick, then mesh distances where they can matter.
+    lower = np.full((T, G, N), np.inf)
+    if N and G:
+        for k in range(T):
+            lower[k] = geometry.obstacle_clearances(
+                placements[k], obstacle_p_W[k], radius, hulls=True
             )
-        if has_pairs:
-            self_m[k] = float(np.min(geometry.self_clearances(M)))
+    exact = np.full((T, G, N), np.nan)
+    queries = 0
+    subsets = [np.arange(T)]
+    if t_s is not None:
+        subsets.append(np.flatnonzero(np.asarray(t_s) > 0.0))
+    for j in range(N):
+        for ticks in subsets:
+            if ticks.size == 0:
+                continue
+            bounds = lower[ticks, :, j]
+            best = np.inf
+            for flat in np.argsort(bounds, axis=None):
+                k, i = ticks[flat // G], int(flat % G)
+                if not lower[k, i, j] < best:
+                    break
+                if np.isnan(exact[k, i, j]):
+                    exact[k, i, j] = geometry.object_sphere_distance(
+                        i, placements[k][i], obstacle_p_W[k, j], radius[j]
+                    )
+                    queries += geometry.is_mesh(i)
+                best = min(best, exact[k, i, j])
+    resolved = np.nanmin(np.where(np.isnan(exact), np.inf, exact), axis=1)  # (T, N)
+    closer_unresolved = np.isnan(exact) & (lower < resolved[:, None, :])
+    obstacle = np.where(np.any(closer_unresolved, axis=1) | np.isinf(resolved), np.nan, resolved)
+    obstacle_lower = lower.min(axis=1) if G else np.full((T, N), np.inf)
 
-    coarse = list(range(0, T, stride)) + ([T - 1] if T else [])
-    for k in coarse + [k for k in also if 0 <= k < T]:
-        evaluate(k)
-    # Refine around each coarse minimum: per obstacle and for the self-clearance.
-    series = [obstacle[:, j] for j in range(N)] + ([self_m] if has_pairs else [])
-    for values in series:
-        if not np.any(np.isfinite(values)):
-            continue
-        centre = int(np.nanargmin(values))
+    # Self-clearance at a stride, refined around its coarse minimum.
+    self_m = np.full(T, np.nan)
+    evaluated = np.zeros(T, dtype=bool)
+    if geometry.self_pairs and T:
+
+        def evaluate(k: int) -> None:
+            if not evaluated[k]:
+                evaluated[k] = True
+                self_m[k] = float(np.min(geometry.self_clearances(placements[k])))
+
+        for k in [*range(0, T, stride), T - 1, *(k for k in also if 0 <= k < T)]:
+            evaluate(k)
+        centre = int(np.nanargmin(self_m))
         for k in range(max(0, centre - stride), min(T, centre + stride + 1)):
             evaluate(k)
+
+    plane_m = np.zeros(0)
     if plane is not None:
         normal, offset = plane
-        for k in range(T):
-            M = geometry.placements(configurations[k], data, geom_data)
-            plane_m[k] = float(np.min(geometry.plane_clearances(M, normal, offset)))
-    return ClearanceSeries(obstacle, self_m, plane_m, evaluated)
+        plane_m = np.array(
+            [float(np.min(geometry.plane_clearances(M, normal, offset))) for M in placements]
+        )
+    return ClearanceSeries(obstacle, obstacle_lower, self_m, plane_m, evaluated, queries)

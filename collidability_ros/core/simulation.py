@@ -179,8 +179,9 @@ def build_run_result(scenario: Scenario, rec: TickRecorder) -> RunResult:
     )
 
 
-# Robot-geometry clearances are evaluated every GEOMETRY_STRIDE_TICKS ticks, then at every tick
-# around each coarse minimum and at the ellipsoid-clearance minimum (see geometry.py).
+# Self-clearances of the robot's geometry are evaluated every GEOMETRY_STRIDE_TICKS ticks, at the
+# ellipsoid-clearance minimum and around their coarse minimum; obstacle clearances give their
+# exact minimum over every tick (see geometry.clearance_series).
 GEOMETRY_STRIDE_TICKS = 10
 
 
@@ -216,6 +217,7 @@ def robot_safety_series(scenario: Scenario, arrays: dict[str, np.ndarray]) -> di
         GEOMETRY_STRIDE_TICKS,
         also,
         None if plane is None else (np.asarray(plane.normal), plane.offset_m),
+        arrays['t_s'],
     )
     out['robot_clearance_m'] = series.obstacle_m
     if geometry.self_pairs:

@@ -159,7 +159,7 @@ def test_srdf_pairs_leave_out_the_disabled_links():
         assert frozenset((links[i], links[j])) not in disabled and links[i] != links[j]
 
 
-def test_series_finds_the_minimum_of_every_tick_with_a_stride():
+def test_series_finds_the_minimum_of_every_tick():
     model, geom = box_arm(1)
     geometry = RobotGeometry.from_models(model, geom)
     T = 101
@@ -171,10 +171,8 @@ def test_series_finds_the_minimum_of_every_tick_with_a_stride():
     p = (np.array([0.4, 0.05, 0.0]) + 0.35 * u + s[:, None] * w)[:, None, :]
     series = clearance_series(geometry, q, p, np.array([0.05]), stride=10)
     assert np.nanmin(series.obstacle_m) == pytest.approx(0.3, abs=1e-6)
-    assert int(np.nanargmin(series.obstacle_m[:, 0])) in range(27, 48)
-    assert series.evaluated.sum() < T
-    dense = clearance_series(geometry, q, p, np.array([0.05]), stride=1)
-    assert np.nanmin(dense.obstacle_m) == pytest.approx(np.nanmin(series.obstacle_m))
+    assert int(np.nanargmin(series.obstacle_m[:, 0])) == 37
+    assert np.all(series.obstacle_lower_m[:, 0] >= 0.3 - 1e-6)
 
 
 def test_coal_is_the_distance_backend_for_primitives():
@@ -188,3 +186,32 @@ def test_coal_is_the_distance_backend_for_primitives():
         coal.DistanceResult(),
     )
     assert d == pytest.approx(0.2, abs=1e-9)
+
+
+def test_mesh_minimum_is_the_minimum_over_every_tick_and_object():
+    urdf = ROBOTS / 'ur_description/urdf/ur5_robot.urdf'
+    model = pin.buildModelFromUrdf(str(urdf))
+    geom = pin.buildGeomFromUrdf(
+        model, str(urdf), pin.GeometryType.COLLISION, package_dirs=[str(SHARE)]
+    )
+    geometry = RobotGeometry.from_models(model, geom)
+    rng = np.random.default_rng(5)
+    T = 40
+    # A random joint path and a sphere sweeping through the workspace.
+    q = np.cumsum(rng.normal(scale=0.05, size=(T, model.nq)), axis=0)
+    start, end = rng.uniform(-0.6, 0.6, 3), rng.uniform(-0.6, 0.6, 3)
+    p = (start + np.linspace(0.0, 1.0, T)[:, None] * (end - start))[:, None, :]
+    t_s = 0.01 * np.arange(T)
+    series = clearance_series(geometry, q, p, np.array([0.08]), t_s=t_s)
+    # Every mesh at every tick, the brute force way.
+    brute = np.array(
+        [
+            geometry.obstacle_clearances(geometry.placements(x), p[k], [0.08]).min()
+            for k, x in enumerate(q)
+        ]
+    )
+    assert np.nanmin(series.obstacle_m) == pytest.approx(brute.min(), abs=1e-9)
+    assert np.all(series.obstacle_lower_m[:, 0] <= brute + 1e-9)
+    resolved = np.isfinite(series.obstacle_m[:, 0])
+    assert np.allclose(series.obstacle_m[resolved, 0], brute[resolved], atol=1e-9)
+    assert series.mesh_queries < T * geometry.count  # far fewer than every mesh at every tick

@@ -82,7 +82,7 @@ def test_robot_clearance_of_a_sphere_at_a_known_distance_from_a_box_link():
     p = np.zeros((T, N, 3))
     p[:, 0, 0], p[:, 1, 2] = x, 0.5
     q = np.zeros((T, 1))
-    series = clearance_series(geometry, q, p, np.full(N, 0.1), stride=1)
+    series = clearance_series(geometry, q, p, np.full(N, 0.1), t_s=0.1 * np.arange(T))
     # Ellipsoid clearances that disagree (a penetration the meshes do not see).
     ellipsoid = np.ones((T, L, N))
     ellipsoid[3, 0, 0] = -0.01
