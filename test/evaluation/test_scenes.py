@@ -13,6 +13,7 @@ from sweep_helpers import write_sweep
 
 from collidability_ros.core.conventional import clearances
 from collidability_ros.core.exceptions import ConfigError
+from collidability_ros.core.self_collision import ellipsoid_pair_distances, self_collision_pairs
 from collidability_ros.evaluation.runner import RunKey, build_scenario, run_one
 from collidability_ros.evaluation.scenes import (
     base_scenario,
@@ -54,6 +55,8 @@ def test_start_within_limits_clear_and_away_from_singularity(spec, seed, index):
     data = robot.create_data()
     kin = robot.ellipsoid_kinematics(data, q0)
     assert np.min(clearances(kin, scene.obstacles).distance_m) >= spec.clearance_min_m
+    pairs = self_collision_pairs(robot.model, robot.ellipsoids)  # the paper arm has no SRDF
+    assert np.min(ellipsoid_pair_distances(kin, pairs)[0]) >= spec.self_clearance_min_m
     J = pin.getFrameJacobian(robot.model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:3]
     assert np.sqrt(np.linalg.det(J @ J.T)) >= spec.manipulability_min
     n = len(scene.radius_m)
