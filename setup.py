@@ -55,6 +55,7 @@ setup(
             'recorder = collidability_ros.nodes.recorder:main',
             'replay = collidability_ros.nodes.replay:main',
             'target_sequencer = collidability_ros.nodes.target_sequencer:main',
+            'collidability_system = collidability_ros.nodes.system:main',
             'twist_keyboard = collidability_ros.cli.twist_keyboard:main',
             'collidability_sim = collidability_ros.cli.sim:main',
             'collidability_report = collidability_ros.cli.report:main',
