@@ -91,15 +91,18 @@ def planned_runs(spec: SweepSpec, scenes: int) -> list[RunKey]:
 
 
 def build_scenario(spec: SweepSpec, scene: Scene, key: RunKey) -> Scenario:
-    """The law's base scenario with the scene's start, path and spheres and the run's measure."""
+    """The law's base scenario with the scene's start, path and spheres and the run's measure.
+
+    Only the typed settings change; ``Scenario.values`` keeps the base file's raw values.
+    """
     base = base_scenario(spec.base_for(key.law))
     measure, transition = MEASURE_VARIANTS[key.measure]
     cfg = base.controller.controller
-    collidability = cfg.collidability
-    if transition != 'paper':
-        collidability = dataclasses.replace(
-            collidability, transition=transition, transition_band_rad=spec.transition_band_rad
-        )
+    # The label decides the transition whatever the base file says ('collidability' is the
+    # paper's measure); the band is the sweep's.
+    collidability = dataclasses.replace(
+        cfg.collidability, transition=transition, transition_band_rad=spec.transition_band_rad
+    )
     controller = dataclasses.replace(
         cfg,
         measure=measure,

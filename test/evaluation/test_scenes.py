@@ -105,6 +105,11 @@ def test_scenario_of_a_run_keeps_the_base_gains_and_takes_the_scene(spec):
     assert np.array_equal(scenario.plant.q0, scene.q0)
     assert scenario.plant.duration_s == scene.duration_s
     assert np.array_equal(scenario.tracker.scripted.p_WO, np.array(scene.p_WO))
+    for label, transition in (('collidability', 'paper'), ('collidability_smooth', 'smooth')):
+        run = build_scenario(spec, scene, RunKey(2, 'kinematic', label, 1.0))
+        params = run.controller.controller.collidability
+        assert run.controller.controller.measure == 'collidability'
+        assert params.transition == transition
 
 
 @pytest.mark.parametrize(
