@@ -191,20 +191,21 @@ def _telemetry_shift(series: _Series, tolerance_ns: int, probe: int = 50) -> int
 
     The controller's telemetry time is ``stamp - epoch`` with epoch its first answered stamp
     (0 with simulated time, the first wall-clock stamp otherwise). The shift that matches most
-    of the first telemetry samples to command stamps wins.
+    of the first telemetry samples to ee_target stamps (else command stamps) wins.
     """
-    commands = sorted(series.commands)
+    # ee_target is published by the control steps only, as the telemetry: its stamps are the
+    # stepped ones (commands are also sent by safe ticks, dense enough to match any shift)
+    reference = series.targets or series.commands
+    stamps = sorted(reference)
     samples = sorted(series.telemetry)[:probe]
-    if not commands or not samples:
+    if not stamps or not samples:
         return 0
 
     def matches(shift: int) -> int:
-        return sum(
-            _nearest(series.commands, commands, t + shift, tolerance_ns) is not None
-            for t in samples
-        )
+        near = (_nearest(reference, stamps, t + shift, tolerance_ns) for t in samples)
+        return sum(n is not None for n in near)
 
-    candidates = [0] + [c - samples[0] for c in commands[:probe]]
+    candidates = [0] + [c - samples[0] for c in stamps[:probe]]
     return max(candidates, key=lambda c: (matches(c), c == 0))
 
 
