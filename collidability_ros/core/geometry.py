@@ -336,10 +336,14 @@ def clearance_series(
                     )
                     queries += geometry.is_mesh(i)
                 best = min(best, exact[k, i, j])
-    resolved = np.nanmin(np.where(np.isnan(exact), np.inf, exact), axis=1)  # (T, N)
-    closer_unresolved = np.isnan(exact) & (lower < resolved[:, None, :])
-    obstacle = np.where(np.any(closer_unresolved, axis=1) | np.isinf(resolved), np.nan, resolved)
-    obstacle_lower = lower.min(axis=1) if G else np.full((T, N), np.inf)
+    if G:
+        resolved = np.min(np.where(np.isnan(exact), np.inf, exact), axis=1)  # (T, N)
+        closer_unresolved = np.isnan(exact) & (lower < resolved[:, None, :])
+        unknown = np.any(closer_unresolved, axis=1) | np.isinf(resolved)
+        obstacle = np.where(unknown, np.nan, resolved)
+        obstacle_lower = lower.min(axis=1)
+    else:
+        obstacle, obstacle_lower = np.full((T, N), np.nan), np.full((T, N), np.inf)
 
     # Self-clearance at a stride, refined around its coarse minimum.
     self_m = np.full(T, np.nan)
@@ -360,7 +364,6 @@ def clearance_series(
     plane_m = np.zeros(0)
     if plane is not None:
         normal, offset = plane
-        plane_m = np.array(
-            [float(np.min(geometry.plane_clearances(M, normal, offset))) for M in placements]
-        )
+        lowest = [geometry.plane_clearances(M, normal, offset) for M in placements]
+        plane_m = np.array([np.min(h, initial=np.inf) for h in lowest])
     return ClearanceSeries(obstacle, obstacle_lower, self_m, plane_m, evaluated, queries)
