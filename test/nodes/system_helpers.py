@@ -38,6 +38,7 @@ MODULES = {
     'recorder': 'collidability_ros.nodes.recorder',
     'replay': 'collidability_ros.nodes.replay',
     'target_sequencer': 'collidability_ros.nodes.target_sequencer',
+    'collidability_system': 'collidability_ros.nodes.system',
 }
 KEEP_ALL = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 _counter = itertools.count()
