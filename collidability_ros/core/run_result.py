@@ -80,8 +80,9 @@ class RunResult:
         semi_axes_m: Link ellipsoid semi-axes (a, b) [m], (L, 2).
         controller_step_us: Wall time of each controller step [us], (T,).
         robot_clearance_m: Smallest distance between the robot's collision geometry (the
-            URDF's meshes and primitives) and each obstacle [m], (T, N); NaN at ticks not
-            evaluated (:func:`~.geometry.clearance_series`); empty without geometry.
+            URDF's meshes and primitives) and each obstacle [m], (T, N); NaN at ticks where it
+            was not resolved, its minimum (and its minimum over t > 0) being exact over every
+            tick (:func:`~.geometry.clearance_series`); empty without geometry.
         self_clearance_m: Smallest distance between checked pairs of collision objects [m],
             (T,); NaN where not evaluated; empty without geometry.
         plane_clearance_m: Smallest distance of a moving collision object to the keep-out
