@@ -4,6 +4,7 @@
 #
 #   scripts/run_nodes.sh CONFIG [--mode lockstep|realtime] [--duration S] [--record FILE.mcap]
 #                               [--measure collidability|conventional|none] [--pin] [--busy-wait]
+#                               [--composed]
 #
 # Runs from a checkout (scripts/run_nodes.sh) or from an install (colcon or pip:
 # PREFIX/lib/collidability_ros/run_nodes.sh, also `ros2 run collidability_ros run_nodes.sh`).
@@ -14,6 +15,11 @@
 # --pin -> timing.cpu (controller on the last CPU it may use, plant on the first),
 # --busy-wait -> redundancy_controller.timing.busy_wait (it then takes a whole core).
 # --record starts the MCAP recorder first and stops it last (SIGINT, so it finishes the file).
+# --composed runs the same nodes (recorder included) in one process on one executor
+# (collidability_system; each override above is prefixed with its node's name, as rules aimed at
+# one node of a multi-node process are); in realtime it also sets
+# redundancy_controller.timing.trigger:=joint_states (answer each state on arrival: a control
+# timer in the same thread as the plant's would only add up to a period of latency).
 # Logs go to a temporary directory printed at start. Every node is stopped on exit, Ctrl-C or
 # the failure of any; the exit status is non-zero if any node failed. With a duration the
 # script returns when the plant has finished.
@@ -22,13 +28,13 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 repo="$(cd "$here/.." && pwd)"  # a source checkout, when run from its scripts/
 
 usage() {
-  sed -n '5,6p' "${BASH_SOURCE[0]}" | sed 's/^# *//' >&2
+  sed -n '5,7p' "${BASH_SOURCE[0]}" | sed 's/^# *//' >&2
   exit 2
 }
 [ $# -ge 1 ] || usage
 config="$1"
 shift
-mode='' duration='' record='' measure='' pin='' busy=''
+mode='' duration='' record='' measure='' pin='' busy='' composed=''
 while [ $# -gt 0 ]; do
   case "$1" in
     --mode) mode="${2:?--mode needs lockstep or realtime}"; shift 2 ;;
@@ -37,6 +43,7 @@ while [ $# -gt 0 ]; do
     --measure) measure="${2:?--measure needs a measure}"; shift 2 ;;
     --pin) pin=1; shift ;;
     --busy-wait) busy=1; shift ;;
+    --composed) composed=1; shift ;;
     -h|--help) usage ;;
     *) echo "[run_nodes] unknown argument: $1" >&2; usage ;;
   esac
@@ -137,7 +144,13 @@ start() {  # start NAME ARGS...: one node, its output in $logs/NAME.log
   shift
   # Own session: a Ctrl-C reaches the script only, which then stops each node once.
   local cmd=("$bindir/$name")
-  [ ${#launcher[@]} -eq 0 ] || cmd=("${launcher[@]}" "$name")
+  if [ "$name" = collidability_system ] && [ ! -x "$bindir/$name" ]; then
+    # a checkout whose venv predates the entry point: the module, with the nodes' Python
+    # shellcheck disable=SC2206  # the shebang may be "/usr/bin/env python3"
+    cmd=(${node_python:-python3} -m collidability_ros.nodes.system)
+  elif [ ${#launcher[@]} -ne 0 ]; then
+    cmd=("${launcher[@]}" "$name")
+  fi
   $detach "${cmd[@]}" --ros-args --params-file "$config" "$@" \
     >"$logs/$name.log" 2>&1 &
   pids[$name]=$!
@@ -167,6 +180,7 @@ cleanup() {
   for name in simulated_plant redundancy_controller obstacle_tracker; do
     stop_one "$name" INT 10
   done
+  stop_one collidability_system INT 30
   stop_one recorder INT 30
   [ "$failed" -eq 0 ] && echo "[run_nodes] all nodes stopped cleanly" || \
     echo "[run_nodes] some node failed; logs in $logs" >&2
@@ -175,11 +189,27 @@ cleanup() {
 trap cleanup EXIT
 trap 'echo "[run_nodes] interrupted"; cleanup' INT TERM
 
-[ -n "$record" ] && start recorder -p "output_path:=$record" -p "scenario_file:=$config" \
-  "${recorder[@]}"
-start obstacle_tracker "${tracker[@]}"
-start redundancy_controller "${controller[@]}"
-start simulated_plant "${plant[@]}"
+recorder=(-p "output_path:=$record" -p "scenario_file:=$config" "${recorder[@]}")
+if [ -n "$composed" ]; then
+  [ "$mode" = realtime ] && controller+=(-p timing.trigger:=joint_states)
+  system=() nodes=(obstacle_tracker redundancy_controller simulated_plant)
+  [ -n "$record" ] && nodes=(recorder "${nodes[@]}")
+  prefixed() {  # prefixed NODE -p a:=1 -p b:=2 ...: append -p NODE:a:=1 ... to system
+    local node="$1"
+    shift
+    while [ $# -ge 2 ]; do system+=("$1" "$node:$2"); shift 2; done
+  }
+  prefixed obstacle_tracker "${tracker[@]}"
+  prefixed redundancy_controller "${controller[@]}"
+  prefixed simulated_plant "${plant[@]}"
+  [ -n "$record" ] && prefixed recorder "${recorder[@]}"
+  start collidability_system "${system[@]}" -- "${nodes[@]}"
+else
+  [ -n "$record" ] && start recorder "${recorder[@]}"
+  start obstacle_tracker "${tracker[@]}"
+  start redundancy_controller "${controller[@]}"
+  start simulated_plant "${plant[@]}"
+fi
 
 # Wait for the first node to exit: the plant finishing its duration_s is the normal end.
 while :; do
@@ -188,8 +218,8 @@ while :; do
   [ -n "${exited:-}" ] || continue
   for name in "${!pids[@]}"; do [ "${pids[$name]}" = "$exited" ] && break; done
   unset "pids[$name]"
-  if [ "$name" = simulated_plant ] && [ "$status" -eq 0 ]; then
-    echo "[run_nodes] simulated_plant finished: $(tail -n 1 "$logs/simulated_plant.log")"
+  if [[ "$name" =~ ^(simulated_plant|collidability_system)$ ]] && [ "$status" -eq 0 ]; then
+    echo "[run_nodes] $name finished: $(grep 'finished:' "$logs/$name.log" | tail -n 1)"
   else
     echo "[run_nodes] $name exited with status $status (log: $logs/$name.log)" >&2
     tail -n 5 "$logs/$name.log" >&2

@@ -5,6 +5,8 @@ import subprocess
 
 from system_helpers import KINEMATIC, REPO, system_domain
 
+from collidability_ros.recording import inspect_recording
+
 SCRIPT = str(REPO / 'scripts' / 'run_nodes.sh')
 
 
@@ -34,3 +36,25 @@ def test_a_failing_node_stops_the_others_and_fails_the_run():
 def test_bad_arguments_exit_2():
     assert _run(str(KINEMATIC), '--mode', 'fast').returncode == 2
     assert _run(str(REPO / 'nope.yaml')).returncode == 2
+
+
+def test_composed_lockstep_run_records_and_stops_cleanly(tmp_path):
+    bag = tmp_path / 'composed.mcap'
+    done = _run(
+        str(KINEMATIC),
+        '--mode',
+        'lockstep',
+        '--duration',
+        '0.3',
+        '--composed',
+        '--record',
+        str(bag),
+    )
+    out = done.stdout + done.stderr
+    assert done.returncode == 0, out
+    assert 'started collidability_system' in out and 'started simulated_plant' not in out, out
+    assert 'collidability_system finished:' in out and 'finished: 301 ticks' in out, out
+    assert 'all nodes stopped cleanly' in out, out
+    info = inspect_recording(bag)
+    counts = {c.topic: c.message_count for c in info.channels}
+    assert counts['/joint_states'] >= 301 and counts['/joint_command'] >= 301, counts
