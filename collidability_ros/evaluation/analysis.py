@@ -167,6 +167,9 @@ def _law_summary(table: dict, law: str) -> dict[str, Any]:
                         'nullspace_speed_integral_median': _median(
                             [r['nullspace_speed_integral'] for r in runs]
                         ),
+                        'joint_speed_integral_median': _median(
+                            [r['joint_speed_integral'] for r in runs]
+                        ),
                     }
                 )
         summary['effort_curve'][m] = curve
@@ -301,16 +304,22 @@ def _figures(table: dict, summary: dict, out: Path) -> list[Path]:
             written.append(out / f'ratios_{law}.png')
             fig.savefig(written[-1], dpi=100)
             plt.close(fig)
+        # Effort of the law: joint motion for the kinematic law (its torque is the plant's
+        # inverse dynamics of the velocity command), torque for the dynamic law.
+        if law == 'kinematic':
+            effort, label = 'joint_speed_integral_median', 'median int |qdot| dt [rad]'
+        else:
+            effort, label = 'torque_norm_integral_median', 'median int |tau| dt [N m s]'
         fig, ax = plt.subplots(figsize=(6, 4))
         for m, curve in s['effort_curve'].items():
             if curve:
                 ax.plot(
-                    [c['torque_norm_integral_median'] for c in curve],
+                    [c[effort] for c in curve],
                     [100 * c['collision_rate'] for c in curve],
                     'o-',
                     label=m,
                 )
-        ax.set(xlabel='median int |tau| dt [N m s]', ylabel='collision rate [%]')
+        ax.set(xlabel=label, ylabel='collision rate [%]')
         ax.legend(fontsize=7)
         ax.set_title(f'{law} law: collision rate against effort (alpha factors)')
         fig.tight_layout()
