@@ -12,7 +12,7 @@ its meshes and its limits itself, checks that:
 - the run's own real-geometry metrics agree with the judge's.
 
 The robots' files are looked up here, in example-robot-data, not through the package.
-Wall time: 18 runs of 3 s simulated at 1 kHz, about 1-2 minutes on a 2-core machine.
+Cost: 20 runs of 3 s simulated at 1 kHz, about one minute of CPU (measured: 62 s).
 """
 
 from __future__ import annotations
