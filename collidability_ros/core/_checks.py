@@ -40,11 +40,11 @@ def positive_vector(name: str, value, unit: str) -> np.ndarray:
     return x
 
 
-def task_vector(name: str, value) -> np.ndarray:
-    """``value`` as a float array of shape (3,), or InputError."""
+def task_vector(name: str, value, m: int = 3) -> np.ndarray:
+    """``value`` as a float array of shape (m,) (3: position task, 6: pose task), or InputError."""
     x = np.asarray(value, dtype=float)
-    if x.shape != (3,):
-        raise InputError(name, value, 'expected shape (3,)')
+    if x.shape != (m,):
+        raise InputError(name, value, f'expected shape ({m},)')
     return x
 
 

@@ -375,6 +375,14 @@ def _plane_and_self_collision(
     return out
 
 
+def _orientation(p: dict[str, Any], node: str, robot: RobotModel) -> bool:
+    """``task.orientation``: a pose task needs at least 6 joints."""
+    on = bool(p.get('task.orientation', False))
+    if on and robot.nv < 6:
+        raise ConfigError(f'{node}.task.orientation', True, f'false for {robot.nv} joints (< 6)')
+    return on
+
+
 def controller_settings(p: dict[str, Any], base_dir: Path | None = None) -> ControllerSettings:
     """Controller settings from resolved :data:`~.params.CONTROLLER` values.
 
@@ -434,6 +442,7 @@ def controller_settings(p: dict[str, Any], base_dir: Path | None = None) -> Cont
             braking_deceleration_rad_s2=p['joint_limits.braking_deceleration_rad_s2'],
         ),
         alpha_joint_limits=p['alpha_joint_limits'],
+        orientation=_orientation(p, node, robot),
         **_plane_and_self_collision(p, robot, base_dir),
     )
     return ControllerSettings(

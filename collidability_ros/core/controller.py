@@ -45,7 +45,7 @@ from .plane import PlaneParams, PlaneTermResult, plane_term
 from .pseudoinverse import damped_pseudoinverse
 from .robot import RobotModel
 from .self_collision import SelfCollisionParams, SelfCollisionResult, self_collision_term
-from .task import TaskState, compute_task_state
+from .task import TaskState, compute_task_state, orientation_error, pose_task
 from .trajectory import BangBangLine, ConstantVelocityLine, EndEffectorTrajectory
 
 __all__ = [
@@ -115,6 +115,11 @@ class ControllerConfig:
             (:mod:`.limits`; the limits are ``robot.limits``).
         alpha_joint_limits: Gain on the joint-range gradient in g (> 0 towards mid-range;
             0: no term) [rad/s].
+        orientation: Track the full pose (6-D task: the orientation error through the log
+            map, :func:`.task.pose_task`) instead of the paper's 3-D position task; the
+            desired orientation is the trajectory's ``R_WE_d`` if it has one (live pose goals),
+            else the orientation at the first step (held). The measure, manipulability and
+            the null-space terms are unchanged; the null space shrinks by 3.
     """
 
     law: str
@@ -134,6 +139,7 @@ class ControllerConfig:
     alpha_self_collision: float = 0.0
     joint_limits: JointLimitConfig = field(default_factory=JointLimitConfig)
     alpha_joint_limits: float = 0.0
+    orientation: bool = False
 
     def __post_init__(self) -> None:
         if self.law not in LAWS:
@@ -229,6 +235,7 @@ class RedundancyController:
         self.config = config
         self._data = robot.create_data()
         self._trajectory: EndEffectorTrajectory | None = None
+        self._R_WE_hold: np.ndarray | None = None  # orientation task: held orientation
         self._g_prev: np.ndarray | None = None
         self._t_prev = 0.0
         # Joint limits per velocity DoF and where each DoF's coordinate sits in q.
@@ -239,6 +246,7 @@ class RedundancyController:
     def reset(self) -> None:
         """Forget the trajectory start and the gdot history (e.g. after a hand-over)."""
         self._trajectory = None
+        self._R_WE_hold = None
         self._g_prev = None
 
     @property
@@ -277,17 +285,23 @@ class RedundancyController:
         gdot = self._gdot(t_s, g)
 
         jl, dt = cfg.joint_limits, cfg.control_period_s
+        law_task, law_x = task, (x_d, xdot_d, xddot_d)
+        if cfg.orientation:
+            law_task, law_x, pinv = self._pose_task(task, x_d, xdot_d, xddot_d, law_cfg)
+        x_d_law, xdot_d_law, xddot_d_law = law_x
         if dynamic:
             bounds = None
             if jl.enabled:
                 bounds = acceleration_bounds(self._limits, theta, task.v, dt, jl)
-            law = dynamic_step(cfg.dynamic, task, x_d, xdot_d, xddot_d, g, gdot, pinv, bounds)
+            law = dynamic_step(
+                cfg.dynamic, law_task, x_d_law, xdot_d_law, xddot_d_law, g, gdot, pinv, bounds
+            )
             command, qdot_N = law.tau, law.qdot_N
         else:
             bounds = None
             if jl.enabled:
                 bounds = velocity_bounds(self._limits, theta, cfg.kinematic.velocity_limit, dt, jl)
-            law = kinematic_step(cfg.kinematic, task, x_d, xdot_d, g, pinv, bounds)
+            law = kinematic_step(cfg.kinematic, law_task, x_d_law, xdot_d_law, g, pinv, bounds)
             command, qdot_N = law.qdot, law.qdot_N_applied
         return ControllerOutput(
             t_s,
@@ -305,6 +319,24 @@ class RedundancyController:
             plane,
             self_coll,
         )
+
+    def _pose_task(self, task, x_d, xdot_d, xddot_d, law_cfg):
+        """The 6-D task, its desired vectors and J^+ (orientation task; see ``orientation``)."""
+        if self._R_WE_hold is None:
+            self._R_WE_hold = task.R_WE.copy()
+        R_d = getattr(self._trajectory, 'R_WE_d', None)
+        R_d = self._R_WE_hold if R_d is None else R_d
+        law_task = pose_task(task)
+        zero = np.zeros(3)
+        law_x = (
+            np.concatenate([x_d, orientation_error(task.R_WE, R_d)]),
+            np.concatenate([xdot_d, zero]),
+            np.concatenate([xddot_d, zero]),
+        )
+        pinv = damped_pseudoinverse(
+            law_task.J, law_cfg.singular_value_threshold, law_cfg.max_damping
+        )
+        return law_task, law_x, pinv
 
     def safe_command(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Zero velocity (kinematic law), or gravity compensation with damping (dynamic)."""

@@ -219,8 +219,9 @@ def dynamic_step(
         raise ConfigError('torque_limit_nm', cfg.torque_limit_nm, f'{n} values')
     if not task.has_dynamics:
         raise InputError('task', 'TaskState without M, nle', 'use with_dynamics=True')
-    x_d, xdot_d = task_vector('x_d', x_d), task_vector('xdot_d', xdot_d)
-    xddot_d = task_vector('xddot_d', xddot_d)
+    m = task.J.shape[0]  # 3 (position task) or 6 (pose task, :func:`.task.pose_task`)
+    x_d, xdot_d = task_vector('x_d', x_d, m), task_vector('xdot_d', xdot_d, m)
+    xddot_d = task_vector('xddot_d', xddot_d, m)
     g, gdot = joint_vector('g', g, n), joint_vector('gdot', gdot, n)
 
     pinv = pseudoinverse_for(task.J, pinv, cfg.singular_value_threshold, cfg.max_damping)

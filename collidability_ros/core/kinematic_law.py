@@ -155,7 +155,8 @@ def kinematic_step(
     bound = cfg.velocity_limit
     if bound.shape != (n,):
         raise ConfigError('velocity_limit_rad_s', cfg.velocity_limit_rad_s, f'{n} values')
-    x_d, xdot_d = task_vector('x_d', x_d), task_vector('xdot_d', xdot_d)
+    m = task.J.shape[0]  # 3 (position task) or 6 (pose task, :func:`.task.pose_task`)
+    x_d, xdot_d = task_vector('x_d', x_d, m), task_vector('xdot_d', xdot_d, m)
     g = joint_vector('g', g, n)
     pinv = pseudoinverse_for(task.J, pinv, cfg.singular_value_threshold, cfg.max_damping)
     e = x_d - task.p_WE

@@ -210,6 +210,9 @@ class LiveTrajectory:
     """
 
     start_time_s = 0.0
+    #: Desired end-effector orientation in W (3, 3) of the last pose goal, for the orientation
+    #: task (None: the controller holds the orientation of its first step).
+    R_WE_d: np.ndarray | None = None
 
     def __init__(self, limits: LiveLimits, period_s: float):
         self.limits = limits

@@ -585,6 +585,13 @@ CONTROLLER = NodeSchema(
         _positive('diagnostics_rate_hz', 1.0, 'Rate of diagnostics [Hz].'),
         # -- live commands (MoveIt Servo's names and types) and ros2_control outputs (issue 10)
         ParamSpec(
+            'task.orientation',
+            'bool',
+            False,
+            "false: the paper's 3-D position task; true: the full pose (orientation error "
+            'through the log map; arms with 6 or more joints, 7 for a null space).',
+        ),
+        ParamSpec(
             'command_in.type',
             'string',
             'scripted',

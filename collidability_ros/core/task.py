@@ -24,7 +24,7 @@ import pinocchio as pin
 from collidability_ros.core._compiled import kernels
 from collidability_ros.core.exceptions import InputError, ModelError
 
-__all__ = ['TaskState', 'compute_task_state']
+__all__ = ['TaskState', 'compute_task_state', 'orientation_error', 'pose_task']
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -47,6 +47,9 @@ class TaskState:
             None without dynamics.
         J_ang: Angular Jacobian of the end-effector body in the axes of W, shape (3, nv) [1]
             (its columns are the joint axes the chain Hessians need); None if not computed.
+        R_WE: Orientation of the end-effector frame in W, shape (3, 3); None if not computed.
+        Jdot_ang: Time derivative of ``J_ang`` along the motion, shape (3, nv); None if not
+            computed.
     """
 
     q: np.ndarray
@@ -59,6 +62,8 @@ class TaskState:
     M: np.ndarray | None = None
     nle: np.ndarray | None = None
     J_ang: np.ndarray | None = None
+    R_WE: np.ndarray | None = None
+    Jdot_ang: np.ndarray | None = None
 
     @property
     def has_dynamics(self) -> bool:
@@ -102,7 +107,8 @@ def compute_task_state(
     oMf = pin.updateFramePlacement(model, data, ee_frame_id)
     J6 = pin.getFrameJacobian(model, data, ee_frame_id, _LWA)
     J = J6[:3].copy()
-    Jdot = pin.getFrameJacobianTimeVariation(model, data, ee_frame_id, _LWA)[:3].copy()
+    Jdot6 = pin.getFrameJacobianTimeVariation(model, data, ee_frame_id, _LWA)
+    Jdot = Jdot6[:3].copy()
     return TaskState(
         q=q,
         v=v,
@@ -114,6 +120,47 @@ def compute_task_state(
         M=data.M.copy() if with_dynamics else None,
         nle=data.nle.copy() if with_dynamics else None,
         J_ang=J6[3:].copy(),
+        R_WE=oMf.rotation.copy(),
+        Jdot_ang=Jdot6[3:].copy(),
+    )
+
+
+def orientation_error(R_WE: np.ndarray, R_WE_d: np.ndarray) -> np.ndarray:
+    """Rotation vector [rad] in W that turns ``R_WE`` into ``R_WE_d``: ``log3(R_d R^T)``.
+
+    Its derivative along the motion is ``-omega_WE`` to first order (``omega = J_ang v``), so a
+    pose task takes it as the orientation part of the error ``x_d - x``.
+    """
+    return np.asarray(pin.log3(np.asarray(R_WE_d) @ np.asarray(R_WE).T))
+
+
+def pose_task(task: TaskState) -> TaskState:
+    """The 6-D pose task of a position task state: rows ``[J; J_ang]`` (W axes).
+
+    ``p_WE`` becomes ``[p_WE, 0, 0, 0]``: with the desired vector ``[p_d, orientation_error(R_WE,
+    R_d)]`` the laws' error ``x_d - x`` is ``[p_d - p, log3(R_d R^T)]``; velocities
+    ``[v_WE, omega]``, ``Jdot_v`` the classical acceleration (linear and angular).
+
+    Raises:
+        ModelError: the state was computed without the angular quantities.
+    """
+    if task.J_ang is None or task.R_WE is None or task.Jdot_ang is None:
+        raise ModelError('pose task needs J_ang, R_WE and Jdot_ang', name='task.orientation')
+    J = np.vstack([task.J, task.J_ang])
+    Jdot = np.vstack([task.Jdot, task.Jdot_ang])
+    return TaskState(
+        q=task.q,
+        v=task.v,
+        p_WE=np.concatenate([task.p_WE, np.zeros(3)]),
+        v_WE=J @ task.v,
+        J=J,
+        Jdot=Jdot,
+        Jdot_v=Jdot @ task.v,
+        M=task.M,
+        nle=task.nle,
+        J_ang=task.J_ang,
+        R_WE=task.R_WE,
+        Jdot_ang=task.Jdot_ang,
     )
 
 

@@ -130,6 +130,12 @@ class LiveInput:
                 'or with NaN/Inf',
             )
             return
+        o = msg.pose.orientation
+        quat = np.array([o.x, o.y, o.z, o.w], dtype=float)
+        if np.all(np.isfinite(quat)) and np.linalg.norm(quat) > 1e-9:
+            quat /= np.linalg.norm(quat)
+            R = pin.Quaternion(quat[3], quat[0], quat[1], quat[2]).toRotationMatrix()
+            self.trajectory.R_WE_d = np.array(R)  # used by the orientation task only
         self._apply(('pose', goal, 0))
 
     def _apply(self, command: tuple) -> None:

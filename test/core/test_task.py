@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 from collidability_ros.core.exceptions import InputError, ModelError
-from collidability_ros.core.task import TaskState, compute_task_state
+from collidability_ros.core.task import TaskState, compute_task_state, orientation_error, pose_task
 
 PAPER_ARM = Path(__file__).parents[2] / 'collidability_ros' / 'description' / 'paper_arm.urdf'
 PANDA = (
@@ -132,3 +132,42 @@ def test_bad_inputs_raise_package_errors():
         compute_task_state(model, data, q, np.full(model.nv, np.nan), fid)
     with pytest.raises(ModelError):
         compute_task_state(model, data, q, v, model.nframes)
+
+
+# -- the pose task (task.orientation, issue 10) ------------------------------------------------
+
+
+def _rotation(model, q, fid):
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    return data.oMf[fid].rotation.copy()
+
+
+@pytest.mark.parametrize(('name', 'model', 'fid'), MODELS, ids=[m[0] for m in MODELS])
+def test_pose_task_rows_match_finite_differences_of_position_and_log_map(name, model, fid):
+    h = 1e-6
+    for q, v in random_states(model, 3, seed=11):
+        task = pose_task(compute_task_state(model, model.createData(), q, v, fid))
+        assert task.J.shape == (6, model.nv) and task.p_WE.shape == (6,)
+        R = task.R_WE
+        np.testing.assert_allclose(R, _rotation(model, q, fid), atol=1e-12)
+        for k in range(model.nv):
+            dq = np.zeros(model.nv)
+            dq[k] = h
+            q_plus = pin.integrate(model, q, dq)
+            # orientation_error(R, R(q + dq)) = log3(R(q+dq) R^T): the world-frame rotation
+            d_rot = orientation_error(R, _rotation(model, q_plus, fid)) / h
+            np.testing.assert_allclose(d_rot, task.J[3:, k], atol=1e-5)
+        # Jdot of the angular rows along v, against a finite difference of J_ang
+        q_plus = pin.integrate(model, q, v * h)
+        J_plus = pose_task(compute_task_state(model, model.createData(), q_plus, v, fid)).J
+        np.testing.assert_allclose((J_plus - task.J)[3:] / h, task.Jdot[3:], atol=1e-4)
+        np.testing.assert_allclose(task.v_WE, task.J @ v, atol=1e-12)
+
+
+def test_orientation_error_is_the_rotation_vector_between_the_orientations():
+    axis = np.array([1.0, 2.0, -0.5]) / np.linalg.norm([1.0, 2.0, -0.5])
+    R = pin.rpy.rpyToMatrix(0.3, -0.2, 1.0)
+    R_d = pin.exp3(0.7 * axis) @ R
+    np.testing.assert_allclose(orientation_error(R, R_d), 0.7 * axis, atol=1e-12)
+    np.testing.assert_allclose(orientation_error(R, R), np.zeros(3), atol=1e-12)
