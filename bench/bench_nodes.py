@@ -14,12 +14,24 @@
   controller pinned to the last CPU and the plant to the first (``timing.cpu``); and that with
   the controller busy-waiting (``timing.busy_wait``). Lockstep runs blocking, pinned, and
   pinned with the controller busy-waiting.
+* Composed (``collidability_system``: tracker, controller and plant in one process on one
+  executor, the controller answering each state on arrival), realtime at 1 kHz, blocking and
+  with the process busy-waiting: the same measures, beside the separate processes' cases.
+  ``timer_skipped_share``: periods the plant's timer skipped (rcl timers skip, not replay, a
+  late period), from the windows' wall time; such a period is no missed period by the plant's
+  count, so it is reported beside it.
 * Transport floor (:mod:`dds_pingpong`): the round trip of plain Cyclone DDS between two
-  processes with no work at all, at the same rates: what no node pair can beat here.
+  processes with no work at all, at the same rates: what no node pair can beat here. The
+  realtime rows give their p99 and missed share as multiples of the blocking floor's p99 and
+  share of round trips over one period at the same rate.
 
 Run::
 
-    python bench/bench_nodes.py [--seconds 10]
+    python bench/bench_nodes.py [--seconds 10] [--cases all|composed]
+
+``--cases composed``: the floor at 1 kHz and the realtime 1 kHz cases (trigger
+``joint_states``) of both paper files, separate (blocking, pinned with the controller busy) and
+composed (blocking, busy), in one run.
 
 Writes ``bench/results_nodes.json`` and prints a table. Not a test: no pass/fail.
 """
@@ -58,6 +70,9 @@ REALTIME_VARIANTS = (
     ('joint_states', (), True),
     ('joint_states', BUSY, True),
 )
+#: (busy-waiting nodes, pinned) of the composed realtime runs (busy: the whole process).
+COMPOSED_VARIANTS = (((), False), (BUSY, False))
+SYSTEM = 'collidability_system'
 _CPUS = sorted(os.sched_getaffinity(0))
 #: CPUs of the pinned cases: controller and plant apart (as ``scripts/run_nodes.sh --pin``).
 PINS = {'redundancy_controller': _CPUS[-1], 'simulated_plant': _CPUS[0]}
@@ -69,7 +84,8 @@ def _command(name: str) -> list[str]:
     script = Path(sys.executable).with_name(name)
     if script.is_file():
         return [str(script)]
-    return [sys.executable, '-m', f'collidability_ros.nodes.{name}']
+    module = 'system' if name == SYSTEM else name
+    return [sys.executable, '-m', f'collidability_ros.nodes.{module}']
 
 
 def _start(name: str, domain: int, log: Path, *ros_args: str) -> subprocess.Popen:
@@ -123,6 +139,16 @@ def _args(
         args += ['-p', f'rate_hz:={rate_hz}', '-p', f'joint_state_rate_hz:={rate_hz}']
         args += ['-p', 'duration_s:=0.0']  # the benchmark decides when to stop
     return args
+
+
+def _composed_args(config: Path, node_args: dict[str, list[str]]) -> list[str]:
+    """One process's ROS arguments: the file once, each node's ``-p`` prefixed with its name."""
+    args = ['--params-file', str(config)]
+    for node, rules in node_args.items():
+        pairs = rules[2:]  # past the node's own --params-file FILE
+        for flag, rule in zip(pairs[::2], pairs[1::2], strict=True):
+            args += [flag, f'{node}:{rule}']
+    return args + ['--', *node_args]
 
 
 def lockstep(config: Path, logs: Path, busy: tuple[str, ...] = (), pin: bool = False) -> dict:
@@ -188,25 +214,31 @@ def realtime(
     trigger: str = 'timer',
     busy: tuple[str, ...] = (),
     pin: bool = False,
+    composed: bool = False,
 ) -> dict:
     """Realtime run at ``rate_hz``; latency and missed periods from the plant's windows."""
     domain = next(_domains)
     rclpy.init(args=['bench'], domain_id=domain)
     node = Node('bench_observer')
-    windows: list[tuple[dict, dict[str, float]]] = []
+    windows: list[tuple[dict, dict[str, float], float]] = []
     procs: dict[str, subprocess.Popen] = {}
 
     def on_diag(msg: DiagnosticArray) -> None:
         values = _values(msg)
         if values is not None:
             cpu = {n: _cpu_s(p.pid) for n, p in procs.items() if p.poll() is None}
-            windows.append((values, cpu))
+            windows.append((values, cpu, time.monotonic()))
 
     node.create_subscription(DiagnosticArray, 'diagnostics', on_diag, 100)
     tag = f'realtime_{config.stem}_{int(rate_hz)}_{trigger}_{_variant(busy, pin)}'
-    for n in NODES:
-        args = _args(config, n, 'realtime', rate_hz, trigger, busy, pin)
-        procs[n] = _start(n, domain, logs / f'{tag}_{n}.log', *args)
+    node_args = {n: _args(config, n, 'realtime', rate_hz, trigger, busy, pin) for n in NODES}
+    if composed:
+        tag = f'{tag}_composed'
+        args = _composed_args(config, node_args)
+        procs[SYSTEM] = _start(SYSTEM, domain, logs / f'{tag}.log', *args)
+    else:
+        for n, args in node_args.items():
+            procs[n] = _start(n, domain, logs / f'{tag}_{n}.log', *args)
     try:
         deadline = time.monotonic() + seconds + 60.0
         warm = None
@@ -215,7 +247,7 @@ def realtime(
             if warm is None:
                 ok = [
                     i
-                    for i, (v, _) in enumerate(windows)
+                    for i, (v, _, _) in enumerate(windows)
                     if int(v['window_watchdog_ticks']) == 0 and v['window_latency_histogram_10us']
                 ]
                 if ok:
@@ -227,12 +259,15 @@ def realtime(
         node.destroy_node()
         rclpy.try_shutdown()
     if warm is None:
-        raise RuntimeError(f'the controller never took over; logs in {logs}')
+        raise RuntimeError(
+            f'the controller never took over ({len(windows)} diagnostics windows, none without '
+            f'watchdog ticks and with latencies); logs in {logs}'
+        )
     measured = windows[warm + 1 :]
     latency = LatencyStats()  # the plant's windows merged into one histogram
     ticks = missed = watchdog = 0
     max_us = 0.0
-    for values, _ in measured:
+    for values, _, _ in measured:
         ticks += int(values['window_ticks'])
         missed += int(values['window_missed_periods'])
         watchdog += int(values['window_watchdog_ticks'])
@@ -241,11 +276,13 @@ def realtime(
             i, c = pair.split(':')
             latency.counts[int(i)] += int(c)
 
-    first_cpu, last_cpu = windows[warm][1], measured[-1][1]
-    span_s = len(measured)  # one window a second
+    (_, first_cpu, first_s), (_, last_cpu, last_s) = windows[warm], measured[-1]
+    span_s = last_s - first_s  # wall time of the measured windows (each ~1000 ticks)
     cpu = {n: (last_cpu[n] - first_cpu[n]) / span_s for n in first_cpu if n in last_cpu}
+    skipped = max(0.0, 1.0 - ticks / (span_s * rate_hz)) if span_s > 0 else np.nan
     return {
         'scenario': config.stem,
+        'composed': composed,
         'trigger': trigger,
         'busy_wait': list(busy),
         'pinned': pin,
@@ -258,6 +295,7 @@ def realtime(
         'latency_max_us': max_us,
         'missed_periods': missed,
         'missed_share': missed / ticks if ticks else np.nan,
+        'timer_skipped_share': skipped,
         'watchdog_ticks': watchdog,
         'cpu_core_share': cpu,
         'exit_codes': codes,
@@ -280,27 +318,61 @@ def _table(results: dict) -> str:
         '',
         '| mode (trigger, waiting) | scenario | rate [Hz] | real-time factor '
         '| latency p50 / p99 / max [us] '
-        '| missed periods | CPU (controller, plant) |',
-        '|---|---|---|---|---|---|---|',
+        '| missed periods | p99 / floor p99, missed / floor over-period '
+        '| timer-skipped periods | CPU (controller, plant; or process) |',
+        '|---|---|---|---|---|---|---|---|---|',
     ]
+    floors = {r['rate_hz']: r for r in results['transport_floor'] if r['pong'] == 'blocking'}
     for r in results['lockstep']:
         lines.append(
             f'| lockstep ({_variant(tuple(r["busy_wait"]), r["pinned"])}) | {r["scenario"]} '
             f'| {r["rate_hz"]:g} | {r["real_time_factor"]:.2f} '
-            f'({r["tick_wall_us"]:.0f} us/tick) | - | - | - |'
+            f'({r["tick_wall_us"]:.0f} us/tick) | - | - | - | - | - |'
         )
     for r in results['realtime']:
         cpu = r['cpu_core_share']
+        floor = floors.get(r['rate_hz'])
+        ratios = '-'
+        if floor is not None:
+            over = floor['over_one_period_share']
+            missed_x = r['missed_share'] / over if over > 0 else np.inf
+            ratios = f'{r["latency_p99_us"] / floor["rtt_p99_us"]:.2f}x, {missed_x:.2f}x'
+        composed = r.get('composed', False)
+        where = 'composed' if composed else 'separate'
+        cpus = (
+            f'{cpu.get(SYSTEM, np.nan):.2f}'
+            if composed
+            else f'{cpu.get("redundancy_controller", np.nan):.2f}, '
+            f'{cpu.get("simulated_plant", np.nan):.2f}'
+        )
         lines.append(
-            f'| realtime ({r["trigger"]}, {_variant(tuple(r["busy_wait"]), r["pinned"])}) '
+            f'| realtime {where} ({r["trigger"]}, '
+            f'{_variant(tuple(r["busy_wait"]), r["pinned"])}) '
             f'| {r["scenario"]} '
             f'| {r["rate_hz"]:g} | 1.00 (wall) | '
             f'{r["latency_p50_us"]:.0f} / {r["latency_p99_us"]:.0f} / {r["latency_max_us"]:.0f} '
             f'| {100 * r["missed_share"]:.2f} % ({r["missed_periods"]} of {r["ticks"]}) '
-            f'| {cpu.get("redundancy_controller", np.nan):.2f}, '
-            f'{cpu.get("simulated_plant", np.nan):.2f} |'
+            f'| {ratios} | {100 * r.get("timer_skipped_share", np.nan):.2f} % | {cpus} |'
         )
     return '\n'.join(lines)
+
+
+def _composed_cases(args, kinematic: Path, dynamic: Path) -> dict:
+    """``--cases composed``: floor and realtime 1 kHz cases, separate and composed, one run."""
+    separate = (((), False), (BUSY, True))
+    return {
+        'transport_floor': [
+            dds_pingpong.measure(next(_domains), 1000.0, pong, args.seconds)
+            for pong in ('blocking', 'busy')
+        ],
+        'lockstep': [],
+        'realtime': [
+            realtime(path, 1000.0, args.seconds, args.logs, 'joint_states', busy, pin, composed)
+            for path in (kinematic, dynamic)
+            for composed, variants in ((False, separate), (True, COMPOSED_VARIANTS))
+            for busy, pin in variants
+        ],
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -309,8 +381,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--seconds', type=float, default=10.0, help='measured realtime [s]')
     parser.add_argument('--out', type=Path, default=HERE / 'results_nodes.json')
     parser.add_argument('--logs', type=Path, default=HERE / '_work' / 'nodes')
+    parser.add_argument(
+        '--cases', choices=('all', 'composed'), default='all', help='see the module docstring'
+    )
     args = parser.parse_args(argv)
     args.logs.mkdir(parents=True, exist_ok=True)
+    # The observer of this process discovers the nodes as they discover each other (on lo).
+    os.environ.update(loopback_environment())
     kinematic, dynamic = CONFIG / 'paper_kinematic.yaml', CONFIG / 'paper_dynamic.yaml'
     results = {
         'machine': {
@@ -319,22 +396,29 @@ def main(argv: list[str] | None = None) -> int:
             'runtime': 'dds',
             'load_average_at_start': os.getloadavg(),
         },
-        'transport_floor': [
+    }
+    if args.cases == 'composed':
+        results.update(_composed_cases(args, kinematic, dynamic))
+    else:
+        results['transport_floor'] = [
             dds_pingpong.measure(next(_domains), rate, pong, args.seconds)
             for rate in (500.0, 1000.0)
             for pong in ('blocking', 'busy')
-        ],
-        'lockstep': [
+        ]
+        results['lockstep'] = [
             lockstep(path, args.logs, busy, pin)
             for busy, pin in (((), False), ((), True), (BUSY, True))
             for path in (kinematic, dynamic)
-        ],
-        'realtime': [
+        ]
+        results['realtime'] = [
             realtime(path, rate, args.seconds, args.logs, trigger, busy, pin)
             for trigger, busy, pin in REALTIME_VARIANTS
             for path, rate in ((kinematic, 500.0), (kinematic, 1000.0), (dynamic, 1000.0))
-        ],
-    }
+        ] + [
+            realtime(path, 1000.0, args.seconds, args.logs, 'joint_states', busy, pin, True)
+            for busy, pin in COMPOSED_VARIANTS
+            for path in (kinematic, dynamic)
+        ]
     results['machine']['load_average_at_end'] = os.getloadavg()
     args.out.write_text(json.dumps(results, indent=2) + '\n')
     print(_table(results))
