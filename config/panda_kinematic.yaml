@@ -28,8 +28,8 @@ redundancy_controller:
     measure: collidability
     control_rate_hz: 1000.0
     # Obstacle gain: the Panda's links are ~0.3 m (the paper's 1.2 m), so a gentler push than
-    # the paper's -0.4 already clears the sphere by several cm; stronger gains sweep the arm
-    # towards its joint limits for no extra clearance.
+    # the paper's -0.4 already clears the sphere by several cm; the paper's gain moves the arm
+    # half as much again and drives joint 2 onto its limit (the bounds hold it there).
     alpha_measure: -0.05
     alpha_manipulability: 0.0      # the task is far from singular; keep the comparison clean
     collidability:
