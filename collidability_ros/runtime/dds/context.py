@@ -71,6 +71,14 @@ class Context:
         self.domain_id = 0
         self.args: Any = None
         self.argv: list[str] = []
+        #: Intra-process delivery (an explicit option, off by default; set before the nodes are
+        #: made): a publisher hands its message object to the subscriptions of this context on
+        #: the same topic and type (their readers ignore this participant's writers) and writes
+        #: to DDS only for the other readers (other processes, raw subscriptions such as the
+        #: recorder's). As rclcpp's intra-process communication; rclpy has no such option.
+        self.intra_process = False
+        #: Intra-process subscriptions by fully qualified topic name.
+        self.intra_subscriptions: dict[str, list] = {}
 
     def init(self, args: list[str] | None = None, *, domain_id: int | None = None) -> None:
         """Parse ``--ros-args`` of ``args`` (default ``sys.argv``) and mark the context live."""

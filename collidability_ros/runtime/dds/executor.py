@@ -136,6 +136,8 @@ class SingleThreadedExecutor:
         wait_ns = _INFINITY_NS if timeout_sec is None else max(0, int(timeout_sec * 1e9))
         if wall:
             wait_ns = min(wait_ns, max(0, min(wall) - now))
+        if self._context.intra_process and any(s._intra_pending for s in subs):
+            wait_ns = 0  # messages handed over in this process wait: no DDS event will come
         self._waitset.wait(wait_ns)
         self._guard.take()
         if not self._context.ok():

@@ -15,6 +15,7 @@ info`` show it, and it serves rclpy's six parameter services (:mod:`.parameter_s
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 import dataclasses
 from typing import Any
@@ -22,6 +23,7 @@ from typing import Any
 from cyclonedds._clayer import ddspy_take, ddspy_write
 from cyclonedds.core import InstanceState, ReadCondition, SampleState, ViewState
 from cyclonedds.pub import DataWriter
+from cyclonedds.qos import Policy, Qos
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
@@ -39,6 +41,7 @@ from collidability_ros.runtime.dds.parameters import (
     SetParametersResult,
 )
 from collidability_ros.runtime.dds.qos import (
+    HistoryPolicy,
     QoSProfile,
     as_profile,
     qos_profile_clock,
@@ -94,15 +97,31 @@ class Publisher:
 
     def publish(self, msg: Any) -> None:
         """Publish a message instance, or already serialized CDR bytes (as rclpy allows)."""
-        if isinstance(msg, (bytes, bytearray, memoryview)):
-            data = bytes(msg)
-        elif type(msg) is self.msg_type:
-            data = self._serialize(msg)
-        else:
+        raw = isinstance(msg, (bytes, bytearray, memoryview))
+        if not raw and type(msg) is not self.msg_type:
             raise TypeError(f'expected {self.msg_type.__ros_type__}, got {type(msg).__name__}')
+        context = self._node._context
+        if context.intra_process and self._hand_over(context, msg, raw):
+            return
+        data = bytes(msg) if raw else self._serialize(msg)
         ret = ddspy_write(self._ref, _pad(data))
         if ret < 0:
             raise RuntimeError(f'DDS write failed on {self.topic_name} (code {ret})')
+
+    def _hand_over(self, context, msg: Any, raw: bool) -> bool:
+        """Intra-process: queue ``msg`` at this context's subscriptions of the topic.
+
+        True if no other DDS reader is matched (the write can be skipped: nobody else reads).
+        """
+        subs = context.intra_subscriptions.get(self.topic_name)
+        if subs:
+            if raw:
+                msg = interfaces.deserialize_message(bytes(msg), self.msg_type)
+            for sub in subs:
+                if sub.msg_type is self.msg_type:
+                    sub._intra.append(msg)
+        # intra readers ignore this participant: only other readers are counted
+        return self._writer.get_publication_matched_status().current_count == 0
 
     @property
     def dds_topic_name(self) -> str:
@@ -132,6 +151,8 @@ class Subscription:
         self._ref = reader._ref
         self.read_condition = ReadCondition(reader, _ANY)
         self._deserialize = interfaces.deserializer(msg_type)
+        #: Intra-process: message objects handed over by publishers of the same context.
+        self._intra: deque | None = None
 
     @property
     def topic(self) -> str:
@@ -147,7 +168,15 @@ class Subscription:
         """Number of matched DDS writers."""
         return len(self._reader.get_matched_publications())
 
+    @property
+    def _intra_pending(self) -> bool:
+        """True if intra-process messages wait for dispatch."""
+        return bool(self._intra)
+
     def _take_and_dispatch(self) -> int:
+        handed = len(self._intra) if self._intra else 0
+        for _ in range(handed):  # in publish order; what a callback publishes waits a round
+            self.callback(self._intra.popleft())
         samples = ddspy_take(self._ref, _ANY, _TAKE_MAX)
         if isinstance(samples, int):
             raise RuntimeError(f'DDS take failed on {self.topic_name} (code {samples})')
@@ -160,7 +189,7 @@ class Subscription:
                 self.callback(self._deserialize(data, 4)[0])
             else:
                 self.callback(interfaces.deserialize_message(data, self.msg_type))
-        return len(samples)
+        return handed + len(samples)
 
     def destroy(self) -> None:
         """Remove the subscription from its node."""
@@ -397,12 +426,16 @@ class Node:
         """Subscription calling ``callback(msg)`` in the spin thread (``raw``: CDR bytes)."""
         qos = as_profile(qos_profile)
         fq_name = self.resolve_topic_name(topic)
-        reader = DataReader(
-            self._participant,
-            self._topic(fq_name, msg_type),
-            to_dds_qos(qos, self._user_data(msg_type)),
-        )
+        dds_qos = to_dds_qos(qos, self._user_data(msg_type))
+        intra = self._context.intra_process and not raw
+        if intra:  # this participant's writers hand their messages over instead
+            dds_qos = dds_qos + Qos(Policy.IgnoreLocal.Participant)
+        reader = DataReader(self._participant, self._topic(fq_name, msg_type), dds_qos)
         sub = Subscription(self, msg_type, fq_name, reader, callback, qos, raw)
+        if intra:
+            keep_all = qos.history == HistoryPolicy.KEEP_ALL
+            sub._intra = deque(maxlen=None if keep_all else max(1, qos.depth))
+            self._context.intra_subscriptions.setdefault(fq_name, []).append(sub)
         self.subscriptions.append(sub)
         self._graph.add_endpoints(id(self), readers=(entity_gid(reader),))
         self.generation += 1
@@ -458,6 +491,9 @@ class Node:
         if subscription not in self.subscriptions:
             return False
         self.subscriptions.remove(subscription)
+        intra = self._context.intra_subscriptions.get(subscription.topic_name, [])
+        if subscription in intra:
+            intra.remove(subscription)
         self._graph.remove_endpoints(id(self), readers=(entity_gid(subscription._reader),))
         self.generation += 1
         if self.executor is not None:
