@@ -61,8 +61,20 @@ PIP_ONLY = {
     'dask': 'dask[distributed]',
     'distributed': 'dask[distributed]',
 }
-NODES = {'obstacle_tracker', 'redundancy_controller', 'simulated_plant', 'recorder'}
-ARGPARSE_SCRIPTS = {'replay', 'collidability_sim', 'collidability_report', 'collidability_sweep'}
+NODES = {
+    'obstacle_tracker',
+    'redundancy_controller',
+    'simulated_plant',
+    'recorder',
+    'target_sequencer',
+}
+ARGPARSE_SCRIPTS = {
+    'replay',
+    'twist_keyboard',
+    'collidability_sim',
+    'collidability_report',
+    'collidability_sweep',
+}
 
 
 # --- setup.py and the requirement files ------------------------------------------------------
