@@ -3,8 +3,8 @@
 The manual composition of ROS 2 (``composition/src/manual_composition.cpp`` of ros2/demos: make
 the nodes, ``executor.add_node`` each, spin the executor) for the node classes of this package::
 
-    collidability_system [NODE ...] --ros-args --params-file FILE.yaml [-p node:name:=value]
-                                               [-r node:from:=to] [-r node:__ns:=/ns] ...
+    collidability_system [NODE ...] [--intra-process] --ros-args --params-file FILE.yaml
+                         [-p node:name:=value] [-r node:from:=to] [-r node:__ns:=/ns] ...
 
 ``NODE`` is any set of ``obstacle_tracker``, ``redundancy_controller``, ``simulated_plant`` and
 ``recorder`` (default: the first three). They are built in that order whatever the command line
@@ -23,6 +23,12 @@ Lockstep needs no thread of its own: no callback blocks. The plant publishes a s
 the controller's answer, delivered by Cyclone DDS to the reader of the same participant when it
 is written, is taken by the next ``spin_once``, whose callback integrates and publishes the next
 state. The plant's 50 ms re-publication timer is a wall timer of the same executor.
+
+Delivery between the nodes: Cyclone DDS's local delivery (the nodes share the process's
+participant: serialised, no network). ``--intra-process`` (DDS runtime only; rclpy has no such
+option) hands the message object over instead, as rclcpp's intra-process communication does
+(``Context.intra_process`` of :mod:`collidability_ros.runtime.dds.context`); the recorder's raw
+subscriptions and other processes still receive everything over DDS.
 
 Busy waiting (``timing.busy_wait`` of any node) spins the whole executor without sleeping; a
 ``timing.cpu`` (the controller's, else the plant's) pins the process. The run ends as the
@@ -50,6 +56,7 @@ from collidability_ros.nodes.recorder import Recorder
 from collidability_ros.nodes.redundancy_controller import RedundancyControllerNode
 from collidability_ros.nodes.simulated_plant import SimulatedPlant
 from collidability_ros.runtime import (
+    RUNTIME,
     ExternalShutdownException,
     Node,
     SingleThreadedExecutor,
@@ -76,6 +83,7 @@ DEFAULT_NODES = ('obstacle_tracker', 'redundancy_controller', 'simulated_plant')
 #: Whose ``timing.cpu`` pins the process, first found.
 _PIN_ORDER = ('redundancy_controller', 'simulated_plant')
 _DRAIN_ROUNDS = 1000
+INTRA_PROCESS_FLAG = '--intra-process'
 
 
 def parse_node_names(words: list[str]) -> tuple[str, ...]:
@@ -162,6 +170,13 @@ def main(args: list[str] | None = None) -> int:
     nodes: dict[str, Node] = {}
     try:
         user = rclpy.utilities.remove_ros_args(argv)[1:]
+        if INTRA_PROCESS_FLAG in user:
+            user.remove(INTRA_PROCESS_FLAG)
+            if RUNTIME != 'dds':
+                raise ConfigError(
+                    f'collidability_system {INTRA_PROCESS_FLAG}', RUNTIME, 'the dds runtime'
+                )
+            rclpy.get_default_context().intra_process = True
         nodes = build_nodes(parse_node_names(user))
         spin_nodes(nodes)
     except FatalConfigError:

@@ -100,13 +100,16 @@ def _ticks(duration_s: float) -> list[int]:
 def lockstep_runs(tmp_path_factory):
     """A composed lockstep run per paper file (the kinematic one recorded), the simulator's."""
     out = {}
-    for name, path in {'kinematic': KINEMATIC, 'dynamic': DYNAMIC}.items():
+    files = {'kinematic': KINEMATIC, 'dynamic': DYNAMIC, 'kinematic_intra': KINEMATIC}
+    for name, path in files.items():
         nodes = ('obstacle_tracker', 'redundancy_controller', 'simulated_plant')
         bag, extra = None, ()
-        if name == 'kinematic':
+        if name.startswith('kinematic'):
             bag = tmp_path_factory.mktemp('composed') / 'run.mcap'
             nodes = ('simulated_plant', 'recorder', *nodes[:2])  # any order: built in one
             extra = ('-p', f'recorder:output_path:={bag}')
+        if name.endswith('intra'):
+            nodes = (*nodes, '--intra-process')
         run = run_composed(
             nodes,
             '--params-file',
@@ -124,7 +127,7 @@ def lockstep_runs(tmp_path_factory):
     return out
 
 
-@pytest.mark.parametrize('name', ['kinematic', 'dynamic'])
+@pytest.mark.parametrize('name', ['kinematic', 'dynamic', 'kinematic_intra'])
 def test_composed_lockstep_exits_zero_and_answers_every_tick(lockstep_runs, name):
     run, _, result, _ = lockstep_runs[name]
     assert run.exit_code == 0, run.output
@@ -135,7 +138,7 @@ def test_composed_lockstep_exits_zero_and_answers_every_tick(lockstep_runs, name
     assert f'finished: {len(ticks)} ticks' in run.output
 
 
-@pytest.mark.parametrize('name', ['kinematic', 'dynamic'])
+@pytest.mark.parametrize('name', ['kinematic', 'dynamic', 'kinematic_intra'])
 def test_composed_lockstep_equals_the_in_process_simulator(lockstep_runs, name):
     run, _, result, _ = lockstep_runs[name]
     stamps = sorted(run.states)
@@ -154,7 +157,7 @@ def test_the_finished_composed_run_leaves_a_velocity_interface_at_zero(lockstep_
     assert list(run.last_command.velocity) == [0.0] * len(run.last_command.name)
 
 
-@pytest.mark.parametrize('name', ['kinematic', 'dynamic'])
+@pytest.mark.parametrize('name', ['kinematic', 'dynamic', 'kinematic_intra'])
 def test_a_node_prefixed_remap_moves_that_nodes_topic_only(lockstep_runs, name):
     run, _, _, _ = lockstep_runs[name]
     assert sorted(run.targets) == _ticks(DURATION_S)
@@ -163,8 +166,9 @@ def test_a_node_prefixed_remap_moves_that_nodes_topic_only(lockstep_runs, name):
     assert run.commands
 
 
-def test_the_composed_recorder_sees_every_state_and_command(lockstep_runs):
-    run, _, _, bag = lockstep_runs['kinematic']
+@pytest.mark.parametrize('name', ['kinematic', 'kinematic_intra'])
+def test_the_composed_recorder_sees_every_state_and_command(lockstep_runs, name):
+    run, _, _, bag = lockstep_runs[name]
     stamps: dict[str, set[int]] = {'/joint_states': set(), '/joint_command': set()}
     counts = dict.fromkeys(stamps, 0)
     for record in read_recording(bag, topics=stamps):
@@ -231,3 +235,31 @@ def test_an_unknown_node_name_exits_2_naming_it():
         system.kill()
     assert "'obstacle_trackerr'" in system.text and 'redundancy_controller' in system.text
     assert 'Traceback' not in system.text
+
+
+def test_intra_process_delivery_gives_the_same_run_bit_for_bit(lockstep_runs):
+    """Handing the message objects over changes no number: states and commands are equal."""
+    over_dds, intra = lockstep_runs['kinematic'][0], lockstep_runs['kinematic_intra'][0]
+    assert sorted(intra.states) == sorted(over_dds.states)
+    for t_ns, msg in over_dds.states.items():
+        assert list(intra.states[t_ns].position) == list(msg.position)
+        assert list(intra.states[t_ns].velocity) == list(msg.velocity)
+    for t_ns, msg in over_dds.commands.items():
+        assert list(intra.commands[t_ns].velocity) == list(msg.velocity)
+
+
+def test_intra_process_is_refused_on_rclpy_by_name():
+    """The option is the DDS runtime's: under COLLIDABILITY_RUNTIME=rclpy it is an error."""
+    pytest.importorskip('rclpy')
+    system = NodeProc(
+        'collidability_system',
+        system_domain(),
+        '--',
+        '--intra-process',
+        env={'COLLIDABILITY_RUNTIME': 'rclpy'},
+    )
+    try:
+        assert system.wait(60.0) == 2, system.text
+    finally:
+        system.kill()
+    assert '--intra-process' in system.text
