@@ -31,7 +31,7 @@ Run::
 
 ``--cases composed``: the floor at 1 kHz and the realtime 1 kHz cases (trigger
 ``joint_states``) of both paper files, separate (blocking, pinned with the controller busy) and
-composed (blocking, busy), in one run.
+composed (blocking, busy, blocking with ``--intra-process``), in one run.
 
 Writes ``bench/results_nodes.json`` and prints a table. Not a test: no pass/fail.
 """
@@ -70,8 +70,9 @@ REALTIME_VARIANTS = (
     ('joint_states', (), True),
     ('joint_states', BUSY, True),
 )
-#: (busy-waiting nodes, pinned) of the composed realtime runs (busy: the whole process).
-COMPOSED_VARIANTS = (((), False), (BUSY, False))
+#: (busy-waiting nodes, pinned, intra-process) of the composed realtime runs (busy: the whole
+#: process; intra-process: message objects handed over, ``collidability_system --intra-process``).
+COMPOSED_VARIANTS = (((), False, False), (BUSY, False, False), ((), False, True))
 SYSTEM = 'collidability_system'
 _CPUS = sorted(os.sched_getaffinity(0))
 #: CPUs of the pinned cases: controller and plant apart (as ``scripts/run_nodes.sh --pin``).
@@ -215,6 +216,7 @@ def realtime(
     busy: tuple[str, ...] = (),
     pin: bool = False,
     composed: bool = False,
+    intra: bool = False,
 ) -> dict:
     """Realtime run at ``rate_hz``; latency and missed periods from the plant's windows."""
     domain = next(_domains)
@@ -233,8 +235,8 @@ def realtime(
     tag = f'realtime_{config.stem}_{int(rate_hz)}_{trigger}_{_variant(busy, pin)}'
     node_args = {n: _args(config, n, 'realtime', rate_hz, trigger, busy, pin) for n in NODES}
     if composed:
-        tag = f'{tag}_composed'
-        args = _composed_args(config, node_args)
+        tag = f'{tag}_composed' + ('_intra' if intra else '')
+        args = _composed_args(config, node_args) + (['--intra-process'] if intra else [])
         procs[SYSTEM] = _start(SYSTEM, domain, logs / f'{tag}.log', *args)
     else:
         for n, args in node_args.items():
@@ -283,6 +285,7 @@ def realtime(
     return {
         'scenario': config.stem,
         'composed': composed,
+        'intra_process': intra,
         'trigger': trigger,
         'busy_wait': list(busy),
         'pinned': pin,
@@ -339,6 +342,8 @@ def _table(results: dict) -> str:
             ratios = f'{r["latency_p99_us"] / floor["rtt_p99_us"]:.2f}x, {missed_x:.2f}x'
         composed = r.get('composed', False)
         where = 'composed' if composed else 'separate'
+        if r.get('intra_process'):
+            where += ' intra-process'
         cpus = (
             f'{cpu.get(SYSTEM, np.nan):.2f}'
             if composed
@@ -359,7 +364,7 @@ def _table(results: dict) -> str:
 
 def _composed_cases(args, kinematic: Path, dynamic: Path) -> dict:
     """``--cases composed``: floor and realtime 1 kHz cases, separate and composed, one run."""
-    separate = (((), False), (BUSY, True))
+    separate = (((), False, False), (BUSY, True, False))
     return {
         'transport_floor': [
             dds_pingpong.measure(next(_domains), 1000.0, pong, args.seconds)
@@ -367,10 +372,12 @@ def _composed_cases(args, kinematic: Path, dynamic: Path) -> dict:
         ],
         'lockstep': [],
         'realtime': [
-            realtime(path, 1000.0, args.seconds, args.logs, 'joint_states', busy, pin, composed)
+            realtime(
+                path, 1000.0, args.seconds, args.logs, 'joint_states', busy, pin, composed, intra
+            )
             for path in (kinematic, dynamic)
             for composed, variants in ((False, separate), (True, COMPOSED_VARIANTS))
-            for busy, pin in variants
+            for busy, pin, intra in variants
         ],
     }
 
@@ -415,8 +422,8 @@ def main(argv: list[str] | None = None) -> int:
             for trigger, busy, pin in REALTIME_VARIANTS
             for path, rate in ((kinematic, 500.0), (kinematic, 1000.0), (dynamic, 1000.0))
         ] + [
-            realtime(path, 1000.0, args.seconds, args.logs, 'joint_states', busy, pin, True)
-            for busy, pin in COMPOSED_VARIANTS
+            realtime(path, 1000.0, args.seconds, args.logs, 'joint_states', busy, pin, True, intra)
+            for busy, pin, intra in COMPOSED_VARIANTS
             for path in (kinematic, dynamic)
         ]
     results['machine']['load_average_at_end'] = os.getloadavg()
