@@ -29,9 +29,9 @@ Run::
 
     python bench/bench_nodes.py [--seconds 10] [--cases all|composed]
 
-``--cases composed``: the floor at 1 kHz and the realtime 1 kHz cases (trigger
-``joint_states``) of both paper files, separate (blocking, pinned with the controller busy) and
-composed (blocking, busy, blocking with ``--intra-process``), in one run.
+``--cases composed``: lockstep separate and composed, the floor at 1 kHz and the realtime
+1 kHz cases (trigger ``joint_states``) of both paper files, separate (blocking, pinned with the
+controller busy) and composed (blocking, busy, blocking with ``--intra-process``), in one run.
 
 Writes ``bench/results_nodes.json`` and prints a table. Not a test: no pass/fail.
 """
@@ -152,32 +152,39 @@ def _composed_args(config: Path, node_args: dict[str, list[str]]) -> list[str]:
     return args + ['--', *node_args]
 
 
-def lockstep(config: Path, logs: Path, busy: tuple[str, ...] = (), pin: bool = False) -> dict:
+def lockstep(
+    config: Path,
+    logs: Path,
+    busy: tuple[str, ...] = (),
+    pin: bool = False,
+    composed: bool = False,
+) -> dict:
     """One full lockstep run of a paper file; the plant's real-time factor."""
     domain = next(_domains)
     tag = f'lockstep_{config.stem}_{_variant(busy, pin)}'
-    procs = {
-        n: _start(
-            n,
-            domain,
-            logs / f'{tag}_{n}.log',
-            *_args(config, n, 'lockstep', None, busy=busy, pin=pin),
-        )
-        for n in NODES
-    }
+    node_args = {n: _args(config, n, 'lockstep', None, busy=busy, pin=pin) for n in NODES}
+    if composed:
+        tag, plant = f'{tag}_composed', SYSTEM
+        plant_log = logs / f'{tag}.log'
+        procs = {SYSTEM: _start(SYSTEM, domain, plant_log, *_composed_args(config, node_args))}
+    else:
+        plant = 'simulated_plant'
+        procs = {n: _start(n, domain, logs / f'{tag}_{n}.log', *a) for n, a in node_args.items()}
+        plant_log = logs / f'{tag}_simulated_plant.log'
     start = time.monotonic()
     try:
-        procs['simulated_plant'].wait(timeout=600)
+        procs[plant].wait(timeout=600)
     finally:
         codes = _stop(procs)
     wall_s = time.monotonic() - start
-    text = (logs / f'{tag}_simulated_plant.log').read_text()
+    text = plant_log.read_text()
     found = re.search(r'finished: (\d+) ticks, ([\d.]+) s simulated in ([\d.]+) s wall', text)
     if found is None:
         raise RuntimeError(f'the plant did not finish: {text[-2000:]}')
     ticks, sim_s, loop_s = int(found[1]), float(found[2]), float(found[3])
     return {
         'scenario': config.stem,
+        'composed': composed,
         'busy_wait': list(busy),
         'pinned': pin,
         'rate_hz': 1000.0,
@@ -328,7 +335,8 @@ def _table(results: dict) -> str:
     floors = {r['rate_hz']: r for r in results['transport_floor'] if r['pong'] == 'blocking'}
     for r in results['lockstep']:
         lines.append(
-            f'| lockstep ({_variant(tuple(r["busy_wait"]), r["pinned"])}) | {r["scenario"]} '
+            f'| lockstep {"composed" if r.get("composed") else "separate"} '
+            f'({_variant(tuple(r["busy_wait"]), r["pinned"])}) | {r["scenario"]} '
             f'| {r["rate_hz"]:g} | {r["real_time_factor"]:.2f} '
             f'({r["tick_wall_us"]:.0f} us/tick) | - | - | - | - | - |'
         )
@@ -370,7 +378,11 @@ def _composed_cases(args, kinematic: Path, dynamic: Path) -> dict:
             dds_pingpong.measure(next(_domains), 1000.0, pong, args.seconds)
             for pong in ('blocking', 'busy')
         ],
-        'lockstep': [],
+        'lockstep': [
+            lockstep(path, args.logs, composed=composed)
+            for path in (kinematic, dynamic)
+            for composed in (False, True)
+        ],
         'realtime': [
             realtime(
                 path, 1000.0, args.seconds, args.logs, 'joint_states', busy, pin, composed, intra
@@ -416,7 +428,7 @@ def main(argv: list[str] | None = None) -> int:
             lockstep(path, args.logs, busy, pin)
             for busy, pin in (((), False), ((), True), (BUSY, True))
             for path in (kinematic, dynamic)
-        ]
+        ] + [lockstep(path, args.logs, composed=True) for path in (kinematic, dynamic)]
         results['realtime'] = [
             realtime(path, rate, args.seconds, args.logs, trigger, busy, pin)
             for trigger, busy, pin in REALTIME_VARIANTS
