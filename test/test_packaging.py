@@ -67,6 +67,7 @@ NODES = {
     'simulated_plant',
     'recorder',
     'target_sequencer',
+    'collidability_system',  # the nodes composed; takes --ros-args as they do
 }
 ARGPARSE_SCRIPTS = {
     'replay',
