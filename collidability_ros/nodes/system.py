@@ -41,7 +41,9 @@ from __future__ import annotations
 
 from collections.abc import Callable
 import gc
+import signal
 import sys
+import threading
 
 from collidability_ros.core.exceptions import CollidabilityError, ConfigError
 from collidability_ros.nodes.common import (
@@ -84,6 +86,8 @@ DEFAULT_NODES = ('obstacle_tracker', 'redundancy_controller', 'simulated_plant')
 _PIN_ORDER = ('redundancy_controller', 'simulated_plant')
 _DRAIN_ROUNDS = 1000
 INTRA_PROCESS_FLAG = '--intra-process'
+#: With the recorder: the longest wait of one spin [s] (how soon a signal ends the loop).
+SIGNAL_POLL_S = 0.02
 
 
 def parse_node_names(words: list[str]) -> tuple[str, ...]:
@@ -145,15 +149,23 @@ def spin_nodes(nodes: dict[str, Node]) -> None:
             pin_to_cpu(cpu, f'{nodes[name].get_name()}.timing.cpu')
             break
     busy = any(getattr(s, 'busy_wait', False) for s in settings.values())
+    # With the recorder, SIGINT/SIGTERM only end the loop (as the recorder's own spin does):
+    # the context stays up, so the recorder can take what is still queued before it closes.
+    stop = threading.Event()
+    signals = (signal.SIGINT, signal.SIGTERM) if 'recorder' in nodes else ()
+    handlers = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in signals}
     gc.collect()
     gc.freeze()  # as common.run: a full collection no longer walks the models mid-run
     try:
-        if busy:
-            while rclpy.ok():
-                executor.spin_once(timeout_sec=0.0)
+        if busy or signals:
+            timeout_s = 0.0 if busy else SIGNAL_POLL_S
+            while rclpy.ok() and not stop.is_set():
+                executor.spin_once(timeout_sec=timeout_s)
         else:
             executor.spin()
     finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
         gc.unfreeze()
         for node in nodes.values():
             _before_exit(node)

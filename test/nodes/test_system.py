@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import re
+import signal
 
 import numpy as np
 import pytest
@@ -20,7 +21,7 @@ from system_helpers import DYNAMIC, KINEMATIC, NodeProc, Observer, system_domain
 
 from collidability_ros.core.config import load_scenario
 from collidability_ros.core.simulation import simulate
-from collidability_ros.recording import read_recording
+from collidability_ros.recording import inspect_recording, read_recording
 from collidability_ros.runtime.msgs import JointState, PointStamped
 
 DURATION_S = 1.0
@@ -263,3 +264,44 @@ def test_intra_process_is_refused_on_rclpy_by_name():
     finally:
         system.kill()
     assert '--intra-process' in system.text
+
+
+def test_sigint_ends_a_composed_recording_with_a_finished_file_holding_every_message(tmp_path):
+    """SIGINT ends the loop only: the recorder takes what is queued, then finishes the file."""
+    bag = tmp_path / 'realtime.mcap'
+    domain = system_domain()
+    observer = Observer(domain)
+    states = observer.record(JointState, 'joint_states')
+    system = NodeProc(
+        'collidability_system',
+        domain,
+        '--params-file',
+        str(KINEMATIC),
+        '-p',
+        'simulated_plant:timing.mode:=realtime',
+        '-p',
+        'redundancy_controller:timing.mode:=realtime',
+        '-p',
+        'redundancy_controller:timing.trigger:=joint_states',
+        '-p',
+        f'recorder:output_path:={bag}',
+        '--',
+        'recorder',
+        'obstacle_tracker',
+        'redundancy_controller',
+        'simulated_plant',
+    )
+    try:
+        observer.spin_until(lambda: len(states) >= 200, 120.0, '200 states')
+        system.proc.send_signal(signal.SIGINT)
+        observer.spin_until(lambda: system.proc.poll() is not None, 60.0, 'the exit')
+        code = system.wait()
+    finally:
+        system.kill()
+        observer.close()
+    assert code == 0, system.text
+    assert re.search(r'wrote \d+ messages', system.text), system.text
+    info = inspect_recording(bag)
+    assert info.recovery is None  # summary and indexes written: a finished file
+    counts = {c.topic: c.message_count for c in info.channels}
+    assert counts['/joint_states'] >= len(states), (counts, len(states))
