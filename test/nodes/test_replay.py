@@ -128,10 +128,16 @@ def test_truncated_recording_replays_its_readable_part_with_a_warning(tmp_path, 
 
 
 def _commands(path) -> dict[int, list[float]]:
+    """The answer to each joint state: the first command with its stamp.
+
+    A controller stopped by SIGINT then publishes its zero command with the last stamp, which
+    answers no state.
+    """
     out = {}
     for record in read_recording(path, topics=['/joint_command']):
         msg = deserialize(record)
-        out[msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = list(msg.velocity)
+        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        out.setdefault(stamp, list(msg.velocity))
     return out
 
 
