@@ -160,7 +160,9 @@ def _read(path, info, topics, frame_id, progress) -> _Series:
             if role == 'joint_states':
                 series.states[stamp] = msg
             elif role == 'joint_command':
-                series.commands[stamp] = msg
+                # The first command of a stamp answers that state; a controller that is stopped
+                # publishes a zero (safe) command with its last stamp after it.
+                series.commands.setdefault(stamp, msg)
             else:
                 series.targets[stamp] = np.array([msg.point.x, msg.point.y, msg.point.z])
     series.obstacles.sort(key=lambda item: item[0])

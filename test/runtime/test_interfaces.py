@@ -135,6 +135,26 @@ def samples():
         status,
         M('diagnostic_msgs/KeyValue')(key='k', value='v'),
         M('rosgraph_msgs/Clock')(clock=M('builtin_interfaces/Time')(sec=12, nanosec=500)),
+        M('std_msgs/Int8')(data=-7),
+        M('geometry_msgs/TwistStamped')(
+            header=header('panda_link0'),
+            twist=M('geometry_msgs/Twist')(linear=vec, angular=M('geometry_msgs/Vector3')(z=-1.5)),
+        ),
+        M('geometry_msgs/PoseStamped')(header=header('world'), pose=pose),
+        M('trajectory_msgs/JointTrajectory')(
+            header=header(),
+            joint_names=['panda_joint1', 'panda_joint2'],
+            points=[
+                M('trajectory_msgs/JointTrajectoryPoint')(
+                    positions=[0.5, -0.25],
+                    velocities=[1.0, 0.0],
+                    accelerations=[],
+                    effort=[],
+                    time_from_start=M('builtin_interfaces/Duration')(sec=0, nanosec=4000000),
+                ),
+                M('trajectory_msgs/JointTrajectoryPoint')(positions=[0.75, 2.0]),
+            ],
+        ),
     ]
 
 
