@@ -105,6 +105,7 @@ for exe in "${scripts[@]}"; do
   [ "$path" = "$ws/install/$package/lib/$package/$exe" ] ||
     { echo "[ci_colcon] $exe resolves to $path, not to the install" >&2; exit 1; }
   case "$exe" in
+    collidability_system) ;;  # a node executable (--ros-args), as the other nodes
     replay|collidability_*)
       (cd "$ws" && "$path" --help | head -n 1 | grep -q '^usage: ') ||
         { echo "[ci_colcon] $exe --help failed" >&2; exit 1; } ;;
