@@ -6,10 +6,13 @@ value and what is allowed (no traceback). Wildcard sections (``/**``, ``/**/node
 precedence, namespaces and topic remaps reach the node.
 """
 
+from pathlib import Path
+import shutil
 import signal
 
 import pytest
 from system_helpers import DYNAMIC, KINEMATIC, NodeProc, Observer, system_domain
+import yaml
 
 from collidability_ros.core.params import CONTROLLER
 from collidability_ros.nodes.parameters import descriptor
@@ -117,6 +120,33 @@ def test_wildcards_p_precedence_namespace_and_remap(tmp_path):
     finally:
         proc.kill()
         observer.close()
+
+
+def test_file_parameters_are_relative_to_the_params_file_that_sets_them(tmp_path):
+    """A relative ``robot.urdf`` is relative to the params file that sets it.
+
+    Set with ``-p`` it stays relative to the current directory (the checkout: no arm.urdf).
+    """
+    urdf = Path(__file__).parents[2] / 'collidability_ros' / 'description' / 'paper_arm.urdf'
+    setups = tmp_path / 'setups'
+    setups.mkdir()
+    shutil.copy(urdf, setups / 'arm.urdf')
+    params = yaml.safe_load(KINEMATIC.read_text())
+    params['redundancy_controller']['ros__parameters']['robot']['urdf'] = 'arm.urdf'
+    (setups / 'relative.yaml').write_text(yaml.safe_dump(params))
+    assert not Path('arm.urdf').exists()
+    proc = NodeProc(
+        'redundancy_controller', system_domain(), '--params-file', setups / 'relative.yaml'
+    )
+    try:
+        proc.wait_line(r'kinematic law, collidability measure')
+        assert proc.signal(signal.SIGINT) == 0, proc.text
+    finally:
+        proc.kill()
+    fatal = _fatal(
+        'redundancy_controller', '--params-file', KINEMATIC, '-p', 'robot.urdf:=arm.urdf'
+    )
+    assert 'redundancy_controller.robot.urdf' in fatal and "'arm.urdf'" in fatal, fatal
 
 
 def test_descriptors_carry_ranges_and_constraints():
