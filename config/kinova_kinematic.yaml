@@ -31,7 +31,9 @@ redundancy_controller:
         fit: collision              # tightest prolate ellipsoid around each link's meshes
     law: kinematic
     measure: collidability
-    control_rate_hz: 1000.0
+    # The outer loop in front of a real arm's ros2_control velocity interface (README "Steering
+    # it live": rates); the plant below integrates at its own rate_hz between states.
+    control_rate_hz: 250.0
     # Obstacle gain: links of ~0.4 m (the paper's 1.2 m), so a gentler push than the paper's
     # -0.4 already clears the sphere by several cm.
     alpha_measure: -0.05
@@ -74,7 +76,7 @@ simulated_plant:
         fit: collision
     mode: velocity
     rate_hz: 1000.0
-    joint_state_rate_hz: 1000.0
+    joint_state_rate_hz: 250.0     # one state per control tick
     # Upper arm near vertical, forearm forward (+x), hand down; one angle per joint.
     initial_position_rad: [1.57, 3.0, 4.7, 0.0, 2.4, 0.0]
     # velocity_limit_rad_s and torque_limit_nm unset: the URDF's.
