@@ -119,6 +119,13 @@ def _run(args, measure: str | None, overrides: dict) -> tuple[dict, object]:
             f'[collidability_sim] {scenario.name} / {label}: {result.ticks} ticks in '
             f'{wall:.1f} s wall, outputs in {out}'
         )
+    if metrics.plant_clamp_steps > 0:  # a bound the controller left to the plant: say so
+        print(
+            f'[collidability_sim] warning: {scenario.name} / {result.info.measure}: the plant '
+            f'was at or clipped to its velocity or torque bound on {metrics.plant_clamp_steps} '
+            'ticks (plant_clamp_steps)',
+            file=sys.stderr,
+        )
     return metrics.as_dict(), result
 
 

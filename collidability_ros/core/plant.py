@@ -122,6 +122,9 @@ class PlantState:
             mode: the inverse-dynamics torque of the step exceeds the bound (reported only;
             the ideal velocity loop is not limited by it).
         velocity_clipped: The velocity (command or integrated) was clipped in the last step.
+        excess: Largest relative excess over an enforced bound in the last step (``|x| /
+            bound - 1``; 0 within them): how far past its bound a clipped value was (velocity
+            mode: the velocity bound only).
     """
 
     t: float
@@ -131,6 +134,7 @@ class PlantState:
     tau_applied: np.ndarray
     torque_clipped: bool = False
     velocity_clipped: bool = False
+    excess: float = 0.0
 
     @property
     def clipped(self) -> bool:
@@ -227,7 +231,8 @@ class Plant:
         v_unclipped = s.v + a * dt
         v = _clip(v_unclipped, self._v_max)
         q = pin.integrate(self.model, s.q, v * dt)
-        return self._advance(q, v, a.copy(), tau, tau is not tau_cmd, v is not v_unclipped)
+        excess = max(_excess(tau_cmd, self._tau_max), _excess(v_unclipped, self._v_max))
+        return self._advance(q, v, a.copy(), tau, tau is not tau_cmd, v is not v_unclipped, excess)
 
     def _velocity_step(self, qdot_cmd: np.ndarray) -> PlantState:
         """Exact tracking of the (clipped) velocity command; torque from inverse dynamics."""
@@ -238,13 +243,16 @@ class Plant:
         tau = pin.rnea(self.model, self.data, s.q, s.v, a) + self._damping * s.v
         over = self._tau_max is not None and bool(np.any(np.abs(tau) > self._tau_max))
         q = pin.integrate(self.model, s.q, v * dt)
-        return self._advance(q, v, a, tau.copy(), over, v is not qdot_cmd)
+        excess = _excess(qdot_cmd, self._v_max)  # the torque bound is not enforced here
+        return self._advance(q, v, a, tau.copy(), over, v is not qdot_cmd, excess)
 
-    def _advance(self, q, v, a, tau, torque_clipped, velocity_clipped) -> PlantState:
+    def _advance(self, q, v, a, tau, torque_clipped, velocity_clipped, excess) -> PlantState:
         """New state at t = (steps + 1) dt (no accumulated floating-point drift of t)."""
         self._steps += 1
         t = self._steps * self.config.time_step_s
-        return PlantState(t, q, v, a, tau, bool(torque_clipped), bool(velocity_clipped))
+        return PlantState(
+            t, q, v, a, tau, bool(torque_clipped), bool(velocity_clipped), float(excess)
+        )
 
     def _fext(self, q: np.ndarray, wrench: EndEffectorWrench) -> list:
         """The wrench as Pinocchio external forces, one per joint, in local joint frames."""
@@ -258,6 +266,13 @@ class Plant:
         fext = [pin.Force.Zero() for _ in range(self.model.njoints)]
         fext[frame.parentJoint] = frame.placement.act(pin.Force(f, m))
         return fext
+
+
+def _excess(x: np.ndarray, bound: np.ndarray | None) -> float:
+    """Largest ``|x| / bound - 1`` over the joints, 0 within the bound or without one."""
+    if bound is None:
+        return 0.0
+    return max(0.0, float(np.max(np.abs(x) / bound)) - 1.0)
 
 
 def _clip(x: np.ndarray, bound: np.ndarray | None) -> np.ndarray:

@@ -68,6 +68,8 @@ REPUBLISH_S = 0.05
 #: Realtime: how many recent unanswered states are kept for timing late commands.
 UNANSWERED_KEPT = 1000
 FIRST_COMMAND_TIMEOUT_S = 30.0
+#: Relative excess over a bound below which a clip is rounding at the bound, not worth a warning.
+_ROUNDING = 1e-9
 
 
 class SimulatedPlant(Node):
@@ -200,7 +202,19 @@ class SimulatedPlant(Node):
 
     def _step(self, command: np.ndarray) -> None:
         for _ in range(self.settings.steps_per_joint_state):
-            self._plant.step(command, self._wrench)
+            state = self._plant.step(command, self._wrench)
+            # A bound the controller left to the plant (rounding at the bound aside).
+            if state.excess > _ROUNDING:
+                what = (
+                    'torque to its bound (torque_limit_nm)'
+                    if state.torque_clipped and self.settings.plant.mode == 'torque'
+                    else 'velocity to its bound (velocity_limit_rad_s)'
+                )
+                self._warnings.warn(
+                    'clipped',
+                    f'clipped the joint {what}, {100 * state.excess:.3g} % over it; the '
+                    'controller should keep it',
+                )
 
     def _publish_state(self, t_ns: int) -> None:
         state = self._plant.state

@@ -53,7 +53,9 @@ def _ns(stamp) -> int:
     return stamp.sec * 10**9 + stamp.nanosec
 
 
-def run_lockstep(path, duration_s: float, *controller_args: str) -> LockstepRun:
+def run_lockstep(
+    path, duration_s: float, *controller_args: str, plant_args: tuple[str, ...] = ()
+) -> LockstepRun:
     """Start tracker, controller, plant in lockstep; record until the plant has finished."""
     domain = system_domain()
     observer = Observer(domain)
@@ -61,7 +63,7 @@ def run_lockstep(path, duration_s: float, *controller_args: str) -> LockstepRun:
     commands = observer.record(JointState, 'joint_command')
     targets = observer.record(PointStamped, 'ee_target')
     sim = ('--params-file', path, '-p', 'use_sim_time:=true')
-    plant_args = ('--params-file', path, '-p', f'duration_s:={duration_s}')
+    plant_args = ('--params-file', path, '-p', f'duration_s:={duration_s}', *plant_args)
     procs = [
         NodeProc('obstacle_tracker', domain, *sim),
         NodeProc('redundancy_controller', domain, *sim, *controller_args),
@@ -114,6 +116,22 @@ def test_every_node_exits_zero_and_every_tick_is_answered(runs, name):
     joints = list(scenario.controller.robot.joint_names)
     for msg in run.commands.values():
         assert list(msg.name) == joints and len(getattr(msg, field)) == len(joints)
+
+
+def test_a_bound_left_to_the_plant_is_warned_about(runs):
+    # The paper files keep every bound in the controller: the plant never clips.
+    for run, _, _ in runs.values():
+        assert 'clipped the joint' not in run.outputs['simulated_plant']
+    # A plant bound below the controller's: the plant clips, and says so (once a second).
+    low = ('-p', 'velocity_limit_rad_s:=[0.01]')
+    run = run_lockstep(CONFIGS['kinematic'], 0.05, plant_args=low)
+    assert run.exit_codes == dict.fromkeys(run.exit_codes, 0), run.outputs
+    warned = [
+        line
+        for line in run.outputs['simulated_plant'].splitlines()
+        if 'clipped the joint velocity to its bound (velocity_limit_rad_s), ' in line
+    ]
+    assert len(warned) == 1 and '[WARN]' in warned[0], run.outputs['simulated_plant']
 
 
 @pytest.mark.parametrize('name', CONFIGS)
