@@ -18,6 +18,26 @@ cover the states the controller really meets. The process is pinned to one core
 (``os.sched_setaffinity``) and the garbage collector is disabled while timing. Reported per
 case: median, p10 and p90 [µs] of ``repeats`` steps and the region counts of the last step.
 
+Per case, in the same process and run (``--cold-repeats`` > 0, the default):
+
+* ``floor``: the Pinocchio calls the step makes, on the same model and the same states, and
+  nothing more. They are traced from one step (every ``pinocchio`` function wrapped,
+  :func:`trace_pinocchio_calls`): forward kinematics with the joint Jacobians and their time
+  variation (``computeJointJacobiansTimeVariation``; for the dynamic law ``computeAllTerms``,
+  which also gives CRBA and the non-linear effects), the end-effector frame placement,
+  Jacobian and Jacobian time variation, ``updateFramePlacements`` and one frame Jacobian per
+  link ellipsoid. The calls are replayed as straight-line code with their own ``pin.Data`` on
+  the recorded states of the timed steps, back to back (``floor.median_us``), and also right
+  after each timed step (``floor.in_loop_median_us``). For the dynamic law
+  ``floor.separate_dynamics_median_us`` times the alternative of ``computeAllTerms``: the three
+  calls the law needs of it (``computeJointJacobiansTimeVariation``, ``crba``,
+  ``nonLinearEffects``). ``step_over_floor`` is the ratio of the medians (target <= 3).
+* ``cold``: the same closed loop with a ``time.sleep`` of one control period before each
+  timed step, and the floor on the same states after its own sleep (``cold.floor``);
+  ``cold_over_hot`` = cold step median / hot step median (target <= 1.5),
+  ``cold_floor_over_hot_floor`` the same for the floor. Hot and cold run in ``ROUNDS``
+  alternating blocks so that both see the same load of the (shared) machine.
+
 In the same run it also times:
 
 * NEO's step (``bench/neo_peer.py:time_neo_step``; needs ``.venv-bench``, see
@@ -31,6 +51,8 @@ In the same run it also times:
 Run (see ``bench/run_all.sh``)::
 
     .venv-bench/bin/python bench/bench_controller.py --baseline c9e428e
+
+``--cases paper panda/dynamic`` times only the cases whose names start so.
 
 Writes ``bench/results_controller.json`` and prints a table. Not a test: no pass/fail.
 """
@@ -128,11 +150,15 @@ def neo_scene_obstacles():
     return SphereObstacles(p, [[0.0, -0.2, 0.0]] * 2, [0.05, 0.05])
 
 
-def build_cases():
-    """Name -> (robot, controller config, q0, obstacles), built with the imported package."""
+def build_cases(only: tuple[str, ...] = ()):
+    """Name -> (robot, controller config, q0, obstacles), built with the imported package.
+
+    ``only``: name prefixes; the Panda cases are not built when none of them can match.
+    """
     from collidability_ros.core.config import load_scenario
 
     cases = {}
+    with_panda = not only or any('panda'.startswith(o) or o.startswith('panda') for o in only)
     for law in ('kinematic', 'dynamic'):
         s = load_scenario(REPO / 'config' / f'paper_{law}.yaml')
         cases[f'paper/{law}/2'] = (
@@ -141,7 +167,7 @@ def build_cases():
             s.plant.q0,
             s.tracker.scripted,
         )
-    for law in ('kinematic', 'dynamic'):
+    for law in ('kinematic', 'dynamic') if with_panda else ():
         robot, cfg = panda_controllers(law)
         limited = without_limits = cfg
         if 'joint_limits' in {f.name for f in fields(cfg)}:  # a baseline may predate them
@@ -164,8 +190,173 @@ def build_cases():
     return cases
 
 
-def time_case(robot, cfg, q0, obstacles, repeats: int, warmup: int) -> dict:
-    """Time ``repeats`` steps along a closed loop (after ``warmup`` untimed steps)."""
+def _is_pinocchio_function(value) -> bool:
+    """True for the algorithms pinocchio exports (Boost.Python functions, not classes)."""
+    kind = type(value)
+    return kind.__name__ == 'function' and kind.__module__ == 'Boost.Python'
+
+
+def trace_pinocchio_calls(controller, q, v, obstacles, t_s: float = 0.0) -> list:
+    """The Pinocchio calls of one ``controller.step(t_s, q, v, obstacles)``, as a replay plan.
+
+    Every function of the ``pinocchio`` module is wrapped for the one step (the core calls
+    them as ``pin.<name>``), and each call is kept as ``(name, args)`` with the model, the data
+    and the state arrays replaced by the tags ``'model'``, ``'data'``, ``'q'``, ``'v'``; other
+    arguments (frame ids, reference frames) are kept as they are. An argument that is none of
+    these is an error: the floor would not be the step's calls. ``v`` must differ from ``q``.
+    """
+    calls = []
+    originals = {k: f for k, f in vars(pin).items() if _is_pinocchio_function(f)}
+
+    def tag(arg):
+        if isinstance(arg, pin.Model):
+            return 'model'
+        if isinstance(arg, pin.Data):
+            return 'data'
+        if isinstance(arg, np.ndarray):
+            for name, value in (('q', q), ('v', v)):
+                if arg.shape == value.shape and np.array_equal(arg, value):
+                    return name
+            raise ValueError(f'pinocchio call with an array that is neither q nor v: {arg}')
+        return arg
+
+    def wrapped(name, function):
+        def call(*args, **kwargs):
+            if kwargs:
+                raise ValueError(f'pin.{name} called with keywords {sorted(kwargs)}')
+            calls.append((name, tuple(tag(a) for a in args)))
+            return function(*args)
+
+        return call
+
+    try:
+        for name, function in originals.items():
+            setattr(pin, name, wrapped(name, function))
+        controller.step(t_s, q, v, obstacles)
+    finally:
+        for name, function in originals.items():
+            setattr(pin, name, function)
+    if not calls or calls[0][1][:2] != ('model', 'data'):
+        raise ValueError(f'unexpected pinocchio calls of the step: {calls}')
+    return calls
+
+
+def floor_function(model, data, plan: list):
+    """``floor(q, v)``: the calls of ``plan`` (``trace_pinocchio_calls``) on ``model, data``.
+
+    Generated as straight-line code (``f0(model, data, q, v)``, ``f1(model, data, 11, c0)``,
+    ...) so that the floor has no replay overhead: fewer Python operations than the core's own
+    ``pin.<name>(...)`` calls.
+    """
+    namespace = {'model': model, 'data': data}
+    lines = ['def floor(q, v):']
+    for k, (name, args) in enumerate(plan):
+        namespace[f'f{k}'] = getattr(pin, name)
+        names = []
+        for j, arg in enumerate(args):
+            if isinstance(arg, str):
+                names.append(arg)
+            else:
+                namespace[f'c{k}_{j}'] = arg
+                names.append(f'c{k}_{j}')
+        lines.append(f'    f{k}({", ".join(names)})')
+    exec('\n'.join(lines), namespace)  # noqa: S102 - names and constants of our own plan
+    return namespace['floor']
+
+
+def separate_dynamics_plan(plan: list) -> list | None:
+    """The plan with ``computeAllTerms`` as the three calls the law needs of it, or None.
+
+    ``computeJointJacobiansTimeVariation`` (kinematics, J, Jdot), ``crba`` (M) and
+    ``nonLinearEffects`` (N): the alternative to one ``computeAllTerms`` pass, timed to show
+    which of the two is the cheaper floor.
+    """
+    names = [name for name, _ in plan]
+    if 'computeAllTerms' not in names:
+        return None
+    out = []
+    for name, args in plan:
+        if name == 'computeAllTerms':
+            out += [
+                ('computeJointJacobiansTimeVariation', args),
+                ('crba', args[:3]),
+                ('nonLinearEffects', args),
+            ]
+        else:
+            out.append((name, args))
+    return out
+
+
+def _stats(samples_ns: np.ndarray) -> dict:
+    us = samples_ns / 1e3
+    return {
+        'median_us': float(np.median(us)),
+        'p10_us': float(np.percentile(us, 10)),
+        'p90_us': float(np.percentile(us, 90)),
+        'n': int(len(us)),
+    }
+
+
+def pinocchio_floors(robot, cfg, q0, obstacles) -> tuple[list, list]:
+    """The step's traced Pinocchio calls and the floors to time: ``(plan, [(key, floor)])``.
+
+    ``'floor'`` replays the plan; for the dynamic law also ``'separate_dynamics'``
+    (:func:`separate_dynamics_plan`). Each floor has its own ``pin.Data``.
+    """
+    from collidability_ros.core.controller import RedundancyController
+
+    # The second step of a fresh controller at q0, with a velocity that is not q.
+    q = np.array(q0, dtype=float)
+    v = 1e-3 * np.arange(1, robot.nv + 1)
+    tracer = RedundancyController(robot, cfg)
+    tracer.step(0.0, q, v, obstacles)
+    plan = trace_pinocchio_calls(tracer, q, v, obstacles, cfg.control_period_s)
+    floors = [('floor', floor_function(robot.model, robot.create_data(), plan))]
+    separate = separate_dynamics_plan(plan)
+    if separate is not None:
+        alternative = floor_function(robot.model, robot.create_data(), separate)
+        floors.append(('separate_dynamics', alternative))
+    return plan, floors
+
+
+ROUNDS = 3
+"""Blocks of hot and cold timing per case, in turns (see :func:`time_case`)."""
+
+
+def _share(total: int, parts: int, index: int) -> int:
+    """Size of block ``index`` when ``total`` is cut into ``parts`` near-equal blocks."""
+    return total // parts + (index < total % parts)
+
+
+def time_floors(functions: list, states: np.ndarray, nq: int, warmup: int) -> np.ndarray:
+    """Time each ``f(q, v)`` on each state, in turns, in a hot loop: shape (len(functions), n).
+
+    The floor itself: only these calls back to back, after ``warmup`` untimed rounds.
+    """
+    clock = time.perf_counter_ns
+    samples = np.empty((len(functions), len(states)), dtype=np.int64)
+    for k in range(warmup):
+        state = states[k % len(states)]
+        for f in functions:
+            f(state[:nq], state[nq:])
+    for k, state in enumerate(states):
+        q, v = state[:nq], state[nq:]
+        for i, f in enumerate(functions):
+            t0 = clock()
+            f(q, v)
+            samples[i, k] = clock() - t0
+    return samples
+
+
+def time_case(robot, cfg, q0, obstacles, repeats: int, warmup: int, cold_repeats: int = 0) -> dict:
+    """Time ``repeats`` steps along a closed loop (after ``warmup`` untimed steps).
+
+    With ``cold_repeats`` > 0 also, in the same loops: the floor, i.e. the step's own Pinocchio
+    calls (traced from one step, :func:`trace_pinocchio_calls`) on the same model and state
+    (own ``pin.Data``), timed right after each timed step; and the cold case, ``cold_repeats``
+    steps of the same closed loop each after a ``time.sleep`` of one control period, and the
+    floor on the same states, each after its own sleep.
+    """
     from collidability_ros.core.controller import RedundancyController
 
     controller = RedundancyController(robot, cfg)
@@ -173,22 +364,39 @@ def time_case(robot, cfg, q0, obstacles, repeats: int, warmup: int) -> dict:
     dt = cfg.control_period_s
     dynamic = cfg.law == 'dynamic'
     clock = time.perf_counter_ns
-    samples = np.empty(repeats, dtype=np.int64)
-    q, v, t = np.array(q0, dtype=float), np.zeros(robot.nv), 0.0
-    out = None
-    gc.collect()
-    gc.disable()
-    try:
-        for k in range(warmup + repeats):
+    plan, floors = [], []
+    if cold_repeats > 0:
+        plan, floors = pinocchio_floors(robot, cfg, q0, obstacles)
+    loop = {'out': None, 'states': None}
+
+    def closed_loop(count: int, sleep_s: float = 0.0):
+        """``count`` timed steps and floor calls; ``sleep_s`` > 0: each after a sleep."""
+        loop['states'] = states = np.empty((count, robot.nq + robot.nv))
+        step_ns = np.empty(count, dtype=np.int64)
+        floor_ns = np.empty((len(floors), count), dtype=np.int64)
+        q, v, t, out = np.array(q0, dtype=float), np.zeros(robot.nv), 0.0, None
+        for k in range(count):
             # Restart the episode every 1000 steps (1 s): the samples stay near the start.
             if k % 1000 == 0:
                 q, v, t = np.array(q0, dtype=float), np.zeros(robot.nv), 0.0
                 controller.reset()
+            for i, (_, floor) in enumerate(floors):
+                if sleep_s > 0.0:  # cold: the floor first, each after its sleep
+                    time.sleep(sleep_s)
+                    t0 = clock()
+                    floor(q, v)
+                    floor_ns[i, k] = clock() - t0
+            if sleep_s > 0.0:
+                time.sleep(sleep_s)
             t0 = clock()
             out = controller.step(t, q, v, obstacles)
-            elapsed = clock() - t0
-            if k >= warmup:
-                samples[k - warmup] = elapsed
+            step_ns[k] = clock() - t0
+            states[k, : robot.nq], states[k, robot.nq :] = q, v
+            for i, (_, floor) in enumerate(floors):
+                if sleep_s == 0.0:  # hot: the floor right after the step, same state
+                    t0 = clock()
+                    floor(q, v)
+                    floor_ns[i, k] = clock() - t0
             if dynamic:
                 a = pin.aba(robot.model, plant, q, v, out.command)
                 v = v + dt * a
@@ -198,30 +406,78 @@ def time_case(robot, cfg, q0, obstacles, repeats: int, warmup: int) -> dict:
             t += dt
             if not (np.isfinite(q).all() and np.isfinite(v).all()):
                 raise FloatingPointError('closed loop diverged')
+        loop['out'] = out
+        return step_ns, floor_ns
+
+    # Hot and cold in ROUNDS alternating blocks, so that both see the same load of the machine.
+    rounds = ROUNDS if cold_repeats > 0 else 1
+    parts = {key: [] for key in ('step', 'in_loop', 'floor', 'cold', 'cold_floor')}
+    gc.collect()
+    gc.disable()
+    try:
+        closed_loop(warmup)
+        for r in range(rounds):
+            step_ns, in_loop_ns = closed_loop(_share(repeats, rounds, r))
+            parts['step'].append(step_ns)
+            parts['in_loop'].append(in_loop_ns)
+            regions = np.bincount(loop['out'].measure.pairs.region.ravel(), minlength=5)
+            if cold_repeats > 0:
+                functions = [f for _, f in floors]
+                parts['floor'].append(time_floors(functions, loop['states'], robot.nq, warmup))
+                cold_ns, cold_floor_ns = closed_loop(_share(cold_repeats, rounds, r), dt)
+                parts['cold'].append(cold_ns)
+                parts['cold_floor'].append(cold_floor_ns)
     finally:
         gc.enable()
-    us = samples / 1e3
-    regions = np.bincount(out.measure.pairs.region.ravel(), minlength=5)
-    return {
-        'median_us': float(np.median(us)),
-        'p10_us': float(np.percentile(us, 10)),
-        'p90_us': float(np.percentile(us, 90)),
-        'n': int(repeats),
-        'links': len(robot.ellipsoids),
-        'dof': robot.nv,
-        'obstacles': obstacles.count,
-        'regions_last_step': dict(
-            zip(('far', 'spline', 'cone', 'contact', 'still'), regions.tolist(), strict=True)
-        ),
-    }
+    step_ns = np.concatenate(parts['step'])
+    if cold_repeats > 0:
+        in_loop_ns = np.concatenate(parts['in_loop'], axis=1)
+        floor_ns = np.concatenate(parts['floor'], axis=1)
+        cold_ns = np.concatenate(parts['cold'])
+        cold_floor_ns = np.concatenate(parts['cold_floor'], axis=1)
+    result = _stats(step_ns)
+    if cold_repeats > 0:
+        result['floor'] = _stats(floor_ns[0])
+        result['floor']['calls'] = [name for name, _ in plan]
+        result['floor']['in_loop_median_us'] = float(np.median(in_loop_ns[0]) / 1e3)
+        for i, (key, _) in enumerate(floors[1:], start=1):
+            result['floor'][f'{key}_median_us'] = float(np.median(floor_ns[i]) / 1e3)
+        result['cold'] = _stats(cold_ns)
+        result['cold']['sleep_s'] = dt
+        result['cold']['floor'] = _stats(cold_floor_ns[0])
+        result['step_over_floor'] = result['median_us'] / result['floor']['median_us']
+        result['cold_over_hot'] = result['cold']['median_us'] / result['median_us']
+        result['cold_floor_over_hot_floor'] = (
+            result['cold']['floor']['median_us'] / result['floor']['median_us']
+        )
+    result.update(
+        {
+            'links': len(robot.ellipsoids),
+            'dof': robot.nv,
+            'obstacles': obstacles.count,
+            'regions_last_step': dict(
+                zip(('far', 'spline', 'cone', 'contact', 'still'), regions.tolist(), strict=True)
+            ),
+        }
+    )
+    return result
 
 
-def run_cases(repeats: int, warmup: int) -> dict:
-    """Time every case with the package on sys.path."""
+def run_cases(
+    repeats: int, warmup: int, cold_repeats: int = 0, only: tuple[str, ...] = ()
+) -> dict:
+    """Time every case (or those whose name starts with one of ``only``) with this package."""
     results = {}
-    for name, case in build_cases().items():
-        results[name] = time_case(*case, repeats=repeats, warmup=warmup)
-        print(f'  {name:28s} {results[name]["median_us"]:9.1f} us', file=sys.stderr, flush=True)
+    for name, case in build_cases(only).items():
+        if only and not name.startswith(only):
+            continue
+        r = time_case(*case, repeats=repeats, warmup=warmup, cold_repeats=cold_repeats)
+        results[name] = r
+        line = f'  {name:28s} {r["median_us"]:9.1f} us'
+        if 'floor' in r:
+            floor, cold = r['floor']['median_us'], r['cold']['median_us']
+            line += f'  floor {floor:6.1f} us  cold {cold:6.1f} us'
+        print(line, file=sys.stderr, flush=True)
     return results
 
 
@@ -235,7 +491,9 @@ def run_subprocess(python: str, args: list[str], env: dict | None = None) -> dic
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def baseline_cases(rev: str, repeats: int, warmup: int, cpu: int) -> dict:
+def baseline_cases(
+    rev: str, repeats: int, warmup: int, cpu: int, only: tuple[str, ...] = ()
+) -> dict:
     """The cases timed with the package of git revision ``rev`` (subprocess, same core)."""
     with tempfile.TemporaryDirectory() as tmp:
         archive = subprocess.run(
@@ -244,7 +502,8 @@ def baseline_cases(rev: str, repeats: int, warmup: int, cpu: int) -> dict:
         subprocess.run(['tar', '-x', '-C', tmp], input=archive.stdout, check=True)
         env = dict(os.environ, PYTHONPATH=tmp)
         args = [str(Path(__file__)), '--cases-only', '--repeats', str(repeats)]
-        args += ['--warmup', str(warmup), '--cpu', str(cpu)]
+        args += ['--warmup', str(warmup), '--cpu', str(cpu), '--cold-repeats', '0']
+        args += ['--cases', *only] if only else []
         result = run_subprocess(sys.executable, args, env)
         if not result['package'].startswith(tmp):
             raise RuntimeError(f'baseline imported the wrong package: {result["package"]}')
@@ -306,20 +565,36 @@ def first_use_cost() -> dict:
 
 
 def print_table(results: dict) -> None:
+    """Ratios first (step / floor, cold / hot), then this machine's absolute times [us]."""
     cases, before = results['cases'], results.get('baseline_cases') or {}
-    print(f'{"case":30s} {"before":>10s} {"median":>10s} {"p10":>9s} {"p90":>9s} {"speedup":>8s}')
+    head = f'{"case":28s} {"step/floor":>10s} {"cold/hot":>8s} {"floor c/h":>9s} |'
+    head += f' {"step":>6s} {"p10":>6s} {"p90":>6s} {"floor":>6s} {"cold":>6s} {"c.floor":>7s}'
+    print(f'{"":59s}| this machine [us] (medians; p10, p90 of the step)')
+    print(head + (f' {"before":>7s} {"speedup":>7s}' if before else ''))
     for name, r in cases.items():
+        ratios = f'{"":10s} {"":8s} {"":9s}'
+        floor = f'{"":6s} {"":6s} {"":7s}'
+        if 'floor' in r:
+            ratios = f'{r["step_over_floor"]:9.1f}x {r["cold_over_hot"]:7.2f}x'
+            ratios += f' {r["cold_floor_over_hot_floor"]:8.2f}x'
+            floor = f'{r["floor"]["median_us"]:6.1f} {r["cold"]["median_us"]:6.1f}'
+            floor += f' {r["cold"]["floor"]["median_us"]:7.1f}'
+        line = f'{name:28s} {ratios} | {r["median_us"]:6.1f} {r["p10_us"]:6.1f}'
+        line += f' {r["p90_us"]:6.1f} {floor}'
         b = before.get(name, {}).get('median_us')
-        ratio = f'{b / r["median_us"]:7.1f}x' if b else ''
-        b_text = f'{b:10.1f}' if b else ''
-        line = f'{name:30s} {b_text:>10s} {r["median_us"]:10.1f} {r["p10_us"]:9.1f}'
-        print(f'{line} {r["p90_us"]:9.1f} {ratio:>8s}')
+        if b:
+            line += f' {b:7.1f} {b / r["median_us"]:6.1f}x'
+        print(line)
+    print(
+        'floor: the Pinocchio calls of the step replayed on the same model and states; '
+        'cold: each after a sleep of one control period'
+    )
     neo = results.get('neo')
     if neo:
         print(f'NEO step (Panda, 2 moving spheres): median {neo["median_us"]:.1f} us')
-        for law in ('kinematic', 'dynamic'):
+        for law, ratio in results.get('neo_over_ours', {}).items():
             ours = cases[f'panda_neo_scene/{law}/2']['median_us']
-            print(f'  ours ({law}) {ours:.1f} us -> NEO / ours = {neo["median_us"] / ours:.1f}x')
+            print(f'  ours ({law}) {ours:.1f} us -> NEO / ours = {ratio:.1f}x')
     cost = results.get('first_use')
     if cost:
         print(
@@ -333,6 +608,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--repeats', type=int, default=2000, help='timed steps per case')
     parser.add_argument('--warmup', type=int, default=200, help='untimed steps first')
+    parser.add_argument(
+        '--cold-repeats',
+        type=int,
+        default=300,
+        help='timed steps (and floor calls) after a sleep of one control period (0: no floor)',
+    )
+    parser.add_argument(
+        '--cases', nargs='+', default=(), metavar='PREFIX', help='only cases starting so'
+    )
     parser.add_argument('--cpu', type=int, default=max(os.sched_getaffinity(0)), help='core')
     parser.add_argument('--baseline', metavar='REV', help='also time the package at git REV')
     parser.add_argument('--neo-repeats', type=int, default=1000, help='timed NEO steps (0: skip)')
@@ -343,8 +627,9 @@ def main(argv: list[str] | None = None) -> int:
     os.sched_setaffinity(0, {args.cpu})
     import collidability_ros
 
+    only = tuple(args.cases)
     if args.cases_only:
-        cases = run_cases(args.repeats, args.warmup)
+        cases = run_cases(args.repeats, args.warmup, args.cold_repeats, only)
         print(json.dumps({'package': collidability_ros.__file__, 'cases': cases}))
         return 0
 
@@ -362,14 +647,15 @@ def main(argv: list[str] | None = None) -> int:
             'loadavg': os.getloadavg(),
         },
         'repeats': args.repeats,
+        'cold_repeats': args.cold_repeats,
     }
     print('timing this tree', file=sys.stderr)
-    results['cases'] = run_cases(args.repeats, args.warmup)
+    results['cases'] = run_cases(args.repeats, args.warmup, args.cold_repeats, only)
     if args.baseline:
         print(f'timing baseline {args.baseline}', file=sys.stderr)
         results['baseline'] = args.baseline
         results['baseline_cases'] = baseline_cases(
-            args.baseline, args.repeats, args.warmup, args.cpu
+            args.baseline, args.repeats, args.warmup, args.cpu, only
         )
     if args.neo_repeats > 0:
         print('timing NEO', file=sys.stderr)
@@ -379,6 +665,7 @@ def main(argv: list[str] | None = None) -> int:
                 law: results['neo']['median_us']
                 / results['cases'][f'panda_neo_scene/{law}/2']['median_us']
                 for law in ('kinematic', 'dynamic')
+                if f'panda_neo_scene/{law}/2' in results['cases']
             }
     if not args.no_first_use:
         results['first_use'] = first_use_cost()
