@@ -20,12 +20,14 @@ from collections.abc import Callable
 import gc
 import os
 from pathlib import Path
+import signal
 import time
 from typing import Any
 
 from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.nodes.parameters import FatalConfigError
 from collidability_ros.runtime import (
+    RUNTIME,
     DurabilityPolicy,
     ExternalShutdownException,
     Node,
@@ -43,6 +45,7 @@ __all__ = [
     'Warnings',
     'input_kind',
     'now_ns',
+    'init',
     'run',
     'spin_busy',
     'pin_to_cpu',
@@ -132,7 +135,8 @@ def _before_exit(node: Node) -> None:
     """The node's last words (``before_exit()``, e.g. zero velocities), if it has any.
 
     On the DDS runtime the publishers still work after a signal shut the context down; on
-    rclpy a publish after shutdown raises RuntimeError (RCLError), logged and skipped.
+    rclpy the context is still up (see :func:`init`); a publish that fails anyway raises
+    RuntimeError (RCLError), logged and skipped.
     """
     hook = getattr(node, 'before_exit', None)
     if hook is None:
@@ -143,9 +147,32 @@ def _before_exit(node: Node) -> None:
         rclpy.logging.get_logger(node.get_name()).warning(f'before exit: {err}')
 
 
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
+def init(args: list[str] | None = None) -> None:
+    """``rclpy.init``, with SIGINT and SIGTERM leaving the context up for the last words.
+
+    rclpy's own handlers shut the context down at the signal, after which a node can no
+    longer publish its zero command (a forward velocity controller would keep the last one).
+    So on rclpy its handlers are off (``SignalHandlerOptions.NO``) and both signals raise
+    KeyboardInterrupt in the spinning thread; the context is shut down after
+    ``before_exit()``. Our DDS runtime's publishers keep working after its signal shutdown.
+    """
+    if RUNTIME != 'rclpy':
+        rclpy.init(args=args)
+        return
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+
+
 def run(node_class: Callable[[], Node], name: str, args: list[str] | None = None) -> int:
     """Init, construct ``node_class()``, spin until shutdown; the process exit status."""
-    rclpy.init(args=args)
+    init(args)
     node = None
     try:
         node = node_class()

@@ -50,6 +50,7 @@ from collidability_ros.nodes.common import (
     EXIT_CONFIG,
     RunComplete,
     _before_exit,
+    init,
     pin_to_cpu,
 )
 from collidability_ros.nodes.obstacle_tracker import ObstacleTracker
@@ -178,7 +179,7 @@ def spin_nodes(nodes: dict[str, Node]) -> None:
 def main(args: list[str] | None = None) -> int:
     """Build the named nodes, spin them together; the process exit status."""
     argv = list(sys.argv if args is None else args)
-    rclpy.init(args=argv)
+    init(argv)
     nodes: dict[str, Node] = {}
     try:
         user = rclpy.utilities.remove_ros_args(argv)[1:]

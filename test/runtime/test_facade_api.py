@@ -135,3 +135,19 @@ def test_qos_module_names():
         if name in ('to_dds_qos', 'as_profile', 'qos_profile_clock'):
             continue  # our helpers; qos_profile_clock is rclpy >= Humble
         assert name in names, name
+
+
+def test_the_rclpy_only_calls_of_the_nodes_exist_in_rclpy():
+    # nodes/common.init on rclpy: rclpy.init(..., signal_handler_options=SignalHandlerOptions.NO)
+    init = _functions(_parse('__init__'))['init']
+    assert 'signal_handler_options' in _rclpy_params(init)[1]
+    # SignalHandlerOptions comes from the C extension: its NO member as rclpy itself uses it.
+    uses = {
+        node.attr
+        for node in ast.walk(init)
+        if isinstance(node, ast.Attribute)
+        and isinstance(node.value, ast.Name)
+        and node.value.id == 'SignalHandlerOptions'
+    }
+    assert 'NO' in uses
+    assert 'SignalHandlerOptions' in (SOURCES / 'signals.py').read_text(encoding='utf-8')
