@@ -33,6 +33,14 @@ Run::
 1 kHz cases (trigger ``joint_states``) of both paper files, separate (blocking, pinned with the
 controller busy) and composed (blocking, busy, blocking with ``--intra-process``), in one run.
 
+``--cases targets``: the performance targets of the composition issue side by side in one run:
+the blocking floor at 250 Hz, 500 Hz and 1 kHz; separate processes (trigger ``joint_states``,
+blocking) at 250 Hz and 500 Hz and composed at 1 kHz (blocking, busy), both paper files; and
+each file's controller step as the nodes live it (in this process, closed loop, one control
+period of sleep before each step). The targets table judges: composed 1 kHz p99 <= 1 ms and
+missed < 0.1 %; separate missed <= 2x the floor's share of round trips over one period and
+p99 <= 1.5x (floor p99 + controller step), each at the same rate.
+
 Writes ``bench/results_nodes.json`` and prints a table. Not a test: no pass/fail.
 """
 
@@ -52,6 +60,7 @@ import time
 
 import dds_pingpong
 import numpy as np
+import pinocchio as pin
 
 from collidability_ros.nodes.timing import LatencyStats
 from collidability_ros.runtime import Node, rclpy
@@ -394,16 +403,129 @@ def _composed_cases(args, kinematic: Path, dynamic: Path) -> dict:
     }
 
 
+def controller_step(config: Path, rate_hz: float, steps: int = 2000) -> dict:
+    """Median and p90 of the controller step of ``config`` [us], each after one period of sleep.
+
+    The closed loop of the simulator (the file's scene and plant); the sleep leaves the caches as
+    a node finds them when its next state arrives.
+    """
+    from collidability_ros.core.config import load_scenario
+    from collidability_ros.core.controller import RedundancyController
+
+    s = load_scenario(config)
+    robot, cfg = s.controller.robot, s.controller.controller
+    controller = RedundancyController(robot, cfg)
+    data = robot.create_data()
+    period_s, dt = 1.0 / rate_hz, cfg.control_period_s
+    q, v = np.array(s.plant.q0, dtype=float), np.zeros(robot.nv)
+    samples = np.empty(steps)
+    for k in range(steps + 50):  # 50 untimed steps: first-use compilation
+        if k % 1000 == 0:
+            q, v = np.array(s.plant.q0, dtype=float), np.zeros(robot.nv)
+            controller.reset()
+        time.sleep(period_s)
+        t0 = time.perf_counter_ns()
+        out = controller.step((k % 1000) * dt, q, v, s.tracker.scripted)
+        if k >= 50:
+            samples[k - 50] = (time.perf_counter_ns() - t0) * 1e-3
+        if cfg.law == 'dynamic':
+            v = v + dt * pin.aba(robot.model, data, q, v, out.command)
+        else:
+            v = out.command
+        q = pin.integrate(robot.model, q, v * dt)
+    return {
+        'scenario': config.stem,
+        'rate_hz': rate_hz,
+        'median_us': float(np.median(samples)),
+        'p90_us': float(np.percentile(samples, 90)),
+        'n': steps,
+    }
+
+
+def _targets_cases(args, kinematic: Path, dynamic: Path) -> dict:
+    """``--cases targets``: floors, separate 250/500 Hz, composed 1 kHz, controller steps."""
+    rates = (250.0, 500.0, 1000.0)
+    files = (kinematic, dynamic)
+    return {
+        'transport_floor': [
+            dds_pingpong.measure(next(_domains), rate, 'blocking', args.seconds) for rate in rates
+        ],
+        'lockstep': [],
+        'realtime': [
+            realtime(path, rate, args.seconds, args.logs, 'joint_states')
+            for path in files
+            for rate in (250.0, 500.0)
+        ]
+        + [
+            realtime(path, 1000.0, args.seconds, args.logs, 'joint_states', busy, False, True)
+            for path in files
+            for busy in ((), BUSY)
+        ],
+        'controller_step': [controller_step(path, rate) for path in files for rate in rates],
+    }
+
+
+def _targets_table(results: dict) -> str:
+    """Each realtime row against its target of the composition issue, ratios first."""
+    floors = {r['rate_hz']: r for r in results['transport_floor'] if r['pong'] == 'blocking'}
+    steps = {(r['scenario'], r['rate_hz']): r for r in results.get('controller_step', [])}
+    lines = [
+        '| case | scenario | rate [Hz] | missed / target | p99 / target | met |',
+        '|---|---|---|---|---|---|',
+    ]
+    for r in results['realtime']:
+        rate, composed = r['rate_hz'], r.get('composed', False)
+        if composed and rate == 1000.0:
+            missed_target, p99_target = 0.001, 1000.0
+        elif not composed and rate in (250.0, 500.0) and rate in floors:
+            step = steps.get((r['scenario'], rate))
+            if step is None:
+                continue
+            missed_target = 2.0 * floors[rate]['over_one_period_share']
+            p99_target = 1.5 * (floors[rate]['rtt_p99_us'] + step['median_us'])
+        else:
+            continue
+        missed_x = r['missed_share'] / missed_target if missed_target > 0 else np.inf
+        if missed_target == 0 and r['missed_share'] == 0:
+            missed_x = 0.0
+        p99_x = r['latency_p99_us'] / p99_target
+        where = 'composed' if composed else 'separate'
+        lines.append(
+            f'| {where} ({_variant(tuple(r["busy_wait"]), r["pinned"])}) | {r["scenario"]} '
+            f'| {rate:g} | {missed_x:.2f}x ({100 * r["missed_share"]:.3f} % of '
+            f'{100 * missed_target:.3f} %) | {p99_x:.2f}x ({r["latency_p99_us"]:.0f} of '
+            f'{p99_target:.0f} us) | {"yes" if missed_x <= 1.0 and p99_x <= 1.0 else "no"} |'
+        )
+    for r in results.get('controller_step', []):
+        lines.append(
+            f'| controller step after one period of sleep | {r["scenario"]} | '
+            f'{r["rate_hz"]:g} | - | median {r["median_us"]:.0f} us, p90 {r["p90_us"]:.0f} us '
+            '(this machine) | - |'
+        )
+    return '\n'.join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark, write the JSON file, print the table."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--seconds', type=float, default=10.0, help='measured realtime [s]')
-    parser.add_argument('--out', type=Path, default=HERE / 'results_nodes.json')
+    parser.add_argument(
+        '--out',
+        type=Path,
+        help='results file (default: results_nodes.json, with --cases '
+        'targets results_nodes_targets.json, with --cases composed results_nodes_composed.json)',
+    )
     parser.add_argument('--logs', type=Path, default=HERE / '_work' / 'nodes')
     parser.add_argument(
-        '--cases', choices=('all', 'composed'), default='all', help='see the module docstring'
+        '--cases',
+        choices=('all', 'composed', 'targets'),
+        default='all',
+        help='see the module docstring',
     )
     args = parser.parse_args(argv)
+    if args.out is None:
+        suffix = '' if args.cases == 'all' else f'_{args.cases}'
+        args.out = HERE / f'results_nodes{suffix}.json'
     args.logs.mkdir(parents=True, exist_ok=True)
     # The observer of this process discovers the nodes as they discover each other (on lo).
     os.environ.update(loopback_environment())
@@ -418,6 +540,8 @@ def main(argv: list[str] | None = None) -> int:
     }
     if args.cases == 'composed':
         results.update(_composed_cases(args, kinematic, dynamic))
+    elif args.cases == 'targets':
+        results.update(_targets_cases(args, kinematic, dynamic))
     else:
         results['transport_floor'] = [
             dds_pingpong.measure(next(_domains), rate, pong, args.seconds)
@@ -441,6 +565,8 @@ def main(argv: list[str] | None = None) -> int:
     results['machine']['load_average_at_end'] = os.getloadavg()
     args.out.write_text(json.dumps(results, indent=2) + '\n')
     print(_table(results))
+    if args.cases == 'targets':
+        print('\n' + _targets_table(results))
     print(f'\n(written to {args.out}; node logs in {args.logs})')
     return 0
 
