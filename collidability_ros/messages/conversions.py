@@ -16,7 +16,7 @@ diameter, ``text`` = name) and an ARROW marker (ns ``obstacle_velocities``, id j
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 import math
 
 import numpy as np
@@ -215,16 +215,27 @@ class JointOrder:
 
 
 def joint_state_msg(
-    order: JointOrder, t_ns: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray
+    order: JointOrder,
+    t_ns: int,
+    q: np.ndarray,
+    v: np.ndarray,
+    tau: np.ndarray,
+    fixed: Mapping[str, float] | None = None,
 ) -> JointState:
     """``sensor_msgs/JointState`` of the plant: position, velocity and effort in model order.
 
-    ``q`` is Pinocchio's configuration; the message carries one angle per joint.
+    ``q`` is Pinocchio's configuration; the message carries one angle per joint. ``fixed``:
+    joints the model carries welded (locked fingers: name -> position), after the others, at
+    rest, as a robot's driver publishes every joint it has.
     """
     position = order.positions(q).tolist()
-    msg = JointState(
-        name=list(order.names), position=position, velocity=v.tolist(), effort=tau.tolist()
-    )
+    names, velocity, effort = list(order.names), v.tolist(), tau.tolist()
+    if fixed:
+        names += list(fixed)
+        position += [float(x) for x in fixed.values()]
+        velocity += [0.0] * len(fixed)
+        effort += [0.0] * len(fixed)
+    msg = JointState(name=names, position=position, velocity=velocity, effort=effort)
     msg.header.stamp = time_msg(t_ns)
     return msg
 

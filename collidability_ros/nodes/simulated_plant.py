@@ -82,6 +82,7 @@ class SimulatedPlant(Node):
         self._lockstep = s.timing_mode == 'lockstep'
         self._plant = Plant(s.robot.model, s.plant, s.q0, s.v0, s.robot.ee_frame)
         self._order = conv.JointOrder(s.robot.joint_names, s.robot.model)
+        self._fixed = dict(s.robot.locked_joints)  # published too, as a robot's driver does
         self._links = tuple(e.name for e in s.robot.ellipsoids)
         self._draw = s.robot.create_data()
         self._safe_data = self._plant.model.createData()
@@ -219,7 +220,9 @@ class SimulatedPlant(Node):
     def _publish_state(self, t_ns: int) -> None:
         state = self._plant.state
         self._state_pub.publish(
-            conv.joint_state_msg(self._order, t_ns, state.q, state.v, state.tau_applied)
+            conv.joint_state_msg(
+                self._order, t_ns, state.q, state.v, state.tau_applied, self._fixed
+            )
         )
 
     # -- lockstep --------------------------------------------------------------------------------

@@ -285,16 +285,24 @@ def run_result_from_recording(
     n_links = len(cs.robot.ellipsoids)
     rec = TickRecorder()
     radius = None
+    from collidability_ros.messages import conversions as conv
+
+    order = conv.JointOrder(ps.robot.joint_names, ps.robot.model)
     for stamp, tel in ticks:
         js, cmd = series.states[stamp], series.commands[stamp]
-        positions = np.array(js.position, dtype=float)  # one angle per joint
+        # By name: the plant also publishes the joints the model welds (locked fingers).
+        fields = {'position': js.position, 'velocity': js.velocity}
+        arrays = order.reorder('joint_states', list(js.name), fields, ignore_extra=True)
+        positions = np.asarray(arrays['position'], dtype=float)  # one angle per joint
         q = ps.robot.configuration(positions)  # Pinocchio's (cos, sin) for continuous joints
-        v = np.array(js.velocity, dtype=float)
+        v = np.asarray(arrays['velocity'], dtype=float)
         command = np.array(getattr(cmd, field), dtype=float)
         i = bisect.bisect_right(state_stamps, stamp)
-        effort = series.states[state_stamps[i]].effort if i < len(state_stamps) else ()
-        if len(effort) == len(v):
-            tau = np.array(effort, dtype=float)
+        after = series.states[state_stamps[i]] if i < len(state_stamps) else None
+        if after is not None and len(after.effort) == len(after.name):
+            arrays = {'effort': after.effort}
+            tau = order.reorder('joint_states', list(after.name), arrays, ignore_extra=True)
+            tau = np.asarray(tau['effort'], dtype=float)
         else:
             tau = _applied_torque(plant, q, v, command, ps.steps_per_joint_state)
         j = max(bisect.bisect_right(obstacle_stamps, stamp) - 1, 0)

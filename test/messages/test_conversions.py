@@ -30,6 +30,18 @@ def test_time_round_trip_keeps_nanoseconds():
     assert conv.stamp_ns(conv.time_msg(0)) == 0
 
 
+def test_welded_joints_are_published_at_rest_and_read_back_ignored(scenario):
+    order = conv.JointOrder(scenario.plant.robot.joint_names)
+    q, v, tau = np.array([0.1, 0.2, 0.3, 0.4]), np.arange(4.0), np.full(4, 2.0)
+    fixed = {'finger_joint1': 0.04, 'finger_joint2': 0.04}
+    msg = conv.joint_state_msg(order, T_NS, q, v, tau, fixed)
+    assert msg.name == [*order.names, *fixed]
+    assert msg.position[4:] == [0.04, 0.04] and msg.velocity[4:] == msg.effort[4:] == [0.0, 0.0]
+    _, q2, v2 = conv.parse_joint_state(order, msg, T_NS, 0.1)
+    np.testing.assert_array_equal(q2, q)
+    np.testing.assert_array_equal(v2, v)
+
+
 def test_joint_state_is_reordered_by_name(scenario):
     order = conv.JointOrder(scenario.plant.robot.joint_names)
     q, v = np.array([0.1, 0.2, 0.3, 0.4]), np.array([-1.0, -2.0, -3.0, -4.0])

@@ -149,6 +149,8 @@ def test_goals_reached_past_a_moving_sphere_without_collision_or_limit(tmp_path)
     for msg in states[::5]:
         t_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
         angles = dict(zip(msg.name, msg.position, strict=True))
+        # As a robot's driver: every joint, the locked fingers too, at their locked position.
+        assert angles['panda_finger_joint1'] == angles['panda_finger_joint2'] == 0.0, msg.name
         for name, value in angles.items():
             lim = judge.limits[name]
             assert lim.lower - 1e-9 <= value <= lim.upper + 1e-9, (name, value)
