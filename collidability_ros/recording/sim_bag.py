@@ -7,23 +7,27 @@ with log time = publish time = simulated time (as a recorder with ``use_sim_time
 
 * ``obstacles`` at the tracker's own ticks (stamp = sample time, the same samples the simulator
   uses: same source, seed and schedule);
-* ``/clock``, ``joint_states`` (effort = torque applied in the step before the state),
+* ``/clock``, ``joint_states`` (effort = torque applied in the step before the state; the
+  locked joints after the others, at rest, as ``simulated_plant`` publishes them),
   ``redundancy_controller/telemetry``, ``ee_target`` and ``joint_command`` at every tick;
 * ``robot_markers`` at the plant's ``markers_rate_hz`` and ``diagnostics`` at the controller's
   ``diagnostics_rate_hz`` (optional).
 
 The file's ``collidability_ros`` metadata holds the parameter file and the resolved parameter
-values, so :func:`~collidability_ros.recording.rebuild.run_result_from_recording` reproduces
-the run's :class:`~collidability_ros.core.run_result.RunResult`.
+values (file parameters made absolute: they are stored as overrides), so
+:func:`~collidability_ros.recording.rebuild.run_result_from_recording` reproduces the run's
+:class:`~collidability_ros.core.run_result.RunResult`.
 """
 
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import numpy as np
 
 from collidability_ros.core.config import Scenario
+from collidability_ros.core.description import named_robot
 from collidability_ros.core.run_result import RunResult
 from collidability_ros.core.simulation import period_ns, simulate
 from collidability_ros.core.tracking import ScriptedSource
@@ -43,6 +47,29 @@ def plain_values(values):
     if isinstance(values, np.generic):
         return values.item()
     return values
+
+
+_FILE_PARAMETERS = ('robot.urdf', 'robot.srdf', 'self_collision.srdf')
+
+
+def _absolute_files(values: dict, base_dir: Path) -> dict:
+    """Resolved values with the file parameters made absolute against ``base_dir``.
+
+    The metadata stores them as overrides, which load relative to the current directory; a
+    file's own relative ``robot.srdf`` (the Kinova's) is relative to the file's directory.
+    """
+    out = {}
+    for node, section in values.items():
+        section = dict(section)
+        for name in _FILE_PARAMETERS:
+            value = section.get(name)
+            if isinstance(value, str) and value and named_robot(value) is None:
+                section[name] = str(base_dir / Path(value).expanduser())
+        dirs = section.get('robot.package_dirs')
+        if isinstance(dirs, list):
+            section['robot.package_dirs'] = [str(base_dir / Path(d).expanduser()) for d in dirs]
+        out[node] = section
+    return out
 
 
 def _next_due(due_ns: int, period: int, t_ns: int) -> int:
@@ -83,6 +110,7 @@ class SimulationRecorder:
         self._ns = '/' + namespace.strip('/') + '/' if namespace.strip('/') else '/'
         self._law = cs.controller.law
         self._order = conv.JointOrder(cs.robot.joint_names, cs.robot.model)
+        self._fixed = dict(ps.robot.locked_joints)  # published too, as simulated_plant does
         self._frame = ts.frame_id
         self._n_links = len(cs.robot.ellipsoids)
         self._links = tuple(e.name for e in ps.robot.ellipsoids)
@@ -103,7 +131,9 @@ class SimulationRecorder:
         meta = scenario_metadata(
             scenario.path,
             source='collidability_sim',
-            overrides=plain_values(scenario.values),
+            overrides=_absolute_files(
+                plain_values(scenario.values), Path(scenario.path).resolve().parent
+            ),
             duration_s=duration_s,
         )
         self.writer.add_metadata(SCENARIO_METADATA, meta)
@@ -128,7 +158,9 @@ class SimulationRecorder:
             self._write('obstacles', msg, self._next_sample_ns)
             self._next_sample_ns += self._tracker_ns
         self._write('/clock', clock_msg(t_ns), t_ns)
-        js = conv.joint_state_msg(self._order, t_ns, state.q, state.v, state.tau_applied)
+        js = conv.joint_state_msg(
+            self._order, t_ns, state.q, state.v, state.tau_applied, self._fixed
+        )
         self._write('joint_states', js, t_ns)
         cmd = conv.command_msg(self._order, t_ns, out.command, self._law)
         self._write('joint_command', cmd, t_ns)
