@@ -30,6 +30,7 @@ from .runner import KEY_COLUMNS, RESULTS_FILE, read_rows
 __all__ = [
     'RATIO_METRICS',
     'PAIRS',
+    'REDRAW_REASONS',
     'bootstrap_median',
     'paired_ratio',
     'load_results',
@@ -40,6 +41,8 @@ __all__ = [
 
 RATIO_METRICS = ('nullspace_speed_integral', 'joint_speed_integral', 'torque_norm_integral')
 PAIRS = (('collidability', 'conventional'), ('collidability_smooth', 'collidability'))
+# Why a start draw was redrawn (columns ``redraws_<reason>``, see :mod:`.scenes`).
+REDRAW_REASONS = ('singular', 'limit', 'collision')
 # A ratio of a commanded bound above this counts as a violation (round-off allowed).
 _VIOLATION = 1.0 + 1e-9
 
@@ -109,6 +112,9 @@ def _law_summary(table: dict, law: str) -> dict[str, Any]:
         'failed_runs': errors,
         'none_collision_share': len(none_collides) / len(scenes) if scenes else math.nan,
         'redraw_share': _redraw_share(rows),
+        'redraw_share_by_reason': {
+            reason: _redraw_share(rows, f'redraws_{reason}') for reason in REDRAW_REASONS
+        },
         'measures': {},
         'pairs': {},
         'effort_curve': {},
@@ -176,13 +182,18 @@ def _law_summary(table: dict, law: str) -> dict[str, Any]:
     return summary
 
 
-def _redraw_share(rows: dict) -> float:
-    """Share of draws rejected at the start (redrawn), over all scenes of the law."""
-    per_scene = {k[0]: v.get('redraws', math.nan) for k, v in rows.items()}
-    redraws = np.array([r for r in per_scene.values() if np.isfinite(r)])
-    if redraws.size == 0:
+def _redraw_share(rows: dict, column: str = 'redraws') -> float:
+    """Share of all draws rejected at the start (redrawn), over all scenes of the law.
+
+    ``column``: ``redraws`` (every reason) or ``redraws_<reason>`` (that reason's part of it).
+    """
+    per_scene = {
+        k[0]: (v.get('redraws', math.nan), v.get(column, math.nan)) for k, v in rows.items()
+    }
+    pairs = np.array([p for p in per_scene.values() if np.isfinite(p[0]) and np.isfinite(p[1])])
+    if pairs.size == 0:
         return math.nan
-    return float(redraws.sum() / (redraws.sum() + redraws.size))
+    return float(pairs[:, 1].sum() / (pairs[:, 0].sum() + len(pairs)))
 
 
 def _median(values) -> float:
@@ -217,7 +228,12 @@ def format_markdown(summary: dict[str, Any]) -> str:
             '',
             f'Scenes where the arm collides without avoidance (none): '
             f'{_cell(100 * s["none_collision_share"], ".1f")} %; start draws redrawn: '
-            f'{_cell(100 * s["redraw_share"], ".1f")} %; failed runs: {s["failed_runs"]}.',
+            f'{_cell(100 * s["redraw_share"], ".1f")} % ('
+            + ', '.join(
+                f'{reason} {_cell(100 * share, ".1f")} %'
+                for reason, share in s.get('redraw_share_by_reason', {}).items()
+            )
+            + f'); failed runs: {s["failed_runs"]}.',
             '',
             '| measure | collision rate | where none collides | speed / torque violations '
             '| tracking error median / max [m] | task scaled | extra torque over none [N m s] '

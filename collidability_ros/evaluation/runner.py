@@ -205,6 +205,7 @@ _SCENE_COLUMNS = (
     'redraws',
     'redraws_collision',
     'redraws_singular',
+    'redraws_limit',
 )
 _SPLIT_COLUMNS = (
     'qdot_R_norm_integral',

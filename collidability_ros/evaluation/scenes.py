@@ -10,18 +10,28 @@ parameter file per law, the measures and gain factors to run, and the distributi
   (optionally) no two link ellipsoids that may collide closer than
   ``start.self_clearance_min_m`` (exact distances, :mod:`~collidability_ros.core.
   self_collision`), and no link below the base file's keep-out plane, if it has one;
+- a feasible path: the task-only motion (the roll-out below) ends on the path's end, keeps
+  every bounded joint ``start.joint_margin_rad`` inside its limits, needs at most
+  ``start.task_speed_max_fraction`` of the kinematic law's joint speed bound (at the path's
+  constant velocity; the rest-to-rest peak is twice that) and at most
+  ``start.task_torque_max_fraction`` of the dynamic law's torque bound (inverse dynamics of
+  the rest-to-rest motion along the same joint path, gravity included), so that the null
+  space keeps room for avoidance;
 - end-effector path: a straight line, direction uniform on the sphere or in the horizontal
   plane, length and duration uniform; the kinematic law follows it at constant velocity, the
   dynamic law rest to rest (bang-bang), over the same segment and time;
 - spheres: count, radius, speed uniform; each is aimed at a random point of the long axis of a
-  random link at a random time of the path, as that link moves under the task alone (a
+  random link (of ``obstacles.aim_links``, default every link ellipsoid) at a random time of
+  the path, as that link moves under the task alone (a
   kinematic roll-out of ``qdot = J^+ (xdot_d + K_p (x_d - x))``), and offset from that point by
   a random miss distance perpendicular to its velocity; a miss of 0 sends the sphere's centre
   through the link's axis.
 
 A draw that fails a start condition is redrawn (up to ``start.max_draws`` times); each scene
-counts its redraws by reason. Scene k depends only on (seed, k): its generator is seeded with
-``numpy.random.SeedSequence(seed, spawn_key=(k,))``, the k-th child of
+counts its redraws by reason: ``singular`` (manipulability, or the path's end out of reach),
+``limit`` (a joint limit, the speed or the torque fraction along the path), ``collision``
+(spheres, other links or the plane at t = 0). Scene k depends only on (seed, k): its generator
+is seeded with ``numpy.random.SeedSequence(seed, spawn_key=(k,))``, the k-th child of
 ``SeedSequence(seed).spawn``.
 """
 
@@ -106,6 +116,10 @@ class SweepSpec:
             (the base file's self-collision pairs, else links not on adjacent joints) [m];
             ``None`` disables the check.
         max_draws: Draws per scene before giving up.
+        task_speed_max_fraction: Largest |qdot_i| / qdot_max_i of the task-only motion at the
+            path's constant velocity (the kinematic base file's bound); ``None``: no check.
+        task_torque_max_fraction: Largest |tau_i| / tau_max_i of the rest-to-rest task-only
+            motion (the dynamic base file's robot and bound); ``None``: no check.
         path_direction: ``'sphere'`` or ``'horizontal'``.
         path_length_m: Path length [m].
         path_duration_s: Path duration [s].
@@ -114,6 +128,7 @@ class SweepSpec:
         obstacle_speed_m_s: Sphere speed [m/s].
         obstacle_direction: ``'sphere'`` or ``'horizontal'``.
         aim_time_fraction: Aim time as a fraction of the path duration.
+        aim_links: Names of the link ellipsoids the spheres are aimed at; ``None``: every one.
         miss_distance_m: Offset of the sphere's centre from the aimed point [m].
     """
 
@@ -130,6 +145,8 @@ class SweepSpec:
     joint_margin_rad: float
     self_clearance_min_m: float | None
     max_draws: int
+    task_speed_max_fraction: float | None
+    task_torque_max_fraction: float | None
     path_direction: str
     path_length_m: Range
     path_duration_s: Range
@@ -139,6 +156,7 @@ class SweepSpec:
     obstacle_direction: str
     aim_time_fraction: Range
     miss_distance_m: Range
+    aim_links: tuple[str, ...] | None
     raw: dict = field(default_factory=dict, compare=False, hash=False, repr=False)
 
     def base_for(self, law: str) -> Path:
@@ -218,12 +236,28 @@ def load_sweep(path: str | Path) -> SweepSpec:
     max_draws = start.get('max_draws', 200)
     if not isinstance(max_draws, int) or max_draws < 1:
         raise ConfigError('sweep.start.max_draws', max_draws, 'a whole number >= 1')
+    fractions = {}
+    for key in ('task_speed_max_fraction', 'task_torque_max_fraction'):
+        value = start.get(key, None)
+        fractions[key] = None if value is None else _positive(value, f'sweep.start.{key}')
     count = _range(obstacles, 'count', 'sweep.obstacles', low_min=1.0)
     aim = _range(obstacles, 'aim_time_fraction', 'sweep.obstacles')
     if aim.high > 1.0:
         raise ConfigError(
             'sweep.obstacles.aim_time_fraction', [aim.low, aim.high], 'within [0, 1]'
         )
+    aim_links = obstacles.get('aim_links', None)
+    if aim_links is not None:
+        if (
+            not isinstance(aim_links, list)
+            or not aim_links
+            or not all(isinstance(n, str) for n in aim_links)
+            or len(set(aim_links)) != len(aim_links)
+        ):
+            raise ConfigError(
+                'sweep.obstacles.aim_links', aim_links, 'a list of distinct link ellipsoid names'
+            )
+        aim_links = tuple(aim_links)
     return SweepSpec(
         name=str(s.get('name', path.stem)),
         path=path.resolve(),
@@ -248,6 +282,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
         if self_clearance is None
         else _positive(self_clearance, 'sweep.start.self_clearance_min_m', True),
         max_draws=max_draws,
+        **fractions,
         path_direction=_choice(path_section, 'direction', 'sweep.path', DIRECTIONS, 'sphere'),
         path_length_m=_range(path_section, 'length_m', 'sweep.path'),
         path_duration_s=_range(path_section, 'duration_s', 'sweep.path'),
@@ -259,6 +294,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
         ),
         aim_time_fraction=aim,
         miss_distance_m=_range(obstacles, 'miss_distance_m', 'sweep.obstacles'),
+        aim_links=aim_links,
         raw=document,
     )
 
@@ -320,6 +356,7 @@ class Scene:
             'redraws': int(sum(self.redraws.values())),
             'redraws_collision': int(self.redraws.get('collision', 0)),
             'redraws_singular': int(self.redraws.get('singular', 0)),
+            'redraws_limit': int(self.redraws.get('limit', 0)),
         }
 
 
@@ -357,18 +394,31 @@ def _perpendicular(rng: np.random.Generator, d: np.ndarray) -> np.ndarray:
             return v / norm
 
 
+def _limits(robot: RobotModel) -> tuple[np.ndarray, np.ndarray]:
+    if getattr(robot, 'limits', None) is not None:
+        return (
+            np.array(robot.limits.lower_rad, dtype=float),
+            np.array(robot.limits.upper_rad, dtype=float),
+        )
+    return (
+        np.array(robot.model.lowerPositionLimit, dtype=float),
+        np.array(robot.model.upperPositionLimit, dtype=float),
+    )
+
+
+def _bounded(robot: RobotModel) -> np.ndarray:
+    """Joints with finite limits less than a turn apart, (nv,) bool."""
+    low, high = _limits(robot)
+    return np.isfinite(low) & np.isfinite(high) & (high - low <= 2.0 * np.pi + 1e-6)
+
+
 def _joint_bounds(robot: RobotModel, margin: float) -> tuple[np.ndarray, np.ndarray]:
     """Bounds of the joint positions per velocity DoF [rad or m], ``margin`` inside the limits.
 
     Continuous (unbounded) joints, and ranges wider than a turn, draw their angle in [-pi, pi].
     """
-    if getattr(robot, 'limits', None) is not None:
-        low = np.array(robot.limits.lower_rad, dtype=float)
-        high = np.array(robot.limits.upper_rad, dtype=float)
-    else:
-        low = np.array(robot.model.lowerPositionLimit, dtype=float)
-        high = np.array(robot.model.upperPositionLimit, dtype=float)
-    unbounded = ~(np.isfinite(low) & np.isfinite(high)) | (high - low > 2.0 * np.pi + 1e-6)
+    low, high = _limits(robot)
+    unbounded = ~_bounded(robot)
     low[unbounded], high[unbounded] = -np.pi, np.pi
     low[~unbounded] += margin
     high[~unbounded] -= margin
@@ -392,7 +442,11 @@ def _ee_jacobian(robot: RobotModel, data: pin.Data, q: np.ndarray):
 
 
 def _rollout(robot: RobotModel, data: pin.Data, q0: np.ndarray, path_m, T: float):
-    """Task-only motion along the path: configurations, min H and the final error [m]."""
+    """Task-only motion along the path at constant velocity.
+
+    Returns the configurations (steps + 1, nq), the step [s], the lowest H and the error at the
+    end [m].
+    """
     p0, _ = _ee_jacobian(robot, data, q0)
     velocity = np.asarray(path_m) / T
     steps = int(np.ceil(T / _ROLLOUT_STEP_S))
@@ -410,6 +464,81 @@ def _rollout(robot: RobotModel, data: pin.Data, q0: np.ndarray, path_m, T: float
     h_min = min(h_min, float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0))))
     error = float(np.linalg.norm(x - (p0 + np.asarray(path_m))))
     return np.array(qs), dt, h_min, error
+
+
+def _joint_speeds(robot: RobotModel, qs: np.ndarray, dt: float) -> np.ndarray:
+    """Joint velocities between consecutive configurations of a roll-out, (steps, nv)."""
+    steps = zip(qs[:-1], qs[1:], strict=True)
+    return np.array([pin.difference(robot.model, a, b) / dt for a, b in steps])
+
+
+def _rest_to_rest_torque(robot: RobotModel, qs: np.ndarray, qdot: np.ndarray, T: float):
+    """Inverse-dynamics torque of the rest-to-rest (bang-bang) motion along a roll-out's path.
+
+    The roll-out samples the joint path q(s) at s = k / steps; the bang-bang timing s(t)
+    accelerates at 4 / T^2 over the first half and decelerates over the second, so
+    qdot = q' sdot and qddot = q' sddot + q'' sdot^2. Returns |tau| per sample, (steps, nv).
+    """
+    steps = len(qdot)
+    dq = qdot * (T / steps)  # q(s_k+1) - q(s_k)
+    a_s = 4.0 / (T * T)
+    data = robot.create_data()
+    torques = np.empty_like(qdot)
+    previous = dq[0]
+    for k in range(steps):
+        s = (k + 0.5) / steps
+        q = pin.interpolate(robot.model, qs[k], qs[k + 1], 0.5)
+        q1 = dq[k] * steps
+        q2 = (dq[k] - previous) * steps * steps if k else np.zeros_like(q1)
+        previous = dq[k]
+        sdot2 = 2.0 * a_s * min(s, 1.0 - s)
+        sddot = a_s if s < 0.5 else -a_s
+        torques[k] = pin.rnea(robot.model, data, q, q1 * np.sqrt(sdot2), q1 * sddot + q2 * sdot2)
+    return np.abs(torques)
+
+
+def _path_within_limits(spec: SweepSpec, robot: RobotModel, qs, dt, T, low, high) -> bool:
+    """The roll-out keeps the joint margin, the speed fraction and the torque fraction.
+
+    ``low``, ``high``: the bounds of the start draw; a joint drawn in [-pi, pi] because it is
+    continuous (or spans more than a turn) is not bounded along the path.
+    """
+    x = np.array([robot.positions(q) for q in qs])
+    bounded = _bounded(robot)
+    if np.any(x[:, bounded] < low[bounded]) or np.any(x[:, bounded] > high[bounded]):
+        return False
+    qdot = _joint_speeds(robot, qs, dt)
+    if spec.task_speed_max_fraction is not None:
+        limit = _speed_limit(spec)
+        if np.max(np.abs(qdot) / limit) > spec.task_speed_max_fraction:
+            return False
+    if spec.task_torque_max_fraction is not None and 'dynamic' in spec.laws:
+        dynamic = base_scenario(spec.base_for('dynamic')).controller
+        limit = np.broadcast_to(dynamic.controller.dynamic.torque_limit_nm, robot.nv)
+        torque = _rest_to_rest_torque(dynamic.robot, qs, qdot, T)
+        if np.max(torque / limit) > spec.task_torque_max_fraction:
+            return False
+    return True
+
+
+def _speed_limit(spec: SweepSpec) -> np.ndarray:
+    """The joint speed bound: the kinematic base file's, else the robot's limits."""
+    if 'kinematic' in spec.laws:
+        controller = base_scenario(spec.base_for('kinematic')).controller
+        bound = controller.controller.kinematic.velocity_limit_rad_s
+        return np.broadcast_to(bound, controller.robot.nv)
+    return np.asarray(base_scenario(spec.base[0]).controller.robot.limits.velocity_rad_s)
+
+
+def _aim_indices(spec: SweepSpec, robot: RobotModel) -> tuple[int, ...]:
+    """Indices of the ellipsoids the spheres may be aimed at."""
+    names = [e.name for e in robot.ellipsoids]
+    if spec.aim_links is None:
+        return tuple(range(len(names)))
+    unknown = [n for n in spec.aim_links if n not in names]
+    if unknown:
+        raise ConfigError('sweep.obstacles.aim_links', unknown, f'names among {names}')
+    return tuple(names.index(n) for n in spec.aim_links)
 
 
 def _self_pairs(spec: SweepSpec) -> tuple[tuple[int, int], ...]:
@@ -450,7 +579,8 @@ def sample_scene(spec: SweepSpec, seed: int, index: int) -> Scene:
     data = robot.create_data()
     low, high = _joint_bounds(robot, spec.joint_margin_rad)
     pairs = _self_pairs(spec)
-    redraws = {'collision': 0, 'singular': 0}
+    aim = _aim_indices(spec, robot)
+    redraws = {'collision': 0, 'singular': 0, 'limit': 0}
     for _ in range(spec.max_draws):
         # Every draw takes the same numbers in the same order, whatever is rejected later.
         q0 = _configuration(robot, low + (high - low) * rng.random(robot.nv))
@@ -460,7 +590,7 @@ def sample_scene(spec: SweepSpec, seed: int, index: int) -> Scene:
         n_obs = spec.obstacle_count.draw_int(rng)
         draws = [
             (
-                int(rng.integers(len(robot.ellipsoids))),
+                aim[int(rng.integers(len(aim)))],
                 rng.uniform(-1.0, 1.0),
                 spec.aim_time_fraction.draw(rng),
                 spec.miss_distance_m.draw(rng),
@@ -474,6 +604,9 @@ def sample_scene(spec: SweepSpec, seed: int, index: int) -> Scene:
         qs, dt, h_min, error = _rollout(robot, data, q0, path_m, T)
         if h_min < spec.manipulability_min or error > _ROLLOUT_TOLERANCE_M:
             redraws['singular'] += 1
+            continue
+        if not _path_within_limits(spec, robot, qs, dt, T, low, high):
+            redraws['limit'] += 1
             continue
         p_WO, v_WO, radius, links, times, misses = [], [], [], [], [], []
         for link, s, fraction, miss, r, speed, d, normal in draws:

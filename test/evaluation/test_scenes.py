@@ -112,6 +112,62 @@ def test_scenario_of_a_run_keeps_the_base_gains_and_takes_the_scene(spec):
         assert params.transition == transition
 
 
+START = {
+    'manipulability_min': 0.5,
+    'clearance_min_m': 0.3,
+    'joint_margin_rad': 0.4,
+    'self_clearance_min_m': 0.0,
+    'task_speed_max_fraction': 0.5,
+    'task_torque_max_fraction': 0.6,
+    'max_draws': 500,
+}
+
+
+def test_paths_of_sampled_scenes_are_feasible_for_both_laws(tmp_path):
+    # Paths up to 2 m/s on the 4 m arm: 7 of the first 10 raw draws of seed 2 fail a path
+    # check, and without the checks scene 0 scales its task with either law (the issue 11
+    # pilot lost the task: 0.57 m median tracking error).
+    spec = load_sweep(
+        write_sweep(
+            tmp_path,
+            start=START,
+            path={'direction': 'horizontal', 'length_m': [1.0, 2.0], 'duration_s': [1.0, 1.5]},
+        )
+    )
+    for k in range(3):
+        for law, bound in (
+            ('kinematic', 'max_joint_speed_ratio'),
+            ('dynamic', 'max_joint_torque_ratio'),
+        ):
+            row = run_one(spec, 2, RunKey(k, law, 'none', 1.0))
+            assert row['status'] == 'ok', row['error']
+            assert row['min_task_scale'] == 1.0, (k, law)
+            assert row['max_tracking_error_m'] < 0.01, (k, law)
+            assert row[bound] < 1.0, (k, law)
+            assert not row['max_joint_limit_excess_rad'] > 0.0, (k, law)
+
+
+@pytest.mark.parametrize('fraction', ['task_speed_max_fraction', 'task_torque_max_fraction'])
+def test_paths_beyond_the_speed_or_torque_fraction_are_redrawn_as_limit(tmp_path, fraction):
+    # The paper's scene needs 45 % of the speed and 75 % of the torque bound: 1e-3 rejects all.
+    start = {'manipulability_min': 0.0, 'max_draws': 4, fraction: 1e-3}
+    spec = load_sweep(write_sweep(tmp_path, start=start))
+    with pytest.raises(ConfigError, match="'limit': 4"):
+        sample_scene(spec, 0, 0)
+    assert sample_scene(dataclasses.replace(spec, **{fraction: None}), 0, 0)
+
+
+def test_spheres_are_aimed_at_the_named_links_only(tmp_path):
+    spec = load_sweep(
+        write_sweep(tmp_path, obstacles={'count': 2, 'aim_links': ['link2', 'link4']})
+    )
+    aimed = {link for k in range(8) for link in sample_scene(spec, 1, k).aim_link}
+    assert aimed == {1, 3}
+    bad = dataclasses.replace(spec, aim_links=('link2', 'gripper'))
+    with pytest.raises(ConfigError, match='sweep.obstacles.aim_links'):
+        sample_scene(bad, 1, 0)
+
+
 @pytest.mark.parametrize(
     'change',
     [
@@ -121,6 +177,10 @@ def test_scenario_of_a_run_keeps_the_base_gains_and_takes_the_scene(spec):
         {'obstacles': {'count': [0, 2]}},
         {'obstacles': {'aim_time_fraction': [0.5, 1.5]}},
         {'obstacles': {'radius_m': [0.3, 0.1]}},
+        {'obstacles': {'aim_links': []}},
+        {'obstacles': {'aim_links': ['link1', 'link1']}},
+        {'start': {'task_speed_max_fraction': -0.5}},
+        {'start': {'task_torque_max_fraction': 0}},
     ],
 )
 def test_invalid_sweep_files_are_rejected(tmp_path, change):
