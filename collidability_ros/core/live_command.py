@@ -17,6 +17,13 @@
   sideways velocity is braked within the bound and the path joins the line to the new goal.
   The goal is taken exactly once the remaining step is within one period's bounds.
 - no input (hold): zero velocity, reached within the bound.
+- **angular** part of a twist (world-frame angular velocity ``w`` [rad/s], used by the
+  orientation task): clamped to ``max_angular_speed_rad_s`` and shaped as the linear part, with
+  ``|w_k+1 - w_k| <= alpha dt`` where ``alpha = max_acceleration_m_s2 max_angular_speed_rad_s /
+  max_speed_m_s`` (:attr:`LiveLimits.max_angular_acceleration_rad_s2`: the same time to full
+  speed as the linear part, 0.25 s and 4 rad/s^2 by default); the desired orientation turns by
+  ``R_k+1 = exp3(w_k+1 dt) R_k``. A stale twist, a goal or hold bring ``w`` to rest within the
+  same bound (a pose goal's orientation is taken at once, and ``w`` with it, as before).
 
 Acceleration is piecewise constant per period (it may jump between periods: the dynamic law
 gets ``xddot_d`` of bounded magnitude, not a jerk-limited one).
@@ -34,6 +41,7 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
+import pinocchio as pin
 
 from collidability_ros.core.exceptions import ConfigError
 
@@ -48,6 +56,7 @@ __all__ = [
     'status_code',
     'clamp_norm',
     'stopping_speed',
+    'fixed_frames',
 ]
 
 #: Servo's CommandType numbering (datatypes.hpp: JOINT_JOG 0, TWIST 1, POSE 2).
@@ -113,6 +122,11 @@ class LiveLimits:
             if not (isinstance(value, float) and math.isfinite(value) and value > 0.0):
                 raise ConfigError(f'command_in.{name}', value, 'a finite float > 0')
 
+    @property
+    def max_angular_acceleration_rad_s2(self) -> float:
+        """Angular acceleration bound [rad/s^2]: the linear part's time to full speed."""
+        return self.max_acceleration_m_s2 * self.max_angular_speed_rad_s / self.max_speed_m_s
+
 
 def clamp_norm(x: np.ndarray, limit: float) -> np.ndarray:
     """``x`` scaled down to Euclidean norm ``limit`` if longer."""
@@ -130,28 +144,53 @@ def stopping_speed(distance_m: float, a_m_s2: float, dt_s: float) -> float:
     return step * (math.sqrt(0.25 + 2.0 * max(distance_m, 0.0) / (a_m_s2 * dt_s**2)) - 0.5)
 
 
+def fixed_frames(model: pin.Model) -> dict[str, pin.SE3]:
+    """Placement in world of every frame of ``model`` fixed to the world.
+
+    A frame is fixed to the world when its parent joint is the universe joint (joint 0): the
+    URDF's root link (``panda_link0``, ``base_link``), the ``universe`` frame and any link
+    welded to them. Its placement is then constant.
+    """
+    return {f.name: pin.SE3(f.placement) for f in model.frames if f.parentJoint == 0}
+
+
 class LiveMotion:
     """Desired end-effector motion driven by live twists or goals (see the module docstring).
 
     Args:
         limits: Speed, acceleration and timeout bounds.
         p_WE: Start position [m], world frame, shape (3,).
+        R_WE: Start orientation in world (3, 3), or None: no desired orientation is kept
+            (``R`` stays None until a goal sets one; the angular velocity is still shaped).
     """
 
-    def __init__(self, limits: LiveLimits, p_WE: np.ndarray):
+    def __init__(self, limits: LiveLimits, p_WE: np.ndarray, R_WE: np.ndarray | None = None):
         self.limits = limits
         self.p = np.array(p_WE, dtype=float)
         self.v = np.zeros(3)
         self.a = np.zeros(3)
+        self.R = None if R_WE is None else np.array(R_WE, dtype=float)
+        self.w = np.zeros(3)
         self.mode = 'hold'
-        self._twist: tuple[np.ndarray, float] | None = None
+        self._twist: tuple[np.ndarray, np.ndarray, float] | None = None
         self.goal: np.ndarray | None = None
         self.stale = False
 
-    def set_twist(self, v_W: np.ndarray, stamp_s: float) -> None:
-        """A twist command: linear velocity in world [m/s] issued at control time ``stamp_s``."""
+    def set_twist(self, v_W: np.ndarray, stamp_s: float, w_W: np.ndarray | None = None) -> None:
+        """A twist issued at control time ``stamp_s``: linear [m/s], angular [rad/s], world."""
+        lim = self.limits
+        w = np.zeros(3) if w_W is None else np.array(w_W, dtype=float)
         self.mode = 'twist'
-        self._twist = (clamp_norm(np.array(v_W, dtype=float), self.limits.max_speed_m_s), stamp_s)
+        self._twist = (
+            clamp_norm(np.array(v_W, dtype=float), lim.max_speed_m_s),
+            clamp_norm(w, lim.max_angular_speed_rad_s),
+            stamp_s,
+        )
+
+    def set_orientation(self, R_WE: np.ndarray) -> None:
+        """A goal orientation in world (3, 3): taken at once, the angular velocity with it."""
+        self.R = np.array(R_WE, dtype=float)
+        self.w = np.zeros(3)
 
     def set_goal(self, p_W: np.ndarray) -> None:
         """A goal position [m], world frame: pre-empts any motion from the current state."""
@@ -171,6 +210,13 @@ class LiveMotion:
         lim = self.limits
         dv_max = lim.max_acceleration_m_s2 * dt_s
         self.stale = False
+        w_target = np.zeros(3)
+        if self.mode == 'twist' and self._twist is not None:
+            v_cmd, w_cmd, stamp_s = self._twist
+            self.stale = t_s - stamp_s > lim.timeout_s
+            if not self.stale:
+                w_target = w_cmd
+        self._turn(w_target, dt_s)
         if self.mode == 'pose' and self.goal is not None:
             delta = self.goal - self.p
             d = float(np.linalg.norm(delta))
@@ -184,8 +230,6 @@ class LiveMotion:
                     self.p, self.v = self.goal.copy(), v_new
                     return self.p.copy(), self.v.copy(), self.a.copy()
         elif self.mode == 'twist' and self._twist is not None:
-            v_cmd, stamp_s = self._twist
-            self.stale = t_s - stamp_s > lim.timeout_s
             v_target = np.zeros(3) if self.stale else v_cmd
         else:
             v_target = np.zeros(3)
@@ -195,6 +239,14 @@ class LiveMotion:
         self.v = v_new
         self.p = self.p + v_new * dt_s
         return self.p.copy(), self.v.copy(), self.a.copy()
+
+    def _turn(self, w_target: np.ndarray, dt_s: float) -> None:
+        """The angular velocity one bounded step towards ``w_target``; the orientation turns."""
+        lim = self.limits
+        dw = clamp_norm(w_target - self.w, lim.max_angular_acceleration_rad_s2 * dt_s)
+        self.w = clamp_norm(self.w + dw, lim.max_angular_speed_rad_s)
+        if self.R is not None and np.any(self.w):
+            self.R = pin.exp3(self.w * dt_s) @ self.R
 
 
 class LiveTrajectory:
@@ -210,21 +262,46 @@ class LiveTrajectory:
     """
 
     start_time_s = 0.0
-    #: Desired end-effector orientation in W (3, 3) of the last pose goal, for the orientation
-    #: task (None: the controller holds the orientation of its first step).
-    R_WE_d: np.ndarray | None = None
 
     def __init__(self, limits: LiveLimits, period_s: float):
         self.limits = limits
         self.period_s = period_s
+        #: Orientation in W (3, 3) the next :meth:`build` starts from (the node sets it to the
+        #: arm's at the first step when the orientation task is on; None: not kept).
+        self.R_start: np.ndarray | None = None
+        self.reset()
+
+    def reset(self) -> None:
+        """Unanchored again (the next :meth:`build` starts a new motion)."""
         self.motion: LiveMotion | None = None
         self._t_s: float | None = None
         self._last: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self.pending: list = []  # commands that arrived before the first state
+
+    @property
+    def R_WE_d(self) -> np.ndarray | None:
+        """Desired end-effector orientation in W (3, 3) of the orientation task.
+
+        The start orientation turned by the angular twists, or the last goal orientation set
+        (None: not kept; the controller then holds the orientation of its first step).
+        """
+        return self.R_start if self.motion is None else self.motion.R
+
+    @R_WE_d.setter
+    def R_WE_d(self, R_WE: np.ndarray) -> None:
+        """A goal orientation, taken at once (before anchoring: the start orientation)."""
+        if self.motion is None:
+            self.R_start = np.array(R_WE, dtype=float)
+        else:
+            self.motion.set_orientation(R_WE)
+
+    @property
+    def omega_WE_d(self) -> np.ndarray:
+        """Desired angular velocity in W [rad/s] (shaped angular twist), shape (3,)."""
+        return np.zeros(3) if self.motion is None else self.motion.w.copy()
 
     def build(self, p_WE: np.ndarray) -> LiveTrajectory:
-        """Anchor at ``p_WE`` [m] (the arm's end effector at the first step), at rest."""
-        self.motion = LiveMotion(self.limits, p_WE)
+        """Anchor at ``p_WE`` [m] and :attr:`R_start` (the arm's at the first step), at rest."""
+        self.motion = LiveMotion(self.limits, p_WE, self.R_start)
         self._t_s = None
         self._last = (self.motion.p.copy(), np.zeros(3), np.zeros(3))
         return self

@@ -791,6 +791,15 @@ SEQUENCER = NodeSchema(
                     'Sent at this time since the first joint state [s]; < 0: on arrival at '
                     'the previous goal.',
                 ),
+                ParamSpec(
+                    'targets.{item}.orientation_xyzw',
+                    'double_array',
+                    [0.0, 0.0, 0.0, 0.0],
+                    'Goal orientation in world, unit quaternion [x, y, z, w] (normalised); '
+                    "all zeros (default): the end effector's orientation at the first joint "
+                    'state.',
+                    length=4,
+                ),
             ),
         ),
     ),

@@ -4,7 +4,13 @@
 time since the sequence started and the measured end-effector position, it says which goal is
 current. Goal ``i + 1`` follows goal ``i`` at its ``time_s`` (seconds since the start), or,
 with ``time_s < 0``, once the end effector is within ``tolerance_m`` of goal ``i``. The
-sequence is done when the end effector is within the tolerance of the last goal.
+sequence is done when the end effector is within the tolerance of the last goal (arrival is
+judged on the position only).
+
+Each goal carries an orientation (quaternion ``x, y, z, w`` in world) or none: a goal without
+one is sent with :attr:`TargetSequence.hold_xyzw`, the end effector's orientation at the first
+joint state (set by the node), so that the orientation task (``task.orientation: true``) holds
+the hand instead of turning it to the world's identity.
 """
 
 from __future__ import annotations
@@ -16,7 +22,12 @@ import numpy as np
 
 from collidability_ros.core.exceptions import ConfigError
 
-__all__ = ['Target', 'TargetSequence', 'SequencerSettings', 'sequencer_settings']
+__all__ = ['Target', 'TargetSequence', 'SequencerSettings', 'sequencer_settings', 'UNSET_XYZW']
+
+#: ``targets.<name>.orientation_xyzw`` default: no orientation of its own (hold the start one).
+UNSET_XYZW = (0.0, 0.0, 0.0, 0.0)
+#: A given quaternion's norm may differ from 1 by this much (then it is normalised).
+_UNIT_TOLERANCE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -27,18 +38,32 @@ class Target:
         name: Its name (for logs).
         p_W: Goal position in world [m], shape (3,).
         time_s: Time since the start when it is sent [s]; < 0: on arrival at the previous one.
+        xyzw: Goal orientation in world, unit quaternion ``(x, y, z, w)`` (normalised here), or
+            None: the sequence's held orientation.
     """
 
     name: str
     p_W: tuple[float, float, float]
     time_s: float = -1.0
+    xyzw: tuple[float, float, float, float] | None = None
 
     def __post_init__(self):
-        """Finite position of three values, finite time."""
+        """Finite position of three values, finite time, a unit quaternion or None."""
         if len(self.p_W) != 3 or not all(math.isfinite(x) for x in self.p_W):
             raise ConfigError(f'targets.{self.name}.position_m', self.p_W, '3 finite values [m]')
         if not math.isfinite(self.time_s):
             raise ConfigError(f'targets.{self.name}.time_s', self.time_s, 'a finite time [s]')
+        if self.xyzw is not None:
+            q = tuple(float(x) for x in self.xyzw)
+            norm = math.sqrt(sum(x * x for x in q)) if all(map(math.isfinite, q)) else math.nan
+            if len(q) != 4 or not abs(norm - 1.0) <= _UNIT_TOLERANCE:
+                raise ConfigError(
+                    f'targets.{self.name}.orientation_xyzw',
+                    self.xyzw,
+                    f'4 finite values x, y, z, w of norm 1 (within {_UNIT_TOLERANCE:g}), or '
+                    f'{list(UNSET_XYZW)} to hold the start orientation',
+                )
+            object.__setattr__(self, 'xyzw', tuple(x / norm for x in q))
 
 
 class TargetSequence:
@@ -58,11 +83,20 @@ class TargetSequence:
         self.tolerance_m = tolerance_m
         self.index = 0
         self.reached: list[bool] = [False] * len(targets)
+        #: Orientation (x, y, z, w) of the goals without their own (None until the node sets
+        #: it to the end effector's at the first joint state).
+        self.hold_xyzw: tuple[float, float, float, float] | None = None
 
     @property
     def current(self) -> Target:
         """The goal being sent."""
         return self.targets[self.index]
+
+    @property
+    def current_xyzw(self) -> tuple[float, float, float, float] | None:
+        """Orientation sent with the current goal: its own, else the held one."""
+        own = self.current.xyzw
+        return own if own is not None else self.hold_xyzw
 
     @property
     def done(self) -> bool:
@@ -120,12 +154,16 @@ def sequencer_settings(p: dict, base_dir=None) -> SequencerSettings:
     names = p['targets.names'] or ()
     if not names:
         raise ConfigError(f'{SEQUENCER.node}.targets.names', names, 'at least one goal name')
-    targets = tuple(
-        Target(n, tuple(p[f'targets.{n}.position_m']), p[f'targets.{n}.time_s']) for n in names
-    )
+    targets = []
+    for n in names:
+        xyzw = tuple(p.get(f'targets.{n}.orientation_xyzw', UNSET_XYZW))
+        own = None if xyzw == UNSET_XYZW else xyzw
+        targets.append(
+            Target(n, tuple(p[f'targets.{n}.position_m']), p[f'targets.{n}.time_s'], own)
+        )
     return SequencerSettings(
         robot=robot_from_params(p, SEQUENCER.node, base_dir),
-        targets=targets,
+        targets=tuple(targets),
         tolerance_m=p['tolerance_m'],
         topic=p['topic'],
         frame_id=p['frame_id'],

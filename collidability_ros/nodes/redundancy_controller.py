@@ -87,7 +87,13 @@ class RedundancyControllerNode(Node):
         )
         if s.command_in != 'scripted':
             self._live = LiveInput(
-                self, live, s.command_in, s.robot, lambda: self._epoch_ns, self._latest_q
+                self,
+                live,
+                s.command_in,
+                s.robot,
+                lambda: self._epoch_ns,
+                self._latest_q,
+                s.controller.orientation,
             )
         self._target_pub = self.create_publisher(PointStamped, 'ee_target', RELIABLE)
         self._telemetry_pub = self.create_publisher(Float64MultiArray, '~/telemetry', RELIABLE)

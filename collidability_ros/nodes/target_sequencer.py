@@ -1,12 +1,14 @@
 """``target_sequencer``: a list of end-effector goals on ``pose_target_cmds``.
 
 Parameters (:data:`~collidability_ros.core.params.SEQUENCER`): ``targets.names`` and per goal
-``targets.<name>.position_m`` and ``targets.<name>.time_s`` (seconds since the first
-``joint_states``; < 0: once the end effector is within ``tolerance_m`` of the previous goal),
-the robot description (its end-effector frame judges arrival from ``joint_states``).
-Publishes each goal (geometry_msgs/PoseStamped, identity orientation) when it becomes current
-and re-sends it at ``republish_rate_hz``; logs ``reached <name>`` and, after the last,
-``all targets reached`` (and exits 0 with ``exit_when_done``).
+``targets.<name>.position_m``, ``targets.<name>.time_s`` (seconds since the first
+``joint_states``; < 0: once the end effector is within ``tolerance_m`` of the previous goal)
+and ``targets.<name>.orientation_xyzw`` (a unit quaternion in world; all zeros, the default:
+the end effector's orientation at the first ``joint_states``, held), the robot description
+(its end-effector frame judges arrival, on the position, from ``joint_states``).
+Publishes each goal (geometry_msgs/PoseStamped) when it becomes current and re-sends it at
+``republish_rate_hz``; logs ``reached <name>`` and, after the last, ``all targets reached``
+(and exits 0 with ``exit_when_done``).
 """
 
 from __future__ import annotations
@@ -54,6 +56,8 @@ class TargetSequencer(Node):
         msg.header.stamp = conv.time_msg(now_ns(self))
         msg.header.frame_id = self.settings.frame_id
         msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = goal.p_W
+        o = msg.pose.orientation
+        o.x, o.y, o.z, o.w = self._sequence.current_xyzw
         self._pub.publish(msg)
 
     def _on_joint_states(self, msg: JointState) -> None:
@@ -68,6 +72,8 @@ class TargetSequencer(Node):
         first = self._start_ns is None
         if first:
             self._start_ns = now_ns(self)
+            R_WE = self._data.oMf[robot.ee_frame_id].rotation
+            seq.hold_xyzw = tuple(float(x) for x in pin.Quaternion(R_WE).coeffs())  # x y z w
         changed = seq.update((now_ns(self) - self._start_ns) * 1e-9, p_WE)
         for i, reached in enumerate(seq.reached):
             if reached and not self._reported[i]:

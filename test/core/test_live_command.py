@@ -1,10 +1,16 @@
-"""Live end-effector commands: twist shaping, online path to goals, status (hypothesis)."""
+"""Live end-effector commands: twist shaping (linear and angular), online path to goals, status."""
+
+from dataclasses import replace
+from pathlib import Path
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
+import pinocchio as pin
 import pytest
 
+from collidability_ros.core.config import load_scenario
+from collidability_ros.core.controller import RedundancyController
 from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.core.live_command import (
     STATUS,
@@ -12,8 +18,12 @@ from collidability_ros.core.live_command import (
     LiveMotion,
     LiveTrajectory,
     clamp_norm,
+    fixed_frames,
     status_code,
 )
+from collidability_ros.core.obstacles import SphereObstacles
+
+REPO = Path(__file__).resolve().parents[2]
 
 DT = st.sampled_from([1e-3, 2e-3, 4e-3, 1e-2])
 VEC = st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3).map(np.array)
@@ -131,3 +141,127 @@ def test_status_most_severe_first_and_bad_limits():
     with pytest.raises(ConfigError, match='command_in.max_speed_m_s'):
         LiveLimits(max_speed_m_s=0.0)
     np.testing.assert_array_equal(clamp_norm(np.array([3.0, 4.0]), 10.0), [3.0, 4.0])
+
+
+ANGULAR_LIMITS = st.builds(
+    LiveLimits,
+    max_speed_m_s=st.floats(0.05, 1.0),
+    max_angular_speed_rad_s=st.floats(0.2, 3.0),
+    max_acceleration_m_s2=st.floats(0.2, 5.0),
+    timeout_s=st.floats(0.02, 0.2),
+    goal_tolerance_m=st.just(1e-3),
+)
+AXIS = VEC.filter(lambda x: np.linalg.norm(x) > 0.1).map(lambda x: x / np.linalg.norm(x))
+
+
+@settings(max_examples=60, deadline=None)
+@given(ANGULAR_LIMITS, DT, AXIS, st.floats(0.1, 10.0), st.integers(1, 300))
+def test_an_angular_twist_turns_the_orientation_within_bounds_and_halts_when_stale(
+    lim, dt, axis, size, n
+):
+    """Constant axis: the orientation turns about it by the integral of |w|; bounded shaping."""
+    R0 = pin.exp3(np.array([0.3, -0.2, 0.1]))
+    motion = LiveMotion(lim, np.zeros(3), R0)
+    alpha = lim.max_angular_acceleration_rad_s2
+    angle, k, t_last = 0.0, 0, (n - 1) * dt
+    while True:
+        if k < n:  # the stream, one twist per period, then nothing
+            motion.set_twist(np.zeros(3), k * dt, axis * size)
+        w0 = motion.w.copy()
+        motion.advance(k * dt, dt)
+        assert np.linalg.norm(motion.w - w0) <= alpha * dt * (1 + 1e-9)
+        assert np.linalg.norm(motion.w) <= lim.max_angular_speed_rad_s * (1 + 1e-9)
+        np.testing.assert_allclose(np.cross(motion.w, axis), 0.0, atol=1e-12)
+        angle += float(motion.w @ axis) * dt
+        if k * dt - t_last > lim.timeout_s and not np.any(motion.w):
+            break
+        k += 1
+        assert k < n + 10**5
+    assert motion.stale and not np.any(motion.v)
+    np.testing.assert_allclose(motion.R, pin.exp3(axis * angle) @ R0, atol=1e-9)
+    peak = min(size, lim.max_angular_speed_rad_s)
+    assert k * dt - t_last <= lim.timeout_s + peak / alpha + 2 * dt
+
+
+def test_linear_and_angular_parts_take_the_same_time_to_full_speed_and_to_rest():
+    lim = LiveLimits(max_speed_m_s=0.2, max_angular_speed_rad_s=1.5, max_acceleration_m_s2=0.8)
+    assert lim.max_angular_acceleration_rad_s2 == pytest.approx(0.8 * 1.5 / 0.2)
+    motion, dt = LiveMotion(lim, np.zeros(3), np.eye(3)), 1e-3
+    v_cmd, w_cmd = np.array([0.0, 0.0, 1.0]), np.array([5.0, 0.0, 0.0])  # both over the bounds
+    ratios = []
+    for k in range(600):
+        motion.set_twist(v_cmd, k * dt, w_cmd)
+        motion.advance(k * dt, dt)
+        ratios.append((motion.v[2] / 0.2, motion.w[0] / 1.5))
+    ratios = np.array(ratios)
+    np.testing.assert_allclose(ratios[:, 0], ratios[:, 1], atol=1e-9)
+    assert ratios[0, 0] == pytest.approx(0.8 * dt / 0.2) and ratios[-1, 0] == pytest.approx(1.0)
+    for k in range(600, 1200):  # stale: both decay together
+        motion.advance(k * dt, dt)
+        np.testing.assert_allclose(motion.v[2] / 0.2, motion.w[0] / 1.5, atol=1e-9)
+    assert not np.any(motion.v) and not np.any(motion.w)
+
+
+def test_a_goal_orientation_is_taken_at_once_and_hold_keeps_it():
+    traj = LiveTrajectory(LiveLimits(), 0.01)
+    R_start = pin.exp3(np.array([0.0, 0.0, 0.4]))
+    traj.R_start = R_start
+    traj.build(np.zeros(3))
+    np.testing.assert_array_equal(traj.R_WE_d, R_start)
+    R_goal = pin.exp3(np.array([0.2, 0.1, 0.0]))
+    traj.motion.set_twist(np.zeros(3), 0.0, np.array([0.0, 0.0, 1.0]))
+    traj.sample(0.0), traj.sample(0.01)
+    assert np.linalg.norm(traj.omega_WE_d) > 0.0
+    traj.motion.set_goal(np.zeros(3))
+    traj.R_WE_d = R_goal
+    np.testing.assert_array_equal(traj.R_WE_d, R_goal)
+    for k in range(2, 50):
+        traj.sample(k * 0.01)
+    np.testing.assert_allclose(traj.R_WE_d, R_goal, atol=1e-15)
+    np.testing.assert_array_equal(traj.omega_WE_d, np.zeros(3))
+    traj.reset()
+    assert traj.motion is None
+
+
+def test_frames_fixed_to_the_world_on_the_panda():
+    robot = load_scenario(REPO / 'config' / 'panda_kinematic.yaml').controller.robot
+    frames = fixed_frames(robot.model)
+    assert {'universe', 'panda_link0'} <= set(frames)
+    assert 'panda_link1' not in frames and robot.ee_frame not in frames
+    data = robot.create_data()
+    for _ in range(3):  # fixed: the same placement in any configuration
+        q = pin.randomConfiguration(robot.model)
+        pin.framesForwardKinematics(robot.model, data, q)
+        for name, M in frames.items():
+            M_q = data.oMf[robot.model.getFrameId(name)]
+            np.testing.assert_allclose(M_q.homogeneous, M.homogeneous, atol=1e-12)
+
+
+def test_the_panda_hand_follows_an_angular_twist_and_comes_to_rest_on_the_desired_orientation():
+    """Orientation task: lag within w / K while turning (no angular feedforward), then none."""
+    scenario = load_scenario(REPO / 'config' / 'panda_kinematic.yaml')
+    robot, config = scenario.controller.robot, scenario.controller.controller
+    dt, w = 4e-3, np.array([0.0, 0.0, 0.5])
+    gain = config.kinematic.position_gain_per_s
+    live = LiveTrajectory(LiveLimits(), dt)
+    q, v = scenario.plant.q0.copy(), np.zeros(robot.nv)
+    data = robot.create_data()
+    pin.framesForwardKinematics(robot.model, data, q)
+    live.R_start = data.oMf[robot.ee_frame_id].rotation.copy()
+    cfg = replace(config, trajectory=live, orientation=True, control_period_s=dt)
+    controller = RedundancyController(robot, cfg)
+    far = SphereObstacles([[5.0, 5.0, 5.0]], [[0.0, 0.0, 0.0]], [0.1])
+    errors = []
+    for k in range(int(2.0 / dt)):
+        out = controller.step(k * dt, q, v, far)
+        if 1 <= k < int(1.0 / dt):
+            live.motion.set_twist(np.zeros(3), k * dt, w)
+        v = out.command
+        q = pin.integrate(robot.model, q, v * dt)
+        pin.framesForwardKinematics(robot.model, data, q)
+        R = data.oMf[robot.ee_frame_id].rotation
+        errors.append(np.linalg.norm(pin.log3(live.R_WE_d @ R.T)))
+    turned = pin.log3(live.R_WE_d @ live.R_start.T)
+    assert turned[2] > 0.45 and np.linalg.norm(turned[:2]) < 1e-9  # ~0.5 rad about z
+    assert max(errors) <= 1.1 * np.linalg.norm(w) / gain
+    assert errors[-1] < 1e-6

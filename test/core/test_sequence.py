@@ -63,3 +63,39 @@ def test_settings_from_parameters_and_one_line_errors():
         TargetSequence([], 0.01)
     with pytest.raises(ConfigError):
         Target('n', (0.0, float('nan'), 0.0))
+
+
+def _resolve(**targets):
+    given = {'robot.urdf': 'panda', 'robot.ellipsoids.fit': 'joints', 'targets.names': ['a', 'b']}
+    given['targets.a.position_m'] = given['targets.b.position_m'] = [0.3, 0.0, 0.5]
+    given.update({f'targets.{k}': v for k, v in targets.items()})
+    return sequencer_settings(SEQUENCER.resolve(given))
+
+
+def test_a_goal_orientation_is_normalised_and_the_others_hold_the_start_orientation():
+    s = _resolve(**{'b.orientation_xyzw': [0.0, 0.0, 0.7071, 0.7071]})
+    assert s.targets[0].xyzw is None
+    np.testing.assert_allclose(s.targets[1].xyzw, [0.0, 0.0, 2**-0.5, 2**-0.5], atol=1e-15)
+    assert np.linalg.norm(s.targets[1].xyzw) == pytest.approx(1.0, abs=1e-15)
+    seq = TargetSequence(list(s.targets), 0.01)
+    assert seq.current_xyzw is None  # before the first joint state: nothing to hold
+    seq.hold_xyzw = (1.0, 0.0, 0.0, 0.0)
+    assert seq.current_xyzw == (1.0, 0.0, 0.0, 0.0)  # a: no orientation of its own
+    seq.update(0.0, np.array([0.3, 0.0, 0.5]))
+    assert seq.index == 1 and seq.current_xyzw == s.targets[1].xyzw  # b: its own
+
+
+@pytest.mark.parametrize(
+    ('value', 'allowed'),
+    [
+        ([0.0, 0.0, 1.0], 'length 4'),  # the schema: 4 values
+        ([0.0, 0.0, 0.5, 0.5], 'norm 1'),
+        ([1.0, 1.0, 1.0, 1.0], 'norm 1'),
+        ([0.0, float('nan'), 0.0, 1.0], 'double array'),  # the schema: finite values
+    ],
+)
+def test_a_bad_goal_orientation_is_a_one_line_error_naming_it(value, allowed):
+    with pytest.raises(ConfigError) as err:
+        _resolve(**{'a.orientation_xyzw': value})
+    text = str(err.value)
+    assert 'targets.a.orientation_xyzw' in text and allowed in text and '\n' not in text
