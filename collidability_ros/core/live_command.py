@@ -23,7 +23,7 @@
   max_speed_m_s`` (:attr:`LiveLimits.max_angular_acceleration_rad_s2`: the same time to full
   speed as the linear part, 0.25 s and 4 rad/s^2 by default); the desired orientation turns by
   ``R_k+1 = exp3(w_k+1 dt) R_k``. A stale twist, a goal or hold bring ``w`` to rest within the
-  same bound (a pose goal's orientation is taken at once, and ``w`` with it, as before).
+  same bound; a pose goal's orientation is taken at once (``w`` set to zero with it).
 
 Acceleration is piecewise constant per period (it may jump between periods: the dynamic law
 gets ``xddot_d`` of bounded magnitude, not a jerk-limited one).

@@ -143,3 +143,26 @@ def test_a_goal_in_a_frame_fixed_to_the_world_is_moved_into_world(panda):
     node.callbacks['~/pose_target_cmds'](msg)
     np.testing.assert_allclose(traj.motion.goal, M_WT.act(p_T), atol=1e-12)
     np.testing.assert_allclose(traj.R_WE_d, M_WT.rotation @ R_TE, atol=1e-12)
+
+
+def test_a_goal_sent_before_the_first_step_is_applied_once_anchored(panda):
+    """The controller's warm-up step anchors the trajectory; the first real step anchors anew."""
+    arm, q = panda
+    node, traj = FakeNode(), LiveTrajectory(LiveLimits(), DT)
+    traj.build(np.zeros(3))  # the warm-up step, elsewhere
+    epoch = [None]
+    live = LiveInput(node, traj, 'pose', arm, lambda: epoch[0], lambda: q, True)
+    assert traj.motion is None
+    msg = PoseStamped()
+    msg.header.frame_id = 'world'
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = goal = (0.4, 0.0, 0.5)
+    node.callbacks['~/pose_target_cmds'](msg)  # before the first state: kept
+    epoch[0] = 0  # the first step: the node sets the epoch, then the controller anchors
+    live.before_step()
+    data = arm.model.createData()
+    pin.framesForwardKinematics(arm.model, data, q)
+    traj.build(data.oMf[arm.ee_frame_id].translation)
+    np.testing.assert_array_equal(traj.R_WE_d, data.oMf[arm.ee_frame_id].rotation)
+    live.before_step()  # the second step: the kept goal applies to the real motion
+    np.testing.assert_array_equal(traj.motion.goal, goal)
+    assert traj.motion.mode == 'pose'
