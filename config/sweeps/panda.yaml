@@ -1,6 +1,10 @@
 # Random moving-obstacle scenes on the Franka Emika Panda (issue 11), for collidability_sweep:
 #   collidability_sweep config/sweeps/panda.yaml --out out/sweep_panda --scenes 1000
 # Ranges are [low, high], drawn uniformly; counts are whole numbers, both ends included.
+# Scale: reach 0.855 m, link ellipsoids of 0.05-0.09 m radius. Tuned (docs/evaluation.md) so
+# that 'none' follows the path (sub-mm, no task scaling), about 60 % of the scenes collide
+# without avoidance and the task alone leaves half the speed and 40 % of the torque bound to
+# the null space.
 sweep:
   name: panda
   base:                          # relative to this file; gains, limits, plane, self-collision
@@ -13,18 +17,23 @@ sweep:
   tail_s: 0.5
   start:
     manipulability_min: 0.04     # H = sqrt(det(J J^T)) [m^3]; median over the joint box ~0.08
-    clearance_min_m: 0.03
-    joint_margin_rad: 0.1
+    clearance_min_m: 0.1         # spheres start clear of every link (time to react)
+    joint_margin_rad: 0.2        # start and task-only path this far inside the limits
     self_clearance_min_m: 0.0    # the base file's SRDF pairs
+    task_speed_max_fraction: 0.5   # task-only max |qdot_i| / URDF speed bound along the path
+    task_torque_max_fraction: 0.6  # task-only rest-to-rest max |tau_i| / 87 or 12 N m
     max_draws: 1000
   path:
     direction: sphere
-    length_m: [0.1, 0.35]
+    length_m: [0.15, 0.4]
     duration_s: [2.0, 4.0]
   obstacles:
     count: [1, 2]
-    radius_m: [0.05, 0.12]
-    speed_m_s: [0.1, 0.4]
+    radius_m: [0.04, 0.1]
+    speed_m_s: [0.1, 0.3]
     direction: sphere
-    aim_time_fraction: [0.2, 0.9]
-    miss_distance_m: [0.0, 0.15]
+    aim_time_fraction: [0.4, 0.9]
+    miss_distance_m: [0.0, 0.4]
+    # Links the null space can move away: not panda_link1/2 (on joint 1's axis) nor the hand
+    # and fingers (they carry the task point); spheres may still hit those on the way.
+    aim_links: [panda_link3, panda_link4, panda_link5, panda_link6, panda_link7]
