@@ -328,9 +328,11 @@ class RedundancyController:
         R_d = self._R_WE_hold if R_d is None else R_d
         law_task = pose_task(task)
         zero = np.zeros(3)
+        # Feed-forward of a turning goal (a shaped angular twist) [rad/s, in W]; else at rest.
+        omega_d = getattr(self._trajectory, 'omega_WE_d', None)
         law_x = (
             np.concatenate([x_d, orientation_error(task.R_WE, R_d)]),
-            np.concatenate([xdot_d, zero]),
+            np.concatenate([xdot_d, zero if omega_d is None else omega_d]),
             np.concatenate([xddot_d, zero]),
         )
         pinv = damped_pseudoinverse(

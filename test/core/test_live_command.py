@@ -238,7 +238,10 @@ def test_frames_fixed_to_the_world_on_the_panda():
 
 
 def test_the_panda_hand_follows_an_angular_twist_and_comes_to_rest_on_the_desired_orientation():
-    """Orientation task: lag within w / K while turning (no angular feedforward), then none."""
+    """Orientation task: with the angular feed-forward, a lag of one period's turn, then none.
+
+    Through the error alone (no feed-forward) the lag would be w / K, 12x more here.
+    """
     scenario = load_scenario(REPO / 'config' / 'panda_kinematic.yaml')
     robot, config = scenario.controller.robot, scenario.controller.controller
     dt, w = 4e-3, np.array([0.0, 0.0, 0.5])
@@ -263,5 +266,5 @@ def test_the_panda_hand_follows_an_angular_twist_and_comes_to_rest_on_the_desire
         errors.append(np.linalg.norm(pin.log3(live.R_WE_d @ R.T)))
     turned = pin.log3(live.R_WE_d @ live.R_start.T)
     assert turned[2] > 0.45 and np.linalg.norm(turned[:2]) < 1e-9  # ~0.5 rad about z
-    assert max(errors) <= 1.1 * np.linalg.norm(w) / gain
+    assert max(errors) <= 1.1 * np.linalg.norm(w) * dt < 0.1 * np.linalg.norm(w) / gain
     assert errors[-1] < 1e-6
