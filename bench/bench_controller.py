@@ -187,6 +187,35 @@ def build_cases(only: tuple[str, ...] = ()):
             if 'saturation' in {f.name for f in fields(law_cfg)}:
                 sns = replace(limited, **{law: replace(law_cfg, saturation='sns')})
                 cases[f'panda_sns/{law}/8'] = (robot, sns, PANDA_QR, obstacles)
+    cases.update(shipped_panda_cases())
+    return cases
+
+
+def shipped_panda_cases():
+    """The shipped Panda files (limits, SNS, plane, self-collision) against the same robot bare.
+
+    ``panda_shipped/<law>/<n>``: ``config/panda_<law>.yaml`` as it is; ``panda_bare/<law>/8``:
+    its robot and gains with joint limits off, task scaling, no plane and no self-collision,
+    the step those extras are judged against (same ellipsoids, same obstacles).
+    """
+    from collidability_ros.core.config import load_scenario
+    from collidability_ros.core.limits import JointLimitConfig
+
+    cases = {}
+    for law in ('kinematic', 'dynamic'):
+        s = load_scenario(REPO / 'config' / f'panda_{law}.yaml')
+        robot, cfg, q0 = s.controller.robot, s.controller.controller, s.plant.q0
+        law_cfg = replace(getattr(cfg, law), saturation='scale')
+        bare = replace(
+            cfg,
+            joint_limits=JointLimitConfig(enabled=False),
+            plane=None,
+            self_collision=None,
+            **{law: law_cfg},
+        )
+        cases[f'panda_bare/{law}/8'] = (robot, bare, q0, panda_obstacles(robot, 8))
+        for count in (1, 8, 64):
+            cases[f'panda_shipped/{law}/{count}'] = (robot, cfg, q0, panda_obstacles(robot, count))
     return cases
 
 

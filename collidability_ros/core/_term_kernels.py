@@ -12,7 +12,7 @@ import math
 import numba as nb
 import numpy as np
 
-__all__ = ['barrier', 'plane_links', 'bounding_sphere_gaps']
+__all__ = ['barrier', 'plane_links', 'bounding_sphere_gaps', 'capsule_gaps']
 
 _f8 = nb.float64
 
@@ -88,4 +88,57 @@ def bounding_sphere_gaps(p_WC, a, b, pairs):
         dy = p_WC[j, 1] - p_WC[i, 1]
         dz = p_WC[j, 2] - p_WC[i, 2]
         out[k] = math.sqrt(dx * dx + dy * dy + dz * dz) - max(a[i], b[i]) - max(a[j], b[j])
+    return out
+
+
+@nb.njit(inline='always')
+def _unit_clamp(x):
+    return 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
+
+
+@nb.njit(_f8[::1](_f8[:, ::1], _f8[:, :, ::1], _f8[::1], _f8[::1], nb.int64[:, ::1]), cache=True)
+def capsule_gaps(p_WC, R_WE, a, b, pairs):
+    """Lower bound of each pair's distance: the distance of capsules containing them [m].
+
+    An ellipsoid with semi-axes ``(a, b, b)`` along its frame's x lies in the capsule of
+    radius ``b`` around the segment of half-length ``max(a - b, 0)`` on that axis (beyond the
+    segment the ellipsoid's radius ``b sqrt(1 - x^2 / a^2)`` stays within the cap's
+    ``sqrt(b^2 - (|x| - a + b)^2)``). Closest points of two segments as in Ericson, Real-Time
+    Collision Detection, 5.1.9.
+    """
+    out = np.empty(pairs.shape[0])
+    p1, p2, d1, d2, r = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    for k in range(pairs.shape[0]):
+        i, j = pairs[k, 0], pairs[k, 1]
+        hi, hj = max(a[i] - b[i], 0.0), max(a[j] - b[j], 0.0)
+        for c in range(3):
+            p1[c] = p_WC[i, c] - hi * R_WE[i, c, 0]
+            p2[c] = p_WC[j, c] - hj * R_WE[j, c, 0]
+            d1[c] = 2.0 * hi * R_WE[i, c, 0]
+            d2[c] = 2.0 * hj * R_WE[j, c, 0]
+            r[c] = p1[c] - p2[c]
+        aa = d1[0] * d1[0] + d1[1] * d1[1] + d1[2] * d1[2]
+        ee = d2[0] * d2[0] + d2[1] * d2[1] + d2[2] * d2[2]
+        ff = d2[0] * r[0] + d2[1] * r[1] + d2[2] * r[2]
+        s = t = 0.0
+        if aa <= 1e-18 and ee > 1e-18:
+            t = _unit_clamp(ff / ee)
+        elif aa > 1e-18:
+            cc = d1[0] * r[0] + d1[1] * r[1] + d1[2] * r[2]
+            if ee <= 1e-18:
+                s = _unit_clamp(-cc / aa)
+            else:
+                bb = d1[0] * d2[0] + d1[1] * d2[1] + d1[2] * d2[2]
+                denom = aa * ee - bb * bb
+                s = _unit_clamp((bb * ff - cc * ee) / denom) if denom > 0.0 else 0.0
+                t = (bb * s + ff) / ee
+                if t < 0.0:
+                    t, s = 0.0, _unit_clamp(-cc / aa)
+                elif t > 1.0:
+                    t, s = 1.0, _unit_clamp((bb - cc) / aa)
+        dist2 = 0.0
+        for c in range(3):
+            x = p1[c] + d1[c] * s - p2[c] - d2[c] * t
+            dist2 += x * x
+        out[k] = math.sqrt(dist2) - b[i] - b[j]
     return out

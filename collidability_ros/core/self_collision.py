@@ -185,14 +185,15 @@ def self_collision_term(
 ) -> SelfCollisionResult:
     """``S(q) = sum_ij c(d_ij)`` over the checked pairs, with its gradient.
 
-    Pairs whose bounding spheres (radius ``max(a, b)``) are farther apart than the influence
-    distance contribute nothing and skip coal; their ``distance_m`` is that lower bound.
+    Pairs whose bounding capsules (radius ``b`` around the ellipsoid's long axis) are farther
+    apart than the influence distance contribute nothing and skip coal; their ``distance_m``
+    is that lower bound.
     """
     nv = kin.J_lin.shape[-1]
     if not params.pairs:
         return SelfCollisionResult(0.0, np.zeros(nv), np.zeros(0))
-    arrays = (kin.p_WC, kin.a, kin.b)
-    gaps = call_kernel(term_kernels().bounding_sphere_gaps, arrays, params._pair_index)
+    arrays = (kin.p_WC, kin.R_WE, kin.a, kin.b)
+    gaps = call_kernel(term_kernels().capsule_gaps, arrays, params._pair_index)
     near = np.flatnonzero(gaps < params.influence_distance_m)
     distance = gaps.copy()
     if near.size == 0:

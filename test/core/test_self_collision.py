@@ -2,12 +2,16 @@
 
 from pathlib import Path
 
+import coal
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from collidability_ros.core.ellipsoid_fit import fit_link_ellipsoids
 from collidability_ros.core.exceptions import ConfigError
+from collidability_ros.core.plane import term_kernels
 from collidability_ros.core.robot import RobotModel, paper_arm_urdf_path
 from collidability_ros.core.self_collision import (
     SelfCollisionParams,
@@ -142,3 +146,30 @@ def test_far_pairs_skip_coal_and_report_a_lower_bound():
         assert np.allclose(result.distance_m[near], exact[near])
         assert np.all(result.distance_m <= exact + 1e-9)
         assert np.all((result.distance_m >= 0.05) | near)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    semi=st.lists(st.floats(0.01, 0.5), min_size=4, max_size=4),
+    axes=st.lists(st.floats(-np.pi, np.pi), min_size=6, max_size=6),
+    offset=st.lists(st.floats(-0.8, 0.8), min_size=3, max_size=3),
+)
+def test_the_capsule_bound_lies_between_the_sphere_bound_and_the_true_distance(semi, axes, offset):
+    """Any two ellipsoids (prolate or oblate): sphere gap <= capsule gap <= coal's distance."""
+    a, b = np.array(semi[:2]), np.array(semi[2:])
+    R = np.stack([pin.exp3(np.array(axes[:3])), pin.exp3(np.array(axes[3:]))])
+    p = np.array([[0.0, 0.0, 0.0], offset])
+    pairs = np.array([[0, 1]], dtype=np.int64)
+    kernels = term_kernels()
+    capsule = kernels.capsule_gaps(p, R, a, b, pairs)[0]
+    sphere = kernels.bounding_sphere_gaps(p, a, b, pairs)[0]
+    shapes = [coal.Ellipsoid(a[i], b[i], b[i]) for i in range(2)]
+    poses = [coal.Transform3s(R[i], p[i]) for i in range(2)]
+    exact = coal.distance(
+        shapes[0], poses[0], shapes[1], poses[1], coal.DistanceRequest(), coal.DistanceResult()
+    )
+    assert sphere <= capsule + 1e-12
+    if exact > 0.0:  # coal's penetration depths are not distances: only the sign is asserted
+        assert capsule <= exact + 1e-6
+    else:
+        assert capsule <= 1e-6
