@@ -17,6 +17,10 @@ motion from the parameter file, and checks a run's joint trajectory:
   left out as MoveIt does (convex hulls give a lower bound of the distance; a pair whose hulls
   touch is checked on the meshes).
 
+For comparing a run's own metrics, :meth:`Judge.min_plane_clearance` measures against any plane
+(the one a parameter file configures) and :meth:`Judge.min_pair_clearance` over any pair set,
+e.g. :meth:`Judge.enabled_pairs`: the SRDF's enabled pairs with the adjacent links kept.
+
 Nothing here imports ``collidability_ros`` beyond the run's data (``RunResult`` arrays).
 """
 
@@ -195,6 +199,11 @@ class Judge:
         self._hulls = [self._hull(obj.geometry) for obj in self.geom.geometryObjects]
         self._reduced = self._reduced_model()
 
+    @property
+    def self_pairs(self) -> list[tuple[int, int]]:
+        """The object pairs of the verdict's self-collision check (adjacent links left out)."""
+        return list(self._self_pairs)
+
     # Model bookkeeping -------------------------------------------------------------------
 
     def _enabled_pairs(self, srdf_path) -> list[tuple[int, int]]:
@@ -299,8 +308,12 @@ class Judge:
                 )
         return out
 
-    def plane_clearance(self, angles: Mapping[str, float]) -> float:
-        """Signed distance [m] of the lowest moving collision object to the keep-out plane."""
+    def plane_clearance(self, angles: Mapping[str, float], plane=None) -> float:
+        """Signed distance [m] of the lowest moving collision object to the keep-out plane.
+
+        ``plane``: a ``coal.Halfspace`` instead of the judge's own.
+        """
+        plane = self.plane if plane is None else plane
         self._place(angles)
         request, identity = coal.DistanceRequest(), coal.Transform3s()
         best = math.inf
@@ -310,7 +323,7 @@ class Judge:
             d = coal.distance(
                 self._hulls[k],
                 self._transform(k),
-                self.plane,
+                plane,
                 identity,
                 request,
                 result,
@@ -345,7 +358,87 @@ class Judge:
             best = min(best, d)
         return best, contact
 
+    def enabled_pairs(self, srdf_path: str | Path | None) -> list[tuple[int, int]]:
+        """The SRDF's enabled pairs of collision objects, adjacent links included.
+
+        Only pairs on one rigid body of the run's model are left out (their distance cannot
+        change): the same joint once the locked joints are welded to their parents. Without an
+        SRDF: every such pair of links that are not parent and child.
+        """
+        geom = self.geom.copy()
+        geom.addAllCollisionPairs()
+        if srdf_path is not None:
+            pin.removeCollisionPairs(self.model, geom, str(srdf_path))
+        parents = self.model.parents
+
+        def body(k: int) -> int:
+            joint = self.geom.geometryObjects[k].parentJoint
+            while joint != 0 and self.model.names[joint] in self.locked:
+                joint = parents[joint]
+            return joint
+
+        pairs = []
+        for pair in geom.collisionPairs:
+            a, b = body(pair.first), body(pair.second)
+            if a == b or (srdf_path is None and (parents[a] == b or parents[b] == a)):
+                continue
+            pairs.append((pair.first, pair.second))
+        return pairs
+
+    def pair_clearance(self, angles: Mapping[str, float], pairs) -> float:
+        """Smallest distance [m] between the convex hulls of the given object pairs."""
+        self._place(angles)
+        request, best = coal.DistanceRequest(), math.inf
+        for a, b in pairs:
+            result = coal.DistanceResult()
+            d = coal.distance(
+                self._hulls[a],
+                self._transform(a),
+                self._hulls[b],
+                self._transform(b),
+                request,
+                result,
+            )
+            best = min(best, d)
+        return best
+
     # A whole run ---------------------------------------------------------------------------
+
+    def run_angles(self, result) -> tuple[tuple[str, ...], np.ndarray]:
+        """The run's joint names and its positions as one angle per joint, (T, n)."""
+        names = tuple(result.info.joint_names)
+        return names, self.angles(names, result.q)
+
+    def min_plane_clearance(
+        self, result, normal: Sequence[float], offset_m: float, stride: int = 10
+    ) -> float:
+        """Smallest distance [m] of a moving collision object to the plane ``n.p = offset``.
+
+        Every ``stride`` ticks, then every tick within one stride of the smallest sample: an
+        upper bound of the minimum over every tick, equal to it when the minimum is in that
+        neighbourhood.
+        """
+        names, q = self.run_angles(result)
+        n = np.asarray(normal, float)
+        plane = coal.Halfspace(n / np.linalg.norm(n), float(offset_m))
+
+        def at(k: int) -> float:
+            return self.plane_clearance(dict(zip(names, q[k], strict=True)), plane)
+
+        coarse = {k: at(k) for k in range(0, len(q), stride)}
+        k0 = min(coarse, key=coarse.get)
+        fine = [at(k) for k in range(max(0, k0 - stride), min(len(q), k0 + stride + 1))]
+        return float(min(min(coarse.values()), *fine))
+
+    def min_pair_clearance(self, result, pairs, stride: int = 20) -> float:
+        """Smallest hull distance [m] over ``pairs`` at every ``stride``-th tick of a run."""
+        names, q = self.run_angles(result)
+        return float(
+            min(
+                self.pair_clearance(dict(zip(names, q[k], strict=True)), pairs)
+                for k in range(0, len(q), stride)
+            )
+        )
 
     def judge(
         self,

@@ -9,10 +9,12 @@ its meshes and its limits itself, checks that:
   (kinematic law) or torque and velocity (dynamic law) stay within the URDF limits, the plant
   clamps nothing, no moving mesh goes below the base plane z = 0 and no enabled pair of
   links touches;
-- the run's own real-geometry metrics agree with the judge's.
+- the run's own real-geometry metrics agree with the judge's: sphere clearance and collision,
+  joint-limit excess, and the plane and self clearances on the metric's own plane and pair set.
 
 The robots' files are looked up here, in example-robot-data, not through the package.
-Cost: 20 runs of 3 s simulated at 1 kHz, about one minute of CPU (measured: 62 s).
+Cost: 20 runs of 3 s simulated at 1 kHz, about one minute of CPU (measured: 62 s); the plane
+and self comparisons add about 2 s.
 """
 
 from __future__ import annotations
@@ -150,6 +152,59 @@ def test_reported_real_geometry_metrics_match_the_judge(setup, measure):
     assert values['min_clearance_m'] >= verdict.min_clearance_m - 2e-3
     assert values['collided'] == verdict.collided
     assert values['max_joint_limit_excess_rad'] <= max(verdict.max_position_excess_rad, 1e-9)
+
+
+_PAIRS: dict[str, list[tuple[int, int]]] = {}
+
+
+def _metric_pairs(setup: str) -> list[tuple[int, int]]:
+    """The pairs min_self_clearance_m is taken over: the enabled pairs of the file's SRDF.
+
+    The file's ``robot.srdf`` (relative to the file: the Kinova's own) if it sets one, else the
+    named robot's in example-robot-data; adjacent links kept, as the metric keeps them.
+    """
+    if setup not in _PAIRS:
+        robot = _document(setup)['simulated_plant']['ros__parameters']['robot']
+        root = example_robot_data_share() / 'example-robot-data' / 'robots'
+        named = root / ROBOTS[setup.split('_')[0]][1]
+        srdf = CONFIG / robot['srdf'] if robot.get('srdf') else named
+        _PAIRS[setup] = _judge(setup).enabled_pairs(srdf)
+    return _PAIRS[setup]
+
+
+@pytest.mark.parametrize('measure', ('none', *AVOIDING))
+@pytest.mark.parametrize('setup', SETUPS)
+def test_reported_plane_and_self_clearance_match_the_judge(setup, measure):
+    """min_plane_clearance_m and min_self_clearance_m, against the judge on the same sets.
+
+    Plane: every moving object against the plane the file configures (the UR5's sits below the
+    mounting surface; the verdict's own check is against z = 0). The metric takes every tick,
+    the judge every 10th and every tick around its smallest sample: the metric is never above
+    the judge, and equal to it when the minimum lies there (so in these scenes).
+
+    Self: the verdict leaves adjacent links out (MoveIt's rule), the metric keeps every pair the
+    SRDF enables (README: the UR5's metric is below the verdict for that reason), so the judge
+    is asked for the metric's pair set. Both take convex hulls; the judge's ticks (every 20th)
+    are a subset of the metric's (every 10th, and around its minimum): the metric is never
+    above the judge, and below it by at most what the clearance changes within a stride.
+    """
+    result, metrics, verdict = _run(setup, measure)
+    values = metrics.as_dict()
+    judge = _judge(setup)
+    plane = _document(setup)['redundancy_controller']['ros__parameters']['plane']
+    judged_plane = judge.min_plane_clearance(result, plane['normal'], plane['offset_m'])
+    assert values['min_plane_clearance_m'] <= judged_plane + 1e-9
+    assert values['min_plane_clearance_m'] >= judged_plane - 1e-6
+    if plane['offset_m'] == 0.0 and plane['normal'] == [0.0, 0.0, 1.0]:
+        assert judged_plane == pytest.approx(verdict.min_plane_clearance_m, abs=1e-3)
+    pairs = _metric_pairs(setup)
+    judged_self = judge.min_pair_clearance(result, pairs)
+    assert values['min_self_clearance_m'] <= judged_self + 1e-6
+    assert values['min_self_clearance_m'] >= judged_self - 2e-3
+    assert values['self_collided'] == (judged_self <= 0.0)
+    # The verdict's pairs (adjacent links left out) are among them: it is never closer.
+    assert set(judge.self_pairs) <= set(pairs)
+    assert verdict.min_self_clearance_m >= judged_self - 1e-6
 
 
 def test_the_joint_limits_hold_where_the_papers_gain_would_cross_them():
