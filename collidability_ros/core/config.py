@@ -602,7 +602,7 @@ COMMAND_LINE = 'the command line (-p)'
 def _cli_paths(given: dict[str, Any]) -> dict[str, Any]:
     """Overrides with their file parameters made absolute (relative to the current directory)."""
     out = dict(given)
-    for name in ('robot.urdf', 'robot.srdf'):
+    for name in ('robot.urdf', 'robot.srdf', 'self_collision.srdf'):
         value = out.get(name)
         if isinstance(value, str) and value and named_robot(value) is None:
             out[name] = str(Path(value).expanduser().absolute())

@@ -14,9 +14,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 import difflib
+from pathlib import Path
 import sys
 from typing import Any, TypeVar
 
+from collidability_ros.core.description import NAMED_ROBOTS
 from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.core.params import NodeSchema, ParamSpec
 from collidability_ros.runtime import (
@@ -32,8 +34,13 @@ __all__ = [
     'descriptor',
     'declare_schema',
     'undeclared_overrides',
+    'FILE_PARAMETERS',
+    'anchor_file_parameters',
     'load_settings',
 ]
+
+#: Parameters naming files: a relative path is relative to the parameter file that sets it.
+FILE_PARAMETERS = ('robot.urdf', 'robot.srdf', 'self_collision.srdf', 'robot.package_dirs')
 
 if RUNTIME == 'rclpy':
     from rclpy.exceptions import ParameterException as _RuntimeParameterError
@@ -171,6 +178,55 @@ def _validated(node: Any, spec: ParamSpec, name: str, given: dict[str, Any]) -> 
         ) from err
 
 
+def _params_file_of(node: Any, name: str) -> Path | None:
+    """The ``--params-file`` that set parameter ``name`` of ``node``; None for ``-p`` or unset."""
+    found = _override(node, name)
+    if found is None:
+        return None
+    source = found[1]
+    if source is None:  # rclpy keeps no source: merge the command line as rcl does
+        from collidability_ros.runtime.dds.arguments import (
+            parse_ros_args,
+            resolve_parameter_overrides,
+        )
+
+        args = parse_ros_args(sys.argv)
+        override = resolve_parameter_overrides(args, node.get_fully_qualified_name()).get(name)
+        source = (
+            override.source
+            if override is not None and override.source in args.params_files
+            else None
+        )
+    return Path(source) if source is not None and ':=' not in source else None
+
+
+def _anchored(value: str, base_dir: Path) -> str:
+    if value in NAMED_ROBOTS or '://' in value:
+        return value
+    path = Path(value).expanduser()
+    return str(path if path.is_absolute() else base_dir / path)
+
+
+def anchor_file_parameters(node: Any, values: dict[str, Any]) -> dict[str, Any]:
+    """``values`` with each relative :data:`FILE_PARAMETERS` path made relative to its file.
+
+    A path set in a ``--params-file`` is taken relative to that file's directory (as
+    ``collidability_sim`` does); one given with ``-p`` stays relative to the current directory.
+    """
+    out = dict(values)
+    for name in FILE_PARAMETERS:
+        value = out.get(name)
+        params_file = _params_file_of(node, name) if value else None
+        if params_file is None:
+            continue
+        base_dir = params_file.expanduser().resolve().parent
+        if isinstance(value, str):
+            out[name] = _anchored(value, base_dir)
+        else:
+            out[name] = [_anchored(v, base_dir) for v in value]
+    return out
+
+
 def load_settings(node: Any, schema: NodeSchema, build: Callable[[dict[str, Any]], T]) -> T:
     """``build(values)`` of the declared, validated parameters; fatal log line on error.
 
@@ -178,7 +234,7 @@ def load_settings(node: Any, schema: NodeSchema, build: Callable[[dict[str, Any]
         FatalConfigError: after logging the problem as the node's fatal line.
     """
     try:
-        return build(declare_schema(node, schema))
+        return build(anchor_file_parameters(node, declare_schema(node, schema)))
     except ConfigError as err:
         node.get_logger().fatal(str(err))
         raise FatalConfigError(err.name, err.value, err.allowed, err.source) from err

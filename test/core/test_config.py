@@ -1,6 +1,7 @@
 """Scenario files: validation at load time names the parameter, the value and what is allowed."""
 
 from pathlib import Path
+import re
 
 import numpy as np
 import pinocchio as pin
@@ -227,6 +228,27 @@ def test_urdf_path_is_relative_to_the_parameter_file(tmp_path, monkeypatch):
     overrides = parse_overrides(['redundancy_controller.robot.urdf:=arm.urdf'])
     scenario = load_scenario(CONFIG / 'paper_kinematic.yaml', overrides)
     assert scenario.controller.robot.description.urdf_path == tmp_path / 'robots/arm.urdf'
+
+
+def test_a_command_line_self_collision_srdf_is_relative_to_the_current_directory(
+    tmp_path, monkeypatch
+):
+    # The Kinova file names config/kinova.srdf; a copy that disables every pair, given with -p
+    # from its own directory, must be the one read (no pair left to check).
+    text = (CONFIG / 'kinova.srdf').read_text()
+    links = sorted(set(re.findall(r'link[12]="([^"]+)"', text)))
+    every = ''.join(
+        f'<disable_collisions link1="{a}" link2="{b}" reason="test"/>'
+        for i, a in enumerate(links)
+        for b in links[i + 1 :]
+    )
+    (tmp_path / 'none.srdf').write_text(f'<robot name="kinova">{every}</robot>')
+    monkeypatch.chdir(tmp_path)
+    overrides = parse_overrides(['redundancy_controller.self_collision.srdf:=none.srdf'])
+    scenario = load_scenario(CONFIG / 'kinova_kinematic.yaml', overrides)
+    assert scenario.controller.controller.self_collision.pairs == ()
+    shipped = load_scenario(CONFIG / 'kinova_kinematic.yaml').controller.controller
+    assert shipped.self_collision.pairs
 
 
 def test_missing_mesh_names_the_uri_the_directories_and_the_parameter(tmp_path, monkeypatch):
