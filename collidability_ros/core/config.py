@@ -100,6 +100,8 @@ class ControllerSettings:
         cpu: CPU the node's threads are pinned to (-1: any).
         command_in: ``'scripted'``, ``'twist'`` or ``'pose'`` (live commands, issue 10).
         live: Bounds of live commands.
+        live_smoothing_time_s: Dynamic law: time constant of the live motion's filter [s]
+            (0 for the kinematic law; see :class:`.live_command.LiveTrajectory`).
         command_out: The joint command's message type, topic and joint order.
     """
 
@@ -114,6 +116,7 @@ class ControllerSettings:
     cpu: int = -1
     command_in: str = 'scripted'
     live: LiveLimits = LiveLimits()
+    live_smoothing_time_s: float = 0.0
     command_out: CommandIO = CommandIO()
 
 
@@ -462,6 +465,9 @@ def controller_settings(p: dict[str, Any], base_dir: Path | None = None) -> Cont
             max_acceleration_m_s2=p.get('command_in.max_acceleration_m_s2', 1.0),
             timeout_s=p.get('command_in.timeout_s', 0.1),
             goal_tolerance_m=p.get('command_in.goal_tolerance_m', 1e-3),
+        ),
+        live_smoothing_time_s=(
+            p.get('command_in.smoothing_time_s', 0.0) if p['law'] == 'dynamic' else 0.0
         ),
         command_out=command_io(
             f'{node}.command_out',

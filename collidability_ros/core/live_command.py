@@ -263,9 +263,16 @@ class LiveTrajectory:
 
     start_time_s = 0.0
 
-    def __init__(self, limits: LiveLimits, period_s: float):
+    def __init__(self, limits: LiveLimits, period_s: float, smoothing_time_s: float = 0.0):
         self.limits = limits
         self.period_s = period_s
+        # Two identical first-order lags in series (a critically damped filter) on the desired
+        # position: their kernel is >= 0 and sums to 1, so the output stays on the planned
+        # line, within its speed and acceleration bounds, and its acceleration is continuous
+        # (steps of at most 2 a_max alpha / (e dt)). 0: unfiltered.
+        self.smoothing_time_s = smoothing_time_s
+        self._alpha = 1.0 - math.exp(-period_s / smoothing_time_s) if smoothing_time_s else 1.0
+        self._stages: list[np.ndarray] | None = None
         #: Orientation in W (3, 3) the next :meth:`build` starts from (the node sets it to the
         #: arm's at the first step when the orientation task is on; None: not kept).
         self.R_start: np.ndarray | None = None
@@ -304,6 +311,7 @@ class LiveTrajectory:
         self.motion = LiveMotion(self.limits, p_WE, self.R_start)
         self._t_s = None
         self._last = (self.motion.p.copy(), np.zeros(3), np.zeros(3))
+        self._stages = [self.motion.p.copy(), self.motion.p.copy()]
         return self
 
     def sample(self, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -312,6 +320,16 @@ class LiveTrajectory:
             raise ConfigError('command_in', 'unanchored', 'build(p_WE) before sample(t)')
         if self._t_s is None or t_s > self._t_s:
             if self._t_s is not None:
-                self._last = self.motion.advance(t_s, self.period_s)
+                planned = self.motion.advance(t_s, self.period_s)
+                self._last = planned if self._alpha == 1.0 else self._filtered(planned[0])
             self._t_s = t_s
         return self._last
+
+    def _filtered(self, p_planned: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One period of the two lags on the planned position: ``(p, v, a)`` of the output."""
+        dt, (first, second) = self.period_s, self._stages
+        first += self._alpha * (p_planned - first)
+        p_prev, v_prev = second.copy(), self._last[1]
+        second += self._alpha * (first - second)
+        v = (second - p_prev) / dt
+        return second.copy(), v, (v - v_prev) / dt

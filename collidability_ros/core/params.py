@@ -623,6 +623,15 @@ CONTROLLER = NodeSchema(
             'command_in.goal_tolerance_m', 1e-3, 'Pose input: goal reached within this [m].'
         ),
         ParamSpec(
+            'command_in.smoothing_time_s',
+            'double',
+            0.02,
+            'Dynamic law: time constant of each of the two stages of the critically damped '
+            'filter that gives the live desired motion a continuous acceleration (same line, '
+            'speed and acceleration bounds) [s]; 0: off. The kinematic law never filters.',
+            min_value=0.0,
+        ),
+        ParamSpec(
             'command_out.type',
             'string',
             'joint_state',

@@ -67,7 +67,7 @@ class RedundancyControllerNode(Node):
         self._order = conv.JointOrder(s.robot.joint_names, s.robot.model)
         config, self._live = s.controller, None
         if s.command_in != 'scripted':
-            live = LiveTrajectory(s.live, s.controller.control_period_s)
+            live = LiveTrajectory(s.live, s.controller.control_period_s, s.live_smoothing_time_s)
             config = replace(config, trajectory=live)
         self._controller = RedundancyController(s.robot, config)
         self._warm_up()

@@ -110,6 +110,54 @@ def test_from_rest_the_path_is_the_straight_line(lim, dt, goal):
     assert motion.goal_reached
 
 
+@settings(max_examples=25, deadline=None)
+@given(LIMITS, DT, st.lists(VEC, min_size=1, max_size=3), st.integers(0, 150))
+def test_the_dynamic_laws_filtered_path_keeps_line_and_bounds_with_continuous_acceleration(
+    lim, dt, goals, cut
+):
+    """Pose goals through the filter: bounds kept, acceleration continuous, goals reached.
+
+    Speed and acceleration bounds hold, the acceleration steps are bounded by the filter's
+    kernel (the raw plan's jump by a_max at once), the path from rest is the straight line.
+    """
+    tau = 5 * dt
+    start = np.array([0.1, -0.2, 0.3])
+    raw, smooth = LiveTrajectory(lim, dt), LiveTrajectory(lim, dt, smoothing_time_s=tau)
+    for traj in (raw, smooth):
+        traj.build(start)
+    alpha = 1.0 - np.exp(-dt / tau)
+    # The two-stage kernel alpha^2 (k + 1) (1 - alpha)^k: its peak bounds the acceleration steps.
+    h_max = max(alpha**2 * (k + 1) * (1 - alpha) ** k for k in range(2000))
+    a_max = lim.max_acceleration_m_s2
+    jumps = {'raw': 0.0, 'smooth': 0.0}
+    last = {'raw': np.zeros(3), 'smooth': np.zeros(3)}
+    k = 0
+    for i, goal in enumerate(goals):
+        for traj in (raw, smooth):
+            traj.motion.set_goal(start + goal * 0.3)
+        budget = cut if i < len(goals) - 1 else int(30.0 / dt)
+        for _ in range(budget):
+            k += 1
+            for name, traj in (('raw', raw), ('smooth', smooth)):
+                p, v, a = traj.sample(k * dt)
+                jumps[name] = max(jumps[name], float(np.linalg.norm(a - last[name])))
+                last[name] = a
+                assert np.linalg.norm(v) <= lim.max_speed_m_s * (1 + 1e-9)
+            # One landing step of the plan may change its velocity by 2 a_max dt.
+            assert np.linalg.norm(a) <= a_max * (1 + 2 * h_max) + 1e-9
+            if i == 0:  # from rest: on the straight line to the first goal
+                axis, off = goal, p - start
+                lateral = off - axis * (off @ axis) / (axis @ axis) if axis @ axis else off
+                assert np.linalg.norm(lateral) <= 1e-9
+            if i == len(goals) - 1 and raw.motion.goal_reached:
+                if np.linalg.norm(p - raw.motion.goal) <= lim.goal_tolerance_m:
+                    break
+    assert jumps['smooth'] <= 4 * a_max * h_max * (1 + 1e-9)
+    assert np.linalg.norm(p - (start + goals[-1] * 0.3)) <= lim.goal_tolerance_m
+    if np.linalg.norm(goals[0]) * 0.3 > lim.max_speed_m_s * dt:  # the raw plan starts at once
+        assert jumps['raw'] >= a_max * (1 - 1e-9) > jumps['smooth']
+
+
 def test_twist_is_clamped_to_the_speed_bound():
     lim = LiveLimits(max_speed_m_s=0.2, max_acceleration_m_s2=100.0)
     motion = LiveMotion(lim, np.zeros(3))
