@@ -22,7 +22,7 @@ from system_helpers import DYNAMIC, KINEMATIC, NodeProc, Observer, system_domain
 from collidability_ros.core.config import load_scenario
 from collidability_ros.core.simulation import simulate
 from collidability_ros.recording import inspect_recording, read_recording
-from collidability_ros.runtime.msgs import JointState, PointStamped
+from collidability_ros.runtime.msgs import JointState, MarkerArray, PointStamped
 
 DURATION_S = 1.0
 #: Lockstep: the plant is the clock; the other nodes follow /clock (node-prefixed rules).
@@ -226,6 +226,57 @@ def test_an_unprefixed_rule_reaches_every_node():
     finally:
         system.kill()
     assert 'simulated_plant.use_sim_time' in system.text
+
+
+def test_a_namespace_rule_moves_every_node_and_a_prefixed_one_only_its_node(tmp_path):
+    """Namespaces as rcl applies them to the nodes of one process.
+
+    ``-r __ns:=/arm`` puts the three nodes in /arm (their sections written ``/**/node``, as
+    rcl matches parameters by the fully qualified name); ``obstacle_tracker:__ns:=/world``
+    before it moves the tracker alone (the first matching rule wins, rcl_remap.c).
+    """
+    text = KINEMATIC.read_text()
+    for node in ('obstacle_tracker', 'redundancy_controller', 'simulated_plant'):
+        text = re.sub(rf'^{node}:', f'/**/{node}:', text, flags=re.MULTILINE)
+    params = tmp_path / 'any_namespace.yaml'
+    params.write_text(text)
+    nodes = ('obstacle_tracker', 'redundancy_controller', 'simulated_plant')
+    ticks = _ticks(0.1)
+    domain = system_domain()
+    observer = Observer(domain)
+    states = observer.record(JointState, '/arm/joint_states')
+    commands = observer.record(JointState, '/arm/joint_command')
+    root_states = observer.record(JointState, '/joint_states')
+    args = ('--params-file', str(params), *SIM_TIME, '-p', 'simulated_plant:duration_s:=0.1')
+    system = NodeProc('collidability_system', domain, *args, '-r', '__ns:=/arm', '--', *nodes)
+    try:
+        observer.spin_until(lambda: system.proc.poll() is not None, 180.0, 'the run to end')
+        observer.spin_until(
+            lambda: len({_ns(m.header.stamp) for m in commands}) >= len(ticks), 10.0, 'commands'
+        )
+        assert system.wait() == 0, system.text
+    finally:
+        system.kill()
+        observer.close()
+    assert {_ns(m.header.stamp) for m in states} >= set(ticks) and not root_states
+    assert {_ns(m.header.stamp) for m in commands} >= set(ticks)
+    # A prefixed rule moves the tracker alone: its obstacles go to /world, none to /arm.
+    domain = system_domain()
+    observer = Observer(domain)
+    moved = observer.record(MarkerArray, '/world/obstacles')
+    stayed = observer.record(MarkerArray, '/arm/obstacles')
+    # rcl applies the first matching rule: the prefixed one goes first.
+    rules = ('-r', 'obstacle_tracker:__ns:=/world', '-r', '__ns:=/arm')
+    system = NodeProc(
+        'collidability_system', domain, '--params-file', str(params), *rules, '--', nodes[0]
+    )
+    try:
+        observer.spin_until(lambda: len(moved) >= 3, 60.0, 'obstacles on /world/obstacles')
+        assert system.signal(signal.SIGINT) == 0, system.text
+    finally:
+        system.kill()
+        observer.close()
+    assert not stayed
 
 
 def test_an_unknown_node_name_exits_2_naming_it():
