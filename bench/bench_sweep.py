@@ -7,7 +7,9 @@ the same scenes (seed 1, scenes 0 .. N-1) of one sweep file and law:
     python bench/bench_sweep.py --sweep config/sweeps/panda.yaml --scenes 5
 
 Realtime numbers on a shared 2-core VM swing: compare the variants in the same run, and give
-the load average (printed before and after each variant).
+the load average (printed before and after each variant). The runs' own CPU time (``cpu_s``)
+shows how many cores the workers actually got: runs per CPU second is the per-core rate a free
+core would give, and cores got x that rate is the wall rate.
 """
 
 from __future__ import annotations
@@ -34,11 +36,14 @@ def measure(sweep: Path, label: str, scenes: int, law: str, cores: int, **execut
         wall = time.perf_counter() - started
         rows = read_rows(path)
         simulated = sum(float(r['wall_s']) for r in rows) / len(rows)
+        cpu = sum(float(r['cpu_s']) for r in rows)
         rate = len(rows) / wall
         print(
             f'{label:>14}: {len(rows)} runs in {wall:6.1f} s wall = {rate:.3f} runs/s '
-            f'({rate / cores:.3f} per core); one run simulates in {simulated:.2f} s on average; '
-            f'load average {load:.2f} before, {os.getloadavg()[0]:.2f} after',
+            f'({rate / cores:.3f} per worker); {len(rows) / cpu:.3f} runs per CPU second of the '
+            f'runs, which got {cpu / wall:.2f} cores; one run: {simulated:.2f} s wall, '
+            f'{cpu / len(rows):.2f} s CPU; load average {load:.2f} before, '
+            f'{os.getloadavg()[0]:.2f} after',
             flush=True,
         )
         return rate
@@ -52,23 +57,35 @@ def main() -> None:
     parser.add_argument('--scenes', type=int, default=5)
     parser.add_argument('--law', default='kinematic', choices=('kinematic', 'dynamic'))
     parser.add_argument('--no-dask', action='store_true')
+    parser.add_argument('--no-pool', action='store_true', help='only the dask LocalCluster')
+    parser.add_argument(
+        '--dask-profiler',
+        action='store_true',
+        help="keep dask's statistical profiler on in the workers (default off: it samples "
+        'every thread every 10 ms and costs the runs CPU time)',
+    )
     args = parser.parse_args()
     print(f'{args.sweep.name}, {args.law} law, {args.scenes} scenes, {os.cpu_count()} CPUs')
-    one = measure(args.sweep, '1 process', args.scenes, args.law, 1, workers=1)
-    two = measure(args.sweep, '2 processes', args.scenes, args.law, 2, workers=2)
-    print(f'{"speed-up":>14}: {two / one:.2f}x with 2 processes')
+    two = None
+    if not args.no_pool:
+        one = measure(args.sweep, '1 process', args.scenes, args.law, 1, workers=1)
+        two = measure(args.sweep, '2 processes', args.scenes, args.law, 2, workers=2)
+        print(f'{"speed-up":>14}: {two / one:.2f}x with 2 processes')
     if not args.no_dask:
+        import dask
         import distributed
 
+        dask.config.set({'distributed.worker.profile.enabled': args.dask_profiler})
         with (
             distributed.LocalCluster(
                 n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
             ) as cluster,
             distributed.Client(cluster) as client,
         ):
-            label = 'dask 2 workers'
+            label = 'dask 2 workers' + (' (profiler on)' if args.dask_profiler else '')
             dask = measure(args.sweep, label, args.scenes, args.law, 2, scheduler=client)
-        print(f'{"dask / pool":>14}: {dask / two:.2f} of the 2-process rate')
+        if two is not None:
+            print(f'{"dask / pool":>14}: {dask / two:.2f} of the 2-process rate')
 
 
 if __name__ == '__main__':

@@ -4,7 +4,9 @@ Each run builds a :class:`~collidability_ros.core.config.Scenario` from the law'
 the scene (start configuration, path, spheres, duration) and simulates it in process
 (:func:`collidability_ros.core.simulation.simulate`, no recording, no figures). Its row holds
 the scene's descriptors, the run's metrics (:func:`~collidability_ros.core.metrics.
-compute_metrics`, whatever fields it has), the wall time and the effort split of the law:
+compute_metrics`, whatever fields it has), the wall and CPU time of the simulation (``wall_s``,
+``cpu_s``: the CPU time of the worker process, which a loaded machine does not inflate) and
+the effort split of the law:
 
 - dynamic: ``tau_R_norm_integral = int |tau_R| dt`` (task torque, posture-dependent) and
   ``tau_N_applied_norm_integral = int |Sat tau_N| dt`` (avoidance and manipulability) [N m s];
@@ -62,7 +64,7 @@ RESULTS_FILE = 'results.csv'
 MANIFEST_FILE = 'sweep.json'
 KEY_COLUMNS = ('scene', 'law', 'measure', 'alpha_factor')
 # Columns that measure the machine, not the run (left out when comparing executors).
-TIMING_COLUMNS = ('wall_s', 'controller_step_us_median')
+TIMING_COLUMNS = ('wall_s', 'cpu_s', 'controller_step_us_median')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -166,9 +168,10 @@ def run_one(spec: SweepSpec, seed: int, key: RunKey) -> dict[str, Any]:
         row.update(scene.describe())
         scenario = build_scenario(spec, scene, key)
         split = _EffortSplit()
-        started = time.perf_counter()
+        started, started_cpu = time.perf_counter(), time.process_time()
         result = simulate(scenario, on_tick=split)
         row['wall_s'] = time.perf_counter() - started
+        row['cpu_s'] = time.process_time() - started_cpu
     except CollidabilityError as err:
         row.update(status='error', error=str(err))
         return row
@@ -231,6 +234,7 @@ def _columns(spec: SweepSpec) -> list[str]:
         *_SCENE_COLUMNS,
         'ticks',
         'wall_s',
+        'cpu_s',
         *metric_fields,
         *_SPLIT_COLUMNS,
     ]

@@ -514,6 +514,12 @@ def _path_within_limits(spec: SweepSpec, robot: RobotModel, qs, dt, T, low, high
             return False
     if spec.task_torque_max_fraction is not None and 'dynamic' in spec.laws:
         dynamic = base_scenario(spec.base_for('dynamic')).controller
+        if dynamic.robot.model.nq != robot.model.nq:
+            raise ConfigError(
+                'sweep.base.dynamic',
+                str(spec.base_for('dynamic')),
+                f'the same arm as sweep.base.{spec.laws[0]} (nq {robot.model.nq})',
+            )
         limit = np.broadcast_to(dynamic.controller.dynamic.torque_limit_nm, robot.nv)
         torque = _rest_to_rest_torque(dynamic.robot, qs, qdot, T)
         if np.max(torque / limit) > spec.task_torque_max_fraction:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -194,3 +195,12 @@ def test_impossible_start_conditions_name_the_sweep(tmp_path):
     with pytest.raises(ConfigError, match='sweep.start'):
         sample_scene(spec, 0, 0)
     assert dataclasses.replace(spec, manipulability_min=0.0)  # the rest is valid
+
+
+def test_torque_check_needs_the_same_arm_in_both_base_files(tmp_path):
+    sweep = write_sweep(tmp_path, start={'task_torque_max_fraction': 0.6})
+    spec = load_sweep(sweep)
+    panda = (Path(__file__).resolve().parents[2] / 'config' / 'panda_dynamic.yaml').resolve()
+    other = dataclasses.replace(spec, base=(spec.base[0], panda))
+    with pytest.raises(ConfigError, match='sweep.base.dynamic'):
+        sample_scene(other, 0, 0)
