@@ -52,6 +52,8 @@ __all__ = [
     'load_scenario',
     'parse_overrides',
     'per_joint',
+    'FILE_PARAMETERS',
+    'anchor_file_parameters',
 ]
 
 
@@ -605,16 +607,33 @@ COMMAND_LINE = 'the command line (-p)'
 """The source named in errors of ``-p`` override values."""
 
 
-def _cli_paths(given: dict[str, Any]) -> dict[str, Any]:
-    """Overrides with their file parameters made absolute (relative to the current directory)."""
-    out = dict(given)
-    for name in ('robot.urdf', 'robot.srdf', 'self_collision.srdf'):
+#: Parameters naming files: a relative path is relative to where it was given (the parameter
+#: file's directory; the current directory on the command line).
+FILE_PARAMETERS = ('robot.urdf', 'robot.srdf', 'self_collision.srdf', 'robot.package_dirs')
+
+
+def _anchored(name: str, value: str, base_dir: Path) -> str:
+    if (name == 'robot.urdf' and named_robot(value) is not None) or '://' in value:
+        return value
+    path = Path(value).expanduser()
+    return str(path if path.is_absolute() else base_dir / path)
+
+
+def anchor_file_parameters(
+    values: dict[str, Any], base_dir: Path, names: tuple[str, ...] = FILE_PARAMETERS
+) -> dict[str, Any]:
+    """``values`` with the relative paths of its file parameters ``names`` joined to ``base_dir``.
+
+    Named robots (``robot.urdf: panda``), URIs and absolute paths are kept; a string array
+    (``robot.package_dirs``) is anchored element by element.
+    """
+    out = dict(values)
+    for name in names:
         value = out.get(name)
-        if isinstance(value, str) and value and named_robot(value) is None:
-            out[name] = str(Path(value).expanduser().absolute())
-    dirs = out.get('robot.package_dirs')
-    if isinstance(dirs, list) and all(isinstance(d, str) for d in dirs):
-        out['robot.package_dirs'] = [str(Path(d).expanduser().absolute()) for d in dirs]
+        if isinstance(value, str) and value:
+            out[name] = _anchored(name, value, base_dir)
+        elif isinstance(value, list | tuple) and all(isinstance(v, str) for v in value):
+            out[name] = [_anchored(name, v, base_dir) for v in value]
     return out
 
 
@@ -649,7 +668,8 @@ def load_scenario(path: str | Path, overrides: dict[str, dict[str, Any]] | None 
     if unknown:
         raise ConfigError(unknown[0], '...', 'one of ' + ', '.join(SCHEMAS), source)
     sections = {schema.node: _section(document, schema, source) for schema in SCHEMAS.values()}
-    overrides = {node: _cli_paths(given) for node, given in (overrides or {}).items()}
+    cwd = Path.cwd()  # a relative path on the command line is relative to where it runs
+    overrides = {node: anchor_file_parameters(g, cwd) for node, g in (overrides or {}).items()}
     base_dir = path.resolve().parent
     values = {}
     for schema in (TRACKER, CONTROLLER, PLANT):

@@ -18,7 +18,7 @@ from pathlib import Path
 import sys
 from typing import Any, TypeVar
 
-from collidability_ros.core.description import NAMED_ROBOTS
+from collidability_ros.core.config import FILE_PARAMETERS, anchor_file_parameters
 from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.core.params import NodeSchema, ParamSpec
 from collidability_ros.runtime import (
@@ -34,13 +34,10 @@ __all__ = [
     'descriptor',
     'declare_schema',
     'undeclared_overrides',
-    'FILE_PARAMETERS',
-    'anchor_file_parameters',
+    'anchor_node_file_parameters',
     'load_settings',
 ]
 
-#: Parameters naming files: a relative path is relative to the parameter file that sets it.
-FILE_PARAMETERS = ('robot.urdf', 'robot.srdf', 'self_collision.srdf', 'robot.package_dirs')
 
 if RUNTIME == 'rclpy':
     from rclpy.exceptions import ParameterException as _RuntimeParameterError
@@ -200,30 +197,18 @@ def _params_file_of(node: Any, name: str) -> Path | None:
     return Path(source) if source is not None and ':=' not in source else None
 
 
-def _anchored(value: str, base_dir: Path) -> str:
-    if value in NAMED_ROBOTS or '://' in value:
-        return value
-    path = Path(value).expanduser()
-    return str(path if path.is_absolute() else base_dir / path)
-
-
-def anchor_file_parameters(node: Any, values: dict[str, Any]) -> dict[str, Any]:
-    """``values`` with each relative :data:`FILE_PARAMETERS` path made relative to its file.
+def anchor_node_file_parameters(node: Any, values: dict[str, Any]) -> dict[str, Any]:
+    """``values`` with each relative file parameter made relative to the file that sets it.
 
     A path set in a ``--params-file`` is taken relative to that file's directory (as
     ``collidability_sim`` does); one given with ``-p`` stays relative to the current directory.
     """
     out = dict(values)
     for name in FILE_PARAMETERS:
-        value = out.get(name)
-        params_file = _params_file_of(node, name) if value else None
-        if params_file is None:
-            continue
-        base_dir = params_file.expanduser().resolve().parent
-        if isinstance(value, str):
-            out[name] = _anchored(value, base_dir)
-        else:
-            out[name] = [_anchored(v, base_dir) for v in value]
+        params_file = _params_file_of(node, name) if out.get(name) else None
+        if params_file is not None:
+            base_dir = params_file.expanduser().resolve().parent
+            out = anchor_file_parameters(out, base_dir, (name,))
     return out
 
 
@@ -234,7 +219,7 @@ def load_settings(node: Any, schema: NodeSchema, build: Callable[[dict[str, Any]
         FatalConfigError: after logging the problem as the node's fatal line.
     """
     try:
-        return build(anchor_file_parameters(node, declare_schema(node, schema)))
+        return build(anchor_node_file_parameters(node, declare_schema(node, schema)))
     except ConfigError as err:
         node.get_logger().fatal(str(err))
         raise FatalConfigError(err.name, err.value, err.allowed, err.source) from err

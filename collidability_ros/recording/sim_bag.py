@@ -26,8 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from collidability_ros.core.config import Scenario
-from collidability_ros.core.description import named_robot
+from collidability_ros.core.config import Scenario, anchor_file_parameters
 from collidability_ros.core.run_result import RunResult
 from collidability_ros.core.simulation import period_ns, simulate
 from collidability_ros.core.tracking import ScriptedSource
@@ -49,27 +48,13 @@ def plain_values(values):
     return values
 
 
-_FILE_PARAMETERS = ('robot.urdf', 'robot.srdf', 'self_collision.srdf')
-
-
 def _absolute_files(values: dict, base_dir: Path) -> dict:
     """Resolved values with the file parameters made absolute against ``base_dir``.
 
     The metadata stores them as overrides, which load relative to the current directory; a
     file's own relative ``robot.srdf`` (the Kinova's) is relative to the file's directory.
     """
-    out = {}
-    for node, section in values.items():
-        section = dict(section)
-        for name in _FILE_PARAMETERS:
-            value = section.get(name)
-            if isinstance(value, str) and value and named_robot(value) is None:
-                section[name] = str(base_dir / Path(value).expanduser())
-        dirs = section.get('robot.package_dirs')
-        if isinstance(dirs, list):
-            section['robot.package_dirs'] = [str(base_dir / Path(d).expanduser()) for d in dirs]
-        out[node] = section
-    return out
+    return {node: anchor_file_parameters(section, base_dir) for node, section in values.items()}
 
 
 def _next_due(due_ns: int, period: int, t_ns: int) -> int:
