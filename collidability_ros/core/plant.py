@@ -231,8 +231,11 @@ class Plant:
         v_unclipped = s.v + a * dt
         v = _clip(v_unclipped, self._v_max)
         q = pin.integrate(self.model, s.q, v * dt)
-        excess = max(_excess(tau_cmd, self._tau_max), _excess(v_unclipped, self._v_max))
-        return self._advance(q, v, a.copy(), tau, tau is not tau_cmd, v is not v_unclipped, excess)
+        torque_clipped, velocity_clipped = tau is not tau_cmd, v is not v_unclipped
+        excess = 0.0  # nothing over a bound unless something was clipped
+        if torque_clipped or velocity_clipped:
+            excess = max(_excess(tau_cmd, self._tau_max), _excess(v_unclipped, self._v_max))
+        return self._advance(q, v, a.copy(), tau, torque_clipped, velocity_clipped, excess)
 
     def _velocity_step(self, qdot_cmd: np.ndarray) -> PlantState:
         """Exact tracking of the (clipped) velocity command; torque from inverse dynamics."""
@@ -243,8 +246,10 @@ class Plant:
         tau = pin.rnea(self.model, self.data, s.q, s.v, a) + self._damping * s.v
         over = self._tau_max is not None and bool(np.any(np.abs(tau) > self._tau_max))
         q = pin.integrate(self.model, s.q, v * dt)
-        excess = _excess(qdot_cmd, self._v_max)  # the torque bound is not enforced here
-        return self._advance(q, v, a, tau.copy(), over, v is not qdot_cmd, excess)
+        clipped = v is not qdot_cmd
+        # Only the velocity bound is enforced here (the torque one is reported).
+        excess = _excess(qdot_cmd, self._v_max) if clipped else 0.0
+        return self._advance(q, v, a, tau.copy(), over, clipped, excess)
 
     def _advance(self, q, v, a, tau, torque_clipped, velocity_clipped, excess) -> PlantState:
         """New state at t = (steps + 1) dt (no accumulated floating-point drift of t)."""
