@@ -12,9 +12,9 @@ the same file.
 from __future__ import annotations
 
 import json
-import math
 import signal
 
+from metrics_helpers import assert_same_metrics
 from node_helpers import counts, wait_for
 import pytest
 from rosbags.highlevel import AnyReader
@@ -31,7 +31,6 @@ from collidability_ros.recording.rebuild import run_result_from_recording
 DURATION_S = 0.5
 CONFIGS = {'kinematic': KINEMATIC, 'dynamic': DYNAMIC, 'dynamic_conventional': DYNAMIC}
 MEASURE = {'dynamic_conventional': 'conventional'}
-WALL_TIME_METRICS = {'controller_step_us_median'}
 
 
 def record_lockstep_run(config, path, duration_s: float, measure=None) -> dict[str, int]:
@@ -116,11 +115,4 @@ def test_report_of_the_node_run_has_the_metrics_of_the_simulator(recordings, nam
     assert report_main([str(path), '--out', str(tmp_path), '--quiet', '--no-animation']) == 0
     written = json.loads((tmp_path / 'metrics.json').read_text())
     expected = compute_metrics(sim).as_dict()
-    assert written.keys() == expected.keys()
-    for key in expected.keys() - WALL_TIME_METRICS:
-        if isinstance(expected[key], bool):
-            assert written[key] == expected[key], key
-        elif math.isnan(expected[key]):
-            assert math.isnan(written[key]), key
-        else:
-            assert written[key] == pytest.approx(expected[key], rel=1e-9, abs=1e-12), key
+    assert_same_metrics(written, expected)

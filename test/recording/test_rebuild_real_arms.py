@@ -26,6 +26,7 @@ import math
 from pathlib import Path
 import xml.etree.ElementTree as ET
 
+from metrics_helpers import assert_same_metrics
 import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
@@ -41,7 +42,6 @@ from collidability_ros.recording.sim_bag import record_simulation
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
 DURATION_S = 0.2
-WALL_TIME_METRICS = {'controller_step_us_median'}
 
 # Per setup: the URDF inside example-robot-data, the joints the setup locks (name to value),
 # the continuous joints.
@@ -187,14 +187,7 @@ def test_report_of_the_recording_has_the_metrics_of_the_simulation(recorded, tmp
     assert report_main([str(path), '--out', str(tmp_path), '--quiet', '--no-animation']) == 0
     written = json.loads((tmp_path / 'metrics.json').read_text())
     expected = compute_metrics(sim).as_dict()
-    assert written.keys() == expected.keys()
     # The real-geometry metrics are there and finite (the point of a real arm's report).
     for key in ('min_clearance_m', 'min_self_clearance_m', 'min_plane_clearance_m'):
         assert math.isfinite(expected[key]), key
-    for key in expected.keys() - WALL_TIME_METRICS:
-        if isinstance(expected[key], bool):
-            assert written[key] == expected[key], key
-        elif math.isnan(expected[key]):
-            assert math.isnan(written[key]), key
-        else:
-            assert written[key] == pytest.approx(expected[key], rel=1e-9, abs=1e-12), key
+    assert_same_metrics(written, expected)
