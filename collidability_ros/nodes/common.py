@@ -29,6 +29,7 @@ from collidability_ros.nodes.parameters import FatalConfigError
 from collidability_ros.runtime import (
     RUNTIME,
     DurabilityPolicy,
+    Duration,
     ExternalShutdownException,
     Node,
     QoSProfile,
@@ -66,6 +67,8 @@ LATEST = QoSProfile(
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 #: Exit status of a node with an invalid configuration.
 EXIT_CONFIG = 2
+#: How long [s] a stopping node waits for its reliable readers to acknowledge its last messages.
+FLUSH_TIMEOUT_S = 1.0
 
 
 class RunComplete(Exception):  # noqa: N818 - a signal, not an error
@@ -132,19 +135,35 @@ def spin_busy(node: Node) -> None:
 
 
 def _before_exit(node: Node) -> None:
-    """The node's last words (``before_exit()``, e.g. zero velocities), if it has any.
+    """The node's last words (``before_exit()``, e.g. zero velocities), then a flush.
 
     On the DDS runtime the publishers still work after a signal shut the context down; on
     rclpy the context is still up (see :func:`init`); a publish that fails anyway raises
-    RuntimeError (RCLError), logged and skipped.
+    RuntimeError (RCLError), logged and skipped. The flush waits (up to ``FLUSH_TIMEOUT_S``
+    for all publishers together) until the reliable readers acknowledged everything: a sample
+    lost on the wire is resent only while its writer exists, and a reader holds back all that
+    followed a gap, so a writer gone too early loses the tail of the run for its readers.
     """
+    log = rclpy.logging.get_logger(node.get_name())
     hook = getattr(node, 'before_exit', None)
-    if hook is None:
-        return
     try:
-        hook()
+        if hook is not None:
+            hook()
     except RuntimeError as err:
-        rclpy.logging.get_logger(node.get_name()).warning(f'before exit: {err}')
+        log.warning(f'before exit: {err}')
+    deadline_s = time.monotonic() + FLUSH_TIMEOUT_S
+    for publisher in list(node.publishers):
+        left_s = max(0.0, deadline_s - time.monotonic())
+        try:
+            acked = publisher.wait_for_all_acked(Duration(seconds=left_s))
+        except RuntimeError as err:
+            log.warning(f'before exit: {publisher.topic_name}: {err}')
+            continue
+        if not acked:
+            log.warning(
+                f'before exit: not every reader of {publisher.topic_name} acknowledged the last '
+                f'messages within {FLUSH_TIMEOUT_S} s'
+            )
 
 
 def _interrupt(signum: int, frame: Any) -> None:

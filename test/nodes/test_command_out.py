@@ -60,6 +60,11 @@ def test_float64_multi_array_in_a_shuffled_order_drives_the_plant_as_joint_state
         observer.spin_until(lambda: plant.proc.poll() is not None, 120.0, 'the plant to finish')
         assert plant.wait() == 0, plant.text
         assert 'lockstep: no joint_command' not in plant.text, plant.text
+        # The plant's exit says nothing of what is still queued in the observer's reader.
+        ticks = int(round(DURATION_S * 1e9)) // 1_000_000 + 1
+        observer.spin_until(
+            lambda: len({_ns(m.header.stamp) for m in states}) >= ticks, 10.0, 'all states'
+        )
     finally:
         for proc in procs:
             proc.kill()

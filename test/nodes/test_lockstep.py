@@ -73,9 +73,14 @@ def run_lockstep(
     ticks = int(round(duration_s * 1e9)) // 1_000_000 + 1
     try:
         observer.spin_until(lambda: plant.proc.poll() is not None, 120.0, 'the plant to finish')
-        observer.spin_until(
-            lambda: len({_ns(m.header.stamp) for m in commands}) >= ticks, 10.0, 'all commands'
-        )
+        # The plant's exit says nothing of what is still queued in the observer's readers: wait
+        # for every tick on each recorded topic, not on one of them.
+        for name, store in (('states', states), ('commands', commands), ('targets', targets)):
+            observer.spin_until(
+                lambda store=store: len({_ns(m.header.stamp) for m in store}) >= ticks,
+                10.0,
+                f'all {name}',
+            )
         codes = {'simulated_plant': plant.wait()}
         codes['obstacle_tracker'] = tracker.signal(signal.SIGINT)
         codes['redundancy_controller'] = controller.signal(signal.SIGTERM)

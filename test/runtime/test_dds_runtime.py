@@ -27,6 +27,7 @@ import pytest
 
 from collidability_ros.runtime import create_raw_subscription, deserialize_message
 from collidability_ros.runtime.dds import rclpy
+from collidability_ros.runtime.dds.clock import Duration
 from collidability_ros.runtime.dds.discovery import loopback_environment
 from collidability_ros.runtime.dds.interfaces import get_message
 from collidability_ros.runtime.dds.node import Node
@@ -301,3 +302,29 @@ def test_pub_sub_timer_and_parameters_in_process(ros, domain_id):
     assert len(fired) >= 5
     node.destroy_timer(timer)
     assert node.get_clock().now().nanoseconds > 1_600_000_000 * 10**9
+
+
+def test_wait_for_all_acked_waits_for_a_reader_that_cannot_answer(ros, domain_id, spawn):
+    # rclpy's Publisher.wait_for_all_acked, answered as rmw_cyclonedds_cpp does (rmw_node.cpp,
+    # rmw_publisher_wait_for_all_acked: dds_wait_for_acks): True without readers; with a
+    # reliable reader in a stopped process, False until that process runs again.
+    JointState = get_message('sensor_msgs/msg/JointState')
+    node = Node('writer')
+    pub = node.create_publisher(JointState, 'joint_states', 10)
+    assert pub.wait_for_all_acked(Duration(seconds=0))
+    listener = spawn('listener', domain_id)
+    listener.wait_ready()
+    msg = JointState(name=['a'], position=[1.0])
+    msg.header.frame_id = 'writer'
+    deadline = time.monotonic() + 20
+    while 'HEARD writer\n' not in listener.output:  # the listener has matched this writer
+        assert time.monotonic() < deadline, ''.join(listener.output)
+        pub.publish(msg)
+        rclpy.spin_once(node, timeout_sec=0.05)
+    listener.proc.send_signal(signal.SIGSTOP)
+    try:
+        pub.publish(msg)
+        assert not pub.wait_for_all_acked(Duration(seconds=0.3))
+    finally:
+        listener.proc.send_signal(signal.SIGCONT)
+    assert pub.wait_for_all_acked(Duration(seconds=20))

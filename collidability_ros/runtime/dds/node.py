@@ -21,16 +21,17 @@ import dataclasses
 from typing import Any
 
 from cyclonedds._clayer import ddspy_take, ddspy_write
-from cyclonedds.core import InstanceState, ReadCondition, SampleState, ViewState
+from cyclonedds.core import DDSException, InstanceState, ReadCondition, SampleState, ViewState
 from cyclonedds.pub import DataWriter
 from cyclonedds.qos import Policy, Qos
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
+from cyclonedds.util import duration as dds_duration
 
 from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.runtime.dds import arguments, interfaces
 from collidability_ros.runtime.dds import logging as ros_logging
-from collidability_ros.runtime.dds.clock import ClockType, ROSClock, Time
+from collidability_ros.runtime.dds.clock import ClockType, Duration, ROSClock, Time
 from collidability_ros.runtime.dds.context import Context, get_default_context
 from collidability_ros.runtime.dds.graph import entity_gid
 from collidability_ros.runtime.dds.parameters import (
@@ -63,6 +64,8 @@ __all__ = [
 ROS_TOPIC_PREFIX = 'rt'
 _ANY = SampleState.Any | ViewState.Any | InstanceState.Any
 _TAKE_MAX = 256
+#: rclpy's default timeout of ``wait_for_all_acked``: negative, wait forever.
+_FOREVER = Duration(seconds=-1)
 
 
 def dds_topic_name(fq_name: str) -> str:
@@ -131,6 +134,25 @@ class Publisher:
     def get_subscription_count(self) -> int:
         """Number of matched DDS readers."""
         return len(self._writer.get_matched_subscriptions())
+
+    def wait_for_all_acked(self, timeout: Duration = _FOREVER) -> bool:
+        """Wait until every matched reliable reader acknowledged what was written.
+
+        As rclpy's ``Publisher.wait_for_all_acked``: a negative ``timeout`` waits forever, 0
+        only checks; True if all was acknowledged (always, without reliable readers).
+        rmw_cyclonedds_cpp answers it with ``dds_wait_for_acks`` (rmw_node.cpp,
+        ``rmw_publisher_wait_for_all_acked``), as here.
+        """
+        ns = timeout.nanoseconds if timeout.nanoseconds >= 0 else dds_duration(infinite=True)
+        # DataWriter.wait_for_acks of cyclonedds 11.0.1 raises AttributeError on a timeout (it
+        # reads the code from the builtin Exception): its C call is used, with its return codes.
+        ret = self._writer._wait_for_acks(self._ref, ns)
+        if ret == 0:
+            return True
+        if ret == DDSException.DDS_RETCODE_TIMEOUT:
+            return False
+        # rclpy raises RCLError, a RuntimeError
+        raise RuntimeError(f'wait for acknowledgements on {self.topic_name}: DDS error {ret}')
 
     def destroy(self) -> None:
         """Remove the publisher from its node."""
