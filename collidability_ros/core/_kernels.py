@@ -62,6 +62,12 @@ __all__ = [
     'all_within',
     'task_scaling',
     'all_finite',
+    'SNS_OK',
+    'SNS_FALLBACK',
+    'SNS_BAD_THRESHOLD',
+    'SNS_BAD_MAX_DAMPING',
+    'sns',
+    'saturate_joint_rows',
 ]
 
 # Region codes (must equal collidability.Region).
@@ -992,3 +998,217 @@ def all_finite(x):
         if not math.isfinite(x[i]):
             return False
     return True
+
+
+# --- saturation in the null space (Flacco et al. 2015, Algorithm 1) -----------------------------
+
+# Status codes of :func:`sns`.
+SNS_OK = 0
+SNS_FALLBACK = 1
+SNS_BAD_THRESHOLD = 2
+SNS_BAD_MAX_DAMPING = 3
+
+
+@njit(
+    types.Tuple((float64, float64, int64, int64))(
+        _IM, _IV, _IV, _IV, _IV, _IV, _IM, float64, float64, float64, _V, _V, _V, int64[::1]
+    ),
+    **_OPTIONS,
+)
+def sns(
+    J,
+    xdot,
+    g,
+    lower,
+    upper,
+    r,
+    null_projector,
+    sigma_min,
+    threshold,
+    max_damping,
+    command,
+    qdot_task,
+    qdot_null,
+    order,
+):
+    """The whole SNS velocity of :func:`.sns.sns_velocity` in one call (see :mod:`.sns`).
+
+    ``r = J^+ xdot`` (the caller's product), ``null_projector`` and ``sigma_min`` come from
+    the damped pseudoinverse of J. Writes the command, the task part and the null-space term
+    (shape (n,)) and the saturated joints in the order saturated (the first ``count`` entries
+    of ``order``, shape (n,)). Returns ``(s, k, count, status)``, status one of:
+    ``SNS_OK``; ``SNS_FALLBACK`` when 0 is outside the bounds or r breaks no bound (nothing
+    written: the caller applies the paper's Sat); ``SNS_BAD_THRESHOLD`` or
+    ``SNS_BAD_MAX_DAMPING`` when a reduced pseudoinverse was needed with parameters
+    :func:`.pseudoinverse.damped_pseudoinverse` rejects (nothing valid written).
+    """
+    m, n = J.shape
+    if bounds_contain(r, lower, upper) != 1:
+        # 0 outside the bounds (infeasible), or no bound broken by the task: the paper's Sat.
+        return 0.0, 0.0, 0, SNS_FALLBACK
+    weight = np.ones(n)
+    q_sat = np.zeros(n)
+    a = r.copy()
+    b = np.zeros(n)
+    count = 0
+    # The current reduced pseudoinverse of J W (its null projector N is used at the end).
+    JW = np.empty((m, n))
+    red_pinv = np.empty((n, m))
+    red_null = np.empty((n, n))
+    red_sigma = np.empty(m)
+    Jq = np.empty(m)
+    # Algorithm 1's s*: the largest scale met, with its task parts, weights, N and joint count
+    # (no copy of N while no joint is saturated: it is then the full J's).
+    best_s = -1.0
+    best_a, best_b, best_w = np.empty(n), np.empty(n), np.empty(n)
+    best_null = np.empty((n, n))
+    best_count = 0
+    floor = sigma_min if sigma_min < threshold else threshold
+    while True:
+        s, critical = task_scaling(a, b, lower, upper)
+        if s > best_s:
+            best_s, best_count = s, count
+            for i in range(n):
+                best_a[i], best_b[i], best_w[i] = a[i], b[i], weight[i]
+                if count > 0:
+                    for c in range(n):
+                        best_null[i, c] = red_null[i, c]
+        if s >= 1.0 or critical < 0 or count + 1 > n - m:
+            break
+        # Saturate the most critical joint at the bound it hits, remove it from the task.
+        weight[critical] = 0.0
+        q_sat[critical] = upper[critical] if a[critical] > 0.0 else lower[critical]
+        order[count] = critical
+        count += 1
+        if not threshold > 0.0:
+            return 0.0, 0.0, 0, SNS_BAD_THRESHOLD
+        if not max_damping >= 0.0:
+            return 0.0, 0.0, 0, SNS_BAD_MAX_DAMPING
+        for c in range(m):
+            for i in range(n):
+                JW[c, i] = J[c, i] * weight[i]
+        lam = damped_pseudoinverse(JW, threshold, max_damping, red_pinv, red_null, red_sigma)
+        if lam < 0.0:  # rank deficient with damping disabled, or not finite
+            break
+        if red_sigma[m - 1] < floor:  # the remaining joints lost rank: keep the best so far
+            break
+        for c in range(m):
+            acc = 0.0
+            for i in range(n):
+                acc += J[c, i] * q_sat[i]
+            Jq[c] = acc
+        for i in range(n):
+            if weight[i] == 0.0:  # exact: (J W)^+ has zero rows there
+                a[i] = 0.0
+                b[i] = q_sat[i]
+                continue
+            acc_a = 0.0
+            acc_b = 0.0
+            for c in range(m):
+                acc_a += red_pinv[i, c] * xdot[c]
+                acc_b += red_pinv[i, c] * Jq[c]
+            a[i] = acc_a
+            b[i] = q_sat[i] - acc_b
+    s = best_s
+    for i in range(n):
+        qdot_task[i] = best_a[i] + best_b[i] if s == 1.0 else s * best_a[i] + best_b[i]
+    # z = W N (W g): the null-space term on the free joints only.
+    for i in range(n):
+        acc = 0.0
+        if best_count == 0:
+            for c in range(n):
+                acc += null_projector[i, c] * g[c]
+            qdot_null[i] = acc
+            continue
+        for c in range(n):
+            acc += best_null[i, c] * (best_w[c] * g[c])
+        qdot_null[i] = best_w[i] * acc
+    k = max_feasible_step_bounds(qdot_task, qdot_null, lower, upper)
+    for i in range(n):
+        command[i] = _clip_bounds(qdot_task[i] + k * qdot_null[i], lower[i], upper[i])
+    return s, k, best_count, SNS_OK
+
+
+@njit(
+    types.Tuple((float64, float64, int64, int64))(
+        _IV,
+        _IV,
+        _IV,
+        _IV,
+        _IM,
+        _IV,
+        _IV,
+        _IV,
+        _IV,
+        _IV,
+        types.boolean,
+        float64,
+        _V,
+        _V,
+        _V,
+        _V,
+        int64[::1],
+    ),
+    **_OPTIONS,
+)
+def saturate_joint_rows(
+    tau_task,
+    qddot_task,
+    tau_null,
+    qddot_null,
+    M,
+    nle,
+    a_base,
+    bound,
+    a_lo,
+    a_hi,
+    torques,
+    rtol,
+    command,
+    null_rows,
+    lower,
+    upper,
+    at_bound,
+):
+    """The dynamic law's Sat of the stacked rows ``[τ; θddot]``, and the joints on a bound.
+
+    Stacks the rows ``r = [τ_task; θddot_task]``, ``z = [τ_null; θddot_null]`` (written into
+    ``null_rows``, shape (2n,)), the base ``[N + M a_base; a_base]`` and the bounds
+    ``[-τ_max; a_lo] <= rows <= [τ_max; a_hi]`` (into ``lower``, ``upper``, shape (2n,)) and
+    runs :func:`saturate_bounds` on them into ``command`` (2n). With ``torques`` the torque
+    rows are computed here, ``τ_task = M θddot_task + N`` and ``τ_null = M θddot_null`` (the
+    ``tau_*`` inputs are then not read). Then the joints whose torque or acceleration row is
+    on a bound, as :func:`.saturation.joints_on_bound` with ``rtol`` decides it (same
+    operations), in increasing order into the first ``count`` entries of ``at_bound`` (n).
+    Returns ``(s, k, status, count)`` with the status of :func:`saturate_bounds`.
+    """
+    n = qddot_task.shape[0]
+    r, base = np.empty(2 * n), np.empty(2 * n)
+    for i in range(n):
+        t_base, t_task, t_null = 0.0, 0.0, 0.0
+        for c in range(n):
+            t_base += M[i, c] * a_base[c]
+            if torques:
+                t_task += M[i, c] * qddot_task[c]
+                t_null += M[i, c] * qddot_null[c]
+        if torques:
+            r[i], null_rows[i] = t_task + nle[i], t_null
+        else:
+            r[i], null_rows[i] = tau_task[i], tau_null[i]
+        r[n + i], null_rows[n + i] = qddot_task[i], qddot_null[i]
+        base[i], base[n + i] = nle[i] + t_base, a_base[i]
+        lower[i], lower[n + i] = -bound[i], a_lo[i]
+        upper[i], upper[n + i] = bound[i], a_hi[i]
+    s, k, status = saturate_bounds(r, null_rows, lower, upper, base, True, command)
+    count = 0
+    if status == SATURATION_BAD_BOUND:
+        return s, k, status, count
+    for j in range(n):
+        for i in (j, n + j):
+            tol_hi = rtol * (1.0 + abs(upper[i]))
+            tol_lo = rtol * (1.0 + abs(lower[i]))
+            if command[i] >= upper[i] - tol_hi or command[i] <= lower[i] + tol_lo:
+                at_bound[count] = j
+                count += 1
+                break
+    return s, k, status, count

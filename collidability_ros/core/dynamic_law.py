@@ -71,14 +71,14 @@ from collidability_ros.core._checks import (
     task_vector,
 )
 from collidability_ros.core._compiled import call_kernel, kernels
-from collidability_ros.core.exceptions import ConfigError, InputError
+from collidability_ros.core.exceptions import ConfigError, InputError, NumericalError
 from collidability_ros.core.pseudoinverse import (
     DEFAULT_MAX_DAMPING,
     DEFAULT_SINGULAR_VALUE_THRESHOLD,
     DampedPseudoinverse,
     pseudoinverse_for,
 )
-from collidability_ros.core.saturation import joints_on_bound, saturate, saturate_bounds
+from collidability_ros.core.saturation import SaturationResult, joints_on_bound, saturate
 from collidability_ros.core.sns import sns_velocity
 from collidability_ros.core.task import TaskState
 
@@ -253,7 +253,8 @@ def dynamic_step(
         a_brake = np.minimum(np.maximum(a_lo, 0.0), a_hi)  # clip(0, a_lo, a_hi)
         qddot_task, qddot_null, tau_task, tau_null = qddot_R, phi_N, tau_R, tau_N
         within = call_kernel(kernels().all_within, (qddot_R, a_lo, a_hi))
-        if cfg.saturation == 'sns' and not within:
+        torques = cfg.saturation == 'sns' and not within  # the torque rows of SNS's θddot
+        if torques:
             res = sns_velocity(
                 task.J,
                 a - task.J @ a_brake,
@@ -265,17 +266,29 @@ def dynamic_step(
                 cfg.max_damping,
             )
             qddot_task, qddot_null = a_brake + res.qdot_task, res.qdot_null
-            tau_task = task.M @ qddot_task + task.nle
-            tau_null = task.M @ qddot_null
             sns_joints, sns_scale = res.sns_joints, res.task_scale
-        rows_r = np.concatenate((tau_task, qddot_task))
-        rows_z = np.concatenate((tau_null, qddot_null))
-        base = np.concatenate((task.nle + task.M @ a_brake, a_brake))
-        lower = np.concatenate((-bound, a_lo))
-        upper = np.concatenate((bound, a_hi))
-        sat = saturate_bounds(rows_r, rows_z, lower, upper, bias=base)
-        tau = sat.command[:n]
-        at_bound = np.array(sorted(set((joints_on_bound(sat.command, lower, upper) % n).tolist())))
+        # saturate_bounds on the stacked rows, the torque rows of SNS (M θddot + N, M θddot_N)
+        # and joints_on_bound (its rtol 1e-9) folded to joints, in one compiled call (five
+        # concatenations, three products with M and a set cost ~15-20 µs here).
+        rows, rows_z = np.empty(2 * n), np.empty(2 * n)
+        lower, upper = np.empty(2 * n), np.empty(2 * n)
+        joints = np.empty(n, dtype=np.int64)
+        arrays = (tau_task, qddot_task, tau_null, qddot_null, task.M, task.nle, a_brake)
+        arrays += (bound, a_lo, a_hi)
+        outputs = (rows, rows_z, lower, upper, joints)
+        s, k, status, count = call_kernel(
+            kernels().saturate_joint_rows, arrays, torques, 1e-9, *outputs
+        )
+        if status == kernels().SATURATION_BAD_BOUND:
+            raise InputError('lower, upper', (lower, upper), 'need lower <= upper per entry')
+        if status == kernels().SATURATION_NOT_FINITE:
+            raise NumericalError(f'non-finite saturated command {rows}')
+        if status == kernels().SATURATION_INFEASIBLE:
+            sat = SaturationResult(rows, 0.0, 0.0, True, True)
+        else:
+            sat = SaturationResult(rows, s, k, False, s < 1.0 or k < 1.0)
+        tau, tau_null = rows[:n], rows_z[:n]
+        at_bound = joints[:count]
     return DynamicCommand(
         tau=tau,
         tau_R=tau_R,

@@ -37,9 +37,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from collidability_ros.core._compiled import call_kernel, kernels
-from collidability_ros.core.exceptions import InputError
-from collidability_ros.core.pseudoinverse import DampedPseudoinverse, damped_pseudoinverse
-from collidability_ros.core.saturation import max_feasible_step_bounds, saturate_bounds
+from collidability_ros.core.exceptions import ConfigError
+from collidability_ros.core.pseudoinverse import DampedPseudoinverse
+from collidability_ros.core.saturation import saturate_bounds
 
 __all__ = ['SNSResult', 'sns_velocity']
 
@@ -68,17 +68,6 @@ class SNSResult:
     infeasible: bool
 
 
-def _task_scaling(a, b, lower, upper) -> tuple[float, int]:
-    """Largest s in [0, 1] with ``lower <= s a + b <= upper``, and the joint that limits it.
-
-    Returns (-1, j) when no s in [0, 1] is feasible; j = -1 when no joint limits s below 1
-    (one compiled loop, :func:`._kernels.task_scaling`). b may sit a rounding error outside a
-    bound of 0: its interval then starts just above 0.
-    """
-    s, critical = call_kernel(kernels().task_scaling, (a, b, lower, upper))
-    return float(s), int(critical)
-
-
 def sns_velocity(
     J: np.ndarray,
     xdot: np.ndarray,
@@ -91,6 +80,12 @@ def sns_velocity(
 ) -> SNSResult:
     """The SNS joint velocity for the task ``J q̇ = ẋ`` and the null-space vector g.
 
+    The iteration (task scaling, saturation of the critical joint, reduced damped
+    pseudoinverse of J W, best scale so far, null-space term and null scale, final clip) runs
+    in one compiled call, :func:`._kernels.sns` (the Python loop cost ~40-100 µs a call on the
+    Panda, most of it per-operation overhead; ``test/core/sns_reference.py`` keeps it as the
+    tests' reference).
+
     Args:
         J: Task Jacobian, shape (m, n) [m/rad].
         xdot: Task velocity command, shape (m,) [m/s].
@@ -100,51 +95,30 @@ def sns_velocity(
         pinv: Damped pseudoinverse of J (with ``threshold`` and ``max_damping``).
         threshold: ε of the damped pseudoinverse [m/rad].
         max_damping: λ_max of the damped pseudoinverse [m/rad].
+
+    Raises:
+        InputError, NumericalError: as :func:`.saturation.saturate_bounds` where SNS falls back
+            to the paper's Sat (0 outside the bounds, or no bound broken).
+        ConfigError: a reduced pseudoinverse was needed and ``threshold`` is not > 0 or
+            ``max_damping`` not >= 0 (as :func:`.pseudoinverse.damped_pseudoinverse`).
     """
-    m, n = J.shape
+    n = J.shape[1]
     r = pinv.J_pinv @ xdot
-    contained = call_kernel(kernels().bounds_contain, (r, lower, upper))
-    if contained != 1:
+    command, qdot_task, qdot_null = np.empty(n), np.empty(n), np.empty(n)
+    order = np.empty(n, dtype=np.int64)
+    K = kernels()
+    arrays = (J, xdot, g, lower, upper, r, pinv.null_projector)
+    outputs = (command, qdot_task, qdot_null, order)
+    s, k, count, status = call_kernel(
+        K.sns, arrays, pinv.sigma_min, threshold, max_damping, *outputs
+    )
+    if status == K.SNS_FALLBACK:
         # 0 outside the bounds (infeasible), or no bound broken by the task: the paper's Sat.
         z = pinv.null_projector @ g
         sat = saturate_bounds(r, z, lower, upper)
-        result = (sat.command, r, z, sat.task_scale, sat.null_scale, (), sat.infeasible)
-        return SNSResult(*result)
-    weight = np.ones(n)
-    q_sat = np.zeros(n)
-    order: list[int] = []
-    current = pinv
-    a, b = r, np.zeros(n)
-    best = None
-    floor = min(threshold, pinv.sigma_min)
-    while True:
-        s, critical = _task_scaling(a, b, lower, upper)
-        if s > (best[0] if best is not None else -1.0):
-            best = (s, a, b, weight.copy(), current, tuple(order))
-        if s >= 1.0 or critical < 0 or len(order) + 1 > n - m:
-            break
-        # Saturate the most critical joint at the bound it hits, remove it from the task.
-        weight[critical] = 0.0
-        q_sat[critical] = upper[critical] if a[critical] > 0.0 else lower[critical]
-        order.append(critical)
-        JW = J * weight
-        try:
-            reduced = damped_pseudoinverse(JW, threshold, max_damping)
-        except InputError:  # rank deficient with damping disabled
-            break
-        if reduced.sigma_min < floor:  # the remaining joints lost rank: keep the best so far
-            break
-        current = reduced
-        a = reduced.J_pinv @ xdot
-        b = q_sat - reduced.J_pinv @ (J @ q_sat)
-        b[weight == 0.0] = q_sat[weight == 0.0]  # exact: (J W)^+ has zero rows there
-        a[weight == 0.0] = 0.0
-    s, a, b, weight, current, order_best = best
-    qdot_task = a + b if s == 1.0 else s * a + b
-    if len(order_best) == 0:
-        z = current.null_projector @ g
-    else:
-        z = weight * (current.null_projector @ (weight * g))
-    k = max_feasible_step_bounds(qdot_task, z, lower, upper)
-    command = np.clip(qdot_task + k * z, lower, upper)
-    return SNSResult(command, qdot_task, z, s, k, order_best, False)
+        return SNSResult(sat.command, r, z, sat.task_scale, sat.null_scale, (), sat.infeasible)
+    if status == K.SNS_BAD_THRESHOLD:
+        raise ConfigError('singular_value_threshold', threshold, 'a number > 0 [m/rad]')
+    if status == K.SNS_BAD_MAX_DAMPING:
+        raise ConfigError('max_damping', max_damping, 'a number >= 0 [m/rad]')
+    return SNSResult(command, qdot_task, qdot_null, s, k, tuple(order[:count].tolist()), False)

@@ -4,9 +4,12 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
+from sns_reference import sns_reference
 
+from collidability_ros.core._compiled import kernels
+from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.core.pseudoinverse import damped_pseudoinverse
-from collidability_ros.core.saturation import saturate_bounds
+from collidability_ros.core.saturation import joints_on_bound, saturate_bounds
 from collidability_ros.core.sns import sns_velocity
 
 EPS, LAMBDA = 0.05, 0.05  # the law's default pseudoinverse parameters
@@ -24,6 +27,95 @@ def tasks(draw):
     xdot = rng.normal(size=3) * 10.0 ** rng.uniform(-1, 1)
     g = rng.normal(size=n) * 10.0 ** rng.uniform(-2, 1)
     return J, xdot, g, lower, upper
+
+
+@st.composite
+def general_tasks(draw):
+    """(J, xdot, g, lower, upper, max_damping): m = 3 or 6 on m-9 joints, any conditioning.
+
+    J may be near singular (a column scaled down, two rows nearly parallel) so that the
+    reductions meet damped and rank-losing pseudoinverses; the bounds contain 0, some only on
+    one side, some on neither (both 0) or unbounded on one side.
+    """
+    m = draw(st.sampled_from([3, 6]))
+    n = draw(st.integers(m, 9))
+    rng = np.random.default_rng(draw(st.integers(0, 2**31)))
+    J = rng.normal(size=(m, n)) * 10.0 ** rng.uniform(-1.0, 0.5)
+    if rng.random() < 0.3:
+        J[:, rng.integers(n)] *= 10.0 ** rng.uniform(-6, -1)
+    if rng.random() < 0.2:
+        J[1] = J[0] + 10.0 ** rng.uniform(-6, -2) * rng.normal(size=n)
+    lower = -rng.uniform(0.0, 2.0, n)
+    upper = rng.uniform(0.0, 2.0, n)
+    lower[rng.random(n) < 0.15] = 0.0
+    upper[rng.random(n) < 0.1] = 0.0
+    upper[rng.random(n) < 0.05] = np.inf
+    xdot = rng.normal(size=m) * 10.0 ** rng.uniform(-1, 1)
+    g = rng.normal(size=n) * 10.0 ** rng.uniform(-2, 1)
+    max_damping = draw(st.sampled_from([LAMBDA, 0.0]))
+    return J, xdot, g, lower, upper, max_damping
+
+
+@settings(max_examples=3000, deadline=None)
+@given(task=general_tasks())
+def test_compiled_sns_is_the_numpy_reference(task):
+    """The one-kernel SNS equals Algorithm 1 written out in numpy (sns_reference.py)."""
+    J, xdot, g, lower, upper, max_damping = task
+    pinv = damped_pseudoinverse(J, EPS, LAMBDA)
+    res = sns_velocity(J, xdot, g, lower, upper, pinv, EPS, max_damping)
+    ref = sns_reference(J, xdot, g, lower, upper, pinv, EPS, max_damping)
+    assert res.sns_joints == ref.sns_joints and res.infeasible == ref.infeasible
+    for x, y in ((res.command, ref.command), (res.qdot_task, ref.qdot_task)):
+        np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-9 * (1.0 + np.abs(y).max()))
+    g_scale = 1.0 + np.abs(g).max()
+    np.testing.assert_allclose(res.qdot_null, ref.qdot_null, rtol=1e-9, atol=1e-9 * g_scale)
+    assert res.task_scale == pytest.approx(ref.task_scale, rel=1e-9, abs=1e-12)
+    # k of a null term that is rounding noise (m = n, or g along J^T) depends on the noise's
+    # signs: compare the applied term there, k itself only for a null term above the noise.
+    applied, applied_ref = res.null_scale * res.qdot_null, ref.null_scale * ref.qdot_null
+    np.testing.assert_allclose(applied, applied_ref, rtol=1e-9, atol=1e-9 * g_scale)
+    if np.abs(ref.qdot_null).max() > 1e-6 * g_scale:
+        assert res.null_scale == pytest.approx(ref.null_scale, rel=1e-9, abs=1e-9)
+    # Whatever the conditioning: within the bounds, saturated joints on theirs, scales in [0, 1].
+    assert np.all(lower <= res.command) and np.all(res.command <= upper)
+    assert 0.0 <= res.task_scale <= 1.0 and 0.0 <= res.null_scale <= 1.0
+    for j in res.sns_joints:
+        assert res.command[j] in (lower[j], upper[j]) and res.qdot_null[j] == 0.0
+    assert len(set(res.sns_joints)) == len(res.sns_joints) <= max(J.shape[1] - J.shape[0], 0)
+
+
+@settings(max_examples=2000, deadline=None)
+@given(task=general_tasks())
+def test_undamped_sns_realises_the_scaled_task_and_its_null_term_does_not_leak(task):
+    """Where the pseudoinverse SNS keeps (of J W) is undamped: ``J q̇_task = s ẋ``, ``J z = 0``."""
+    J, xdot, g, lower, upper, max_damping = task
+    pinv = damped_pseudoinverse(J, EPS, LAMBDA)
+    res = sns_velocity(J, xdot, g, lower, upper, pinv, EPS, max_damping)
+    assume(not res.infeasible)
+    weight = np.ones(J.shape[1])
+    weight[list(res.sns_joints)] = 0.0
+    assume(damped_pseudoinverse(J * weight, EPS, LAMBDA).damping == 0.0)
+    scale = np.linalg.norm(J) * (np.abs(res.qdot_task).max() + np.abs(xdot).max() + 1.0)
+    np.testing.assert_allclose(J @ res.qdot_task, res.task_scale * xdot, atol=1e-9 * scale)
+    null_scale = np.linalg.norm(J) * (np.abs(res.qdot_null).max() + np.abs(g).max())
+    np.testing.assert_allclose(J @ res.qdot_null, 0.0, atol=1e-9 * null_scale)
+    # The command is the task part plus k z; the final clip moves it by rounding only.
+    applied = res.qdot_task + res.null_scale * res.qdot_null
+    np.testing.assert_allclose(res.command, applied, atol=1e-12 * (1.0 + np.abs(applied).max()))
+
+
+def test_a_reduction_with_a_bad_parameter_raises_as_the_pseudoinverse_would():
+    # The first reduction happens only when a bound is broken: the parameters are checked there.
+    J, xdot = np.array([[1.0, 1.0, 1.0]]), np.array([3.0])
+    lower, upper = np.full(3, -2.0), np.array([0.5, 2.0, 2.0])
+    pinv = damped_pseudoinverse(J, EPS, LAMBDA)
+    with pytest.raises(ConfigError, match='max_damping'):
+        sns_velocity(J, xdot, np.zeros(3), lower, upper, pinv, EPS, -1.0)
+    with pytest.raises(ConfigError, match='singular_value_threshold'):
+        sns_velocity(J, xdot, np.zeros(3), lower, upper, pinv, 0.0, LAMBDA)
+    # No broken bound: no reduction, no check (as before).
+    res = sns_velocity(J, 0.1 * xdot, np.zeros(3), lower, upper, pinv, EPS, -1.0)
+    assert res.sns_joints == () and res.task_scale == 1.0
 
 
 @settings(max_examples=3000, deadline=None)
@@ -115,3 +207,59 @@ def test_zero_outside_the_bounds_falls_back_to_the_smallest_motion_back():
     res = sns_velocity(J, np.ones(3), np.ones(4), lower, upper, pinv, EPS, LAMBDA)
     assert res.infeasible and res.task_scale == 0.0
     np.testing.assert_array_equal(res.command, [0.2, 0.0, 0.0, 0.0])
+
+
+@settings(max_examples=1000, deadline=None)
+@given(seed=st.integers(0, 2**31), n=st.integers(1, 9), torques=st.booleans())
+def test_the_dynamic_laws_stacked_sat_kernel_is_saturate_bounds_and_joints_on_bound(
+    seed, n, torques
+):
+    """``_kernels.saturate_joint_rows`` (the dynamic law's limits branch) is the numpy form.
+
+    That is :func:`.saturation.saturate_bounds` on ``[τ; θddot]`` with the base
+    ``[N + M a_b; a_b]`` and the joints of :func:`.saturation.joints_on_bound` folded modulo n;
+    with ``torques`` the torque rows are ``M θddot + N`` and ``M θddot_N``. Bit for bit when
+    there is nothing to multiply by M (a_b = 0 and the torque rows given: the paper's case).
+    """
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(n, n))
+    M = A @ A.T + n * np.eye(n)
+    nle = rng.normal(size=n) * 10.0
+    tau_task, tau_null = rng.normal(size=n) * 20.0, rng.normal(size=n) * 20.0
+    qddot_task, qddot_null = rng.normal(size=n) * 50.0, rng.normal(size=n) * 50.0
+    bound = rng.uniform(1.0, 40.0, n)
+    a_lo, a_hi = -rng.uniform(0.0, 60.0, n), rng.uniform(0.0, 60.0, n)
+    braking = rng.random() < 0.5
+    if braking:
+        a_lo[rng.random(n) < 0.3] = rng.uniform(0.0, 10.0)  # 0 outside: the base brakes
+        a_hi = np.maximum(a_hi, a_lo)
+    a_base = np.minimum(np.maximum(a_lo, 0.0), a_hi)
+    if rng.random() < 0.3:  # some rows start on their bound
+        tau_task[0], qddot_task[-1] = bound[0], a_hi[-1]
+    if torques:  # the torque rows of the accelerations (what the kernel computes)
+        tau_task, tau_null = M @ qddot_task + nle, M @ qddot_null
+    rows_r = np.concatenate((tau_task, qddot_task))
+    rows_z = np.concatenate((tau_null, qddot_null))
+    base = np.concatenate((nle + M @ a_base, a_base))
+    lower, upper = np.concatenate((-bound, a_lo)), np.concatenate((bound, a_hi))
+    sat = saturate_bounds(rows_r, rows_z, lower, upper, bias=base)
+    on = sorted(set((joints_on_bound(sat.command, lower, upper) % n).tolist()))
+    command, z, lo, hi = np.empty(2 * n), np.empty(2 * n), np.empty(2 * n), np.empty(2 * n)
+    joints = np.empty(n, dtype=np.int64)
+    arrays = (tau_task, qddot_task, tau_null, qddot_null, M, nle, a_base, bound, a_lo, a_hi)
+    outputs = (command, z, lo, hi, joints)
+    s, k, status, count = kernels().saturate_joint_rows(*arrays, torques, 1e-9, *outputs)
+    np.testing.assert_array_equal(lo, lower)
+    np.testing.assert_array_equal(hi, upper)
+    assert (status == kernels().SATURATION_INFEASIBLE) == sat.infeasible
+    assert joints[:count].tolist() == on
+    if not (braking or torques):
+        np.testing.assert_array_equal(command, sat.command)
+        np.testing.assert_array_equal(z, rows_z)
+        assert (s, k) == (sat.task_scale, sat.null_scale)
+    else:
+        scale = 1e-12 * (1.0 + np.abs(rows_r).max() + np.abs(rows_z).max())
+        np.testing.assert_allclose(command, sat.command, atol=scale)
+        np.testing.assert_allclose(z, rows_z, atol=scale)
+        assert s == pytest.approx(sat.task_scale, abs=1e-12)
+        assert k == pytest.approx(sat.null_scale, abs=1e-12)
