@@ -11,10 +11,13 @@ velocity (|edot0| = 1.1 m/s, peak |τ_i| 299.8 N m) 0.831 s (0.832 s with g).
 
 from pathlib import Path
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import numpy as np
 import pinocchio as pin
 import pytest
 
+from collidability_ros.core._compiled import kernels
 from collidability_ros.core.dynamic_law import (
     DynamicLawConfig,
     dynamic_step,
@@ -23,6 +26,7 @@ from collidability_ros.core.dynamic_law import (
 from collidability_ros.core.exceptions import ConfigError, InputError
 from collidability_ros.core.plant import Plant, PlantConfig
 from collidability_ros.core.pseudoinverse import damped_pseudoinverse
+from collidability_ros.core.saturation import joints_on_bound, saturate_bounds
 from collidability_ros.core.task import compute_task_state
 from collidability_ros.core.trajectory import BangBangLine, ConstantVelocityLine
 
@@ -239,8 +243,7 @@ def test_configuration_validation_and_inputs():
 
 # --- joint position and velocity limits (issue 8) ------------------------------------------------
 
-from hypothesis import assume, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
+from hypothesis import assume  # noqa: E402
 
 from collidability_ros.core.limits import (  # noqa: E402
     JointLimitConfig,
@@ -353,3 +356,59 @@ def test_sns_keeps_a_task_acceleration_that_task_scaling_slows_down():
     qddot = np.linalg.solve(task.M, sns.tau - task.nle)
     assert abs(qddot[0]) < 1e-9
     np.testing.assert_allclose(task.J @ qddot, sns.task_acceleration, atol=1e-8)
+
+
+@settings(max_examples=1000, deadline=None)
+@given(seed=st.integers(0, 2**31), n=st.integers(1, 9), torques=st.booleans())
+def test_the_dynamic_laws_stacked_sat_kernel_is_saturate_bounds_and_joints_on_bound(
+    seed, n, torques
+):
+    """``_kernels.saturate_joint_rows`` (the dynamic law's limits branch) is the numpy form.
+
+    That is :func:`.saturation.saturate_bounds` on ``[τ; θddot]`` with the base
+    ``[N + M a_b; a_b]`` and the joints of :func:`.saturation.joints_on_bound` folded modulo n;
+    with ``torques`` the torque rows are ``M θddot + N`` and ``M θddot_N``. Bit for bit when
+    there is nothing to multiply by M (a_b = 0 and the torque rows given: the paper's case).
+    """
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(n, n))
+    M = A @ A.T + n * np.eye(n)
+    nle = rng.normal(size=n) * 10.0
+    tau_task, tau_null = rng.normal(size=n) * 20.0, rng.normal(size=n) * 20.0
+    qddot_task, qddot_null = rng.normal(size=n) * 50.0, rng.normal(size=n) * 50.0
+    bound = rng.uniform(1.0, 40.0, n)
+    a_lo, a_hi = -rng.uniform(0.0, 60.0, n), rng.uniform(0.0, 60.0, n)
+    braking = rng.random() < 0.5
+    if braking:
+        a_lo[rng.random(n) < 0.3] = rng.uniform(0.0, 10.0)  # 0 outside: the base brakes
+        a_hi = np.maximum(a_hi, a_lo)
+    a_base = np.minimum(np.maximum(a_lo, 0.0), a_hi)
+    if rng.random() < 0.3:  # some rows start on their bound
+        tau_task[0], qddot_task[-1] = bound[0], a_hi[-1]
+    if torques:  # the torque rows of the accelerations (what the kernel computes)
+        tau_task, tau_null = M @ qddot_task + nle, M @ qddot_null
+    rows_r = np.concatenate((tau_task, qddot_task))
+    rows_z = np.concatenate((tau_null, qddot_null))
+    base = np.concatenate((nle + M @ a_base, a_base))
+    lower, upper = np.concatenate((-bound, a_lo)), np.concatenate((bound, a_hi))
+    sat = saturate_bounds(rows_r, rows_z, lower, upper, bias=base)
+    on = sorted(set((joints_on_bound(sat.command, lower, upper) % n).tolist()))
+    command, z, lo, hi = np.empty(2 * n), np.empty(2 * n), np.empty(2 * n), np.empty(2 * n)
+    joints = np.empty(n, dtype=np.int64)
+    arrays = (tau_task, qddot_task, tau_null, qddot_null, M, nle, a_base, bound, a_lo, a_hi)
+    outputs = (command, z, lo, hi, joints)
+    s, k, status, count = kernels().saturate_joint_rows(*arrays, torques, 1e-9, *outputs)
+    np.testing.assert_array_equal(lo, lower)
+    np.testing.assert_array_equal(hi, upper)
+    assert (status == kernels().SATURATION_INFEASIBLE) == sat.infeasible
+    assert joints[:count].tolist() == on
+    if not (braking or torques):
+        np.testing.assert_array_equal(command, sat.command)
+        np.testing.assert_array_equal(z, rows_z)
+        assert (s, k) == (sat.task_scale, sat.null_scale)
+    else:
+        scale = 1e-12 * (1.0 + np.abs(rows_r).max() + np.abs(rows_z).max())
+        np.testing.assert_allclose(command, sat.command, atol=scale)
+        np.testing.assert_allclose(z, rows_z, atol=scale)
+        assert s == pytest.approx(sat.task_scale, abs=1e-12)
+        assert k == pytest.approx(sat.null_scale, abs=1e-12)
