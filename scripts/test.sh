@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Set up the environment, then run lint, the whole test suite and the colcon CI step.
-#   scripts/test.sh [PYTEST ARGS]   (with arguments: only pytest, with them, and no colcon step)
+#   scripts/test.sh [PYTEST ARGS]   (with arguments: only pytest with them, in one process,
+#                                    and no colcon step)
 # COLLIDABILITY_SKIP_COLCON=1 skips scripts/ci_colcon.sh (colcon build, install run, colcon test).
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -10,8 +11,17 @@ source "$repo/scripts/setup_env.sh"
 echo "[test] ruff check + format check"
 ruff check .
 ruff format --check .
-echo "[test] pytest"
-python -m pytest -q "$@"
+if [ $# -eq 0 ]; then
+  # The whole suite on one pytest-xdist worker per core (at most 4), each test file on one worker
+  # (its module fixtures run once); test/domain_ids.py keeps the workers' DDS domains apart.
+  workers="${COLLIDABILITY_TEST_WORKERS:-$(nproc)}"
+  [ "$workers" -le 4 ] || workers=4
+  echo "[test] pytest on $workers workers"
+  python -m pytest -q -n "$workers" --dist loadfile
+else
+  echo "[test] pytest"
+  python -m pytest -q "$@"
+fi
 if [ $# -eq 0 ] && [ -z "${COLLIDABILITY_SKIP_COLCON:-}" ]; then
   echo "[test] colcon build, run from the install, colcon test (scripts/ci_colcon.sh)"
   bash "$repo/scripts/ci_colcon.sh"

@@ -27,6 +27,7 @@ import subprocess
 import sys
 import xml.etree.ElementTree as ET
 
+import domain_ids
 from packaging.requirements import Requirement
 from packaging.version import Version
 import pytest
@@ -352,7 +353,7 @@ def pip_install(tmp_path_factory):
 
 @pytest.mark.packaging
 def test_the_installed_console_scripts_start(pip_install, tmp_path):
-    env = _clean_env(pip_install, (os.getpid() * 7 + 5) % 190 + 30)
+    env = _clean_env(pip_install, domain_ids.new_domain())
     for name in sorted(ARGPARSE_SCRIPTS):
         done = subprocess.run(
             [name, '--help'], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120
@@ -397,7 +398,7 @@ def test_the_installed_run_nodes_script_runs_and_records_the_three_nodes(pip_ins
         ['bash', str(script), str(config), '--mode', 'lockstep', '--duration', '0.3']
         + ['--record', str(record)],
         cwd=tmp_path,
-        env=_clean_env(pip_install, (os.getpid() * 7 + 11) % 190 + 30),
+        env=_clean_env(pip_install, domain_ids.new_domain()),
         capture_output=True,
         text=True,
         timeout=300,

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
-import os
 from pathlib import Path
 import queue
 import subprocess
@@ -11,18 +9,19 @@ import sys
 import threading
 import time
 
+import domain_ids
+
 from collidability_ros.recording import inspect_recording
 from collidability_ros.runtime.dds.discovery import loopback_environment
 
 REPO = Path(__file__).resolve().parents[2]
 PUBLISHER = str(Path(__file__).with_name('system_publisher.py'))
 CONFIG = REPO / 'config' / 'paper_kinematic.yaml'
-_counter = itertools.count()
 
 
 def new_domain() -> int:
-    """A ROS_DOMAIN_ID for one test (from the pid and a counter)."""
-    return (os.getpid() * 11 + next(_counter)) % 200 + 20
+    """A ROS_DOMAIN_ID of its own for one test (:mod:`domain_ids`)."""
+    return domain_ids.new_domain()
 
 
 class Proc:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from collections import defaultdict
 from collections.abc import Callable
-import itertools
 import os
 from pathlib import Path
 import queue
@@ -22,6 +21,8 @@ import sys
 import threading
 import time
 from typing import Any
+
+import domain_ids
 
 from collidability_ros.runtime import HistoryPolicy, Node, QoSProfile, ReliabilityPolicy, rclpy
 from collidability_ros.runtime.dds.discovery import loopback_environment
@@ -41,12 +42,11 @@ MODULES = {
     'collidability_system': 'collidability_ros.nodes.system',
 }
 KEEP_ALL = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
-_counter = itertools.count()
 
 
 def system_domain() -> int:
-    """A ROS_DOMAIN_ID for one test (pid and counter; other suites use other mixes)."""
-    return (os.getpid() * 13 + 7 * next(_counter)) % 190 + 30
+    """A ROS_DOMAIN_ID of its own for one test (:mod:`domain_ids`)."""
+    return domain_ids.new_domain()
 
 
 def ament_executable(name: str) -> Path | None:

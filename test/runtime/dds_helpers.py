@@ -6,8 +6,6 @@ writers of hand-written IdlStructs (what another DDS program, or rmw_cyclonedds,
 
 from __future__ import annotations
 
-import itertools
-import os
 from pathlib import Path
 import queue
 import signal
@@ -22,6 +20,7 @@ from cyclonedds.pub import DataWriter
 from cyclonedds.qos import Policy, Qos
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
+import domain_ids
 
 __all__ = [
     'NODE_SCRIPT',
@@ -44,12 +43,11 @@ LO_ONLY = (
     '<CycloneDDS><Domain><General><Interfaces><NetworkInterface address="127.0.0.1"/>'
     '</Interfaces><AllowMulticast>false</AllowMulticast></General></Domain></CycloneDDS>'
 )
-_counter = itertools.count()
 
 
 def new_domain() -> int:
-    """A ROS_DOMAIN_ID for one test (pid and counter; other suites use other mixes)."""
-    return (os.getpid() * 17 + 3 * next(_counter)) % 180 + 40
+    """A ROS_DOMAIN_ID of its own for one test (:mod:`domain_ids`)."""
+    return domain_ids.new_domain()
 
 
 class Proc:

@@ -6,7 +6,6 @@ test uses its own ROS_DOMAIN_ID. All waits are on messages/conditions with timeo
 """
 
 from dataclasses import dataclass
-import itertools
 import os
 from pathlib import Path
 import queue
@@ -23,6 +22,7 @@ from cyclonedds.idl.types import float64, int32, sequence, uint32
 from cyclonedds.qos import Policy, Qos
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
+import domain_ids
 import pytest
 
 from collidability_ros.runtime import create_raw_subscription, deserialize_message
@@ -35,7 +35,6 @@ from collidability_ros.runtime.dds.qos import DurabilityPolicy, QoSProfile
 
 NODE_SCRIPT = str(Path(__file__).with_name('dds_test_node.py'))
 REPO = str(Path(__file__).resolve().parents[2])
-_counter = itertools.count()
 os.environ.update(loopback_environment())  # LOCALHOST on lo (also set by test/conftest.py)
 
 
@@ -68,7 +67,7 @@ class JointState_(IdlStruct, typename='sensor_msgs::msg::dds_::JointState_'):  #
 
 @pytest.fixture
 def domain_id():
-    return (os.getpid() * 7 + next(_counter)) % 200 + 20
+    return domain_ids.new_domain()
 
 
 class NodeProcess:

@@ -16,6 +16,7 @@ from cyclonedds.domain import DomainParticipant
 from cyclonedds.qos import Policy, Qos
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
+import domain_ids
 import pytest
 
 from collidability_ros.runtime.dds import rclpy
@@ -90,7 +91,7 @@ def _run(intra: bool, domain: int):
 
 @pytest.fixture
 def domain() -> int:
-    return (os.getpid() * 17) % 150 + 60
+    return domain_ids.new_domain()
 
 
 def test_intra_process_hands_the_object_over_and_dds_readers_still_get_everything(domain):
