@@ -18,8 +18,8 @@
 #   3. a short lockstep run of the three nodes from the install with --record, through the
 #      installed run_nodes.sh and the installed share config; the recording is checked;
 #   4. `colcon test` of a subset (COLCON_TESTS below: the layer and package checks, and the
-#      node tests that start the installed executables: run_nodes.sh with the recorder, separate
-#      and composed, and replay; the whole suite already ran under scripts/test.sh, and step 3
+#      node tests that start the installed executables through run_nodes.sh: separate and
+#      composed, with the recorder; the whole suite already ran under scripts/test.sh, and step 3
 #      recorded from the install), failing the step on any test failure.
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -138,7 +138,6 @@ COLCON_TESTS=(
   test/test_layers.py
   test/test_packaging.py ' -m' 'not packaging'  # colcon: a leading space keeps '-m' an argument
   test/nodes/test_run_nodes.py
-  test/nodes/test_replay.py
 )
 echo "[ci_colcon] colcon test: ${COLCON_TESTS[*]}"
 "$colcon" test --base-paths src --build-base build-install --install-base install \

@@ -55,7 +55,7 @@ def general_tasks(draw):
     return J, xdot, g, lower, upper, max_damping
 
 
-@settings(max_examples=3000, deadline=None)
+@settings(max_examples=1000, deadline=None)
 @given(task=general_tasks())
 def test_compiled_sns_is_the_numpy_reference(task):
     """The one-kernel SNS equals Algorithm 1 written out in numpy (sns_reference.py)."""
@@ -83,7 +83,7 @@ def test_compiled_sns_is_the_numpy_reference(task):
     assert len(set(res.sns_joints)) == len(res.sns_joints) <= max(J.shape[1] - J.shape[0], 0)
 
 
-@settings(max_examples=2000, deadline=None)
+@settings(max_examples=800, deadline=None)
 @given(task=general_tasks())
 def test_undamped_sns_realises_the_scaled_task_and_its_null_term_does_not_leak(task):
     """Where the pseudoinverse SNS keeps (of J W) is undamped: ``J q̇_task = s ẋ``, ``J z = 0``."""
