@@ -21,7 +21,7 @@ import shutil
 import tempfile
 import time
 
-from collidability_ros.evaluation.runner import read_rows, run_sweep
+from collidability_ros.evaluation.runner import local_cluster, read_rows, run_sweep
 
 SWEEP = Path(__file__).resolve().parents[1] / 'config' / 'sweeps' / 'paper_arm.yaml'
 
@@ -39,7 +39,7 @@ def measure(sweep: Path, label: str, scenes: int, law: str, cores: int, **execut
         cpu = sum(float(r['cpu_s']) for r in rows)
         rate = len(rows) / wall
         print(
-            f'{label:>14}: {len(rows)} runs in {wall:6.1f} s wall = {rate:.3f} runs/s '
+            f'{label:>16}: {len(rows)} runs in {wall:6.1f} s wall = {rate:.3f} runs/s '
             f'({rate / cores:.3f} per worker); {len(rows) / cpu:.3f} runs per CPU second of the '
             f'runs, which got {cpu / wall:.2f} cores; one run: {simulated:.2f} s wall, '
             f'{cpu / len(rows):.2f} s CPU; load average {load:.2f} before, '
@@ -51,41 +51,77 @@ def measure(sweep: Path, label: str, scenes: int, law: str, cores: int, **execut
         shutil.rmtree(out, ignore_errors=True)
 
 
+def _cluster(variant: str):
+    """A LocalCluster of two one-thread workers: the sweep's settings or dask's own."""
+    import dask
+    import distributed
+
+    if variant == 'sweep':
+        return local_cluster(2)
+    config = {'distributed.worker.profile.enabled': variant == 'defaults'}
+    with dask.config.set(config):
+        return distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        )
+
+
+DASK_LABELS = {
+    'sweep': 'dask (sweep)',
+    'noprof': 'dask (no prof)',
+    'defaults': 'dask (defaults)',
+}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--sweep', type=Path, default=SWEEP, help='sweep file (paper arm)')
     parser.add_argument('--scenes', type=int, default=5)
     parser.add_argument('--law', default='kinematic', choices=('kinematic', 'dynamic'))
     parser.add_argument('--no-dask', action='store_true')
-    parser.add_argument('--no-pool', action='store_true', help='only the dask LocalCluster')
+    parser.add_argument('--no-pool', action='store_true', help='only the dask LocalClusters')
+    parser.add_argument('--no-single', action='store_true', help='skip the 1-process run')
     parser.add_argument(
-        '--dask-profiler',
-        action='store_true',
-        help="keep dask's statistical profiler on in the workers (default off: it samples "
-        'every thread every 10 ms and costs the runs CPU time)',
+        '--dask',
+        default='sweep',
+        help="comma-separated LocalCluster variants: 'sweep' (runner.local_cluster, "
+        "runner.WORKER_DASK_CONFIG), 'noprof' (dask's defaults, profiler off), 'defaults' "
+        "(dask's defaults)",
+    )
+    parser.add_argument(
+        '--repeat',
+        type=int,
+        default=1,
+        help='alternate the 2-process pool and the dask variants this many times (ratios in '
+        'the same time window: the speed of a shared VM drifts over minutes)',
     )
     args = parser.parse_args()
+    variants = [v for v in args.dask.split(',') if v] if not args.no_dask else []
+    for v in variants:
+        if v not in DASK_LABELS:
+            parser.error(f'--dask: unknown variant {v!r} (one of {", ".join(DASK_LABELS)})')
     print(f'{args.sweep.name}, {args.law} law, {args.scenes} scenes, {os.cpu_count()} CPUs')
-    two = None
-    if not args.no_pool:
+    if not args.no_pool and not args.no_single:
         one = measure(args.sweep, '1 process', args.scenes, args.law, 1, workers=1)
-        two = measure(args.sweep, '2 processes', args.scenes, args.law, 2, workers=2)
-        print(f'{"speed-up":>14}: {two / one:.2f}x with 2 processes')
-    if not args.no_dask:
-        import dask
-        import distributed
+    rates: dict[str, list[float]] = {}
+    for _ in range(args.repeat):
+        if not args.no_pool:
+            two = measure(args.sweep, '2 processes', args.scenes, args.law, 2, workers=2)
+            rates.setdefault('pool', []).append(two)
+        for v in variants:
+            import distributed
 
-        dask.config.set({'distributed.worker.profile.enabled': args.dask_profiler})
-        with (
-            distributed.LocalCluster(
-                n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-            ) as cluster,
-            distributed.Client(cluster) as client,
-        ):
-            label = 'dask 2 workers' + (' (profiler on)' if args.dask_profiler else '')
-            dask = measure(args.sweep, label, args.scenes, args.law, 2, scheduler=client)
-        if two is not None:
-            print(f'{"dask / pool":>14}: {dask / two:.2f} of the 2-process rate')
+            with _cluster(v) as cluster, distributed.Client(cluster) as client:
+                rate = measure(
+                    args.sweep, DASK_LABELS[v], args.scenes, args.law, 2, scheduler=client
+                )
+            rates.setdefault(v, []).append(rate)
+    if 'pool' in rates and not args.no_single:
+        print(f'{"speed-up":>16}: {rates["pool"][0] / one:.2f}x with 2 processes')
+    if 'pool' in rates:
+        for v in variants:
+            pairs = zip(rates[v], rates['pool'], strict=True)
+            ratios = ', '.join(f'{d / p:.2f}' for d, p in pairs)
+            print(f'{DASK_LABELS[v] + " / pool":>16}: {ratios} of the 2-process rate')
 
 
 if __name__ == '__main__':

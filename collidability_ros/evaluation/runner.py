@@ -57,6 +57,8 @@ __all__ = [
     'run_one',
     'read_rows',
     'Progress',
+    'WORKER_DASK_CONFIG',
+    'local_cluster',
     'run_sweep',
 ]
 
@@ -335,6 +337,49 @@ class Progress:
 
 
 # --- the sweep ----------------------------------------------------------------------------------
+
+
+# dask settings for the workers of a sweep: the worker's event-loop thread wakes for its periodic
+# callbacks (statistical profiler every 10 ms, event-loop health tick every 20 ms, system monitor
+# every 500 ms, memory monitor every 100 ms by default). Each wake-up takes the GIL from the
+# run's thread (a few hundred GIL hand-offs a run) and the callbacks' own CPU counts against the
+# run: measured with the same runs alternating between a 2-process pool and 2-worker
+# LocalClusters (docs/evaluation.md, "Throughput"), 1.20x the pool's CPU per run with dask's
+# defaults, 1.13x with the profiler off, 1.05x with these. Diagnostics only: none of them
+# changes what a worker computes; the memory limits still act, once a second.
+WORKER_DASK_CONFIG: dict[str, Any] = {
+    'distributed.worker.profile.enabled': False,
+    'distributed.admin.tick.interval': '1s',
+    'distributed.admin.system-monitor.interval': '10s',
+    'distributed.worker.memory.monitor-interval': '1s',
+}
+
+
+def local_cluster(workers: int, **kwargs: Any):
+    """A dask ``LocalCluster`` of ``workers`` one-thread worker processes for a sweep.
+
+    Its workers (and nannies) get :data:`WORKER_DASK_CONFIG`; ``kwargs`` go to
+    ``LocalCluster`` (default: no dashboard). For workers started with ``dask worker``, set the
+    same through the environment: ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``,
+    ``DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL=1s``,
+    ``DASK_DISTRIBUTED__ADMIN__SYSTEM_MONITOR__INTERVAL=10s``,
+    ``DASK_DISTRIBUTED__WORKER__MEMORY__MONITOR_INTERVAL=1s``.
+    """
+    if not isinstance(workers, int) or workers < 1:
+        raise ConfigError('workers', workers, 'a whole number >= 1')
+    try:
+        import dask
+        from distributed import LocalCluster
+    except ImportError as err:
+        raise ConfigError(
+            'local_cluster',
+            workers,
+            "dask.distributed installed (pip install 'dask[distributed]')",
+        ) from err
+    options = {'dashboard_address': None, **kwargs}
+    # The nannies copy the configuration current at their creation into their worker processes.
+    with dask.config.set(WORKER_DASK_CONFIG):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, **options)
 
 
 def _executor(workers: int, scheduler: str | None):

@@ -13,7 +13,9 @@ from collidability_ros.evaluation.runner import (
     KEY_COLUMNS,
     RESULTS_FILE,
     TIMING_COLUMNS,
+    WORKER_DASK_CONFIG,
     Progress,
+    local_cluster,
     planned_runs,
     read_rows,
     run_sweep,
@@ -64,6 +66,41 @@ def test_dask_local_cluster_gives_the_same_results(sweep_file, serial, tmp_path)
     ):
         path = run_sweep(sweep_file, tmp_path, SCENES, seed=5, scheduler=client, progress=False)
     assert comparable(path) == serial
+
+
+def _worker_settings(dask_worker):
+    import dask
+
+    keys = (
+        'distributed.admin.system-monitor.interval',
+        'distributed.worker.memory.monitor-interval',
+    )
+    return (
+        'profile' in dask_worker.periodic_callbacks,
+        dask_worker._tick_interval,
+        {k: dask.config.get(k) for k in keys},
+    )
+
+
+def test_sweep_local_cluster_workers_run_quiet_and_give_the_same_results(
+    sweep_file, serial, tmp_path
+):
+    distributed = pytest.importorskip('distributed')
+    with local_cluster(1) as cluster, distributed.Client(cluster) as client:
+        (profiling, tick_s, intervals), *_ = client.run(_worker_settings).values()
+        path = run_sweep(sweep_file, tmp_path, SCENES, seed=5, scheduler=client, progress=False)
+    # The worker process got the sweep's settings (no profiler, slow diagnostic ticks) ...
+    assert not profiling
+    assert tick_s == 1.0
+    for key, value in intervals.items():
+        assert value == WORKER_DASK_CONFIG[key]
+    # ... which change nothing a run computes.
+    assert comparable(path) == serial
+
+
+def test_local_cluster_needs_a_whole_number_of_workers():
+    with pytest.raises(ConfigError, match='workers'):
+        local_cluster(0)
 
 
 def test_interrupted_sweep_resumes_where_it_stopped(sweep_file, serial, tmp_path):
