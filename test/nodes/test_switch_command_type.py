@@ -59,6 +59,11 @@ def _values(msg: DiagnosticArray) -> dict[str, str]:
     return {kv.key: kv.value for s in status for kv in s.values}
 
 
+def _controller_values(msgs: list[DiagnosticArray]) -> list[dict[str, str]]:
+    """The controller's key-values of each message of ``msgs`` that has a controller status."""
+    return [values for values in map(_values, msgs) if values]
+
+
 def test_switch_from_twist_to_pose_and_back_and_the_status_in_diagnostics():
     hand = Hand()
     domain = system_domain()
@@ -165,8 +170,11 @@ def test_switch_from_twist_to_pose_and_back_and_the_status_in_diagnostics():
         # an unknown value: warned about, ignored (still pose)
         n_diag = len(diagnostics)
         switch(5, r'~/switch_command_type 5: 1 twist or 2 pose')
-        observer.spin_until(lambda: len(diagnostics) > n_diag + 2, 30.0, 'diagnostics')
-        assert _values(diagnostics[-1])['command_type'] == 'pose'
+        # (the plant and the tracker publish on diagnostics too: only the controller's count)
+        observer.spin_until(
+            lambda: len(_controller_values(diagnostics[n_diag:])) > 2, 30.0, 'diagnostics'
+        )
+        assert _controller_values(diagnostics[n_diag:])[-1]['command_type'] == 'pose'
 
         # back to twist: +z in world
         n_diag, n_status = len(diagnostics), len(status)
@@ -185,7 +193,7 @@ def test_switch_from_twist_to_pose_and_back_and_the_status_in_diagnostics():
         for proc in procs:
             proc.kill()
         observer.close()
-    last = _values(diagnostics[-1])
+    last = _controller_values(diagnostics)[-1]
     assert last['command_type'] == 'twist', last
     assert last['status'] == str(status[-1].data) == '7', (last, status[-1].data)
     published = {str(m.data) for m in status}
