@@ -187,7 +187,8 @@ def build_cases(only: tuple[str, ...] = ()):
             if 'saturation' in {f.name for f in fields(law_cfg)}:
                 sns = replace(limited, **{law: replace(law_cfg, saturation='sns')})
                 cases[f'panda_sns/{law}/8'] = (robot, sns, PANDA_QR, obstacles)
-    cases.update(shipped_panda_cases())
+    if with_panda:
+        cases.update(shipped_panda_cases())
     return cases
 
 
@@ -205,6 +206,8 @@ def shipped_panda_cases():
     for law in ('kinematic', 'dynamic'):
         s = load_scenario(REPO / 'config' / f'panda_{law}.yaml')
         robot, cfg, q0 = s.controller.robot, s.controller.controller, s.plant.q0
+        if not {'joint_limits', 'plane', 'self_collision'} <= {f.name for f in fields(cfg)}:
+            return {}  # a baseline that predates them: no bare robot to compare with
         law_cfg = replace(getattr(cfg, law), saturation='scale')
         bare = replace(
             cfg,
