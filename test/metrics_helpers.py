@@ -10,10 +10,10 @@ import pytest
 WALL_TIME_METRICS = {'controller_step_us_median'}
 
 
-def assert_same_metrics(written: dict, expected: dict) -> None:
+def assert_same_metrics(written: dict, expected: dict, rtol: float = 1e-9) -> None:
     """``written`` (a report's metrics.json) equals ``expected`` (``compute_metrics().as_dict()``).
 
-    Same keys; booleans equal, NaN where NaN, numbers to 1e-9 relative (the report rebuilds
+    Same keys; booleans equal, NaN where NaN, numbers to ``rtol`` relative (the report rebuilds
     the run from a recording); wall-time metrics are left out.
     """
     assert written.keys() == expected.keys()
@@ -23,4 +23,4 @@ def assert_same_metrics(written: dict, expected: dict) -> None:
         elif math.isnan(expected[key]):
             assert math.isnan(written[key]), key
         else:
-            assert written[key] == pytest.approx(expected[key], rel=1e-9, abs=1e-12), key
+            assert written[key] == pytest.approx(expected[key], rel=rtol, abs=1e-12), key

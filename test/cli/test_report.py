@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 from mcap.writer import Writer
+from metrics_helpers import assert_same_metrics
 import pytest
 
 from collidability_ros.cli.report import main
@@ -16,7 +17,6 @@ from collidability_ros.core.metrics import compute_metrics
 from collidability_ros.recording.sim_bag import record_simulation
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
-WALL_TIME_METRICS = {'controller_step_us_median'}
 
 
 @pytest.fixture(scope='module')
@@ -30,22 +30,11 @@ def runs(tmp_path_factory):
     return out
 
 
-def _assert_same_metrics(written: dict, expected: dict) -> None:
-    assert written.keys() == expected.keys()
-    for key in expected.keys() - WALL_TIME_METRICS:
-        if isinstance(expected[key], bool):
-            assert written[key] == expected[key], key
-        elif expected[key] != expected[key]:  # NaN
-            assert written[key] != written[key], key
-        else:
-            assert written[key] == pytest.approx(expected[key], rel=1e-9, abs=1e-12), key
-
-
 def test_report_writes_the_simulators_files_with_its_metrics(runs, tmp_path, capsys):
     path, sim = runs['paper_kinematic']
     assert main([str(path), '--out', str(tmp_path), '--no-animation']) == 0
     written = json.loads((tmp_path / 'metrics.json').read_text())
-    _assert_same_metrics(written, compute_metrics(sim).as_dict())
+    assert_same_metrics(written, compute_metrics(sim).as_dict())
     for name in ('snapshots.png', 'joint_velocities.png', 'clearance.png', 'timeseries.npz'):
         assert (tmp_path / name).stat().st_size > 0, name
     assert 'reading paper_kinematic.mcap: 100%' in capsys.readouterr().err
@@ -66,7 +55,7 @@ def test_compare_prints_and_writes_a_side_by_side_table(runs, tmp_path, capsys):
     assert float(cells[2]) == pytest.approx(tb, rel=1e-5)
     assert float(cells[3]) == pytest.approx(tb - ta, rel=1e-4)
     other = json.loads((tmp_path / 'paper_dynamic' / 'metrics.json').read_text())
-    _assert_same_metrics(other, compute_metrics(sim_b).as_dict())
+    assert_same_metrics(other, compute_metrics(sim_b).as_dict())
     assert (tmp_path / 'compare_torque_norm.png').is_file()
 
 

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from pathlib import Path
 
+from metrics_helpers import assert_same_metrics
 import numpy as np
 import pytest
 
@@ -16,21 +16,6 @@ from collidability_ros.recording.rebuild import run_result_from_recording
 from collidability_ros.recording.sim_bag import record_simulation
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
-WALL_TIME_METRICS = {'controller_step_us_median'}  # wall-clock, differs between any two runs
-
-
-def assert_metrics_equal(a, b, rtol: float = 1e-9) -> None:
-    """Every deterministic metric equal to ``rtol`` (NaN equals NaN)."""
-    da, db = a.as_dict(), b.as_dict()
-    assert da.keys() == db.keys()
-    for key in da.keys() - WALL_TIME_METRICS:
-        x, y = da[key], db[key]
-        if isinstance(x, bool):
-            assert x == y, key
-        elif math.isnan(x):
-            assert math.isnan(y), key
-        else:
-            assert y == pytest.approx(x, rel=rtol, abs=1e-12), key
 
 
 @pytest.fixture(scope='module', params=['paper_kinematic', 'paper_dynamic'])
@@ -62,7 +47,8 @@ def test_rebuild_reproduces_every_series_of_the_simulation(sim_run):
 
 def test_metrics_of_the_recording_equal_those_of_the_simulation(sim_run):
     _, sim, path = sim_run
-    assert_metrics_equal(compute_metrics(sim), compute_metrics(run_result_from_recording(path)))
+    rebuilt = compute_metrics(run_result_from_recording(path)).as_dict()
+    assert_same_metrics(rebuilt, compute_metrics(sim).as_dict())
 
 
 def test_progress_is_reported_up_to_one(sim_run):
@@ -149,4 +135,6 @@ def test_wall_clock_stamps_are_rebased_and_telemetry_matched_to_the_epoch(sim_ru
     np.testing.assert_array_equal(rebuilt.q, sim.q)
     np.testing.assert_array_equal(rebuilt.task_scale, sim.task_scale)
     np.testing.assert_allclose(rebuilt.clearance_m, sim.clearance_m, rtol=0, atol=1e-9)
-    assert_metrics_equal(compute_metrics(sim), compute_metrics(rebuilt), rtol=1e-7)
+    assert_same_metrics(
+        compute_metrics(rebuilt).as_dict(), compute_metrics(sim).as_dict(), rtol=1e-7
+    )
