@@ -11,7 +11,7 @@ velocity (|edot0| = 1.1 m/s, peak |τ_i| 299.8 N m) 0.831 s (0.832 s with g).
 
 from pathlib import Path
 
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pinocchio as pin
@@ -242,8 +242,6 @@ def test_configuration_validation_and_inputs():
 
 
 # --- joint position and velocity limits (issue 8) ------------------------------------------------
-
-from hypothesis import assume  # noqa: E402
 
 from collidability_ros.core.limits import (  # noqa: E402
     JointLimitConfig,
