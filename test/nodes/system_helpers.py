@@ -139,6 +139,16 @@ class NodeProc:
             self.proc.wait()
 
 
+def stamp_ns(stamp) -> int:
+    """A header stamp (builtin_interfaces/Time) [ns]."""
+    return stamp.sec * 10**9 + stamp.nanosec
+
+
+def lockstep_stamps(duration_s: float) -> list[int]:
+    """The lockstep stamps [ns] of a run of ``duration_s`` at 1 kHz (t = 0 included)."""
+    return [k * 1_000_000 for k in range(int(round(duration_s * 1e9)) // 1_000_000 + 1)]
+
+
 class Observer:
     """Our runtime in the test process: records topics, publishes test input.
 
@@ -172,6 +182,20 @@ class Observer:
             if time.monotonic() > deadline:
                 raise AssertionError(f'timed out after {timeout} s waiting for {what}')
             rclpy.spin_once(self.node, timeout_sec=0.02)
+
+    def spin_until_stamps(self, topics: list[str], count: int, timeout: float = 10.0) -> None:
+        """Spin until each recorded topic holds messages of ``count`` distinct header stamps.
+
+        A publisher's process having exited says nothing of what is still queued in the
+        observer's readers: a test that checks every tick of several topics waits for each.
+        """
+        for topic in topics:
+            store = self.received[topic]
+            self.spin_until(
+                lambda store=store: len({stamp_ns(m.header.stamp) for m in store}) >= count,
+                timeout,
+                f'{count} stamps on {topic}',
+            )
 
     def close(self) -> None:
         """Destroy the node and shut the runtime down."""

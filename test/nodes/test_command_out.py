@@ -19,7 +19,7 @@ from cyclonedds.qos import Policy, Qos
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 import numpy as np
-from system_helpers import KINEMATIC, NodeProc, Observer, system_domain
+from system_helpers import KINEMATIC, NodeProc, Observer, lockstep_stamps, stamp_ns, system_domain
 
 from collidability_ros.core.config import load_scenario
 from collidability_ros.core.simulation import simulate
@@ -27,10 +27,6 @@ from collidability_ros.runtime.msgs import JointState
 
 DURATION_S = 0.3
 SHUFFLED = "['joint3','joint1','joint4','joint2']"
-
-
-def _ns(stamp) -> int:
-    return stamp.sec * 10**9 + stamp.nanosec
 
 
 def test_float64_multi_array_in_a_shuffled_order_drives_the_plant_as_joint_state():
@@ -60,17 +56,13 @@ def test_float64_multi_array_in_a_shuffled_order_drives_the_plant_as_joint_state
         observer.spin_until(lambda: plant.proc.poll() is not None, 120.0, 'the plant to finish')
         assert plant.wait() == 0, plant.text
         assert 'lockstep: no joint_command' not in plant.text, plant.text
-        # The plant's exit says nothing of what is still queued in the observer's reader.
-        ticks = int(round(DURATION_S * 1e9)) // 1_000_000 + 1
-        observer.spin_until(
-            lambda: len({_ns(m.header.stamp) for m in states}) >= ticks, 10.0, 'all states'
-        )
+        observer.spin_until_stamps(['joint_states'], len(lockstep_stamps(DURATION_S)))
     finally:
         for proc in procs:
             proc.kill()
         observer.close()
     result = simulate(load_scenario(KINEMATIC), DURATION_S)
-    by_stamp = {_ns(m.header.stamp): m for m in states}
+    by_stamp = {stamp_ns(m.header.stamp): m for m in states}
     ticks = [round(t * 1e9) for t in result.t_s]
     assert sorted(by_stamp) == ticks
     q = np.array([by_stamp[t].position for t in ticks])

@@ -21,7 +21,15 @@ from cyclonedds.topic import Topic
 import numpy as np
 import pinocchio as pin
 import pytest
-from system_helpers import DYNAMIC, KINEMATIC, NodeProc, Observer, system_domain
+from system_helpers import (
+    DYNAMIC,
+    KINEMATIC,
+    NodeProc,
+    Observer,
+    lockstep_stamps,
+    stamp_ns,
+    system_domain,
+)
 
 from collidability_ros.core.config import load_scenario
 from collidability_ros.core.conventional import clearances
@@ -49,10 +57,6 @@ class LockstepRun:
     outputs: dict
 
 
-def _ns(stamp) -> int:
-    return stamp.sec * 10**9 + stamp.nanosec
-
-
 def run_lockstep(
     path, duration_s: float, *controller_args: str, plant_args: tuple[str, ...] = ()
 ) -> LockstepRun:
@@ -70,17 +74,10 @@ def run_lockstep(
         NodeProc('simulated_plant', domain, *plant_args),
     ]
     tracker, controller, plant = procs
-    ticks = int(round(duration_s * 1e9)) // 1_000_000 + 1
+    ticks = len(lockstep_stamps(duration_s))
     try:
         observer.spin_until(lambda: plant.proc.poll() is not None, 120.0, 'the plant to finish')
-        # The plant's exit says nothing of what is still queued in the observer's readers: wait
-        # for every tick on each recorded topic, not on one of them.
-        for name, store in (('states', states), ('commands', commands), ('targets', targets)):
-            observer.spin_until(
-                lambda store=store: len({_ns(m.header.stamp) for m in store}) >= ticks,
-                10.0,
-                f'all {name}',
-            )
+        observer.spin_until_stamps(['joint_states', 'joint_command', 'ee_target'], ticks)
         codes = {'simulated_plant': plant.wait()}
         codes['obstacle_tracker'] = tracker.signal(signal.SIGINT)
         codes['redundancy_controller'] = controller.signal(signal.SIGTERM)
@@ -90,9 +87,9 @@ def run_lockstep(
         observer.close()
     return LockstepRun(
         path,
-        {_ns(m.header.stamp): m for m in states},
-        {_ns(m.header.stamp): m for m in commands},
-        {_ns(m.header.stamp): m for m in targets},
+        {stamp_ns(m.header.stamp): m for m in states},
+        {stamp_ns(m.header.stamp): m for m in commands},
+        {stamp_ns(m.header.stamp): m for m in targets},
         codes,
         {p.name: p.text for p in procs},
     )

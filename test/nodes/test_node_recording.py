@@ -19,7 +19,7 @@ from node_helpers import counts, wait_for
 import pytest
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_types_from_msg
-from system_helpers import DYNAMIC, KINEMATIC, NodeProc, system_domain
+from system_helpers import DYNAMIC, KINEMATIC, NodeProc, lockstep_stamps, system_domain
 
 from collidability_ros.cli.report import main as report_main
 from collidability_ros.core.config import load_scenario
@@ -65,7 +65,7 @@ def record_lockstep_run(config, path, duration_s: float, measure=None) -> dict[s
         controller = NodeProc('redundancy_controller', domain, *sim, *extra)
         procs.append(controller)
         codes = {'simulated_plant': plant.wait(120)}
-        ticks = int(round(duration_s * 1e9)) // 1_000_000 + 1
+        ticks = len(lockstep_stamps(duration_s))
         wait_for(lambda: counts(path).get('/joint_command', 0) >= ticks, 30, 'every command')
         codes['redundancy_controller'] = controller.signal(signal.SIGINT)
         codes['obstacle_tracker'] = procs[1].signal(signal.SIGINT)

@@ -17,7 +17,15 @@ import signal
 
 import numpy as np
 import pytest
-from system_helpers import DYNAMIC, KINEMATIC, NodeProc, Observer, system_domain
+from system_helpers import (
+    DYNAMIC,
+    KINEMATIC,
+    NodeProc,
+    Observer,
+    lockstep_stamps,
+    stamp_ns,
+    system_domain,
+)
 
 from collidability_ros.core.config import load_scenario
 from collidability_ros.core.simulation import simulate
@@ -51,12 +59,11 @@ class ComposedRun:
     output: str
 
 
-def _ns(stamp) -> int:
-    return stamp.sec * 10**9 + stamp.nanosec
-
-
-def run_composed(nodes: tuple[str, ...], *ros_args: str, wait_commands: int = 1) -> ComposedRun:
+def run_composed(nodes: tuple[str, ...], *ros_args: str, ticks: int = 0) -> ComposedRun:
     """``collidability_system --ros-args ROS_ARGS -- NODES``; record until it has exited.
+
+    Then wait for a first command, or with ``ticks`` (a lockstep run) for that many stamps of
+    states, commands and remapped targets.
 
     ``--`` ends the ROS arguments (rcl): the node names after it are user arguments.
     """
@@ -69,32 +76,26 @@ def run_composed(nodes: tuple[str, ...], *ros_args: str, wait_commands: int = 1)
     system = NodeProc('collidability_system', domain, *ros_args, '--', *nodes)
     try:
         observer.spin_until(lambda: system.proc.poll() is not None, 180.0, 'the run to end')
-        observer.spin_until(
-            lambda: len({_ns(m.header.stamp) for m in commands}) >= wait_commands,
-            10.0,
-            'the commands',
-        )
+        if ticks:
+            observer.spin_until_stamps(['joint_states', 'joint_command', REMAPPED_TARGET], ticks)
+        else:
+            observer.spin_until_stamps(['joint_command'], 1)
         code = system.wait()
     finally:
         system.kill()
         observer.close()
     first: dict[int, JointState] = {}  # the answer; a zero velocity may follow at the end
     for msg in commands:
-        first.setdefault(_ns(msg.header.stamp), msg)
+        first.setdefault(stamp_ns(msg.header.stamp), msg)
     return ComposedRun(
-        {_ns(m.header.stamp): m for m in states},
+        {stamp_ns(m.header.stamp): m for m in states},
         first,
-        {_ns(m.header.stamp): m for m in targets},
+        {stamp_ns(m.header.stamp): m for m in targets},
         list(plain),
         commands[-1] if commands else None,
         code,
         system.text,
     )
-
-
-def _ticks(duration_s: float) -> list[int]:
-    """The lockstep stamps [ns] of a run of ``duration_s`` at 1 kHz (t = 0 included)."""
-    return [k * 1_000_000 for k in range(int(round(duration_s * 1e9)) // 1_000_000 + 1)]
 
 
 @pytest.fixture(scope='module')
@@ -121,7 +122,7 @@ def lockstep_runs(tmp_path_factory):
             '-r',
             f'redundancy_controller:ee_target:={REMAPPED_TARGET}',
             *extra,
-            wait_commands=len(_ticks(DURATION_S)),
+            ticks=len(lockstep_stamps(DURATION_S)),
         )
         scenario = load_scenario(path)
         out[name] = (run, scenario, simulate(scenario, DURATION_S), bag)
@@ -133,7 +134,7 @@ def test_composed_lockstep_exits_zero_and_answers_every_tick(lockstep_runs, name
     run, _, result, _ = lockstep_runs[name]
     assert run.exit_code == 0, run.output
     ticks = [round(t * 1e9) for t in result.t_s]
-    assert ticks == _ticks(DURATION_S)
+    assert ticks == lockstep_stamps(DURATION_S)
     assert sorted(run.states) == ticks
     assert sorted(run.commands) == ticks
     assert f'finished: {len(ticks)} ticks' in run.output
@@ -154,14 +155,14 @@ def test_composed_lockstep_equals_the_in_process_simulator(lockstep_runs, name):
 def test_the_finished_composed_run_leaves_a_velocity_interface_at_zero(lockstep_runs):
     """As run_nodes.sh's SIGINT to the controller does: its last words, zero velocity."""
     run, _, _, _ = lockstep_runs['kinematic']
-    assert _ns(run.last_command.header.stamp) == _ticks(DURATION_S)[-1]
+    assert stamp_ns(run.last_command.header.stamp) == lockstep_stamps(DURATION_S)[-1]
     assert list(run.last_command.velocity) == [0.0] * len(run.last_command.name)
 
 
 @pytest.mark.parametrize('name', ['kinematic', 'dynamic', 'kinematic_intra'])
 def test_a_node_prefixed_remap_moves_that_nodes_topic_only(lockstep_runs, name):
     run, _, _, _ = lockstep_runs[name]
-    assert sorted(run.targets) == _ticks(DURATION_S)
+    assert sorted(run.targets) == lockstep_stamps(DURATION_S)
     assert run.plain_targets == []
     # the plant's and the controller's other topics kept their names: the run closed its loop
     assert run.commands
@@ -177,7 +178,7 @@ def test_the_composed_recorder_sees_every_state_and_command(lockstep_runs, name)
         counts[record.topic] += 1
     # publish_time is the header stamp (the receive time for the stamp 0 of the first tick)
     for topic in stamps:
-        assert stamps[topic] >= set(_ticks(DURATION_S)[1:]), topic
+        assert stamps[topic] >= set(lockstep_stamps(DURATION_S)[1:]), topic
     # every message the observer saw over DDS is in the file (re-publications included)
     assert counts['/joint_states'] >= len(run.states)
     assert counts['/joint_command'] >= len(run.commands)
@@ -241,7 +242,7 @@ def test_a_namespace_rule_moves_every_node_and_a_prefixed_one_only_its_node(tmp_
     params = tmp_path / 'any_namespace.yaml'
     params.write_text(text)
     nodes = ('obstacle_tracker', 'redundancy_controller', 'simulated_plant')
-    ticks = _ticks(0.1)
+    ticks = lockstep_stamps(0.1)
     domain = system_domain()
     observer = Observer(domain)
     states = observer.record(JointState, '/arm/joint_states')
@@ -251,15 +252,13 @@ def test_a_namespace_rule_moves_every_node_and_a_prefixed_one_only_its_node(tmp_
     system = NodeProc('collidability_system', domain, *args, '-r', '__ns:=/arm', '--', *nodes)
     try:
         observer.spin_until(lambda: system.proc.poll() is not None, 180.0, 'the run to end')
-        observer.spin_until(
-            lambda: len({_ns(m.header.stamp) for m in commands}) >= len(ticks), 10.0, 'commands'
-        )
+        observer.spin_until_stamps(['/arm/joint_states', '/arm/joint_command'], len(ticks))
         assert system.wait() == 0, system.text
     finally:
         system.kill()
         observer.close()
-    assert {_ns(m.header.stamp) for m in states} >= set(ticks) and not root_states
-    assert {_ns(m.header.stamp) for m in commands} >= set(ticks)
+    assert {stamp_ns(m.header.stamp) for m in states} >= set(ticks) and not root_states
+    assert {stamp_ns(m.header.stamp) for m in commands} >= set(ticks)
     # A prefixed rule moves the tracker alone: its obstacles go to /world, none to /arm.
     domain = system_domain()
     observer = Observer(domain)
