@@ -34,6 +34,7 @@ from pathlib import Path
 import xml.etree.ElementTree as ET
 
 import coal
+from joint_angles import angles_of
 import numpy as np
 import pinocchio as pin
 
@@ -256,18 +257,8 @@ class Judge:
 
         A continuous joint given as a Pinocchio (cos, sin) pair is turned into its angle.
         """
-        q_run = np.atleast_2d(np.asarray(q_run, float))
-        if q_run.shape[1] == len(joint_names):
-            return q_run
-        columns, k = [], 0
-        for name in joint_names:
-            if self.model.joints[self.model.getJointId(name)].nq == 2:
-                columns.append(np.arctan2(q_run[:, k + 1], q_run[:, k]))
-                k += 2
-            else:
-                columns.append(q_run[:, k])
-                k += 1
-        return np.column_stack(columns)
+        joints = self.model.joints
+        return angles_of(q_run, [joints[self.model.getJointId(n)].nq == 2 for n in joint_names])
 
     def _place(self, angles: Mapping[str, float]) -> None:
         q = self.full_configuration(angles)

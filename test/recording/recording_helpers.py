@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
 import numpy as np
 
+from collidability_ros.recording import McapWriter, inspect_recording
 from collidability_ros.recording.schemas import jazzy_typestore
 
 TS = jazzy_typestore()
@@ -100,3 +105,16 @@ def make_marker(k: int, t_ns: int):
 def cdr(type_name: str, i: int, t_ns: int) -> bytes:
     """CDR bytes (with encapsulation header) of :func:`make_message`."""
     return bytes(TS.serialize_cdr(make_message(type_name, i, t_ns), type_name))
+
+
+@contextmanager
+def recording_copy(src: Path, dst: Path) -> Iterator[McapWriter]:
+    """A writer of ``dst`` holding ``src``'s metadata but rosbag2's (the writer makes its own).
+
+    The caller writes the records, changed as its test needs.
+    """
+    with McapWriter(dst) as out:
+        for name, meta in inspect_recording(src).metadata.items():
+            if name != 'rosbag2':
+                out.add_metadata(name, meta)
+        yield out

@@ -8,6 +8,7 @@ from pathlib import Path
 from metrics_helpers import assert_same_metrics
 import numpy as np
 import pytest
+from recording_helpers import recording_copy
 
 from collidability_ros.core.config import load_scenario
 from collidability_ros.core.metrics import compute_metrics
@@ -97,7 +98,7 @@ def _shifted_copy(src: Path, dst: Path, offset_ns: int) -> None:
 
     Telemetry time stays relative to the controller's first step, as the controller sends it.
     """
-    from collidability_ros.recording import deserialize, inspect_recording, read_recording
+    from collidability_ros.recording import deserialize, read_recording
     from collidability_ros.recording.schemas import jazzy_typestore
 
     store = jazzy_typestore()
@@ -107,11 +108,7 @@ def _shifted_copy(src: Path, dst: Path, offset_ns: int) -> None:
         t = stamp.sec * 10**9 + stamp.nanosec + offset_ns
         return Time(sec=t // 10**9, nanosec=t % 10**9)
 
-    info = inspect_recording(src)
-    with McapWriter(dst) as out:
-        for name, meta in info.metadata.items():
-            if name != 'rosbag2':
-                out.add_metadata(name, meta)
+    with recording_copy(src, dst) as out:
         for r in read_recording(src):
             msg = deserialize(r)
             if hasattr(msg, 'header'):

@@ -26,16 +26,18 @@ import math
 from pathlib import Path
 import xml.etree.ElementTree as ET
 
+from joint_angles import angles_of
 from metrics_helpers import assert_same_metrics
 import numpy as np
 import pytest
+from recording_helpers import recording_copy
 from rosbags.highlevel import AnyReader
 import yaml
 
 from collidability_ros.cli.report import main as report_main
 from collidability_ros.core.config import load_scenario
 from collidability_ros.core.metrics import compute_metrics
-from collidability_ros.recording import McapWriter, deserialize, inspect_recording, read_recording
+from collidability_ros.recording import deserialize, read_recording
 from collidability_ros.recording.rebuild import run_result_from_recording
 from collidability_ros.recording.schemas import jazzy_typestore
 from collidability_ros.recording.sim_bag import record_simulation
@@ -67,22 +69,6 @@ def _urdf_joints(setup: str) -> dict[str, str]:
     return {j.get('name'): j.get('type') for j in joints if j.get('type') != 'fixed'}
 
 
-def _angles(q: np.ndarray, n_joints: int, continuous: list[bool]) -> np.ndarray:
-    """One angle per joint from a run's q: as it is, or atan2 of Pinocchio's (cos, sin) pairs."""
-    q = np.atleast_2d(q)
-    if q.shape[1] == n_joints:
-        return q
-    columns, k = [], 0
-    for is_continuous in continuous:
-        if is_continuous:
-            columns.append(np.arctan2(q[:, k + 1], q[:, k]))
-            k += 2
-        else:
-            columns.append(q[:, k])
-            k += 1
-    return np.column_stack(columns)
-
-
 def _joint_states(path: Path) -> list:
     """Every ``/joint_states`` message of the file, deserialised by rosbags' AnyReader."""
     with AnyReader([path]) as reader:
@@ -96,11 +82,7 @@ def _copy_with_driver_joint_states(src: Path, dst: Path) -> None:
     The names in reverse order, and first a joint the model does not have.
     """
     store = jazzy_typestore()
-    info = inspect_recording(src)
-    with McapWriter(dst) as out:
-        for name, meta in info.metadata.items():
-            if name != 'rosbag2':
-                out.add_metadata(name, meta)
+    with recording_copy(src, dst) as out:
         for r in read_recording(src):
             data = r.data
             if r.topic == '/joint_states':
@@ -155,7 +137,7 @@ def test_joint_states_carry_one_angle_per_joint_and_the_locked_joints_at_rest(re
     initial = document['simulated_plant']['ros__parameters']['initial_position_rad']
     kinds = _urdf_joints(setup)
     assert {name for name in names if kinds[name] == 'continuous'} == continuous
-    expected = _angles(sim.q, n, [name in continuous for name in names])
+    expected = angles_of(sim.q, [name in continuous for name in names])
     for k, msg in enumerate(states):
         assert list(msg.name) == [*names, *locked]
         assert len(msg.position) == len(msg.velocity) == len(msg.effort) == n + len(locked)
