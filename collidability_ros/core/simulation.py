@@ -11,22 +11,25 @@ from __future__ import annotations
 from collections.abc import Callable
 import time
 
+import coal
 import numpy as np
 import pinocchio as pin
 
 from .config import Scenario
 from .controller import ControllerOutput, RedundancyController
-from .conventional import clearances
+from .conventional import _REQUEST, _replace_failed_penetrations
 from .exceptions import ConfigError
 from .geometry import RobotGeometry, clearance_series
 from .obstacles import SphereObstacles
 from .plant import Plant, PlantState
+from .robot import EllipsoidKinematics
 from .run_result import RunInfo, RunResult
 from .tracking import ScriptedSource
 
 __all__ = [
     'simulate',
     'chain_points',
+    'ellipsoid_clearance_series',
     'period_ns',
     'TickRecorder',
     'build_run_result',
@@ -42,11 +45,78 @@ def period_ns(rate_hz: float) -> int:
 def chain_points(robot, data: pin.Data, q: np.ndarray) -> np.ndarray:
     """Joint origins and the end effector in world [m], shape (n + 2, 3), base first."""
     pin.framesForwardKinematics(robot.model, data, q)
+    return _chain(robot, data)
+
+
+def _chain(robot, data: pin.Data) -> np.ndarray:
+    """:func:`chain_points` of ``data`` after forward kinematics (and frame placements)."""
     points = [np.zeros(3)] + [
         data.oMi[j].translation.copy() for j in range(1, robot.model.njoints)
     ]
     points.append(data.oMf[robot.ee_frame_id].translation.copy())
     return np.array(points)
+
+
+def _ellipsoid_poses(robot, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
+    """Centres (L, 3) [m] and axes (L, 3, 3) of the link ellipsoids after frame placements.
+
+    The poses of :meth:`.robot.RobotModel.ellipsoid_kinematics`, without its Jacobians.
+    """
+    H_WE = np.array([data.oMf[frame_id].np for frame_id in robot.ellipsoid_frame_ids])
+    H_WE = H_WE.reshape(-1, 4, 4)
+    return H_WE[:, :3, 3].copy(), H_WE[:, :3, :3].copy()
+
+
+def ellipsoid_clearance_series(
+    p_WC: np.ndarray,
+    R_WE: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    p_WO: np.ndarray,
+    radius_m: np.ndarray,
+) -> np.ndarray:
+    """Exact link-ellipsoid to sphere distances at every tick [m], shape (T, L, N).
+
+    Tick by tick the same numbers as :func:`.conventional.clearances` (the same coal query a
+    pair, and its estimate of the deep penetrations where coal's EPA gives up), with the coal
+    shapes built once for the run and without the normals and nearest points.
+
+    Args:
+        p_WC: Ellipsoid centres per tick [m], (T, L, 3).
+        R_WE: Ellipsoid axes per tick, (T, L, 3, 3).
+        a: Semi-axes along [m], (L,).
+        b: Semi-axes across [m], (L,).
+        p_WO: Sphere centres per tick [m], (T, N, 3).
+        radius_m: Sphere radii per tick [m], (T, N).
+    """
+    T, L = p_WC.shape[:2]
+    N = radius_m.shape[1] if radius_m.ndim == 2 else 0
+    distance = np.empty((T, L, N))
+    ellipsoids = [coal.Ellipsoid(float(a[i]), float(b[i]), float(b[i])) for i in range(L)]
+    spheres: dict[float, coal.Sphere] = {}
+    result = coal.DistanceResult()
+    eye = np.eye(3)
+    for k in range(T):
+        radii = [float(r) for r in radius_m[k]]
+        for r in radii:
+            if r not in spheres:
+                spheres[r] = coal.Sphere(r)
+        targets = [
+            (spheres[r], coal.Transform3s(eye, p)) for r, p in zip(radii, p_WO[k], strict=True)
+        ]
+        row = distance[k]
+        for i, ellipsoid in enumerate(ellipsoids):
+            pose = coal.Transform3s(R_WE[k, i], p_WC[k, i])
+            for j, (sphere, sphere_pose) in enumerate(targets):
+                result.clear()
+                row[i, j] = coal.distance(ellipsoid, pose, sphere, sphere_pose, _REQUEST, result)
+    failed = ~np.isfinite(distance) | (distance < -1e3)
+    for k in np.flatnonzero(np.any(failed, axis=(1, 2))):
+        kin = EllipsoidKinematics(p_WC[k], R_WE[k], np.zeros((L, 3, 0)), np.zeros((L, 3, 0)), a, b)
+        spheres_k = SphereObstacles(p_WO[k], np.zeros((N, 3)), radius_m[k])
+        unused = np.zeros((L, N, 3))
+        _replace_failed_penetrations(kin, spheres_k, distance[k], unused, unused.copy())
+    return distance
 
 
 class TickRecorder:
@@ -58,6 +128,10 @@ class TickRecorder:
     def add(self, **values) -> None:
         for key, value in values.items():
             self.rows.setdefault(key, []).append(value)
+
+    def put(self, key: str, values: np.ndarray) -> None:
+        """A whole column at once, one row a tick (e.g. computed after the run)."""
+        self.rows[key] = values
 
     def array(self, key: str) -> np.ndarray:
         return np.array(self.rows[key])
@@ -91,8 +165,10 @@ def simulate(
     plant = Plant(ps.robot.model, ps.plant, ps.q0, ps.v0, ps.robot.ee_frame)
     controller = RedundancyController(cs.robot, cs.controller)
     source = ScriptedSource(ts.scripted, ts.noise_stddev_m, ts.noise_seed)
-    draw = ps.robot.create_data()
+    robot, draw = ps.robot, ps.robot.create_data()
+    n_links = len(robot.ellipsoid_frame_ids)
     rec = TickRecorder()
+    radii = []
     next_sample_ns, latest = 0, None
     for k in range(ticks):
         t_ns = k * tick_ns
@@ -106,7 +182,10 @@ def simulate(
         for _ in range(ps.steps_per_joint_state):
             after = plant.step(out.command)
         obstacles = latest.at(t_ns * 1e-9)
-        kin = ps.robot.ellipsoid_kinematics(draw, state.q)
+        # One forward kinematics for the drawing chain and the ellipsoid poses of the tick.
+        pin.framesForwardKinematics(robot.model, draw, state.q)
+        p_WC, R_WE = _ellipsoid_poses(robot, draw)
+        radii.append(obstacles.radius)
         rec.add(
             t_s=t_ns * 1e-9,
             q=ps.robot.positions(state.q),  # one angle per joint, continuous ones included
@@ -120,26 +199,37 @@ def simulate(
             obstacle_v_W=obstacles.v_WO,
             measure_value=out.measure.value,
             manipulability=out.manipulability.value,
-            pair_region=_pairs(out, 'region', kin, obstacles),
-            pair_distance_m=_pairs(out, 'predicted_distance_m', kin, obstacles),
-            clearance_m=clearances(kin, obstacles).distance_m,
+            pair_region=_pairs(out, 'region', n_links, obstacles),
+            pair_distance_m=_pairs(out, 'predicted_distance_m', n_links, obstacles),
             task_scale=out.task_scale,
             null_scale=out.null_scale,
             damping=out.damping,
             infeasible=out.infeasible,
-            chain_W=chain_points(ps.robot, draw, state.q),
-            p_WC=kin.p_WC,
-            R_WE=kin.R_WE,
+            chain_W=_chain(robot, draw),
+            p_WC=p_WC,
+            R_WE=R_WE,
             controller_step_us=step_us,
         )
         if on_tick is not None:
             on_tick(out, state, obstacles, step_us)
+    # The exact ellipsoid clearances of every tick, in one pass over the recorded poses.
+    rec.put(
+        'clearance_m',
+        ellipsoid_clearance_series(
+            rec.array('p_WC'),
+            rec.array('R_WE'),
+            robot.a,
+            robot.b,
+            rec.array('obstacle_p_W'),
+            np.array(radii),
+        ),
+    )
     return build_run_result(scenario, rec)
 
 
-def _pairs(out: ControllerOutput, name: str, kin, obstacles) -> np.ndarray:
+def _pairs(out: ControllerOutput, name: str, n_links: int, obstacles) -> np.ndarray:
     if out.measure.pairs is None:
-        return np.zeros((len(kin.a), obstacles.count))
+        return np.zeros((n_links, obstacles.count))
     return getattr(out.measure.pairs, name)
 
 

@@ -2,12 +2,21 @@
 
 from pathlib import Path
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import numpy as np
 import pytest
 
 from collidability_ros.core.config import load_scenario
+from collidability_ros.core.conventional import clearances
 from collidability_ros.core.metrics import compute_metrics
-from collidability_ros.core.simulation import simulate
+from collidability_ros.core.obstacles import SphereObstacles
+from collidability_ros.core.robot import RobotModel, paper_arm_urdf_path
+from collidability_ros.core.simulation import (
+    chain_points,
+    ellipsoid_clearance_series,
+    simulate,
+)
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
 
@@ -81,3 +90,62 @@ def test_tracking_converges_without_obstacles_for_both_laws():
         result = simulate(load_scenario(CONFIG / f'paper_{law}.yaml', overrides))
         error = np.linalg.norm(result.x_d - result.x_e, axis=1)
         assert error[-1] < 1e-3
+
+
+ARM = RobotModel.from_urdf(paper_arm_urdf_path(), 'ee', None)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    ticks=st.integers(1, 4),
+    spheres=st.integers(0, 3),
+    inside=st.floats(0.0, 1.0),
+)
+def test_clearance_series_is_the_conventional_clearances_tick_by_tick(
+    seed, ticks, spheres, inside
+):
+    """The same numbers, bit for bit, as clearances() of every tick, deep penetrations too."""
+    rng = np.random.default_rng(seed)
+    data = ARM.create_data()
+    kins, obstacles = [], []
+    for _ in range(ticks):
+        kin = ARM.ellipsoid_kinematics(data, rng.uniform(-np.pi, np.pi, ARM.nq))
+        # Spheres anywhere near the arm, a share of them centred inside a link ellipsoid.
+        p = rng.uniform(-4.0, 4.0, (spheres, 3))
+        deep = rng.random(spheres) < inside
+        links = rng.integers(0, len(kin.a), spheres)
+        p[deep] = kin.p_WC[links[deep]] + rng.normal(scale=0.02, size=(int(deep.sum()), 3))
+        kins.append(kin)
+        obstacles.append(
+            SphereObstacles(p, np.zeros((spheres, 3)), rng.uniform(0.05, 0.5, spheres))
+        )
+    series = ellipsoid_clearance_series(
+        np.array([k.p_WC for k in kins]),
+        np.array([k.R_WE for k in kins]),
+        ARM.a,
+        ARM.b,
+        np.array([o.p_WO for o in obstacles]).reshape(ticks, spheres, 3),
+        np.array([o.radius for o in obstacles]).reshape(ticks, spheres),
+    )
+    expected = [clearances(k, o).distance_m for k, o in zip(kins, obstacles, strict=True)]
+    assert np.array_equal(series, np.array(expected).reshape(ticks, len(ARM.a), spheres))
+
+
+def test_recorded_poses_and_clearances_are_those_of_the_recorded_configuration():
+    """The per-tick drawing chain, ellipsoid poses and clearances, recomputed from q alone."""
+    scenario = load_scenario(
+        CONFIG / 'paper_kinematic.yaml', {'simulated_plant': {'duration_s': 0.2}}
+    )
+    result = simulate(scenario)
+    robot = scenario.plant.robot
+    data, draw = robot.create_data(), robot.create_data()
+    radius = scenario.tracker.scripted.radius
+    for k in range(result.ticks):
+        q = robot.configuration(result.q[k])
+        kin = robot.ellipsoid_kinematics(data, q)
+        assert np.array_equal(result.p_WC[k], kin.p_WC)
+        assert np.array_equal(result.R_WE[k], kin.R_WE)
+        assert np.array_equal(result.chain_W[k], chain_points(robot, draw, q))
+        obstacles = SphereObstacles(result.obstacle_p_W[k], result.obstacle_v_W[k], radius)
+        assert np.array_equal(result.clearance_m[k], clearances(kin, obstacles).distance_m)
