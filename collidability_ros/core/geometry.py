@@ -38,7 +38,10 @@ from .exceptions import ConfigError, ModelError
 __all__ = ['RobotGeometry', 'ClearanceSeries', 'clearance_series']
 
 
-def _transform(M: pin.SE3) -> coal.Transform3s:
+def _transform(M: pin.SE3 | coal.Transform3s) -> coal.Transform3s:
+    """A placement as coal takes it (a coal transform is passed through)."""
+    if isinstance(M, coal.Transform3s):
+        return M
     return coal.Transform3s(M.rotation, M.translation)
 
 
@@ -305,8 +308,18 @@ def clearance_series(
     T = len(configurations)
     radius = np.asarray(obstacle_radius_m, dtype=float).reshape(-1)
     N, G = radius.size, geometry.count
+    # Object poses per tick: as arrays (plane) and as coal transforms, built once a tick and
+    # object for every coal query of the series.
     data, geom_data = geometry.model.createData(), geometry.geom_model.createData()
-    placements = [geometry.placements(configurations[k], data, geom_data) for k in range(T)]
+    H_WG = np.empty((T, G, 4, 4))
+    placements = []
+    for k in range(T):
+        pin.updateGeometryPlacements(
+            geometry.model, data, geometry.geom_model, geom_data, configurations[k]
+        )
+        for i, M in enumerate(geom_data.oMg):
+            H_WG[k, i] = M.np
+        placements.append([coal.Transform3s(H[:3, :3], H[:3, 3]) for H in H_WG[k]])
 
     # Obstacles: hull lower bounds at every tick, then mesh distances where they can matter.
     lower = np.full((T, G, N), np.inf)
@@ -363,7 +376,26 @@ def clearance_series(
 
     plane_m = np.zeros(0)
     if plane is not None:
-        normal, offset = plane
-        lowest = [geometry.plane_clearances(M, normal, offset) for M in placements]
-        plane_m = np.array([np.min(h, initial=np.inf) for h in lowest])
+        plane_m = _plane_series(geometry, H_WG, *plane)
     return ClearanceSeries(obstacle, obstacle_lower, self_m, plane_m, evaluated, queries)
+
+
+def _plane_series(
+    geometry: RobotGeometry, H_WG: np.ndarray, normal: np.ndarray, offset_m: float
+) -> np.ndarray:
+    """Smallest object-plane distance per tick [m], (T,), from object poses (T, G, 4, 4).
+
+    :meth:`RobotGeometry.plane_clearances` of every tick at once (equal to rounding: the
+    products are summed by matrix products rather than per tick).
+    """
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    lowest = np.full(len(H_WG), np.inf)
+    for i, points in enumerate(geometry._points):
+        if geometry.geom_model.geometryObjects[i].parentJoint == 0:
+            continue  # fixed to the world (the base stands on the plane): +inf
+        # n.(R p + t) = (R^T n).p + n.t, per tick
+        w = np.swapaxes(H_WG[:, i, :3, :3], 1, 2) @ n  # (T, 3)
+        height = np.min(points @ w.T, axis=0) + H_WG[:, i, :3, 3] @ n - offset_m
+        lowest = np.minimum(lowest, height)
+    return lowest

@@ -3,6 +3,8 @@
 from pathlib import Path
 
 import coal
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -215,3 +217,20 @@ def test_mesh_minimum_is_the_minimum_over_every_tick_and_object():
     resolved = np.isfinite(series.obstacle_m[:, 0])
     assert np.allclose(series.obstacle_m[resolved, 0], brute[resolved], atol=1e-9)
     assert series.mesh_queries < T * geometry.count  # far fewer than every mesh at every tick
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    normal=st.tuples(*[st.floats(-1.0, 1.0)] * 3).filter(lambda n: np.linalg.norm(n) > 0.1),
+    offset=st.floats(-1.0, 1.0),
+)
+def test_series_plane_clearance_is_the_lowest_object_of_each_tick(seed, normal, offset):
+    """The series' plane clearance (all ticks at once) is plane_clearances() tick by tick."""
+    model, geom = box_arm(3)
+    geometry = RobotGeometry.from_models(model, geom)
+    q = np.random.default_rng(seed).uniform(-3.0, 3.0, (7, model.nq))
+    n = np.array(normal)
+    series = clearance_series(geometry, q, np.zeros((7, 0, 3)), np.zeros(0), plane=(n, offset))
+    expected = [geometry.plane_clearances(geometry.placements(x), n, offset).min() for x in q]
+    np.testing.assert_allclose(series.plane_m, expected, rtol=1e-12, atol=1e-15)
