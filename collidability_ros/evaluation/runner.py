@@ -129,6 +129,12 @@ def build_scenario(spec: SweepSpec, scene: Scene, key: RunKey) -> Scenario:
     )
 
 
+def _norm(x: np.ndarray) -> float:
+    """``float(np.linalg.norm(x))`` of a float vector, as numpy computes it, without its checks."""
+    x = x.ravel(order='K')
+    return math.sqrt(x.dot(x))
+
+
 class _EffortSplit:
     """Accumulates the law's split of the command over the ticks (``on_tick`` of simulate)."""
 
@@ -145,13 +151,12 @@ class _EffortSplit:
             task, null = law.tau_R, law.tau_N_applied
         else:
             task, null = law.qdot_R, law.qdot_N_applied
-        self.task += float(np.linalg.norm(task))
-        self.null += float(np.linalg.norm(null))
+        self.task += _norm(task)
+        self.null += _norm(null)
         # From the third tick: gdot is 0 at the first (no previous g), so the step from the
         # first tick to the second is the start-up of the backward difference, not a burst.
         if self._ticks >= 2:
-            jump = float(np.linalg.norm(out.command - self._previous))
-            self.max_jump = max(self.max_jump, jump)
+            self.max_jump = max(self.max_jump, _norm(out.command - self._previous))
         self._ticks += 1
         self._previous = out.command.copy()
 
