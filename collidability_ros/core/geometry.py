@@ -25,6 +25,7 @@ distance found.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import heapq
 from pathlib import Path
 
 import coal
@@ -269,6 +270,29 @@ class ClearanceSeries:
     mesh_queries: int = 0
 
 
+# Margin [m] between a bounding-sphere bound and the smallest distance found, below which the
+# object's hull is queried in any case (coal's distances are exact far below it).
+_BOUND_MARGIN_M = 1e-6
+
+
+class _Placements:
+    """The coal transforms of the objects per tick, each built on first use."""
+
+    def __init__(self, H_WG: np.ndarray) -> None:
+        self._H = H_WG
+        self._cache: dict[tuple[int, int], coal.Transform3s] = {}
+
+    def object(self, k: int, i: int) -> coal.Transform3s:
+        tf = self._cache.get((k, i))
+        if tf is None:
+            H = self._H[k, i]
+            tf = self._cache[k, i] = coal.Transform3s(H[:3, :3], H[:3, 3])
+        return tf
+
+    def tick(self, k: int) -> list[coal.Transform3s]:
+        return [self.object(k, i) for i in range(self._H.shape[1])]
+
+
 def clearance_series(
     geometry: RobotGeometry,
     configurations: np.ndarray,
@@ -278,6 +302,7 @@ def clearance_series(
     also: tuple[int, ...] = (),
     plane: tuple[np.ndarray, float] | None = None,
     t_s: np.ndarray | None = None,
+    minimum_only: bool = False,
 ) -> ClearanceSeries:
     """Clearances of a run, with the exact minimum over every tick at a fraction of the cost.
 
@@ -288,6 +313,13 @@ def clearance_series(
     hull distance is no smaller than the smallest mesh distance found: that is the exact
     minimum over every tick and object; the same for the ticks with t > 0 when ``t_s`` is given.
     A tick's exact value is kept where every object whose hull is closer than it was resolved.
+
+    ``minimum_only`` (for sweeps, which keep the minima alone): the hull distances too are
+    computed only where they can matter, in increasing order of a bound below them (the
+    distance to a sphere around the hull, :func:`_sphere_bounds`). The same candidates get
+    their mesh distance, so the minima (over every tick and over t > 0) and the ticks where
+    they are reached are those of the full series; fewer other ticks are resolved and
+    ``obstacle_lower_m`` holds the bound where the hull was not needed.
 
     Self-clearance (convex hulls by default, see :class:`RobotGeometry`): every ``stride``
     ticks, at ``also``, then at every tick within one stride of the coarse minimum. Plane:
@@ -302,53 +334,67 @@ def clearance_series(
         also: Ticks where the self-clearance is evaluated in any case.
         plane: ``(normal, offset_m)`` of a keep-out plane.
         t_s: Tick times [s], (T,), for the minimum over t > 0.
+        minimum_only: Compute the hull distances only where the minima need them (above).
     """
     if stride < 1:
         raise ConfigError('stride', stride, 'an integer >= 1 [ticks]')
     T = len(configurations)
     radius = np.asarray(obstacle_radius_m, dtype=float).reshape(-1)
     N, G = radius.size, geometry.count
-    # Object poses per tick: as arrays (plane) and as coal transforms, built once a tick and
-    # object for every coal query of the series.
+    # Object poses per tick, as arrays (plane, bounds) and as coal transforms (built once a
+    # tick and object for every coal query of the series).
     data, geom_data = geometry.model.createData(), geometry.geom_model.createData()
     H_WG = np.empty((T, G, 4, 4))
-    placements = []
     for k in range(T):
         pin.updateGeometryPlacements(
             geometry.model, data, geometry.geom_model, geom_data, configurations[k]
         )
         for i, M in enumerate(geom_data.oMg):
             H_WG[k, i] = M.np
-        placements.append([coal.Transform3s(H[:3, :3], H[:3, 3]) for H in H_WG[k]])
+    placements = _Placements(H_WG)
 
-    # Obstacles: hull lower bounds at every tick, then mesh distances where they can matter.
-    lower = np.full((T, G, N), np.inf)
-    if N and G:
-        for k in range(T):
-            lower[k] = geometry.obstacle_clearances(
-                placements[k], obstacle_p_W[k], radius, hulls=True
-            )
-    exact = np.full((T, G, N), np.nan)
-    queries = 0
     subsets = [np.arange(T)]
     if t_s is not None:
         subsets.append(np.flatnonzero(np.asarray(t_s) > 0.0))
-    for j in range(N):
-        for ticks in subsets:
-            if ticks.size == 0:
-                continue
-            bounds = lower[ticks, :, j]
-            best = np.inf
-            for flat in np.argsort(bounds, axis=None):
-                k, i = ticks[flat // G], int(flat % G)
-                if not lower[k, i, j] < best:
-                    break
-                if np.isnan(exact[k, i, j]):
-                    exact[k, i, j] = geometry.object_sphere_distance(
-                        i, placements[k][i], obstacle_p_W[k, j], radius[j]
-                    )
-                    queries += geometry.is_mesh(i)
-                best = min(best, exact[k, i, j])
+    subsets = [ticks for ticks in subsets if ticks.size]
+    exact = np.full((T, G, N), np.nan)
+    queries = 0
+
+    def resolve(k: int, i: int, j: int) -> float:
+        nonlocal queries
+        if np.isnan(exact[k, i, j]):
+            exact[k, i, j] = geometry.object_sphere_distance(
+                i, placements.object(k, i), obstacle_p_W[k, j], radius[j]
+            )
+            queries += geometry.is_mesh(i)
+        return exact[k, i, j]
+
+    if minimum_only and N and G:
+        lower = _sphere_bounds(geometry, H_WG, obstacle_p_W, radius) - _BOUND_MARGIN_M
+        hull = np.full((T, G, N), np.nan)
+        for j in range(N):
+            for ticks in subsets:
+                _search_minimum(
+                    geometry, placements, obstacle_p_W, radius, j, ticks, lower, hull, resolve
+                )
+        lower = np.where(np.isnan(hull), lower, hull)
+    else:
+        # Obstacles: hull lower bounds at every tick, then mesh distances where they can matter.
+        lower = np.full((T, G, N), np.inf)
+        if N and G:
+            for k in range(T):
+                lower[k] = geometry.obstacle_clearances(
+                    placements.tick(k), obstacle_p_W[k], radius, hulls=True
+                )
+        for j in range(N):
+            for ticks in subsets:
+                bounds = lower[ticks, :, j]
+                best = np.inf
+                for flat in np.argsort(bounds, axis=None):
+                    k, i = ticks[flat // G], int(flat % G)
+                    if not lower[k, i, j] < best:
+                        break
+                    best = min(best, resolve(k, i, j))
     if G:
         resolved = np.min(np.where(np.isnan(exact), np.inf, exact), axis=1)  # (T, N)
         closer_unresolved = np.isnan(exact) & (lower < resolved[:, None, :])
@@ -366,7 +412,7 @@ def clearance_series(
         def evaluate(k: int) -> None:
             if not evaluated[k]:
                 evaluated[k] = True
-                self_m[k] = float(np.min(geometry.self_clearances(placements[k])))
+                self_m[k] = float(np.min(geometry.self_clearances(placements.tick(k))))
 
         for k in [*range(0, T, stride), T - 1, *(k for k in also if 0 <= k < T)]:
             evaluate(k)
@@ -378,6 +424,72 @@ def clearance_series(
     if plane is not None:
         plane_m = _plane_series(geometry, H_WG, *plane)
     return ClearanceSeries(obstacle, obstacle_lower, self_m, plane_m, evaluated, queries)
+
+
+def _sphere_bounds(
+    geometry: RobotGeometry, H_WG: np.ndarray, p_WO: np.ndarray, radius_m: np.ndarray
+) -> np.ndarray:
+    """Lower bounds of the hull distances [m], (T, G, N): to a sphere containing each hull.
+
+    Each hull lies in the ball around its local bounding box (coal's ``aabb_center``,
+    ``aabb_radius``), so its signed distance to an obstacle sphere is at least the ball's,
+    ``|p - c| - R - r``; a hull also contains its mesh.
+    """
+    centre_G, extent = [], []
+    for shape in geometry._hulls:
+        shape.computeLocalAABB()
+        centre_G.append(np.array(shape.aabb_center))
+        extent.append(float(shape.aabb_radius))
+    c_W = np.einsum('tgij,gj->tgi', H_WG[:, :, :3, :3], np.array(centre_G)) + H_WG[:, :, :3, 3]
+    gap = np.linalg.norm(p_WO[:, None, :, :] - c_W[:, :, None, :], axis=-1)
+    return gap - np.array(extent)[None, :, None] - radius_m[None, None, :]
+
+
+def _search_minimum(geometry, placements, p_WO, radius, j, ticks, lower, hull, resolve) -> None:
+    """Resolve, for obstacle j over ``ticks``, what the full series' search resolves.
+
+    Best first over three levels of (tick, object) candidates, ties to the higher level: a
+    bound (``lower``) is replaced by the hull distance (cached in ``hull``), a hull distance by
+    the exact one (``resolve``); the first exact distance to come first is the minimum. The
+    hulls come in increasing order as in the full series' sort (a bound never exceeds its
+    hull distance), so the same candidates get their exact distance: those whose hull
+    distance is below the smallest exact distance found before them.
+    """
+    G = lower.shape[1]
+    keys = lower[ticks, :, j]
+    order = np.argsort(keys, axis=None, kind='stable')
+    heap: list[tuple[float, int, int, int]] = []
+    result = coal.DistanceResult()
+    eye = np.eye(3)
+    next_bound = 0
+    while True:
+        bound = keys.flat[order[next_bound]] if next_bound < order.size else np.inf
+        if heap and heap[0][0] <= bound:
+            value, level, k, i = heapq.heappop(heap)
+            if level == _EXACT:
+                return
+            heapq.heappush(heap, (resolve(k, i, j), _EXACT, k, i))
+        elif next_bound < order.size:
+            flat = int(order[next_bound])
+            next_bound += 1
+            k, i = int(ticks[flat // G]), flat % G
+            if np.isnan(hull[k, i, j]):
+                result.clear()
+                hull[k, i, j] = coal.distance(
+                    geometry._hulls[i],
+                    placements.object(k, i),
+                    _sphere(float(radius[j])),
+                    coal.Transform3s(eye, p_WO[k, j]),
+                    _REQUEST,
+                    result,
+                )
+            heapq.heappush(heap, (float(hull[k, i, j]), _HULL, k, i))
+        else:
+            return
+
+
+# Levels of a candidate in _search_minimum's heap: lower first on equal distances.
+_EXACT, _HULL = 0, 1
 
 
 def _plane_series(

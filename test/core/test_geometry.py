@@ -234,3 +234,40 @@ def test_series_plane_clearance_is_the_lowest_object_of_each_tick(seed, normal, 
     series = clearance_series(geometry, q, np.zeros((7, 0, 3)), np.zeros(0), plane=(n, offset))
     expected = [geometry.plane_clearances(geometry.placements(x), n, offset).min() for x in q]
     np.testing.assert_allclose(series.plane_m, expected, rtol=1e-12, atol=1e-15)
+
+
+@pytest.fixture(scope='module')
+def ur5_geometry():
+    urdf = ROBOTS / 'ur_description/urdf/ur5_robot.urdf'
+    model = pin.buildModelFromUrdf(str(urdf))
+    geom = pin.buildGeomFromUrdf(
+        model, str(urdf), pin.GeometryType.COLLISION, package_dirs=[str(SHARE)]
+    )
+    return RobotGeometry.from_models(model, geom)
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), spheres=st.integers(1, 2), ticks=st.integers(2, 40))
+def test_minimum_only_series_keeps_the_minima_of_the_full_one(ur5_geometry, seed, spheres, ticks):
+    """The same minima (every tick, t > 0) from the same mesh queries; resolved ticks agree."""
+    geometry = ur5_geometry
+    rng = np.random.default_rng(seed)
+    q = np.cumsum(rng.normal(scale=0.1, size=(ticks, geometry.model.nq)), axis=0)
+    start, end = rng.uniform(-0.7, 0.7, (2, spheres, 3))
+    p = start + np.linspace(0.0, 1.0, ticks)[:, None, None] * (end - start)
+    radius = rng.uniform(0.03, 0.2, spheres)
+    t_s = 0.01 * np.arange(ticks)
+    plane = (np.array([0.0, 0.0, 1.0]), -0.1)
+    full = clearance_series(geometry, q, p, radius, stride=3, plane=plane, t_s=t_s)
+    pruned = clearance_series(
+        geometry, q, p, radius, stride=3, plane=plane, t_s=t_s, minimum_only=True
+    )
+    for later in (t_s >= 0.0, t_s > 0.0):
+        for j in range(spheres):
+            assert np.nanmin(pruned.obstacle_m[later, j]) == np.nanmin(full.obstacle_m[later, j])
+    both = np.isfinite(pruned.obstacle_m) & np.isfinite(full.obstacle_m)
+    assert np.array_equal(pruned.obstacle_m[both], full.obstacle_m[both])
+    assert pruned.mesh_queries == full.mesh_queries
+    assert np.all(pruned.obstacle_lower_m <= full.obstacle_lower_m)
+    assert np.array_equal(pruned.self_m, full.self_m, equal_nan=True)
+    assert np.array_equal(pruned.plane_m, full.plane_m)
