@@ -790,6 +790,73 @@ def saturate(r, z, bound, bias, has_bias, command):
     return s, k, status
 
 
+@_helper
+def _kinematic_parts(
+    J_pinv, null_projector, x_d, xdot_d, p_WE, gain, g, e, xdot_cmd, qdot_R, qdot_N
+):
+    """The kinematic law's parts before Sat, in a fixed loop order.
+
+    ``e = x_d - p_WE``, ``xdot_cmd = xdot_d + gain e``, ``qdot_R = J^+ xdot_cmd`` and
+    ``qdot_N = (I - J^+ J) g``.
+    """
+    m, n = x_d.shape[0], g.shape[0]
+    for i in range(m):
+        e[i] = x_d[i] - p_WE[i]
+        xdot_cmd[i] = xdot_d[i] + gain * e[i]
+    for j in range(n):
+        acc = 0.0
+        for i in range(m):
+            acc += J_pinv[j, i] * xdot_cmd[i]
+        qdot_R[j] = acc
+        acc = 0.0
+        for i in range(n):
+            acc += null_projector[j, i] * g[i]
+        qdot_N[j] = acc
+
+
+@njit(types.void(_IM, _IM, _IV, _IV, _IV, float64, _IV, _V, _V, _V, _V), **_OPTIONS)
+def kinematic_parts(
+    J_pinv, null_projector, x_d, xdot_d, p_WE, gain, g, e, xdot_cmd, qdot_R, qdot_N
+):
+    """:func:`_kinematic_parts` on its own (the bounded and SNS paths of the kinematic law)."""
+    _kinematic_parts(
+        J_pinv, null_projector, x_d, xdot_d, p_WE, gain, g, e, xdot_cmd, qdot_R, qdot_N
+    )
+
+
+@njit(
+    types.Tuple((float64, float64, int64, int64))(
+        _IM, _IM, _IV, _IV, _IV, float64, _IV, _IV, float64, _V, _V, _V, _V, _V, _V, int64[::1]
+    ),
+    **_OPTIONS,
+)
+def kinematic_scale_step(
+    J_pinv, null_projector, x_d, xdot_d, p_WE, gain, g, bound, rtol,
+    e, xdot_cmd, qdot_R, qdot_N, applied, command, at_bound,
+):  # fmt: skip
+    """The kinematic law with the paper's symmetric Sat, from the error to the bounded command.
+
+    :func:`_kinematic_parts`, then ``command`` and the scales as :func:`saturate` without
+    bias, ``applied = k qdot_N``, and ``at_bound[:count]`` the joints whose command is on
+    ``+-bound`` within ``rtol (1 + bound)`` (as ``saturation.joints_on_bound``): one call for
+    what took about a dozen numpy operations. Returns ``(s, k, status, count)``; with a status
+    other than ``SATURATION_OK`` neither ``applied`` nor ``at_bound`` is written (count 0).
+    """
+    _kinematic_parts(
+        J_pinv, null_projector, x_d, xdot_d, p_WE, gain, g, e, xdot_cmd, qdot_R, qdot_N
+    )
+    s, k, status = saturate(qdot_R, qdot_N, bound, bound, False, command)
+    count = 0
+    if status == SATURATION_OK:
+        for j in range(g.shape[0]):
+            applied[j] = k * qdot_N[j]
+            tol = rtol * (1.0 + abs(bound[j]))
+            if command[j] >= bound[j] - tol or command[j] <= -bound[j] + tol:
+                at_bound[count] = j
+                count += 1
+    return s, k, status, count
+
+
 @njit(float64(_IV, _IV, _IV, _IV), **_OPTIONS)
 def max_feasible_step_bounds(base, direction, lower, upper):
     """Largest ``k in [0, 1]`` with ``lower_i <= base_i + k direction_i <= upper_i``.

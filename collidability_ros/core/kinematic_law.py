@@ -32,14 +32,15 @@ from collidability_ros.core._checks import (
     set_pseudoinverse_fields,
     task_vector,
 )
-from collidability_ros.core.exceptions import ConfigError
+from collidability_ros.core._compiled import call_kernel, kernels
+from collidability_ros.core.exceptions import ConfigError, InputError, NumericalError
 from collidability_ros.core.pseudoinverse import (
     DEFAULT_MAX_DAMPING,
     DEFAULT_SINGULAR_VALUE_THRESHOLD,
     DampedPseudoinverse,
     pseudoinverse_for,
 )
-from collidability_ros.core.saturation import joints_on_bound, saturate, saturate_bounds
+from collidability_ros.core.saturation import ON_BOUND_RTOL, joints_on_bound, saturate_bounds
 from collidability_ros.core.sns import sns_velocity
 from collidability_ros.core.task import TaskState
 
@@ -159,38 +160,34 @@ def kinematic_step(
     x_d, xdot_d = task_vector('x_d', x_d, m), task_vector('xdot_d', xdot_d, m)
     g = joint_vector('g', g, n)
     pinv = pseudoinverse_for(task.J, pinv, cfg.singular_value_threshold, cfg.max_damping)
-    e = x_d - task.p_WE
-    xdot_cmd = xdot_d + cfg.position_gain_per_s * e
-    qdot_R = pinv.J_pinv @ xdot_cmd
     if bounds is None and cfg.saturation == 'scale':
-        qdot_N = pinv.null_projector @ g
-        sat = saturate(qdot_R, qdot_N, bound)
-        lower, upper = -bound, bound
+        return _symmetric_step(cfg, task, x_d, xdot_d, g, pinv)
+    # The same arithmetic as the symmetric path's (bit for bit with bounds of +-θdot_max).
+    e, xdot_cmd, qdot_R, qdot_N = np.empty(m), np.empty(m), np.empty(n), np.empty(n)
+    arrays = (pinv.J_pinv, pinv.null_projector, x_d, xdot_d, task.p_WE)
+    gain = cfg.position_gain_per_s
+    call_kernel(kernels().kinematic_parts, arrays, gain, g, e, xdot_cmd, qdot_R, qdot_N)
+    lower, upper = (-bound, bound) if bounds is None else bounds
+    lower = joint_vector('bounds[0]', lower, n)
+    upper = joint_vector('bounds[1]', upper, n)
+    if cfg.saturation == 'scale':
+        sat = saturate_bounds(qdot_R, qdot_N, lower, upper)
         qdot, task_scale, null_scale = sat.command, sat.task_scale, sat.null_scale
-        infeasible, sns_joints, applied = False, (), sat.null_scale * qdot_N
+        infeasible, sns_joints, applied = sat.infeasible, (), sat.null_scale * qdot_N
     else:
-        lower, upper = (-bound, bound) if bounds is None else bounds
-        lower = joint_vector('bounds[0]', lower, n)
-        upper = joint_vector('bounds[1]', upper, n)
-        if cfg.saturation == 'scale':
-            qdot_N = pinv.null_projector @ g
-            sat = saturate_bounds(qdot_R, qdot_N, lower, upper)
-            qdot, task_scale, null_scale = sat.command, sat.task_scale, sat.null_scale
-            infeasible, sns_joints, applied = sat.infeasible, (), sat.null_scale * qdot_N
-        else:
-            res = sns_velocity(
-                task.J,
-                xdot_cmd,
-                g,
-                lower,
-                upper,
-                pinv,
-                cfg.singular_value_threshold,
-                cfg.max_damping,
-            )
-            qdot, task_scale, null_scale = res.command, res.task_scale, res.null_scale
-            infeasible, sns_joints, qdot_N = res.infeasible, res.sns_joints, res.qdot_null
-            applied = null_scale * qdot_N
+        res = sns_velocity(
+            task.J,
+            xdot_cmd,
+            g,
+            lower,
+            upper,
+            pinv,
+            cfg.singular_value_threshold,
+            cfg.max_damping,
+        )
+        qdot, task_scale, null_scale = res.command, res.task_scale, res.null_scale
+        infeasible, sns_joints, qdot_N = res.infeasible, res.sns_joints, res.qdot_null
+        applied = null_scale * qdot_N
     at_bound = joints_on_bound(qdot, lower, upper)
     return KinematicCommand(
         qdot=qdot,
@@ -207,4 +204,37 @@ def kinematic_step(
         infeasible=infeasible,
         saturated_joints=tuple(at_bound.tolist()),
         sns_joints=sns_joints,
+    )
+
+
+def _symmetric_step(cfg, task, x_d, xdot_d, g, pinv) -> KinematicCommand:
+    """The paper's Sat with ``[-θdot_max, θdot_max]``: one compiled call for the whole tail."""
+    bound = cfg.velocity_limit
+    n, m = bound.shape[0], x_d.shape[0]
+    e, xdot_cmd = np.empty(m), np.empty(m)
+    qdot_R, qdot_N, applied, qdot = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    at_bound = np.empty(n, dtype=np.int64)
+    arrays = (pinv.J_pinv, pinv.null_projector, x_d, xdot_d, task.p_WE)
+    outputs = (e, xdot_cmd, qdot_R, qdot_N, applied, qdot, at_bound)
+    gain, rtol = cfg.position_gain_per_s, ON_BOUND_RTOL
+    s, k, status, count = call_kernel(
+        kernels().kinematic_scale_step, arrays, gain, g, bound, rtol, *outputs
+    )
+    if status == kernels().SATURATION_BAD_BOUND:
+        raise InputError('bound', bound, 'every bound must be > 0')
+    if status != kernels().SATURATION_OK:
+        raise NumericalError(f'non-finite saturated command {qdot}')
+    return KinematicCommand(
+        qdot=qdot,
+        qdot_R=qdot_R,
+        qdot_N=qdot_N,
+        qdot_N_applied=applied,
+        task_scale=s,
+        null_scale=k,
+        saturated=s < 1.0 or k < 1.0,
+        tracking_error=e,
+        xdot_cmd=xdot_cmd,
+        damping=pinv.damping,
+        sigma_min=pinv.sigma_min,
+        saturated_joints=tuple(at_bound[:count].tolist()),
     )

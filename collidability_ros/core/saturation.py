@@ -51,7 +51,12 @@ __all__ = [
     'saturate',
     'saturate_bounds',
     'joints_on_bound',
+    'ON_BOUND_RTOL',
 ]
+
+ON_BOUND_RTOL = 1e-9
+"""Relative tolerance of :func:`joints_on_bound`: the scales are exact ratios, so a command on a
+bound can sit a few ulp inside it."""
 
 
 @dataclass(frozen=True)
@@ -178,7 +183,7 @@ def saturate_bounds(
 
 
 def joints_on_bound(
-    command: np.ndarray, lower: np.ndarray, upper: np.ndarray, rtol: float = 1e-9
+    command: np.ndarray, lower: np.ndarray, upper: np.ndarray, rtol: float = ON_BOUND_RTOL
 ) -> np.ndarray:
     """Indices i where ``command_i`` is on ``lower_i`` or ``upper_i`` within ``rtol (1 + |b|)``.
 

@@ -105,10 +105,11 @@ def compute_task_state(
     else:
         pin.computeJointJacobiansTimeVariation(model, data, q, v)
     oMf = pin.updateFramePlacement(model, data, ee_frame_id)
+    # Both come back as fresh C-ordered arrays: their row blocks are used as views, not copied.
     J6 = pin.getFrameJacobian(model, data, ee_frame_id, _LWA)
-    J = J6[:3].copy()
+    J = J6[:3]
     Jdot6 = pin.getFrameJacobianTimeVariation(model, data, ee_frame_id, _LWA)
-    Jdot = Jdot6[:3].copy()
+    Jdot = Jdot6[:3]
     return TaskState(
         q=q,
         v=v,
@@ -119,9 +120,9 @@ def compute_task_state(
         Jdot_v=Jdot @ v,
         M=data.M.copy() if with_dynamics else None,
         nle=data.nle.copy() if with_dynamics else None,
-        J_ang=J6[3:].copy(),
+        J_ang=J6[3:],
         R_WE=oMf.rotation.copy(),
-        Jdot_ang=Jdot6[3:].copy(),
+        Jdot_ang=Jdot6[3:],
     )
 
 

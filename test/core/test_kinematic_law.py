@@ -8,6 +8,7 @@ g below (self-motion ~1 rad/s). A 65 cm error starts with the task velocity scal
 (bound active) and is below 1 mm after 0.655 s.
 """
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -272,9 +273,14 @@ def test_symmetric_bounds_reproduce_the_papers_law_bit_for_bit(state):
     paper = kinematic_step(cfg, task, x_d, np.zeros(3), g)
     bounds = (-cfg.velocity_limit, cfg.velocity_limit)
     general = kinematic_step(cfg, task, x_d, np.zeros(3), g, bounds=bounds)
-    np.testing.assert_array_equal(general.qdot, paper.qdot)
-    np.testing.assert_array_equal(general.qdot_N_applied, paper.qdot_N_applied)
-    assert (general.task_scale, general.null_scale) == (paper.task_scale, paper.null_scale)
+    # The symmetric path is one compiled call, the general one numpy around saturate_bounds
+    # and joints_on_bound: every field must agree, bit for bit.
+    for field in dataclasses.fields(paper):
+        ours, theirs = getattr(paper, field.name), getattr(general, field.name)
+        if isinstance(ours, np.ndarray):
+            np.testing.assert_array_equal(ours, theirs, err_msg=field.name)
+        else:
+            assert ours == theirs, field.name
 
 
 def test_sns_keeps_a_task_that_task_scaling_slows_down():
