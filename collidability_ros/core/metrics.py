@@ -35,7 +35,7 @@ class RunMetrics:
         min_task_scale: Smallest primary-task scale.
         controller_step_us_median: Median wall time of a controller step [us].
         min_ellipsoid_clearance_m: Smallest exact link-ellipsoid to obstacle distance [m]
-            (what the controller's ellipsoids kept).
+            (what the controller's ellipsoids kept; NaN pairs, not resolved, left out).
         min_self_clearance_m: Smallest distance between checked pairs of collision objects
             (the SRDF's enabled pairs, else non-adjacent links) [m]; NaN without geometry.
         self_collided: ``min_self_clearance_m <= 0``.
@@ -120,7 +120,8 @@ def compute_metrics(result: RunResult) -> RunMetrics:
     else:
         torque_ratio = float('nan')
     clearance = result.clearance_m
-    min_ellipsoid = float(np.min(clearance)) if clearance.size else float('inf')
+    # NaN: a pair whose clearance was not resolved (it cannot hold the minimum).
+    min_ellipsoid = float(np.nanmin(clearance)) if clearance.size else float('inf')
     robot = result.robot_clearance_m
     min_clearance = _nanmin(robot) if robot.size else min_ellipsoid
     after_start = []

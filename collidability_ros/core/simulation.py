@@ -30,6 +30,7 @@ __all__ = [
     'simulate',
     'chain_points',
     'ellipsoid_clearance_series',
+    'ellipsoid_clearance_bounds',
     'period_ns',
     'TickRecorder',
     'build_run_result',
@@ -67,6 +68,11 @@ def _ellipsoid_poses(robot, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
     return H_WE[:, :3, 3].copy(), H_WE[:, :3, :3].copy()
 
 
+# Margin [m] between the capsule bound of a pair and the smallest distance found, below which
+# the pair is queried in any case (coal's distances are exact far below it).
+_BOUND_MARGIN_M = 1e-6
+
+
 def ellipsoid_clearance_series(
     p_WC: np.ndarray,
     R_WE: np.ndarray,
@@ -74,12 +80,19 @@ def ellipsoid_clearance_series(
     b: np.ndarray,
     p_WO: np.ndarray,
     radius_m: np.ndarray,
+    minimum_only: bool = False,
 ) -> np.ndarray:
-    """Exact link-ellipsoid to sphere distances at every tick [m], shape (T, L, N).
+    """Exact link-ellipsoid to sphere distances along a run [m], shape (T, L, N).
 
-    Tick by tick the same numbers as :func:`.conventional.clearances` (the same coal query a
-    pair, and its estimate of the deep penetrations where coal's EPA gives up), with the coal
-    shapes built once for the run and without the normals and nearest points.
+    Pair by pair the same numbers as :func:`.conventional.clearances` (the same coal query,
+    and its estimate of the deep penetrations where coal's EPA gives up), with the coal shapes
+    built once for the run and without the normals and nearest points.
+
+    ``minimum_only``: query only the pairs that can hold the run's minimum, NaN elsewhere. Every
+    pair has a lower bound, :func:`ellipsoid_clearance_bounds`; the pairs are queried in
+    increasing bound until the next bound exceeds the smallest distance found by a margin
+    far above coal's tolerance. The minimum, and every (tick, pair) where it is reached (so the
+    first tick of the minimum), are then those of the full series.
 
     Args:
         p_WC: Ellipsoid centres per tick [m], (T, L, 3).
@@ -88,35 +101,107 @@ def ellipsoid_clearance_series(
         b: Semi-axes across [m], (L,).
         p_WO: Sphere centres per tick [m], (T, N, 3).
         radius_m: Sphere radii per tick [m], (T, N).
+        minimum_only: Resolve only what the minimum needs (see above).
     """
     T, L = p_WC.shape[:2]
     N = radius_m.shape[1] if radius_m.ndim == 2 else 0
-    distance = np.empty((T, L, N))
     ellipsoids = [coal.Ellipsoid(float(a[i]), float(b[i]), float(b[i])) for i in range(L)]
     spheres: dict[float, coal.Sphere] = {}
     result = coal.DistanceResult()
     eye = np.eye(3)
+
+    def sphere(r: float) -> coal.Sphere:
+        if r not in spheres:
+            spheres[r] = coal.Sphere(r)
+        return spheres[r]
+
+    if minimum_only:
+        distance = np.full((T, L, N), np.nan)
+        bounds = ellipsoid_clearance_bounds(p_WC, R_WE, a, b, p_WO, radius_m)
+        best = np.inf
+        for flat in np.argsort(bounds, axis=None, kind='stable'):
+            k, i, j = np.unravel_index(flat, bounds.shape)
+            if not bounds[k, i, j] < best + _BOUND_MARGIN_M:
+                break
+            result.clear()
+            d = coal.distance(
+                ellipsoids[i],
+                coal.Transform3s(R_WE[k, i], p_WC[k, i]),
+                sphere(float(radius_m[k, j])),
+                coal.Transform3s(eye, p_WO[k, j]),
+                _REQUEST,
+                result,
+            )
+            distance[k, i, j] = d
+            if not np.isfinite(d) or d < -1e3:
+                _replace_failed(p_WC, R_WE, a, b, p_WO, radius_m, distance, k, [i], [j])
+            best = min(best, distance[k, i, j])
+        return distance
+
+    distance = np.empty((T, L, N))
     for k in range(T):
-        radii = [float(r) for r in radius_m[k]]
-        for r in radii:
-            if r not in spheres:
-                spheres[r] = coal.Sphere(r)
         targets = [
-            (spheres[r], coal.Transform3s(eye, p)) for r, p in zip(radii, p_WO[k], strict=True)
+            (sphere(float(r)), coal.Transform3s(eye, p))
+            for r, p in zip(radius_m[k], p_WO[k], strict=True)
         ]
         row = distance[k]
         for i, ellipsoid in enumerate(ellipsoids):
             pose = coal.Transform3s(R_WE[k, i], p_WC[k, i])
-            for j, (sphere, sphere_pose) in enumerate(targets):
+            for j, (shape, shape_pose) in enumerate(targets):
                 result.clear()
-                row[i, j] = coal.distance(ellipsoid, pose, sphere, sphere_pose, _REQUEST, result)
+                row[i, j] = coal.distance(ellipsoid, pose, shape, shape_pose, _REQUEST, result)
     failed = ~np.isfinite(distance) | (distance < -1e3)
     for k in np.flatnonzero(np.any(failed, axis=(1, 2))):
-        kin = EllipsoidKinematics(p_WC[k], R_WE[k], np.zeros((L, 3, 0)), np.zeros((L, 3, 0)), a, b)
-        spheres_k = SphereObstacles(p_WO[k], np.zeros((N, 3)), radius_m[k])
-        unused = np.zeros((L, N, 3))
-        _replace_failed_penetrations(kin, spheres_k, distance[k], unused, unused.copy())
+        _replace_failed(p_WC, R_WE, a, b, p_WO, radius_m, distance, k, range(L), range(N))
     return distance
+
+
+def _replace_failed(p_WC, R_WE, a, b, p_WO, radius_m, distance, k, links, spheres) -> None:
+    """Where coal gave up: conventional.clearances' estimate (these pairs of tick k, in place)."""
+    links, spheres = list(links), list(spheres)
+    none = np.zeros((len(links), 3, 0))
+    kin = EllipsoidKinematics(p_WC[k, links], R_WE[k, links], none, none, a[links], b[links])
+    obstacles = SphereObstacles(
+        p_WO[k, spheres], np.zeros((len(spheres), 3)), radius_m[k, spheres]
+    )
+    block = distance[k][np.ix_(links, spheres)]
+    unused = np.zeros((*block.shape, 3))
+    _replace_failed_penetrations(kin, obstacles, block, unused, unused.copy())
+    distance[k][np.ix_(links, spheres)] = block
+
+
+def ellipsoid_clearance_bounds(
+    p_WC: np.ndarray,
+    R_WE: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    p_WO: np.ndarray,
+    radius_m: np.ndarray,
+) -> np.ndarray:
+    """Lower bounds of :func:`ellipsoid_clearance_series` [m], (T, L, N) (same arguments).
+
+    Per pair the smaller of two bounds. (1) The capsule of radius ``b`` around the long axis'
+    segment ``|x| <= max(a - b, 0)`` contains the ellipsoid, so the sphere's signed distance
+    to the capsule, ``|p - segment| - b - r``, is at most its signed distance to the
+    ellipsoid (penetration included), and coal's distances are no smaller than the true ones
+    beyond rounding. (2) The estimate :func:`.conventional.clearances` puts in place of a deep
+    penetration coal gave up on, ``(|Q x_c| - 1) (b + r)``.
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    r = np.asarray(radius_m, dtype=float)[:, None, :]  # (T, 1, N)
+    # Sphere centres in each ellipsoid's frame: x_E = R_WE^T (p_WO - p_WC), (T, L, N, 3).
+    x_W = p_WO[:, None, :, :] - p_WC[:, :, None, :]
+    x_E = np.einsum('tlji,tlnj->tlni', R_WE, x_W)
+    half = np.maximum(a - b, 0.0)[None, :, None]
+    along = np.maximum(np.abs(x_E[..., 0]) - half, 0.0)
+    across2 = x_E[..., 1] ** 2 + x_E[..., 2] ** 2
+    capsule = np.sqrt(along**2 + across2) - b[None, :, None] - r
+    scaled = x_E / np.stack(
+        np.broadcast_arrays(a[None, :, None] + r, b[None, :, None] + r, b[None, :, None] + r),
+        axis=-1,
+    )
+    estimate = (np.linalg.norm(scaled, axis=-1) - 1.0) * (b[None, :, None] + r)
+    return np.minimum(capsule, estimate)
 
 
 class TickRecorder:
@@ -141,6 +226,7 @@ def simulate(
     scenario: Scenario,
     duration_s: float | None = None,
     on_tick: Callable[[ControllerOutput, PlantState, SphereObstacles, float], None] | None = None,
+    minimum_only: bool = False,
 ) -> RunResult:
     """Run a scenario in process and return its time series.
 
@@ -150,6 +236,10 @@ def simulate(
         on_tick: Called after every controller step with the output, the plant state it saw,
             the obstacles predicted to the tick and the step's wall time [us] (e.g. by the
             MCAP recorder).
+        minimum_only: Resolve the exact clearances (the ellipsoids' ``clearance_m`` and the
+            robot geometry's ``robot_clearance_m``) only where the run's minima need them, NaN
+            elsewhere (:func:`ellipsoid_clearance_series`, :func:`.geometry.clearance_series`):
+            for sweeps, whose rows keep the minima alone. The metrics are the same.
     """
     ps, cs, ts = scenario.plant, scenario.controller, scenario.tracker
     duration_s = ps.duration_s if duration_s is None else duration_s
@@ -222,9 +312,10 @@ def simulate(
             robot.b,
             rec.array('obstacle_p_W'),
             np.array(radii),
+            minimum_only,
         ),
     )
-    return build_run_result(scenario, rec)
+    return build_run_result(scenario, rec, minimum_only)
 
 
 def _pairs(out: ControllerOutput, name: str, n_links: int, obstacles) -> np.ndarray:
@@ -233,8 +324,14 @@ def _pairs(out: ControllerOutput, name: str, n_links: int, obstacles) -> np.ndar
     return getattr(out.measure.pairs, name)
 
 
-def build_run_result(scenario: Scenario, rec: TickRecorder) -> RunResult:
-    """The :class:`RunResult` of the ticks in ``rec``, with the scenario's names and bounds."""
+def build_run_result(
+    scenario: Scenario, rec: TickRecorder, minimum_only: bool = False
+) -> RunResult:
+    """The :class:`RunResult` of the ticks in ``rec``, with the scenario's names and bounds.
+
+    ``minimum_only``: the robot's clearances resolved only where their minima need them
+    (:func:`robot_safety_series`).
+    """
     cs, ps, ts = scenario.controller, scenario.plant, scenario.tracker
     law = cs.controller.law
     limits = cs.controller.kinematic if law == 'kinematic' else cs.controller.dynamic
@@ -260,7 +357,7 @@ def build_run_result(scenario: Scenario, rec: TickRecorder) -> RunResult:
     )
     semi = np.column_stack([cs.robot.a, cs.robot.b])
     arrays = {key: rec.array(key) for key in rec.rows}
-    arrays.update(robot_safety_series(scenario, arrays))
+    arrays.update(robot_safety_series(scenario, arrays, minimum_only))
     return RunResult(
         info=info,
         obstacle_radius_m=ts.scripted.radius,
@@ -275,11 +372,14 @@ def build_run_result(scenario: Scenario, rec: TickRecorder) -> RunResult:
 GEOMETRY_STRIDE_TICKS = 10
 
 
-def robot_safety_series(scenario: Scenario, arrays: dict[str, np.ndarray]) -> dict:
+def robot_safety_series(
+    scenario: Scenario, arrays: dict[str, np.ndarray], minimum_only: bool = False
+) -> dict:
     """Clearances of the plant robot's own geometry and joint-limit excess along a run.
 
     From the recorded joint positions (one per DoF) and obstacle centres alone, so that a run
-    rebuilt from a recording gets the same values as the simulated one.
+    rebuilt from a recording gets the same values as the simulated one. ``minimum_only``: the
+    obstacle clearances resolved only where their minima need them (``clearance_series``).
     """
     robot, out = scenario.plant.robot, {}
     if 'q' not in arrays or len(arrays['q']) == 0:
@@ -297,7 +397,9 @@ def robot_safety_series(scenario: Scenario, arrays: dict[str, np.ndarray]) -> di
     also = ()
     clearance = arrays.get('clearance_m')
     if clearance is not None and clearance.size:
-        also = (int(np.argmin(clearance.reshape(len(clearance), -1).min(axis=1))),)
+        # The first tick of the smallest ellipsoid clearance (NaN: a pair left unresolved).
+        per_tick = np.fmin.reduce(clearance.reshape(len(clearance), -1), axis=1)
+        also = (int(np.nanargmin(per_tick)),)
     plane = scenario.controller.controller.plane
     series = clearance_series(
         geometry,
@@ -308,6 +410,7 @@ def robot_safety_series(scenario: Scenario, arrays: dict[str, np.ndarray]) -> di
         also,
         None if plane is None else (np.asarray(plane.normal), plane.offset_m),
         arrays['t_s'],
+        minimum_only,
     )
     out['robot_clearance_m'] = series.obstacle_m
     if geometry.self_pairs:

@@ -116,6 +116,15 @@ def test_without_robot_geometry_the_ellipsoid_clearance_is_reported():
     assert math.isnan(metrics.max_joint_limit_excess_rad)
 
 
+def test_unresolved_ellipsoid_pairs_are_left_out():
+    """A minimum-only run leaves the pairs that cannot hold the minimum NaN."""
+    ellipsoid = np.full((T, L, N), np.nan)
+    ellipsoid[3, 0, 0], ellipsoid[4, 0, 1] = 0.07, 0.05
+    metrics = compute_metrics(run(clearance_m=ellipsoid))
+    assert metrics.min_ellipsoid_clearance_m == pytest.approx(0.05)
+    assert metrics.min_clearance_m == pytest.approx(0.05) and not metrics.collided
+
+
 def test_nan_ticks_are_not_evaluated_ticks():
     robot = np.full((T, N), np.nan)
     robot[::2] = 0.3

@@ -14,6 +14,7 @@ from collidability_ros.core.obstacles import SphereObstacles
 from collidability_ros.core.robot import RobotModel, paper_arm_urdf_path
 from collidability_ros.core.simulation import (
     chain_points,
+    ellipsoid_clearance_bounds,
     ellipsoid_clearance_series,
     simulate,
 )
@@ -120,16 +121,59 @@ def test_clearance_series_is_the_conventional_clearances_tick_by_tick(
         obstacles.append(
             SphereObstacles(p, np.zeros((spheres, 3)), rng.uniform(0.05, 0.5, spheres))
         )
-    series = ellipsoid_clearance_series(
+    series = ellipsoid_clearance_series(*_run_arrays(kins, obstacles))
+    expected = [clearances(k, o).distance_m for k, o in zip(kins, obstacles, strict=True)]
+    assert np.array_equal(series, np.array(expected).reshape(ticks, len(ARM.a), spheres))
+
+
+def _run_arrays(kins, obstacles):
+    """The arguments of ellipsoid_clearance_series for these ticks."""
+    T, N = len(kins), obstacles[0].count
+    return (
         np.array([k.p_WC for k in kins]),
         np.array([k.R_WE for k in kins]),
         ARM.a,
         ARM.b,
-        np.array([o.p_WO for o in obstacles]).reshape(ticks, spheres, 3),
-        np.array([o.radius for o in obstacles]).reshape(ticks, spheres),
+        np.array([o.p_WO for o in obstacles]).reshape(T, N, 3),
+        np.array([o.radius for o in obstacles]).reshape(T, N),
     )
-    expected = [clearances(k, o).distance_m for k, o in zip(kins, obstacles, strict=True)]
-    assert np.array_equal(series, np.array(expected).reshape(ticks, len(ARM.a), spheres))
+
+
+def _random_run(rng, ticks, spheres, speed):
+    """A random joint path and spheres in uniform motion near the arm, some crossing it."""
+    data = ARM.create_data()
+    q0, dq = rng.uniform(-np.pi, np.pi, ARM.nq), rng.normal(scale=0.05, size=ARM.nq)
+    p0 = rng.uniform(-3.0, 3.0, (spheres, 3))
+    v = rng.normal(scale=speed, size=(spheres, 3))
+    radius = rng.uniform(0.05, 0.5, spheres)
+    kins = [ARM.ellipsoid_kinematics(data, q0 + k * dq) for k in range(ticks)]
+    obstacles = [SphereObstacles(p0 + k * v, v, radius) for k in range(ticks)]
+    return kins, obstacles
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    ticks=st.integers(1, 60),
+    spheres=st.integers(1, 3),
+    speed=st.floats(0.0, 0.2),
+)
+def test_minimum_only_keeps_the_minimum_and_where_it_is_reached(seed, ticks, spheres, speed):
+    """Against the full series: the same minimum, at the same (tick, pair) entries.
+
+    Every resolved entry is the full one; the bounds bound the full series.
+    """
+    kins, obstacles = _random_run(np.random.default_rng(seed), ticks, spheres, speed)
+    arrays = _run_arrays(kins, obstacles)
+    full = ellipsoid_clearance_series(*arrays)
+    pruned = ellipsoid_clearance_series(*arrays, minimum_only=True)
+    assert np.all(ellipsoid_clearance_bounds(*arrays) <= full + 1e-9)
+    resolved = ~np.isnan(pruned)
+    assert np.array_equal(pruned[resolved], full[resolved])
+    assert np.nanmin(pruned) == full.min()
+    assert np.all(resolved[full == full.min()])
+    per_tick = np.fmin.reduce(pruned.reshape(ticks, -1), axis=1)
+    assert int(np.nanargmin(per_tick)) == int(np.argmin(full.reshape(ticks, -1).min(axis=1)))
 
 
 def test_recorded_poses_and_clearances_are_those_of_the_recorded_configuration():
