@@ -176,7 +176,8 @@ def run_one(spec: SweepSpec, seed: int, key: RunKey) -> dict[str, Any]:
         scenario = build_scenario(spec, scene, key)
         split = _EffortSplit()
         started, started_cpu = time.perf_counter(), time.process_time()
-        result = simulate(scenario, on_tick=split)
+        # The row keeps the minima of the clearances alone: resolve only what they need.
+        result = simulate(scenario, on_tick=split, minimum_only=True)
         row['wall_s'] = time.perf_counter() - started
         row['cpu_s'] = time.process_time() - started_cpu
     except CollidabilityError as err:
