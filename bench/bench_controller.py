@@ -296,6 +296,58 @@ def floor_function(model, data, plan: list):
     return namespace['floor']
 
 
+def python_floor_function(robot, data, plan: list, obstacles):
+    """``python_floor(q, v)``: the floor plus what any step written in Python adds to it.
+
+    After the calls of ``plan``: read the placement of every link ellipsoid
+    (``data.oMf[f].np``, and the ``.np`` of each placement a call returned), take M and N when
+    the law computed them, and hand all of it, with the Jacobians the calls returned, q, v and
+    the obstacle arrays, to one compiled function that does nothing. None of the law's
+    arithmetic: a step whose math were all compiled into one call still costs this much, so
+    step / floor cannot go below ``python_floor / floor`` in Python.
+    """
+    from numba import njit
+
+    namespace = {'model': robot.model, 'data': data, 'oMf': data.oMf}
+    lines, passed = ['def python_floor(q, v):'], ['q', 'v']
+    for k, (name, args) in enumerate(plan):
+        namespace[f'f{k}'] = getattr(pin, name)
+        names = []
+        for j, arg in enumerate(args):
+            if isinstance(arg, str):
+                names.append(arg)
+            else:
+                namespace[f'c{k}_{j}'] = arg
+                names.append(f'c{k}_{j}')
+        lines.append(f'    r{k} = f{k}({", ".join(names)})')
+    # What each call returns decides what is read: arrays as they are, placements as .np.
+    probe = robot.create_data()
+    q, v = pin.neutral(robot.model), np.zeros(robot.nv)
+    for k, (name, args) in enumerate(plan):
+        values = [{'model': robot.model, 'data': probe, 'q': q, 'v': v}.get(a, a) for a in args]
+        value = getattr(pin, name)(*values)
+        if isinstance(value, np.ndarray):
+            passed.append(f'r{k}')
+        elif isinstance(value, pin.SE3):
+            lines.append(f'    p{k} = r{k}.np')
+            passed.append(f'p{k}')
+    for i, frame_id in enumerate(robot.ellipsoid_frame_ids):
+        lines.append(f'    e{i} = oMf[{frame_id}].np')
+        passed.append(f'e{i}')
+    if any(name == 'computeAllTerms' for name, _ in plan):
+        lines.append('    M, nle = data.M, data.nle')
+        passed += ['M', 'nle']
+    for name in ('p_WO', 'v_WO', 'radius'):
+        namespace[name] = np.ascontiguousarray(getattr(obstacles, name), dtype=float)
+        passed.append(name)
+    params = ', '.join(f'a{i}' for i in range(len(passed)))
+    exec(f'def noop({params}):\n    return 0.0', namespace)  # noqa: S102 - our own names
+    namespace['noop'] = njit(namespace['noop'])
+    lines.append(f'    noop({", ".join(passed)})')
+    exec('\n'.join(lines), namespace)  # noqa: S102 - names and constants of our own plan
+    return namespace['python_floor']
+
+
 def separate_dynamics_plan(plan: list) -> list | None:
     """The plan with ``computeAllTerms`` as the three calls the law needs of it, or None.
 
@@ -344,6 +396,7 @@ def pinocchio_floors(robot, cfg, q0, obstacles) -> tuple[list, list]:
     tracer.step(0.0, q, v, obstacles)
     plan = trace_pinocchio_calls(tracer, q, v, obstacles, cfg.control_period_s)
     floors = [('floor', floor_function(robot.model, robot.create_data(), plan))]
+    floors.append(('python', python_floor_function(robot, robot.create_data(), plan, obstacles)))
     separate = separate_dynamics_plan(plan)
     if separate is not None:
         alternative = floor_function(robot.model, robot.create_data(), separate)
@@ -474,10 +527,14 @@ def time_case(robot, cfg, q0, obstacles, repeats: int, warmup: int, cold_repeats
         result['floor']['in_loop_median_us'] = float(np.median(in_loop_ns[0]) / 1e3)
         for i, (key, _) in enumerate(floors[1:], start=1):
             result['floor'][f'{key}_median_us'] = float(np.median(floor_ns[i]) / 1e3)
+            result['floor'][f'{key}_cold_median_us'] = float(np.median(cold_floor_ns[i]) / 1e3)
         result['cold'] = _stats(cold_ns)
         result['cold']['sleep_s'] = dt
         result['cold']['floor'] = _stats(cold_floor_ns[0])
         result['step_over_floor'] = result['median_us'] / result['floor']['median_us']
+        result['python_floor_over_floor'] = (
+            result['floor']['python_median_us'] / result['floor']['median_us']
+        )
         result['cold_over_hot'] = result['cold']['median_us'] / result['median_us']
         result['cold_floor_over_hot_floor'] = (
             result['cold']['floor']['median_us'] / result['floor']['median_us']
@@ -599,15 +656,17 @@ def first_use_cost() -> dict:
 def print_table(results: dict) -> None:
     """Ratios first (step / floor, cold / hot), then this machine's absolute times [us]."""
     cases, before = results['cases'], results.get('baseline_cases') or {}
-    head = f'{"case":28s} {"step/floor":>10s} {"cold/hot":>8s} {"floor c/h":>9s} |'
+    head = f'{"case":28s} {"step/floor":>10s} {"py/floor":>8s} {"cold/hot":>8s}'
+    head += f' {"floor c/h":>9s} |'
     head += f' {"step":>6s} {"p10":>6s} {"p90":>6s} {"floor":>6s} {"cold":>6s} {"c.floor":>7s}'
-    print(f'{"":59s}| this machine [us] (medians; p10, p90 of the step)')
+    print(f'{"":68s}| this machine [us] (medians; p10, p90 of the step)')
     print(head + (f' {"before":>7s} {"speedup":>7s}' if before else ''))
     for name, r in cases.items():
-        ratios = f'{"":10s} {"":8s} {"":9s}'
+        ratios = f'{"":10s} {"":8s} {"":8s} {"":9s}'
         floor = f'{"":6s} {"":6s} {"":7s}'
         if 'floor' in r:
-            ratios = f'{r["step_over_floor"]:9.1f}x {r["cold_over_hot"]:7.2f}x'
+            ratios = f'{r["step_over_floor"]:9.1f}x {r["python_floor_over_floor"]:7.2f}x'
+            ratios += f' {r["cold_over_hot"]:7.2f}x'
             ratios += f' {r["cold_floor_over_hot_floor"]:8.2f}x'
             floor = f'{r["floor"]["median_us"]:6.1f} {r["cold"]["median_us"]:6.1f}'
             floor += f' {r["cold"]["floor"]["median_us"]:7.1f}'
@@ -619,7 +678,8 @@ def print_table(results: dict) -> None:
         print(line)
     print(
         'floor: the Pinocchio calls of the step replayed on the same model and states; '
-        'cold: each after a sleep of one control period'
+        'py: the floor plus reading its results and one empty compiled call taking them '
+        '(what any Python step adds); cold: each after a sleep of one control period'
     )
     neo = results.get('neo')
     if neo:
