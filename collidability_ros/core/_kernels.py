@@ -429,6 +429,41 @@ def collidability_pairs(
     return total
 
 
+# --- link frames from Pinocchio's joint Jacobians -----------------------------------------------
+
+
+@njit(
+    types.void(_IT3, types.Array(float64, 2, 'F', readonly=True), int8[:, ::1], _M, _T3, _T3, _T3),
+    **_OPTIONS,
+)
+def frame_kinematics(H, J_world, support, p_WC, R_WE, J_lin, J_ang):
+    """Placements and LOCAL_WORLD_ALIGNED Jacobians of L frames from ``data.J``.
+
+    ``H`` (L, 4, 4): the frames' placements in W; ``J_world`` (6, n): Pinocchio's joint
+    Jacobians in W at the world origin (``data.J``, column-major); ``support`` (L, n): 1 where
+    velocity DoF k moves frame i. Column k of frame i's Jacobian at its origin p is
+    ``[v_k + w_k x p; w_k]`` on its support, 0 elsewhere (as ``pin.getFrameJacobian``).
+    """
+    n_frames, nv = H.shape[0], J_world.shape[1]
+    for i in range(n_frames):
+        p0, p1, p2 = H[i, 0, 3], H[i, 1, 3], H[i, 2, 3]
+        p_WC[i, 0], p_WC[i, 1], p_WC[i, 2] = p0, p1, p2
+        for r in range(3):
+            for c in range(3):
+                R_WE[i, r, c] = H[i, r, c]
+        for k in range(nv):
+            if support[i, k]:
+                w0, w1, w2 = J_world[3, k], J_world[4, k], J_world[5, k]
+                J_lin[i, 0, k] = J_world[0, k] + (w1 * p2 - w2 * p1)
+                J_lin[i, 1, k] = J_world[1, k] + (w2 * p0 - w0 * p2)
+                J_lin[i, 2, k] = J_world[2, k] + (w0 * p1 - w1 * p0)
+                J_ang[i, 0, k], J_ang[i, 1, k], J_ang[i, 2, k] = w0, w1, w2
+            else:
+                for r in range(3):
+                    J_lin[i, r, k] = 0.0
+                    J_ang[i, r, k] = 0.0
+
+
 # --- chain Hessian contractions ----------------------------------------------------------------
 
 

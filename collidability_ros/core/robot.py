@@ -19,6 +19,7 @@ from types import MappingProxyType
 import numpy as np
 import pinocchio as pin
 
+from ._compiled import call_kernel, kernels
 from .description import RobotDescription, paper_arm_urdf_path
 from .exceptions import ConfigError, ModelError
 from .joint_space import configuration, positions
@@ -164,6 +165,7 @@ class RobotModel:
     ellipsoid_frame_ids: tuple[int, ...] = field(init=False)
     a: np.ndarray = field(init=False, repr=False)
     b: np.ndarray = field(init=False, repr=False)
+    _support: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         names = [f.name for f in self.model.frames]
@@ -179,6 +181,7 @@ class RobotModel:
         object.__setattr__(self, 'ellipsoid_frame_ids', tuple(ids))
         object.__setattr__(self, 'a', np.array([e.a for e in self.ellipsoids]))
         object.__setattr__(self, 'b', np.array([e.b for e in self.ellipsoids]))
+        object.__setattr__(self, '_support', _velocity_support(self.model, ids))
         object.__setattr__(self, 'locked_joints', MappingProxyType(dict(self.locked_joints)))
         if self.limits is not None and self.limits.nv != self.model.nv:
             raise ModelError(f'joint limits for {self.limits.nv} DoF, model has {self.model.nv}')
@@ -324,21 +327,33 @@ class RobotModel:
         if update:
             pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
-        # One 4x4 pose and one 6 x n Jacobian per ellipsoid, split once for all (fewer copies).
-        ids = self.ellipsoid_frame_ids
+        # The placements from Pinocchio; the frame Jacobians from its joint Jacobians (data.J,
+        # which the kinematics above computed) in one compiled call instead of one
+        # getFrameJacobian call per ellipsoid.
+        ids, nv = self.ellipsoid_frame_ids, model.nv
         H_WE = np.empty((len(ids), 4, 4))
-        J = np.empty((len(ids), 6, model.nv))
-        oMf, frame_jacobian = data.oMf, pin.getFrameJacobian
+        oMf = data.oMf
         for k, frame_id in enumerate(ids):
             H_WE[k] = oMf[frame_id].np
-            J[k] = frame_jacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)
-        p_WC, R_WE = H_WE[:, :3, 3].copy(), H_WE[:, :3, :3].copy()
-        J_lin, J_ang = J[:, :3].copy(), J[:, 3:].copy()
+        p_WC, R_WE = np.empty((len(ids), 3)), np.empty((len(ids), 3, 3))
+        J_lin, J_ang = np.empty((len(ids), 3, nv)), np.empty((len(ids), 3, nv))
+        outputs = (p_WC, R_WE, J_lin, J_ang)
+        call_kernel(kernels().frame_kinematics, (H_WE, data.J), self._support, *outputs)
         return EllipsoidKinematics(p_WC, R_WE, J_lin, J_ang, self.a, self.b)
 
     def neutral(self) -> np.ndarray:
         """The neutral configuration of the model."""
         return pin.neutral(self.model)
+
+
+def _velocity_support(model: pin.Model, frame_ids) -> np.ndarray:
+    """(L, nv) int8: 1 where velocity DoF k moves frame i (its parent joint's supports)."""
+    support = np.zeros((len(frame_ids), model.nv), dtype=np.int8)
+    for i, frame_id in enumerate(frame_ids):
+        for joint_id in model.supports[model.frames[frame_id].parentJoint][1:]:  # not 'universe'
+            joint = model.joints[joint_id]
+            support[i, joint.idx_v : joint.idx_v + joint.nv] = 1
+    return support
 
 
 def fit_ellipsoid_between_joints(

@@ -1,5 +1,6 @@
 """Robot model: ellipsoid kinematics, fitting helpers, limits, reduced models, errors."""
 
+import functools
 from pathlib import Path
 import xml.etree.ElementTree as ET
 
@@ -49,6 +50,37 @@ def test_ellipsoid_centre_jacobian_matches_finite_differences():
         assert np.allclose((plus.p_WC - kin.p_WC) / step, kin.J_lin[:, :, k], atol=1e-5)
 
 
+def _pinocchio_frames(robot, q):
+    """Placements and LOCAL_WORLD_ALIGNED Jacobians of the ellipsoid frames, by Pinocchio."""
+    model, data = robot.model, robot.create_data()
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    placements = [data.oMf[f] for f in robot.ellipsoid_frame_ids]
+    jacobians = [
+        pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED)
+        for f in robot.ellipsoid_frame_ids
+    ]
+    return placements, np.array(jacobians)
+
+
+@pytest.mark.parametrize('arm', ['paper', 'panda', 'kinova'])
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_ellipsoid_kinematics_are_pinocchios_frame_jacobians(arm, seed):
+    # The Jacobians come from data.J in a compiled call; Pinocchio's own per-frame call is the
+    # reference, on a serial arm, a reduced model and one with continuous joints (nq != nv).
+    robot = _arm(arm)
+    lower = np.maximum(robot.limits.lower_rad, -np.pi)
+    upper = np.minimum(robot.limits.upper_rad, np.pi)
+    q = robot.configuration(np.random.default_rng(seed).uniform(lower, upper))
+    kin = robot.ellipsoid_kinematics(robot.create_data(), q)
+    placements, J = _pinocchio_frames(robot, q)
+    np.testing.assert_array_equal(kin.p_WC, [m.translation for m in placements])
+    np.testing.assert_array_equal(kin.R_WE, [m.rotation for m in placements])
+    np.testing.assert_allclose(kin.J_lin, J[:, :3], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(kin.J_ang, J[:, 3:])
+
+
 def test_fit_between_joints_contains_the_link_segment():
     for ell in fit_ellipsoid_between_joints(ROBOT.model, radius_m=0.05):
         # Both ends of the 1 m segment, 5 cm off axis, lie inside: (h/a)^2 + (r/b)^2 <= 1.
@@ -96,6 +128,15 @@ def panda(**kw) -> RobotModel:
     return RobotModel.from_description(
         RobotDescription.load(PANDA.urdf_path()), 'panda_hand_tcp', None, **kw
     )
+
+
+@functools.cache
+def _arm(name: str) -> RobotModel:
+    if name == 'paper':
+        return ROBOT
+    if name == 'panda':
+        return panda(locked_joints=FINGERS)
+    return RobotModel.from_urdf(NAMED_ROBOTS['kinova'].urdf_path(), 'j2s6s200_end_effector', None)
 
 
 def test_limits_are_the_urdfs():
