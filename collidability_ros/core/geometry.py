@@ -432,8 +432,10 @@ def _sphere_bounds(
     """Lower bounds of the hull distances [m], (T, G, N): to a sphere containing each hull.
 
     Each hull lies in the ball around its local bounding box (coal's ``aabb_center``,
-    ``aabb_radius``), so its signed distance to an obstacle sphere is at least the ball's,
-    ``|p - c| - R - r``; a hull also contains its mesh.
+    ``aabb_radius``), so an obstacle sphere clear of the ball, ``|p - c| - R - r > 0``, is at
+    least that far from the hull, and coal's distance of separated shapes (GJK) is no smaller
+    than the true one beyond rounding. Pairs that may touch get no bound (-inf): coal's
+    penetration depths (EPA) need not be geometric.
     """
     centre_G, extent = [], []
     for shape in geometry._hulls:
@@ -442,7 +444,8 @@ def _sphere_bounds(
         extent.append(float(shape.aabb_radius))
     c_W = np.einsum('tgij,gj->tgi', H_WG[:, :, :3, :3], np.array(centre_G)) + H_WG[:, :, :3, 3]
     gap = np.linalg.norm(p_WO[:, None, :, :] - c_W[:, :, None, :], axis=-1)
-    return gap - np.array(extent)[None, :, None] - radius_m[None, None, :]
+    clear = gap - np.array(extent)[None, :, None] - radius_m[None, None, :]
+    return np.where(clear > _BOUND_MARGIN_M, clear, -np.inf)
 
 
 def _search_minimum(geometry, placements, p_WO, radius, j, ticks, lower, hull, resolve) -> None:

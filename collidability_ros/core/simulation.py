@@ -180,12 +180,12 @@ def ellipsoid_clearance_bounds(
 ) -> np.ndarray:
     """Lower bounds of :func:`ellipsoid_clearance_series` [m], (T, L, N) (same arguments).
 
-    Per pair the smaller of two bounds. (1) The capsule of radius ``b`` around the long axis'
-    segment ``|x| <= max(a - b, 0)`` contains the ellipsoid, so the sphere's signed distance
-    to the capsule, ``|p - segment| - b - r``, is at most its signed distance to the
-    ellipsoid (penetration included), and coal's distances are no smaller than the true ones
-    beyond rounding. (2) The estimate :func:`.conventional.clearances` puts in place of a deep
-    penetration coal gave up on, ``(|Q x_c| - 1) (b + r)``.
+    The capsule of radius ``b`` around the long axis' segment ``|x| <= max(a - b, 0)``
+    contains the ellipsoid, so a sphere clear of the capsule, ``|p - segment| - b - r > 0``,
+    is at least that far from the ellipsoid, and coal's distance of separated shapes (GJK) is
+    no smaller than the true one beyond rounding. Pairs that may touch get no bound (-inf):
+    coal's penetration depths (EPA) can exceed the geometric one (a depth beyond ``b + r``
+    has been seen), and its estimate where EPA gives up is no distance either.
     """
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     r = np.asarray(radius_m, dtype=float)[:, None, :]  # (T, 1, N)
@@ -194,14 +194,8 @@ def ellipsoid_clearance_bounds(
     x_E = np.einsum('tlji,tlnj->tlni', R_WE, x_W)
     half = np.maximum(a - b, 0.0)[None, :, None]
     along = np.maximum(np.abs(x_E[..., 0]) - half, 0.0)
-    across2 = x_E[..., 1] ** 2 + x_E[..., 2] ** 2
-    capsule = np.sqrt(along**2 + across2) - b[None, :, None] - r
-    scaled = x_E / np.stack(
-        np.broadcast_arrays(a[None, :, None] + r, b[None, :, None] + r, b[None, :, None] + r),
-        axis=-1,
-    )
-    estimate = (np.linalg.norm(scaled, axis=-1) - 1.0) * (b[None, :, None] + r)
-    return np.minimum(capsule, estimate)
+    capsule = np.sqrt(along**2 + x_E[..., 1] ** 2 + x_E[..., 2] ** 2) - b[None, :, None] - r
+    return np.where(capsule > _BOUND_MARGIN_M, capsule, -np.inf)
 
 
 class TickRecorder:

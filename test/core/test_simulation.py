@@ -193,3 +193,34 @@ def test_recorded_poses_and_clearances_are_those_of_the_recorded_configuration()
         assert np.array_equal(result.chain_W[k], chain_points(robot, draw, q))
         obstacles = SphereObstacles(result.obstacle_p_W[k], result.obstacle_v_W[k], radius)
         assert np.array_equal(result.clearance_m[k], clearances(kin, obstacles).distance_m)
+
+
+def test_minimum_only_finds_a_penetration_deeper_than_the_geometry_allows():
+    """Pairs that may touch are queried in any case: coal's EPA depths need not be geometric.
+
+    A pair of a paper-arm sweep run where coal reports -0.288 m, beyond the deepest
+    geometric penetration -(b + r) = -0.256 m, next to a shallower penetration (-0.236 m)
+    whose capsule bound is below the deep pair's.
+    """
+    p_WC = np.array([-0.10078962794174401, -0.10337441181795637, -0.9900291997011379])
+    R_WE = np.array(
+        [
+            [-0.6968119488145558, -0.29704409182811975, 0.652853670817028],
+            [-0.29511834043424856, 0.9483322052419481, 0.11649546617906918],
+            [-0.6537264512994682, -0.11149365906163114, -0.7484723714743604],
+        ]
+    )
+    deep = np.array([-0.1712567055531471, -0.1441925507714566, -1.1239782302563397])
+    shallow = p_WC + 0.02 * R_WE[:, 1]  # across the long axis, 0.02 m from the centre
+    arrays = (
+        np.tile(p_WC, (2, 1, 1)),
+        np.tile(R_WE, (2, 1, 1, 1)),
+        np.array([0.6]),
+        np.array([0.1]),
+        np.array([[shallow], [deep]]),
+        np.full((2, 1), 0.15559637364038262),
+    )
+    full = ellipsoid_clearance_series(*arrays)
+    pruned = ellipsoid_clearance_series(*arrays, minimum_only=True)
+    assert np.nanmin(pruned) == full.min()
+    assert np.all(ellipsoid_clearance_bounds(*arrays) <= full)
