@@ -273,6 +273,23 @@ def trace_pinocchio_calls(controller, q, v, obstacles, t_s: float = 0.0) -> list
     return calls
 
 
+def with_frame_jacobians(plan: list, robot) -> list:
+    """``plan`` with one ``getFrameJacobian`` per link ellipsoid frame it does not ask for.
+
+    The step uses every ellipsoid's frame Jacobian but computes them from the joint Jacobians
+    in its own compiled call (``RobotModel.ellipsoid_kinematics``); the floor keeps Pinocchio's
+    own way to get them, as issue 12 defines it (the frame Jacobians the step uses), so that
+    it does not shrink when the step stops calling Pinocchio for them.
+    """
+    asked = {args[2] for name, args in plan if name == 'getFrameJacobian'}
+    extra = [
+        ('getFrameJacobian', ('model', 'data', frame_id, pin.LOCAL_WORLD_ALIGNED))
+        for frame_id in robot.ellipsoid_frame_ids
+        if frame_id not in asked
+    ]
+    return plan + extra
+
+
 def floor_function(model, data, plan: list):
     """``floor(q, v)``: the calls of ``plan`` (``trace_pinocchio_calls``) on ``model, data``.
 
@@ -394,7 +411,9 @@ def pinocchio_floors(robot, cfg, q0, obstacles) -> tuple[list, list]:
     v = 1e-3 * np.arange(1, robot.nv + 1)
     tracer = RedundancyController(robot, cfg)
     tracer.step(0.0, q, v, obstacles)
-    plan = trace_pinocchio_calls(tracer, q, v, obstacles, cfg.control_period_s)
+    plan = with_frame_jacobians(
+        trace_pinocchio_calls(tracer, q, v, obstacles, cfg.control_period_s), robot
+    )
     floors = [('floor', floor_function(robot.model, robot.create_data(), plan))]
     floors.append(('python', python_floor_function(robot, robot.create_data(), plan, obstacles)))
     separate = separate_dynamics_plan(plan)

@@ -52,7 +52,9 @@ def kernel_chain(robot, cfg, obstacles, t_s: float):
     ee, ids = robot.ee_frame_id, list(robot.ellipsoid_frame_ids)
     n_links, n, n_obs = len(ids), model.nv, obstacles.count
     law, measure = cfg.kinematic, cfg.collidability
-    H, J_ell = np.empty((n_links, 4, 4)), np.empty((n_links, 6, n))
+    H, support = np.empty((n_links, 4, 4)), robot._support  # noqa: SLF001 - the step's own
+    p_WC, R_WE = np.empty((n_links, 3)), np.empty((n_links, 3, 3))
+    J_lin, J_ang = np.empty((n_links, 3, n)), np.empty((n_links, 3, n))
     J_pinv, null_projector, sigma = np.empty((n, 3)), np.empty((n, n)), np.empty(3)
     qdot_d, dqdot_d = np.empty(n), np.empty((n, n))
     gradient, grad_h = np.empty(n), np.empty(n)
@@ -92,9 +94,7 @@ def kernel_chain(robot, cfg, obstacles, t_s: float):
         pin.updateFramePlacements(model, data)
         for i, frame_id in enumerate(ids):
             H[i] = oMf[frame_id].np
-            J_ell[i] = frame_jacobian(model, data, frame_id, _LWA)
-        p_WC, R_WE = H[:, :3, 3].copy(), H[:, :3, :3].copy()
-        J_lin, J_ang = J_ell[:, :3].copy(), J_ell[:, 3:].copy()
+        k.frame_kinematics(H, data.J, support, p_WC, R_WE, J_lin, J_ang)
         J, J_e_ang = J6[:3], J6[3:]
         p_WE = oMe.translation.copy()
         if 'trajectory' not in anchor:  # anchored at the first call, as the controller does
