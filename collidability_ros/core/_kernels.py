@@ -892,6 +892,67 @@ def kinematic_scale_step(
     return s, k, status, count
 
 
+@njit(
+    types.void(
+        _IM, _IM, _IM, _IV, _IM, _IV, _IV, _IV, _IV,
+        _IV, _IV, _IV, _IV, _IV, float64, float64, float64,
+        _V, _V, _V, _V, _V, _V, _V, _V, _V, _V, _V,
+    ),
+    **_OPTIONS,
+)  # fmt: skip
+def dynamic_parts(
+    J_pinv, P, M, nle, Jdot, Jdot_v, v_WE, v, p_WE,
+    x_d, xdot_d, xddot_d, g, gdot, position_gain, velocity_gain, nullspace_gain,
+    e, edot, a, qddot_R, tau_R, qdot_R, qdot_N, edot_N, inner, phi_N, tau_N,
+):  # fmt: skip
+    """The dynamic law's parts before Sat (eq. 53-58; see ``dynamic_law.dynamic_step``).
+
+    ``e = x_d - p_WE``, ``edot = xdot_d - v_WE``,
+    ``a = xddot_d + K_v edot + K_p e - Jdot v``, ``qddot_R = J^+ a``, ``tau_R = M qddot_R + N``;
+    ``qdot_R = J^+ v_WE``, ``qdot_N = P v``, ``edot_N = P g - qdot_N``,
+    ``inner = gdot + Jdot^T (J^+)^T (qdot_R - g) + K_N edot_N``, ``phi_N = P inner``,
+    ``tau_N = M phi_N``, with ``P = I - J^+ J``: one call for about twenty numpy operations.
+    """
+    m, n = x_d.shape[0], v.shape[0]
+    for i in range(m):
+        e[i] = x_d[i] - p_WE[i]
+        edot[i] = xdot_d[i] - v_WE[i]
+        a[i] = xddot_d[i] + velocity_gain * edot[i] + position_gain * e[i] - Jdot_v[i]
+    for j in range(n):
+        acc_a = acc_v = 0.0
+        for i in range(m):
+            acc_a += J_pinv[j, i] * a[i]
+            acc_v += J_pinv[j, i] * v_WE[i]
+        qddot_R[j], qdot_R[j] = acc_a, acc_v
+    y = np.zeros(m)  # (J^+)^T (qdot_R - g)
+    for j in range(n):
+        d = qdot_R[j] - g[j]
+        for i in range(m):
+            y[i] += J_pinv[j, i] * d
+    for j in range(n):
+        acc_tau = acc_v = acc_g = acc_c = 0.0
+        for k in range(n):
+            acc_tau += M[j, k] * qddot_R[k]
+            acc_v += P[j, k] * v[k]
+            acc_g += P[j, k] * g[k]
+        for i in range(m):
+            acc_c += Jdot[i, j] * y[i]
+        tau_R[j] = acc_tau + nle[j]
+        qdot_N[j] = acc_v
+        edot_N[j] = acc_g - acc_v
+        inner[j] = gdot[j] + acc_c + nullspace_gain * edot_N[j]
+    for j in range(n):
+        acc = 0.0
+        for k in range(n):
+            acc += P[j, k] * inner[k]
+        phi_N[j] = acc
+    for j in range(n):
+        acc = 0.0
+        for k in range(n):
+            acc += M[j, k] * phi_N[k]
+        tau_N[j] = acc
+
+
 @njit(float64(_IV, _IV, _IV, _IV), **_OPTIONS)
 def max_feasible_step_bounds(base, direction, lower, upper):
     """Largest ``k in [0, 1]`` with ``lower_i <= base_i + k direction_i <= upper_i``.

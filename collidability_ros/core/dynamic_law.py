@@ -225,21 +225,16 @@ def dynamic_step(
     g, gdot = joint_vector('g', g, n), joint_vector('gdot', gdot, n)
 
     pinv = pseudoinverse_for(task.J, pinv, cfg.singular_value_threshold, cfg.max_damping)
-    J_pinv, P = pinv.J_pinv, pinv.null_projector
-    e = x_d - task.p_WE
-    edot = xdot_d - task.v_WE
-    a = xddot_d + cfg.velocity_gain_per_s * edot + cfg.position_gain_per_s2 * e - task.Jdot_v
-    qddot_R = J_pinv @ a
-    tau_R = task.M @ qddot_R + task.nle
-
-    qdot_R = J_pinv @ task.v_WE
-    qdot_N = P @ task.v
-    edot_N = P @ g - qdot_N
-    # (J^+ Jdot)^T (θdot_R - g) evaluated as Jdot^T ((J^+)^T (θdot_R - g)): no n x n product.
-    coupling = task.Jdot.T @ (J_pinv.T @ (qdot_R - g))
-    inner = gdot + coupling + cfg.nullspace_gain_per_s * edot_N
-    phi_N = P @ inner
-    tau_N = task.M @ phi_N
+    # Everything before Sat in one compiled call (:func:`._kernels.dynamic_parts`); the
+    # coupling (J^+ Jdot)^T (θdot_R - g) as Jdot^T ((J^+)^T (θdot_R - g)): no n x n product.
+    e, edot, a = np.empty(m), np.empty(m), np.empty(m)
+    qddot_R, tau_R, qdot_R, qdot_N = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    edot_N, inner, phi_N, tau_N = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    arrays = (pinv.J_pinv, pinv.null_projector, task.M, task.nle, task.Jdot, task.Jdot_v)
+    arrays += (task.v_WE, task.v, task.p_WE, x_d, xdot_d, xddot_d, g, gdot)
+    gains = (cfg.position_gain_per_s2, cfg.velocity_gain_per_s, cfg.nullspace_gain_per_s)
+    outputs = (e, edot, a, qddot_R, tau_R, qdot_R, qdot_N, edot_N, inner, phi_N, tau_N)
+    call_kernel(kernels().dynamic_parts, arrays, *gains, *outputs)
     sns_joints: tuple[int, ...] = ()
     sns_scale = 1.0
 
