@@ -1,9 +1,18 @@
-"""Realtime timing helpers: tick placement after the plant's states, latency histograms."""
+"""Timing helpers: tick placement, latency histograms, plant accounting, watchdog, waits."""
 
 from hypothesis import given
 from hypothesis import strategies as st
+import numpy as np
 
-from collidability_ros.nodes.timing import LatencyStats, TickPlacer
+from collidability_ros.nodes.timing import (
+    REPUBLISH,
+    TIMEOUT,
+    CommandWatchdog,
+    LatencyStats,
+    LockstepWait,
+    PlantAccounting,
+    TickPlacer,
+)
 
 PERIOD = 1_000_000  # [ns]
 PHASE = 123_000  # the plant's stamps are k * PERIOD + PHASE [ns]
@@ -70,3 +79,85 @@ def test_empty_latency_stats_report_nan():
     stats = LatencyStats()
     assert stats.count == 0 and stats.sparse() == ''
     assert stats.percentile_us(50.0) != stats.percentile_us(50.0)  # NaN
+
+
+def test_a_state_unanswered_at_the_next_tick_is_one_missed_period():
+    account = PlantAccounting()
+    assert account.tick() is False  # nothing published yet
+    account.published(T0)
+    assert account.tick() is True and account.pending_ns is None
+    assert account.tick() is False  # counted once
+    assert account.counts['missed_periods'] == 1
+    assert account.take_window()['window_missed_periods'] == 1
+
+
+def test_only_the_first_answer_to_a_state_is_timed_and_only_the_pending_one_is_in_time():
+    account = PlantAccounting()
+    account.published(T0)
+    account.tick()  # missed: T0 is no longer pending but still unanswered
+    account.published(T0 + PERIOD)
+    assert account.command(T0, T0 + PERIOD + 300_000) is False  # late, timed at 1.3 ms
+    assert account.command(T0 + PERIOD, T0 + PERIOD + 70_000) is True
+    assert account.command(T0 + PERIOD, T0 + PERIOD + 90_000) is False  # a repeat: not timed
+    assert account.latency.count == 2 and account.latency.max_ns == PERIOD + 300_000
+    values = account.values(ticks=2, sim_time_s=0.002)
+    assert values['commands_timed'] == 2 and values['latency_max_us'] == 1300.0
+    assert values['latency_p50_us'] == 80.0  # upper edge of the 70 us sample's 10 us bin
+
+
+def test_states_beyond_the_kept_ones_are_no_longer_timed():
+    account = PlantAccounting()
+    for k in range(PlantAccounting.KEPT + 1):
+        account.published(T0 + k * PERIOD)
+    account.command(T0, T0 + 10 * PERIOD)  # the oldest was forgotten
+    account.command(T0 + PERIOD, T0 + 10 * PERIOD)
+    assert account.latency.count == 1
+
+
+def test_the_window_restarts_at_each_report_and_the_totals_do_not():
+    account = PlantAccounting()
+    for k in range(3):
+        account.tick()
+        account.published(T0 + k * PERIOD)
+        account.command(T0 + k * PERIOD, T0 + k * PERIOD + 20_000)
+    first = account.take_window()
+    assert first['window_ticks'] == 3 and first['window_latency_histogram_10us'] == '2:3'
+    second = account.take_window()
+    assert second['window_ticks'] == 0 and second['window_latency_histogram_10us'] == ''
+    assert account.values(3, 0.003)['commands_timed'] == 3
+    assert list(account.values(3, 0.003))[:5] == [
+        'missed_periods',
+        'watchdog_episodes',
+        'lockstep_timeouts',
+        'ticks',
+        'sim_time_s',
+    ]
+
+
+def test_the_watchdog_trips_once_per_episode_and_keeps_the_newest_command():
+    watchdog = CommandWatchdog(timeout_s=0.05)
+    first = watchdog.check(T0)
+    assert first.stale and first.tripped and first.age_s is None and first.command is None
+    assert not watchdog.check(T0 + PERIOD).tripped  # the same episode
+    watchdog.offer(T0, np.array([1.0]))
+    watchdog.offer(T0 - PERIOD, np.array([2.0]))  # older: ignored
+    fresh = watchdog.check(T0 + 50_000_000)  # exactly the timeout old: still fresh
+    assert fresh.resumed and not fresh.stale and fresh.command.tolist() == [1.0]
+    assert fresh.age_s == 0.05
+    stale = watchdog.check(T0 + 50_000_001)
+    assert stale.stale and stale.tripped and stale.command is None
+
+
+def test_a_lockstep_wait_republishes_each_interval_and_times_out_after_its_limit():
+    wait = LockstepWait(republish_s=0.25)  # times in binary fractions of a second: exact
+    assert wait.poll(0.0) is None  # no wait started
+    wait.start(T0, wall_s=8.0, timeout_s=1.0)
+    assert wait.poll(8.125) is None
+    assert wait.poll(8.25) == REPUBLISH
+    assert wait.poll(8.375) is None  # counted from the re-publication
+    assert wait.poll(8.5) == REPUBLISH
+    assert wait.poll(9.0) == REPUBLISH  # at the limit: not yet a timeout
+    assert wait.poll(9.0625) == TIMEOUT
+    assert wait.poll(9.125) == TIMEOUT  # until the wait is stopped or answered
+    assert wait.answer(T0 + 1) is False and wait.answer(T0) is True
+    assert wait.poll(10.0) is None and wait.answer(T0) is False
