@@ -1,4 +1,4 @@
-"""Timing helpers of the nodes: timer placement, latencies, waits, watchdogs.
+"""Timing helpers of the nodes: timer placement, latencies, waits, watchdogs, playback pace.
 
 - :class:`TickPlacer`: the controller's fixed-rate timer (trigger ``timer``) ticks a short lag
   after the plant's states usually arrive;
@@ -7,7 +7,8 @@
   them (latencies, missed periods) and its watchdog, in total and per diagnostics window;
 - :class:`CommandWatchdog`: the latest command and whether it is too old to apply;
 - :class:`LockstepWait`: a lockstep handshake's wait for the answer to one state (re-publish,
-  time out), shared by the lockstep plant and ``replay --lockstep``.
+  time out), shared by the lockstep plant and ``replay --lockstep``;
+- :class:`PlaybackSchedule`: when ``replay`` publishes each recorded message.
 
 No ROS here: integer nanoseconds (stamps, ROS or monotonic time) or monotonic seconds of wall
 time in, numbers and decisions out.
@@ -28,6 +29,7 @@ __all__ = [
     'LockstepWait',
     'TIMEOUT',
     'REPUBLISH',
+    'PlaybackSchedule',
 ]
 
 
@@ -318,3 +320,38 @@ class LockstepWait:
             self._sent_s = wall_s
             return REPUBLISH
         return None
+
+
+class PlaybackSchedule:
+    """When ``replay`` publishes each message, and before which ones it publishes ``/clock``.
+
+    The schedule starts when the first message has gone out (:meth:`sent`): a message logged
+    ``dt`` [ns] after the first is due ``dt / rate`` [ns] of monotonic time after it went out.
+
+    Args:
+        rate: Speed factor > 0.
+    """
+
+    def __init__(self, rate: float):
+        self.rate = rate
+        self._wall0_ns: int | None = None
+        self._first_ns = 0
+        self._last_clock_ns: int | None = None
+
+    def due_ns(self, log_time_ns: int) -> int | None:
+        """Monotonic time [ns] the message logged at ``log_time_ns`` is due; None: at once."""
+        if self._wall0_ns is None:
+            return None
+        return self._wall0_ns + round((log_time_ns - self._first_ns) / self.rate)
+
+    def clock_due(self, log_time_ns: int) -> bool:
+        """True (once per log time in a row) if ``/clock`` is due before this message."""
+        if log_time_ns == self._last_clock_ns:
+            return False
+        self._last_clock_ns = log_time_ns
+        return True
+
+    def sent(self, log_time_ns: int, wall_ns: int) -> None:
+        """The message logged at ``log_time_ns`` went out at monotonic ``wall_ns`` [ns]."""
+        if self._wall0_ns is None:
+            self._wall0_ns, self._first_ns = wall_ns, log_time_ns

@@ -1,4 +1,4 @@
-"""Timing helpers: tick placement, latency histograms, plant accounting, watchdog, waits."""
+"""Timing helpers: tick placement, latency histograms, plant accounting, watchdog, waits, pace."""
 
 from hypothesis import given
 from hypothesis import strategies as st
@@ -11,6 +11,7 @@ from collidability_ros.nodes.timing import (
     LatencyStats,
     LockstepWait,
     PlantAccounting,
+    PlaybackSchedule,
     TickPlacer,
 )
 
@@ -161,3 +162,21 @@ def test_a_lockstep_wait_republishes_each_interval_and_times_out_after_its_limit
     assert wait.poll(9.125) == TIMEOUT  # until the wait is stopped or answered
     assert wait.answer(T0 + 1) is False and wait.answer(T0) is True
     assert wait.poll(10.0) is None and wait.answer(T0) is False
+
+
+@given(st.floats(0.01, 100.0), st.lists(st.integers(0, 10**10), min_size=1, max_size=20))
+def test_playback_is_due_at_the_log_time_offsets_divided_by_the_rate(rate, offsets):
+    schedule = PlaybackSchedule(rate)
+    log_times = [T0 + offset for offset in sorted(offsets)]
+    assert schedule.due_ns(log_times[0]) is None  # the first goes at once
+    schedule.sent(log_times[0], wall_ns=5_000)
+    for t in log_times[1:]:
+        due = schedule.due_ns(t)
+        assert abs(due - 5_000 - (t - log_times[0]) / rate) <= 0.5
+        schedule.sent(t, wall_ns=due + 123)  # later sends do not move the schedule
+    assert schedule.due_ns(log_times[0]) == 5_000
+
+
+def test_clock_is_due_once_per_new_log_time():
+    schedule = PlaybackSchedule(1.0)
+    assert [schedule.clock_due(t) for t in (5, 5, 7, 7, 5)] == [True, False, True, False, True]
