@@ -12,8 +12,10 @@ says what to publish:
 - :data:`CONTROL`: the law, at control time ``t_s`` [s] counted from the epoch (0 in lockstep;
   realtime: the stamp of the first state acted on), with the obstacles on that clock.
 
-:class:`PeriodCounts` counts the periods between two diagnostics; :meth:`ControlInputs.status`
-is the diagnostics level and message.
+:func:`warm_up` runs a probe period before the first real one, so that it is not slow.
+
+:class:`PeriodCounts` (``ControlInputs.counts``) counts the periods between two diagnostics;
+:meth:`ControlInputs.status` is the diagnostics level and message.
 """
 
 from __future__ import annotations
@@ -24,11 +26,20 @@ import time
 import numpy as np
 
 from .controller import ControllerOutput, RedundancyController
-from .exceptions import InputError, NumericalError
+from .exceptions import CollidabilityError, InputError, NumericalError
 from .live_command import status_code
 from .obstacles import SphereObstacles
 
-__all__ = ['ControlInputs', 'Decision', 'ControlStep', 'PeriodCounts', 'WAIT', 'SAFE', 'CONTROL']
+__all__ = [
+    'ControlInputs',
+    'Decision',
+    'ControlStep',
+    'PeriodCounts',
+    'warm_up',
+    'WAIT',
+    'SAFE',
+    'CONTROL',
+]
 
 #: :attr:`Decision.action`: publish nothing / the safe command / the law's command.
 WAIT = 'wait'
@@ -88,6 +99,7 @@ class ControlInputs:
         self.obstacles: tuple[int, SphereObstacles] | None = None
         self.problems: dict[str, str] = {}
         self.epoch_ns: int | None = 0 if lockstep else None
+        self.counts = PeriodCounts()  # since the last diagnostics
         self._shifted: tuple[tuple[int, int], SphereObstacles] | None = None
 
     def set_state(self, t_ns: int, q: np.ndarray, v: np.ndarray) -> None:
@@ -187,6 +199,23 @@ class ControlInputs:
         if self.state is None:
             return 'OK', 'waiting for joint_states'
         return 'OK', 'tracking'
+
+
+def warm_up(controller: RedundancyController) -> CollidabilityError | None:
+    """A probe period on the neutral configuration, then a reset: compiled kernels load now.
+
+    The probe is one sphere 0.1 m in radius, far from the arm. Returns the error of a failed
+    probe step (the first real step will then be slow), else None.
+    """
+    robot = controller.robot
+    probe = SphereObstacles([[10.0, 10.0, 10.0]], [[0.1, 0.0, 0.0]], [0.1])
+    error = None
+    try:
+        controller.step(0.0, robot.neutral(), np.zeros(robot.nv), probe)
+    except CollidabilityError as err:
+        error = err
+    controller.reset()
+    return error
 
 
 class PeriodCounts:

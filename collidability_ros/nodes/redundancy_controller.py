@@ -29,14 +29,11 @@ from __future__ import annotations
 from dataclasses import replace
 import sys
 
-import numpy as np
-
 from collidability_ros.core.config import ControllerSettings, controller_settings
-from collidability_ros.core.control_inputs import CONTROL, SAFE, ControlInputs, PeriodCounts
+from collidability_ros.core.control_inputs import CONTROL, SAFE, ControlInputs, warm_up
 from collidability_ros.core.controller import RedundancyController
-from collidability_ros.core.exceptions import CollidabilityError, InputError
+from collidability_ros.core.exceptions import InputError
 from collidability_ros.core.live_command import STATUS, LiveTrajectory
-from collidability_ros.core.obstacles import SphereObstacles
 from collidability_ros.core.params import CONTROLLER
 from collidability_ros.messages import conversions as conv
 from collidability_ros.nodes.command_output import CommandOutput
@@ -64,13 +61,13 @@ class RedundancyControllerNode(Node):
             live = LiveTrajectory(s.live, s.controller.control_period_s, s.live_smoothing_time_s)
             config = replace(config, trajectory=live)
         self._controller = RedundancyController(s.robot, config)
-        self._warm_up()
+        if (err := warm_up(self._controller)) is not None:
+            self.get_logger().debug(f'warm-up step failed ({err}); the first step will be slow')
         self._n_links = len(s.robot.ellipsoids)
         self._inputs = ControlInputs(self._lockstep, s.joint_state_timeout_s, s.obstacle_timeout_s)
         self._warnings = Warnings(self.get_logger())
         self._answered: tuple[int, msgs.JointState] | None = None
         self._acted_on: int | None = None
-        self._counts = PeriodCounts()
 
         self._out = CommandOutput(
             self, s.command_out, s.controller.law, s.robot, s.controller.control_period_s, RELIABLE
@@ -91,8 +88,7 @@ class RedundancyControllerNode(Node):
         # finds stale states (the latest one was already answered).
         self._on_arrival = not self._lockstep and s.trigger == 'joint_states'
         if not self._lockstep:
-            placed = not self._on_arrival
-            self._timer = ControlTimer(self, self._rate_hz, self._on_timer, placed)
+            self._timer = ControlTimer(self, self._rate_hz, self._on_timer, not self._on_arrival)
         self.create_timer(1.0 / s.diagnostics_rate_hz, self._publish_diagnostics)
         self.get_logger().info(
             f'{s.controller.law} law, {s.controller.measure} measure, {s.timing_mode} at '
@@ -102,16 +98,6 @@ class RedundancyControllerNode(Node):
     def before_exit(self) -> None:
         """SIGINT/SIGTERM (called by :func:`.common.run`): zeros to a velocity interface."""
         self._out.before_exit(self._inputs.q)
-
-    def _warm_up(self) -> None:
-        """One step on the neutral configuration, then a reset: compiled kernels load now."""
-        robot = self.settings.robot
-        probe = SphereObstacles([[10.0, 10.0, 10.0]], [[0.1, 0.0, 0.0]], [0.1])
-        try:
-            self._controller.step(0.0, robot.neutral(), np.zeros(robot.nv), probe)
-        except CollidabilityError as err:
-            self.get_logger().debug(f'warm-up step failed ({err}); the first step will be slow')
-        self._controller.reset()
 
     def _on_joint_states(self, msg: msgs.JointState) -> None:
         try:
@@ -182,7 +168,7 @@ class RedundancyControllerNode(Node):
             self._live.publish_status(step.status_code(self._live.stale))
         self._target_pub.publish(conv.ee_target_msg(step.out, t_ns))
         self._telemetry_pub.publish(conv.telemetry_msg(step.out, step.step_us, self._n_links))
-        self._counts.stepped(step)
+        self._inputs.counts.stepped(step)
 
     def _answer_safe(self, t_ns: int) -> None:
         """Safe command (zero velocity / gravity compensation with damping), stamped ``t_ns``."""
@@ -194,10 +180,10 @@ class RedundancyControllerNode(Node):
         self._answered = (t_ns, cmd)
         if self._live is not None:
             self._live.publish_status(STATUS['INVALID'])
-        self._counts.safe()
+        self._inputs.counts.safe()
 
     def _publish_diagnostics(self) -> None:
-        counts = self._counts.take()
+        counts = self._inputs.counts.take()
         level, message = self._inputs.status(counts['scaled'])
         law, measure = self.settings.controller.law, self.settings.controller.measure
         values = dict(counts, law=law, measure=measure)

@@ -14,8 +14,10 @@ from collidability_ros.core.control_inputs import (
     ControlInputs,
     ControlStep,
     PeriodCounts,
+    warm_up,
 )
 from collidability_ros.core.controller import RedundancyController
+from collidability_ros.core.exceptions import NumericalError
 from collidability_ros.core.live_command import STATUS
 from collidability_ros.core.obstacles import SphereObstacles
 
@@ -156,3 +158,27 @@ def test_period_counts_restart_at_each_take():
     counts.safe()
     assert counts.take() == {'steps': 2, 'safe': 1, 'scaled': 1, 'step_us_max': 40.0}
     assert counts.take() == {'steps': 0, 'safe': 0, 'scaled': 0, 'step_us_max': 0.0}
+
+
+def test_warm_up_leaves_the_controller_as_new():
+    warmed = RedundancyController(DYNAMIC.robot, DYNAMIC.controller)
+    assert warm_up(warmed) is None
+    fresh = RedundancyController(DYNAMIC.robot, DYNAMIC.controller)
+    q, v = DYNAMIC.robot.neutral() + 0.1, np.full(NV, 0.2)
+    for t_s in (0.0, 0.001):  # the first steps: no memory of the probe (gdot, trajectory)
+        a, b = warmed.step(t_s, q, v, SPHERES), fresh.step(t_s, q, v, SPHERES)
+        np.testing.assert_array_equal(a.command, b.command)
+
+
+def test_a_failed_warm_up_is_returned_and_the_controller_still_reset():
+    calls = []
+
+    def step(*args):
+        raise NumericalError('singular probe')
+
+    stub = SimpleNamespace(robot=DYNAMIC.robot, step=step, reset=lambda: calls.append('reset'))
+    assert isinstance(warm_up(stub), NumericalError) and calls == ['reset']
+
+
+def test_the_counts_belong_to_the_inputs_and_start_at_zero():
+    assert inputs().counts.take() == {'steps': 0, 'safe': 0, 'scaled': 0, 'step_us_max': 0.0}
