@@ -94,6 +94,8 @@ class ReadAhead:
     and playback starts once it is full or the file is read): decompressing and parsing a chunk
     then happens while the player sleeps, not at the moment its messages are due.
 
+    A context manager: leaving it closes the reader (:meth:`close`).
+
     Args:
         path: The recording.
         topics: The topics to play.
@@ -163,3 +165,9 @@ class ReadAhead:
         """Stop the reading thread (it may be blocked on a full queue) and wait for it."""
         self._stop.set()
         self._thread.join()
+
+    def __enter__(self) -> ReadAhead:
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self.close()

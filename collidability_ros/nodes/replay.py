@@ -144,13 +144,8 @@ class Replay(Node):
         args = self._options
         start_ns = (self.info.start_ns or 0) + round(args.start_offset * 1e9)
         topics = set(self.publishers_by_topic)
-        records = playback.ReadAhead(args.recording, topics, start_ns, _READ_AHEAD)
-        try:
-            if not records.wait_filled():
-                return False
-            return self._play(records)
-        finally:
-            records.close()
+        with playback.ReadAhead(args.recording, topics, start_ns, _READ_AHEAD) as records:
+            return records.wait_filled() and self._play(records)
 
     def _play(self, records: playback.ReadAhead) -> bool:
         # The schedule starts when the first message has gone out. Anchored before the file was
