@@ -63,11 +63,18 @@ __all__ = [
     'task_scaling',
     'all_finite',
     'SNS_OK',
+    'NO_SNS',
     'SNS_FALLBACK',
     'SNS_BAD_THRESHOLD',
     'SNS_BAD_MAX_DAMPING',
     'sns',
     'saturate_joint_rows',
+    'frame_kinematics',
+    'on_bound',
+    'kinematic_parts',
+    'kinematic_scale_step',
+    'kinematic_bounded_step',
+    'dynamic_parts',
 ]
 
 # Region codes (must equal collidability.Region).
@@ -953,6 +960,22 @@ def dynamic_parts(
         tau_N[j] = acc
 
 
+@njit(int64(_IV, _IV, _IV, float64, int64[::1]), **_OPTIONS)
+def on_bound(command, lower, upper, rtol, out):
+    """The joints on a bound, into ``out[:count]`` (count returned).
+
+    Joint i is on a bound when ``command_i >= upper_i - tol`` or ``<= lower_i + tol``, with
+    ``tol = rtol (1 + |bound|)`` (``saturation.joints_on_bound``).
+    """
+    count = 0
+    for i in range(command.shape[0]):
+        hi, lo = upper[i], lower[i]
+        if command[i] >= hi - rtol * (1.0 + abs(hi)) or command[i] <= lo + rtol * (1.0 + abs(lo)):
+            out[count] = i
+            count += 1
+    return count
+
+
 @njit(float64(_IV, _IV, _IV, _IV), **_OPTIONS)
 def max_feasible_step_bounds(base, direction, lower, upper):
     """Largest ``k in [0, 1]`` with ``lower_i <= base_i + k direction_i <= upper_i``.
@@ -1290,6 +1313,54 @@ def sns(
     for i in range(n):
         command[i] = _clip_bounds(qdot_task[i] + k * qdot_null[i], lower[i], upper[i])
     return s, k, best_count, SNS_OK
+
+
+NO_SNS = -1
+"""``sns_status`` of :func:`kinematic_bounded_step` when SNS was not asked for."""
+
+
+@njit(
+    types.Tuple((float64, float64, int64, int64, int64, int64))(
+        _IM, _IM, _IM, _IV, _IV, _IV, float64, _IV, _IV, _IV, types.boolean,
+        float64, float64, float64, float64,
+        _V, _V, _V, _V, _V, _V, _V, int64[::1], int64[::1],
+    ),
+    **_OPTIONS,
+)  # fmt: skip
+def kinematic_bounded_step(
+    J, J_pinv, null_projector, x_d, xdot_d, p_WE, gain, g, lower, upper, use_sns,
+    sigma_min, threshold, max_damping, rtol,
+    e, xdot_cmd, qdot_R, qdot_N, command, qdot_task, qdot_null, order, at_bound,
+):  # fmt: skip
+    """The kinematic law with bounds ``lower <= command <= upper``, from the error on.
+
+    :func:`_kinematic_parts`; then with ``use_sns`` :func:`sns` (its fallback, and without
+    ``use_sns`` the whole Sat: :func:`saturate_bounds` on ``qdot_R, qdot_N``); then the
+    joints on a bound into ``at_bound[:on_count]`` as :func:`on_bound`. Returns ``(s, k,
+    status, sns_status, sns_count, on_count)``: ``status`` a ``SATURATION_*`` code (OK after
+    SNS), ``sns_status`` an ``SNS_*`` code or :data:`NO_SNS`; SNS's joints are
+    ``order[:sns_count]`` and its task and null parts ``qdot_task``, ``qdot_null`` when
+    ``sns_status`` is ``SNS_OK``. Nothing is valid after a bad bound or parameter.
+    """
+    _kinematic_parts(
+        J_pinv, null_projector, x_d, xdot_d, p_WE, gain, g, e, xdot_cmd, qdot_R, qdot_N
+    )
+    sns_status, sns_count = NO_SNS, 0
+    s = k = 0.0
+    status = SATURATION_OK
+    if use_sns:
+        s, k, sns_count, sns_status = sns(
+            J, xdot_cmd, g, lower, upper, qdot_R, null_projector, sigma_min, threshold,
+            max_damping, command, qdot_task, qdot_null, order,
+        )  # fmt: skip
+        if sns_status == SNS_BAD_THRESHOLD or sns_status == SNS_BAD_MAX_DAMPING:
+            return 0.0, 0.0, status, sns_status, 0, 0
+    if sns_status != SNS_OK:
+        s, k, status = saturate_bounds(qdot_R, qdot_N, lower, upper, qdot_R, False, command)
+        if status == SATURATION_BAD_BOUND or status == SATURATION_NOT_FINITE:
+            return s, k, status, sns_status, 0, 0
+    on_count = on_bound(command, lower, upper, rtol, at_bound)
+    return s, k, status, sns_status, sns_count, on_count
 
 
 @njit(

@@ -40,8 +40,7 @@ from collidability_ros.core.pseudoinverse import (
     DampedPseudoinverse,
     pseudoinverse_for,
 )
-from collidability_ros.core.saturation import ON_BOUND_RTOL, joints_on_bound, saturate_bounds
-from collidability_ros.core.sns import sns_velocity
+from collidability_ros.core.saturation import ON_BOUND_RTOL
 from collidability_ros.core.task import TaskState
 
 __all__ = ['SATURATION_MODES', 'KinematicLawConfig', 'KinematicCommand', 'kinematic_step']
@@ -162,33 +161,38 @@ def kinematic_step(
     pinv = pseudoinverse_for(task.J, pinv, cfg.singular_value_threshold, cfg.max_damping)
     if bounds is None and cfg.saturation == 'scale':
         return _symmetric_step(cfg, task, x_d, xdot_d, g, pinv)
-    # The same arithmetic as the symmetric path's (bit for bit with bounds of +-θdot_max).
-    e, xdot_cmd, qdot_R, qdot_N = np.empty(m), np.empty(m), np.empty(n), np.empty(n)
-    arrays = (pinv.J_pinv, pinv.null_projector, x_d, xdot_d, task.p_WE)
-    gain = cfg.position_gain_per_s
-    call_kernel(kernels().kinematic_parts, arrays, gain, g, e, xdot_cmd, qdot_R, qdot_N)
     lower, upper = (-bound, bound) if bounds is None else bounds
     lower = joint_vector('bounds[0]', lower, n)
     upper = joint_vector('bounds[1]', upper, n)
-    if cfg.saturation == 'scale':
-        sat = saturate_bounds(qdot_R, qdot_N, lower, upper)
-        qdot, task_scale, null_scale = sat.command, sat.task_scale, sat.null_scale
-        infeasible, sns_joints, applied = sat.infeasible, (), sat.null_scale * qdot_N
-    else:
-        res = sns_velocity(
-            task.J,
-            xdot_cmd,
-            g,
-            lower,
-            upper,
-            pinv,
-            cfg.singular_value_threshold,
-            cfg.max_damping,
+    # One compiled call from the error to the bounded command; its parts are the symmetric
+    # path's arithmetic (bit for bit the paper's Sat with bounds of +-θdot_max).
+    K = kernels()
+    e, xdot_cmd, qdot_R, qdot_N = np.empty(m), np.empty(m), np.empty(n), np.empty(n)
+    qdot, qdot_task, qdot_null = np.empty(n), np.empty(n), np.empty(n)
+    order, at_bound = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+    arrays = (task.J, pinv.J_pinv, pinv.null_projector, x_d, xdot_d, task.p_WE)
+    scalars = (cfg.position_gain_per_s, g, lower, upper, cfg.saturation == 'sns', pinv.sigma_min)
+    scalars += (cfg.singular_value_threshold, cfg.max_damping, ON_BOUND_RTOL)
+    outputs = (e, xdot_cmd, qdot_R, qdot_N, qdot, qdot_task, qdot_null, order, at_bound)
+    task_scale, null_scale, status, sns_status, sns_count, on_count = call_kernel(
+        K.kinematic_bounded_step, arrays, *scalars, *outputs
+    )
+    if sns_status == K.SNS_BAD_THRESHOLD:
+        raise ConfigError(
+            'singular_value_threshold', cfg.singular_value_threshold, 'a number > 0 [m/rad]'
         )
-        qdot, task_scale, null_scale = res.command, res.task_scale, res.null_scale
-        infeasible, sns_joints, qdot_N = res.infeasible, res.sns_joints, res.qdot_null
-        applied = null_scale * qdot_N
-    at_bound = joints_on_bound(qdot, lower, upper)
+    if sns_status == K.SNS_BAD_MAX_DAMPING:
+        raise ConfigError('max_damping', cfg.max_damping, 'a number >= 0 [m/rad]')
+    if status == K.SATURATION_BAD_BOUND:
+        raise InputError('lower, upper', (lower, upper), 'need lower <= upper per entry')
+    if status == K.SATURATION_NOT_FINITE:
+        raise NumericalError(f'non-finite saturated command {qdot}')
+    infeasible = status == K.SATURATION_INFEASIBLE
+    sns_joints: tuple[int, ...] = ()
+    if sns_status == K.SNS_OK:  # SNS held joints at bounds; its null term is on the others
+        qdot_N, sns_joints = qdot_null, tuple(order[:sns_count].tolist())
+    applied = null_scale * qdot_N
+    at_bound = at_bound[:on_count]
     return KinematicCommand(
         qdot=qdot,
         qdot_R=qdot_R,

@@ -187,11 +187,12 @@ def joints_on_bound(
 ) -> np.ndarray:
     """Indices i where ``command_i`` is on ``lower_i`` or ``upper_i`` within ``rtol (1 + |b|)``.
 
-    The scales are exact ratios, so a command on a bound can sit a few ulp inside it.
+    The scales are exact ratios, so a command on a bound can sit a few ulp inside it. One
+    compiled loop (:func:`._kernels.on_bound`; six numpy operations cost ~5 µs for n = 7).
     """
-    tol_hi = rtol * (1.0 + np.abs(upper))
-    tol_lo = rtol * (1.0 + np.abs(lower))
-    return np.flatnonzero((command >= upper - tol_hi) | (command <= lower + tol_lo))
+    out = np.empty(np.shape(command)[0], dtype=np.int64)
+    count = call_kernel(kernels().on_bound, (command, lower, upper), float(rtol), out)
+    return out[:count]
 
 
 def _check_inputs(r, z, bound, bias) -> None:

@@ -217,6 +217,8 @@ from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from collidability_ros.core.limits import JointLimitConfig, JointLimits, velocity_bounds  # noqa: E402
+from collidability_ros.core.saturation import joints_on_bound, saturate_bounds  # noqa: E402
+from collidability_ros.core.sns import sns_velocity  # noqa: E402
 
 
 @st.composite
@@ -281,6 +283,35 @@ def test_symmetric_bounds_reproduce_the_papers_law_bit_for_bit(state):
             np.testing.assert_array_equal(ours, theirs, err_msg=field.name)
         else:
             assert ours == theirs, field.name
+
+
+@settings(max_examples=500, deadline=None)
+@given(state=states_near_limits(), mode=st.sampled_from(['scale', 'sns']))
+def test_the_bounded_law_is_its_saturation_applied_to_its_parts(state, mode):
+    # The law's bounded path is one compiled call; the public saturations on its own parts
+    # (xdot_cmd, qdot_R, qdot_N) must give the same command, scales and joints.
+    q, limits, jl, offset, g = state
+    cfg = replace(config(), saturation=mode)
+    task = compute_task_state(MODEL, MODEL.createData(), q, np.zeros(N_JOINTS), FID, False)
+    lower, upper = velocity_bounds(limits, q, cfg.velocity_limit, DT, jl)
+    pinv = damped_pseudoinverse(task.J, cfg.singular_value_threshold, cfg.max_damping)
+    cmd = kinematic_step(cfg, task, task.p_WE + offset, np.zeros(3), g, pinv, (lower, upper))
+    if mode == 'sns':
+        ref = sns_velocity(
+            task.J, cmd.xdot_cmd, g, lower, upper, pinv, cfg.singular_value_threshold,
+            cfg.max_damping,
+        )  # fmt: skip
+        command, null, joints = ref.command, ref.qdot_null, ref.sns_joints
+        scales, infeasible = (ref.task_scale, ref.null_scale), ref.infeasible
+    else:
+        ref = saturate_bounds(cmd.qdot_R, cmd.qdot_N, lower, upper)
+        command, null, joints = ref.command, cmd.qdot_N, ()
+        scales, infeasible = (ref.task_scale, ref.null_scale), ref.infeasible
+    np.testing.assert_allclose(cmd.qdot, command, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(cmd.qdot_N_applied, scales[1] * null, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose((cmd.task_scale, cmd.null_scale), scales, rtol=1e-12, atol=1e-12)
+    assert (cmd.sns_joints, cmd.infeasible) == (joints, infeasible)
+    assert cmd.saturated_joints == tuple(joints_on_bound(cmd.qdot, lower, upper).tolist())
 
 
 def test_sns_keeps_a_task_that_task_scaling_slows_down():
