@@ -12,7 +12,14 @@ import math
 import numba as nb
 import numpy as np
 
-__all__ = ['barrier', 'plane_links', 'bounding_sphere_gaps', 'capsule_gaps']
+__all__ = [
+    'barrier',
+    'plane_links',
+    'bounding_sphere_gaps',
+    'capsule_gaps',
+    'pair_distance_rows',
+    'barrier_sum',
+]
 
 _f8 = nb.float64
 
@@ -142,3 +149,48 @@ def capsule_gaps(p_WC, R_WE, a, b, pairs):
             dist2 += x * x
         out[k] = math.sqrt(dist2) - b[i] - b[j]
     return out
+
+
+@nb.njit(
+    nb.void(_f8[:, :, ::1], _f8[:, :, ::1], _f8[:, ::1], nb.int64[:, ::1], _f8[:, ::1],
+            _f8[:, :, ::1], _f8[:, ::1]),
+    cache=True,
+)  # fmt: skip
+def pair_distance_rows(J_lin, J_ang, p_WC, pairs, normal, nearest, rows):
+    """``dd/dq`` of each pair's distance, from its normal and nearest points, into ``rows``.
+
+    Pair k = (i, j) with unit normal n from i to j and nearest points ``nearest[k, 0]`` on i,
+    ``nearest[k, 1]`` on j (W): ``n.J_j + (r_j x n).W_j - n.J_i - (r_i x n).W_i`` with
+    ``r = nearest - centre`` (the same formula as ``self_collision.ellipsoid_pair_distances``
+    evaluated it with numpy).
+    """
+    nv = J_lin.shape[2]
+    for k in range(pairs.shape[0]):
+        n0, n1, n2 = normal[k, 0], normal[k, 1], normal[k, 2]
+        for side in range(2):
+            link = pairs[k, side]
+            r0 = nearest[k, side, 0] - p_WC[link, 0]
+            r1 = nearest[k, side, 1] - p_WC[link, 1]
+            r2 = nearest[k, side, 2] - p_WC[link, 2]
+            c0, c1, c2 = r1 * n2 - r2 * n1, r2 * n0 - r0 * n2, r0 * n1 - r1 * n0
+            sign = 1.0 if side == 1 else -1.0
+            for q in range(nv):
+                lin = n0 * J_lin[link, 0, q] + n1 * J_lin[link, 1, q] + n2 * J_lin[link, 2, q]
+                ang = c0 * J_ang[link, 0, q] + c1 * J_ang[link, 1, q] + c2 * J_ang[link, 2, q]
+                if side == 0:
+                    rows[k, q] = 0.0
+                rows[k, q] += sign * (lin + ang)
+
+
+@nb.njit(_f8(_f8[::1], _f8[:, ::1], _f8, _f8, _f8[::1]), cache=True)
+def barrier_sum(d, rows, eps, h0, gradient):
+    """``sum_k c(d_k)`` (returned) and ``sum_k c'(d_k) rows_k`` into ``gradient``."""
+    total = 0.0
+    for q in range(gradient.shape[0]):
+        gradient[q] = 0.0
+    for k in range(d.shape[0]):
+        c, dc = barrier(d[k], eps, h0)
+        total += c
+        for q in range(gradient.shape[0]):
+            gradient[q] += dc * rows[k, q]
+    return total

@@ -28,7 +28,7 @@ import pinocchio as pin
 from ._compiled import call_kernel
 from .conventional import _REQUEST
 from .exceptions import ConfigError, ModelError
-from .plane import inverse_distance_barrier, term_kernels
+from .plane import term_kernels
 from .robot import EllipsoidKinematics, LinkEllipsoid
 
 __all__ = [
@@ -129,20 +129,13 @@ def self_collision_pairs(
 _ELLIPSOIDS: dict[tuple[float, float], coal.Ellipsoid] = {}
 
 
-def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``u x v`` of two 3-vectors (np.cross costs ~10 us of axis handling a call)."""
-    return np.array(
-        (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
-    )
-
-
 def ellipsoid_pair_distances(
     kin: EllipsoidKinematics, pairs: tuple[tuple[int, int], ...]
 ) -> tuple[np.ndarray, np.ndarray]:
     """Signed distances [m], (P,), and their gradients ``dd/dq``, (P, n), for the pairs."""
     nv = kin.J_lin.shape[-1]
     distance = np.empty(len(pairs))
-    grad = np.zeros((len(pairs), nv))
+    grad = np.empty((len(pairs), nv))
     shapes: dict[int, object] = {}
 
     def shape(i: int):
@@ -155,28 +148,26 @@ def ellipsoid_pair_distances(
         return shapes[i]
 
     result = coal.DistanceResult()
+    normal, nearest = np.empty((len(pairs), 3)), np.empty((len(pairs), 2, 3))
     for k, (i, j) in enumerate(pairs):
         result.clear()
         (shape_i, pose_i), (shape_j, pose_j) = shape(i), shape(j)
         d = coal.distance(shape_i, pose_i, shape_j, pose_j, _REQUEST, result)
         if np.isfinite(d) and d > -1e3:
-            n = np.asarray(result.normal, dtype=float)
-            p_i, p_j = result.getNearestPoint1(), result.getNearestPoint2()
+            normal[k] = result.normal
+            nearest[k, 0], nearest[k, 1] = result.getNearestPoint1(), result.getNearestPoint2()
         else:
             # Deep penetration where EPA gives up: centre-line estimate, only its sign matters.
             x = kin.p_WC[j] - kin.p_WC[i]
             norm = float(np.linalg.norm(x))
-            n = x / norm if norm > 0.0 else np.array([0.0, 0.0, 1.0])
+            normal[k] = x / norm if norm > 0.0 else (0.0, 0.0, 1.0)
             d = norm - float(kin.a[i] + kin.a[j])
-            p_i, p_j = kin.p_WC[i], kin.p_WC[j]
+            nearest[k, 0], nearest[k, 1] = kin.p_WC[i], kin.p_WC[j]
         distance[k] = d
-        r_i, r_j = p_i - kin.p_WC[i], p_j - kin.p_WC[j]
-        grad[k] = (
-            n @ kin.J_lin[j]
-            + _cross(r_j, n) @ kin.J_ang[j]
-            - n @ kin.J_lin[i]
-            - _cross(r_i, n) @ kin.J_ang[i]
-        )
+    # The gradient rows of all pairs in one compiled loop (numpy cost ~10 us a pair).
+    index = np.array(pairs, dtype=np.int64).reshape(len(pairs), 2)
+    arrays = (kin.J_lin, kin.J_ang, kin.p_WC, index, normal, nearest)
+    call_kernel(term_kernels().pair_distance_rows, arrays, grad)
     return distance, grad
 
 
@@ -200,5 +191,7 @@ def self_collision_term(
         return SelfCollisionResult(0.0, np.zeros(nv), distance)
     d, dd_dq = ellipsoid_pair_distances(kin, tuple(params.pairs[k] for k in near))
     distance[near] = d
-    c, dc_dd = inverse_distance_barrier(d, params.distance_floor_m, params.influence_distance_m)
-    return SelfCollisionResult(float(c.sum()), dc_dd @ dd_dq, distance)
+    gradient = np.empty(nv)  # inverse_distance_barrier's value and slope, summed, compiled
+    limits = (params.distance_floor_m, params.influence_distance_m)
+    value = call_kernel(term_kernels().barrier_sum, (d, dd_dq), *limits, gradient)
+    return SelfCollisionResult(float(value), gradient, distance)
