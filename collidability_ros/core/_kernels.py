@@ -75,6 +75,7 @@ __all__ = [
     'kinematic_scale_step',
     'kinematic_bounded_step',
     'dynamic_parts',
+    'dynamic_bounded_step',
 ]
 
 # Region codes (must equal collidability.Region).
@@ -1446,3 +1447,77 @@ def saturate_joint_rows(
                 count += 1
                 break
     return s, k, status, count
+
+
+@njit(
+    types.Tuple((float64, float64, int64, int64, int64, int64, float64))(
+        _IM, _IM, _IM, _IM, _IV, _IV, _IV, _IV, _IV, _IV, _IV, _IV, _IV, _IV,
+        types.boolean, float64, float64, float64, float64,
+        _V, _V, _V, _V, int64[::1], int64[::1],
+    ),
+    **_OPTIONS,
+)  # fmt: skip
+def dynamic_bounded_step(
+    J, J_pinv, P, M, nle, a, inner, qddot_R, tau_R, phi_N, tau_N, bound, a_lo, a_hi,
+    use_sns, sigma_min, threshold, max_damping, rtol,
+    command, null_rows, lower, upper, at_bound, order,
+):  # fmt: skip
+    """The dynamic law with acceleration bounds ``a_lo <= θddot <= a_hi``, after its parts.
+
+    With ``use_sns`` and ``qddot_R`` outside the bounds, SNS on the accelerations relative to
+    the braking base ``a_b = clip(0, a_lo, a_hi)`` (task ``a - J a_b``, null vector ``inner``,
+    bounds ``a_lo - a_b, a_hi - a_b``; its fallback the bounded Sat, as
+    ``sns.sns_velocity``), then :func:`saturate_joint_rows` on the stacked rows (the torque
+    rows from SNS's accelerations). Returns ``(s, k, status, sns_status, sns_count, count,
+    sns_scale)``: ``status`` of :func:`saturate_joint_rows`, or of the fallback's Sat when that
+    failed (``sns_status`` ``SNS_FALLBACK``); ``sns_status`` an ``SNS_*`` code or
+    :data:`NO_SNS`; SNS's joints ``order[:sns_count]``, the joints on a bound
+    ``at_bound[:count]``, ``sns_scale`` SNS's task scale (1 without SNS).
+    """
+    m, n = a.shape[0], a_lo.shape[0]
+    a_brake = np.empty(n)
+    for i in range(n):
+        a_brake[i] = min(max(a_lo[i], 0.0), a_hi[i])
+    qddot_task, qddot_null = qddot_R.copy(), phi_N.copy()
+    torques = use_sns and not all_within(qddot_R, a_lo, a_hi)
+    sns_status, sns_count, sns_scale = NO_SNS, 0, 1.0
+    if torques:
+        xdot, r = np.empty(m), np.empty(n)
+        lo, hi = np.empty(n), np.empty(n)
+        for i in range(m):
+            acc = a[i]
+            for j in range(n):
+                acc -= J[i, j] * a_brake[j]
+            xdot[i] = acc
+        for j in range(n):
+            lo[j], hi[j] = a_lo[j] - a_brake[j], a_hi[j] - a_brake[j]
+            acc = 0.0
+            for i in range(m):
+                acc += J_pinv[j, i] * xdot[i]
+            r[j] = acc
+        task, null, scratch = np.empty(n), np.empty(n), np.empty(n)
+        s, k, sns_count, sns_status = sns(
+            J, xdot, inner, lo, hi, r, P, sigma_min, threshold, max_damping,
+            scratch, task, null, order,
+        )  # fmt: skip
+        if sns_status == SNS_BAD_THRESHOLD or sns_status == SNS_BAD_MAX_DAMPING:
+            return 0.0, 0.0, SATURATION_OK, sns_status, 0, 0, 0.0
+        if sns_status == SNS_FALLBACK:  # the bounded Sat of r and (I - J^+ J) inner
+            for j in range(n):
+                acc = 0.0
+                for c in range(n):
+                    acc += P[j, c] * inner[c]
+                null[j] = acc
+            s, k, status = saturate_bounds(r, null, lo, hi, r, False, scratch)
+            if status == SATURATION_BAD_BOUND or status == SATURATION_NOT_FINITE:
+                return 0.0, 0.0, status, sns_status, 0, 0, 0.0
+            task[:] = r
+            sns_count = 0
+        sns_scale = s
+        for j in range(n):
+            qddot_task[j], qddot_null[j] = a_brake[j] + task[j], null[j]
+    s, k, status, count = saturate_joint_rows(
+        tau_R, qddot_task, tau_N, qddot_null, M, nle, a_brake, bound, a_lo, a_hi, torques,
+        rtol, command, null_rows, lower, upper, at_bound,
+    )  # fmt: skip
+    return s, k, status, sns_status, sns_count, count, sns_scale

@@ -79,7 +79,6 @@ from collidability_ros.core.pseudoinverse import (
     pseudoinverse_for,
 )
 from collidability_ros.core.saturation import SaturationResult, joints_on_bound, saturate
-from collidability_ros.core.sns import sns_velocity
 from collidability_ros.core.task import TaskState
 
 __all__ = [
@@ -245,43 +244,36 @@ def dynamic_step(
     else:
         a_lo = joint_vector('accel_bounds[0]', accel_bounds[0], n)
         a_hi = joint_vector('accel_bounds[1]', accel_bounds[1], n)
-        a_brake = np.minimum(np.maximum(a_lo, 0.0), a_hi)  # clip(0, a_lo, a_hi)
-        qddot_task, qddot_null, tau_task, tau_null = qddot_R, phi_N, tau_R, tau_N
-        within = call_kernel(kernels().all_within, (qddot_R, a_lo, a_hi))
-        torques = cfg.saturation == 'sns' and not within  # the torque rows of SNS's θddot
-        if torques:
-            res = sns_velocity(
-                task.J,
-                a - task.J @ a_brake,
-                inner,
-                a_lo - a_brake,
-                a_hi - a_brake,
-                pinv,
-                cfg.singular_value_threshold,
-                cfg.max_damping,
-            )
-            qddot_task, qddot_null = a_brake + res.qdot_task, res.qdot_null
-            sns_joints, sns_scale = res.sns_joints, res.task_scale
-        # saturate_bounds on the stacked rows, the torque rows of SNS (M θddot + N, M θddot_N)
-        # and joints_on_bound (its rtol 1e-9) folded to joints, in one compiled call (five
-        # concatenations, three products with M and a set cost ~15-20 µs here).
+        # SNS on the accelerations when the task alone breaks a bound, the Sat of the stacked
+        # rows [τ; θddot] and the joints on a bound (rtol 1e-9), in one compiled call.
+        K = kernels()
         rows, rows_z = np.empty(2 * n), np.empty(2 * n)
         lower, upper = np.empty(2 * n), np.empty(2 * n)
-        joints = np.empty(n, dtype=np.int64)
-        arrays = (tau_task, qddot_task, tau_null, qddot_null, task.M, task.nle, a_brake)
-        arrays += (bound, a_lo, a_hi)
-        outputs = (rows, rows_z, lower, upper, joints)
-        s, k, status, count = call_kernel(
-            kernels().saturate_joint_rows, arrays, torques, 1e-9, *outputs
+        joints, order = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+        arrays = (task.J, pinv.J_pinv, pinv.null_projector, task.M, task.nle, a, inner)
+        arrays += (qddot_R, tau_R, phi_N, tau_N, bound, a_lo, a_hi)
+        scalars = (cfg.saturation == 'sns', pinv.sigma_min, cfg.singular_value_threshold)
+        scalars += (cfg.max_damping, 1e-9)
+        outputs = (rows, rows_z, lower, upper, joints, order)
+        s, k, status, sns_status, sns_count, count, sns_scale = call_kernel(
+            K.dynamic_bounded_step, arrays, *scalars, *outputs
         )
-        if status == kernels().SATURATION_BAD_BOUND:
+        if sns_status == K.SNS_BAD_THRESHOLD:
+            raise ConfigError(
+                'singular_value_threshold', cfg.singular_value_threshold, 'a number > 0 [m/rad]'
+            )
+        if sns_status == K.SNS_BAD_MAX_DAMPING:
+            raise ConfigError('max_damping', cfg.max_damping, 'a number >= 0 [m/rad]')
+        if status == K.SATURATION_BAD_BOUND:
             raise InputError('lower, upper', (lower, upper), 'need lower <= upper per entry')
-        if status == kernels().SATURATION_NOT_FINITE:
+        if status == K.SATURATION_NOT_FINITE:
             raise NumericalError(f'non-finite saturated command {rows}')
-        if status == kernels().SATURATION_INFEASIBLE:
+        if status == K.SATURATION_INFEASIBLE:
             sat = SaturationResult(rows, 0.0, 0.0, True, True)
         else:
             sat = SaturationResult(rows, s, k, False, s < 1.0 or k < 1.0)
+        if sns_status == K.SNS_OK:
+            sns_joints = tuple(order[:sns_count].tolist())
         tau, tau_null = rows[:n], rows_z[:n]
         at_bound = joints[:count]
     return DynamicCommand(

@@ -27,6 +27,7 @@ from collidability_ros.core.exceptions import ConfigError, InputError
 from collidability_ros.core.plant import Plant, PlantConfig
 from collidability_ros.core.pseudoinverse import damped_pseudoinverse
 from collidability_ros.core.saturation import joints_on_bound, saturate_bounds
+from collidability_ros.core.sns import sns_velocity
 from collidability_ros.core.task import compute_task_state
 from collidability_ros.core.trajectory import BangBangLine, ConstantVelocityLine
 
@@ -302,6 +303,51 @@ def test_torque_within_acceleration_bounds_keeps_the_plant_inside_its_limits(sta
     if cmd.task_scale == 1.0:  # (a scale < 1 blends them towards the braking base)
         for j in cmd.sns_joints:
             assert min(abs(after.a[j] - lo[j]), abs(after.a[j] - hi[j])) <= tol[j]
+
+
+@settings(max_examples=500, deadline=None)
+@given(state=states_near_limits())
+def test_the_bounded_sns_law_is_sns_velocity_then_the_stacked_sat(state):
+    """The law's bounded SNS branch (one compiled call) against its public parts.
+
+    The composition the law spelled out in numpy before it was compiled: SNS
+    (:func:`.sns.sns_velocity`) on the accelerations relative to the braking base when the
+    task alone breaks a bound, then the stacked Sat of ``[τ; θddot]``.
+    """
+    q, v, limits, jl, offset, g = state
+    task = compute_task_state(MODEL, MODEL.createData(), q, v, FID)
+    a_lo, a_hi = acceleration_bounds(limits, q, v, DT, jl)
+    cfg = DynamicLawConfig(KP, KV, KN, (TAU_MAX,) * N_JOINTS, saturation='sns')
+    pinv = damped_pseudoinverse(task.J, cfg.singular_value_threshold, cfg.max_damping)
+    x_d, zero = task.p_WE + offset, np.zeros(3)
+    cmd = dynamic_step(cfg, task, x_d, zero, zero, g, g, pinv, (a_lo, a_hi))
+    # The parts before Sat in numpy (eq. 53-55, gdot = g as passed above).
+    J_pinv, P, n = pinv.J_pinv, pinv.null_projector, N_JOINTS
+    a = cmd.task_acceleration
+    qddot_R = J_pinv @ a
+    inner = g + task.Jdot.T @ (J_pinv.T @ (J_pinv @ task.v_WE - g)) + KN * (P @ g - P @ v)
+    tau_R, phi_N = task.M @ qddot_R + task.nle, P @ inner
+    a_brake = np.minimum(np.maximum(a_lo, 0.0), a_hi)
+    qddot_task, qddot_null, scale, joints = qddot_R, phi_N, 1.0, ()
+    torques = not np.all((a_lo <= qddot_R) & (qddot_R <= a_hi))
+    if torques:
+        res = sns_velocity(
+            task.J, a - task.J @ a_brake, inner, a_lo - a_brake, a_hi - a_brake, pinv,
+            cfg.singular_value_threshold, cfg.max_damping,
+        )  # fmt: skip
+        qddot_task, qddot_null = a_brake + res.qdot_task, res.qdot_null
+        scale, joints = res.task_scale, res.sns_joints
+    rows = np.empty(2 * n), np.empty(2 * n), np.empty(2 * n), np.empty(2 * n)
+    on = np.empty(n, dtype=np.int64)
+    arrays = (tau_R, qddot_task, task.M @ phi_N, qddot_null, task.M, task.nle, a_brake)
+    s, k, status, count = kernels().saturate_joint_rows(
+        *arrays, np.full(n, TAU_MAX), a_lo, a_hi, torques, 1e-9, *rows, on
+    )
+    assert cmd.sns_joints == joints
+    assert cmd.saturated_joints == tuple(on[:count].tolist())
+    assert cmd.infeasible == (status == kernels().SATURATION_INFEASIBLE)
+    np.testing.assert_allclose(cmd.tau, rows[0][:n], rtol=1e-9, atol=1e-9 * TAU_MAX)
+    np.testing.assert_allclose(cmd.task_scale, scale * s, rtol=1e-9, atol=1e-12)
 
 
 @settings(max_examples=300, deadline=None)
