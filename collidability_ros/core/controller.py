@@ -276,12 +276,12 @@ class RedundancyController:
         if cfg.alpha_joint_limits != 0.0:
             g = g + cfg.alpha_joint_limits * joint_range_gradient(self._limits, theta)
         plane = self_coll = None
-        if cfg.plane is not None:
+        if cfg.plane is not None:  # (g is this step's own array: added to in place)
             plane = plane_term(kin, cfg.plane)
-            g = g + cfg.alpha_plane * plane.gradient
+            g += cfg.alpha_plane * plane.gradient
         if cfg.self_collision is not None:
             self_coll = self_collision_term(kin, cfg.self_collision)
-            g = g + cfg.alpha_self_collision * self_coll.gradient
+            g += cfg.alpha_self_collision * self_coll.gradient
         gdot = self._gdot(t_s, g)
 
         jl, dt = cfg.joint_limits, cfg.control_period_s

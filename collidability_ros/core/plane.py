@@ -18,7 +18,7 @@ The term ``P(q) = sum_i c(h_i)`` uses the same inverse-distance barrier as the o
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -50,6 +50,7 @@ class PlaneParams:
     offset_m: float = 0.0
     distance_floor_m: float = 1e-3
     influence_distance_m: float = 0.1
+    _normal: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         n = np.asarray(self.normal, dtype=float).reshape(-1)
@@ -57,6 +58,7 @@ class PlaneParams:
         if not (np.isfinite(norm) and norm > 1e-9):
             raise ConfigError('plane.normal', list(self.normal), 'a non-zero 3-vector')
         object.__setattr__(self, 'normal', tuple(float(x) for x in n / norm))
+        object.__setattr__(self, '_normal', np.array(self.normal))  # the kernel's operand
         if not np.isfinite(self.offset_m):
             raise ConfigError('plane.offset_m', self.offset_m, 'a finite number [m]')
         for name in ('distance_floor_m', 'influence_distance_m'):
@@ -145,7 +147,7 @@ def plane_term(kin: EllipsoidKinematics, params: PlaneParams) -> PlaneTermResult
         return PlaneTermResult(0.0, np.zeros(nv), np.zeros(0))
     gradient, distance = np.empty(nv), np.empty(n_links)
     arrays = (
-        kin.p_WC, kin.R_WE, kin.J_lin, kin.J_ang, kin.a, kin.b, np.asarray(params.normal),
+        kin.p_WC, kin.R_WE, kin.J_lin, kin.J_ang, kin.a, kin.b, params._normal,
     )  # fmt: skip
     scalars = (params.offset_m, params.distance_floor_m, params.influence_distance_m)
     value = call_kernel(term_kernels().plane_links, arrays, *scalars, gradient, distance)

@@ -186,9 +186,9 @@ def self_collision_term(
     arrays = (kin.p_WC, kin.R_WE, kin.a, kin.b)
     gaps = call_kernel(term_kernels().capsule_gaps, arrays, params._pair_index)
     near = np.flatnonzero(gaps < params.influence_distance_m)
-    distance = gaps.copy()
     if near.size == 0:
-        return SelfCollisionResult(0.0, np.zeros(nv), distance)
+        return SelfCollisionResult(0.0, np.zeros(nv), gaps)
+    distance = gaps.copy()
     d, dd_dq = ellipsoid_pair_distances(kin, tuple(params.pairs[k] for k in near))
     distance[near] = d
     gradient = np.empty(nv)  # inverse_distance_barrier's value and slope, summed, compiled
