@@ -44,8 +44,9 @@ In the same run it also times:
   ``bench/setup_bench_env.sh``): in this process when roboticstoolbox imports, else in a
   subprocess of ``.venv-bench/bin/python``;
 * with ``--baseline REV``, the same cases with the package as it was at git revision REV
-  (exported with ``git archive`` to a temporary directory, run as a subprocess on the same
-  core): the "before" column;
+  (exported with ``git archive`` to a temporary directory) and with this tree, both as
+  subprocesses on the same core in alternating turns: the "before" column and the speed-up,
+  the median over turns of before / now;
 * the kernels' first-use cost: compile with an empty ``NUMBA_CACHE_DIR`` and load from it.
 
 Run (see ``bench/run_all.sh``)::
@@ -599,23 +600,51 @@ def run_subprocess(python: str, args: list[str], env: dict | None = None) -> dic
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+BASELINE_ROUNDS = 3
+"""Turns of this tree and the baseline, each a subprocess, for the "before" column."""
+
+
 def baseline_cases(
     rev: str, repeats: int, warmup: int, cpu: int, only: tuple[str, ...] = ()
-) -> dict:
-    """The cases timed with the package of git revision ``rev`` (subprocess, same core)."""
+) -> tuple[dict, dict]:
+    """The hot step of the cases with the package at git ``rev`` and with this tree.
+
+    Both as subprocesses on the same core, in ``BASELINE_ROUNDS`` alternating turns, so that
+    both see the same spells of the shared machine. Returns ``(before, speedup)``: per case the
+    baseline's median over turns (``median_us``, ``p10_us``) and the median over turns of the
+    per-turn ratio baseline / this tree (``median``, ``p10``).
+    """
+    args = [str(Path(__file__)), '--cases-only', '--repeats', str(repeats)]
+    args += ['--warmup', str(warmup), '--cpu', str(cpu), '--cold-repeats', '0']
+    args += ['--cases', *only] if only else []
+    turns: dict[str, list] = {'before': [], 'now': []}
     with tempfile.TemporaryDirectory() as tmp:
         archive = subprocess.run(
             ['git', 'archive', rev, 'collidability_ros'], cwd=REPO, capture_output=True, check=True
         )
         subprocess.run(['tar', '-x', '-C', tmp], input=archive.stdout, check=True)
-        env = dict(os.environ, PYTHONPATH=tmp)
-        args = [str(Path(__file__)), '--cases-only', '--repeats', str(repeats)]
-        args += ['--warmup', str(warmup), '--cpu', str(cpu), '--cold-repeats', '0']
-        args += ['--cases', *only] if only else []
-        result = run_subprocess(sys.executable, args, env)
-        if not result['package'].startswith(tmp):
-            raise RuntimeError(f'baseline imported the wrong package: {result["package"]}')
-        return result['cases']
+        trees = {'before': dict(os.environ, PYTHONPATH=tmp), 'now': dict(os.environ)}
+        trees['now'].pop('PYTHONPATH', None)
+        for _ in range(BASELINE_ROUNDS):
+            for key, env in trees.items():
+                result = run_subprocess(sys.executable, args, env)
+                if result['package'].startswith(tmp) != (key == 'before'):
+                    raise RuntimeError(f'{key} imported the wrong package: {result["package"]}')
+                turns[key].append(result['cases'])
+    before, speedup = {}, {}
+    for name in turns['before'][0]:
+        if name not in turns['now'][0]:
+            continue
+        old = [t[name] for t in turns['before']]
+        now = [t[name] for t in turns['now']]
+        before[name] = {k: float(np.median([o[k] for o in old])) for k in ('median_us', 'p10_us')}
+        speedup[name] = {
+            k: float(
+                np.median([o[f'{k}_us'] / n[f'{k}_us'] for o, n in zip(old, now, strict=True)])
+            )
+            for k in ('median', 'p10')
+        }
+    return before, speedup
 
 
 def neo_step(repeats: int, cpu: int) -> dict | None:
@@ -693,7 +722,7 @@ def print_table(results: dict) -> None:
         line += f' {r["p90_us"]:6.1f} {floor}'
         b = before.get(name, {}).get('median_us')
         if b:
-            line += f' {b:7.1f} {b / r["median_us"]:6.1f}x'
+            line += f' {b:7.1f} {results["speedup"][name]["median"]:6.2f}x'
         print(line)
     print(
         'floor: the Pinocchio calls of the step replayed on the same model and states; '
@@ -765,7 +794,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.baseline:
         print(f'timing baseline {args.baseline}', file=sys.stderr)
         results['baseline'] = args.baseline
-        results['baseline_cases'] = baseline_cases(
+        results['baseline_cases'], results['speedup'] = baseline_cases(
             args.baseline, args.repeats, args.warmup, args.cpu, only
         )
     if args.neo_repeats > 0:
