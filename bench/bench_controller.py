@@ -299,7 +299,18 @@ def floor_function(model, data, plan: list):
     ``pin.<name>(...)`` calls.
     """
     namespace = {'model': model, 'data': data}
-    lines = ['def floor(q, v):']
+    lines = ['def floor(q, v):', *_call_lines(plan, namespace, '')]
+    exec('\n'.join(lines), namespace)  # noqa: S102 - names and constants of our own plan
+    return namespace['floor']
+
+
+def _call_lines(plan: list, namespace: dict, assign: str) -> list[str]:
+    """One line ``[r<k> = ]f<k>(args)`` per call of ``plan``.
+
+    Its functions and constants go into ``namespace``; ``assign`` ``'r'`` keeps each result as
+    ``r<k>``, ``''`` drops it.
+    """
+    lines = []
     for k, (name, args) in enumerate(plan):
         namespace[f'f{k}'] = getattr(pin, name)
         names = []
@@ -309,9 +320,9 @@ def floor_function(model, data, plan: list):
             else:
                 namespace[f'c{k}_{j}'] = arg
                 names.append(f'c{k}_{j}')
-        lines.append(f'    f{k}({", ".join(names)})')
-    exec('\n'.join(lines), namespace)  # noqa: S102 - names and constants of our own plan
-    return namespace['floor']
+        target = f'{assign}{k} = ' if assign else ''
+        lines.append(f'    {target}f{k}({", ".join(names)})')
+    return lines
 
 
 def python_floor_function(robot, data, plan: list, obstacles):
@@ -327,17 +338,7 @@ def python_floor_function(robot, data, plan: list, obstacles):
     from numba import njit
 
     namespace = {'model': robot.model, 'data': data, 'oMf': data.oMf}
-    lines, passed = ['def python_floor(q, v):'], ['q', 'v']
-    for k, (name, args) in enumerate(plan):
-        namespace[f'f{k}'] = getattr(pin, name)
-        names = []
-        for j, arg in enumerate(args):
-            if isinstance(arg, str):
-                names.append(arg)
-            else:
-                namespace[f'c{k}_{j}'] = arg
-                names.append(f'c{k}_{j}')
-        lines.append(f'    r{k} = f{k}({", ".join(names)})')
+    lines, passed = ['def python_floor(q, v):', *_call_lines(plan, namespace, 'r')], ['q', 'v']
     # What each call returns decides what is read: arrays as they are, placements as .np.
     probe = robot.create_data()
     q, v = pin.neutral(robot.model), np.zeros(robot.nv)

@@ -71,14 +71,19 @@ from collidability_ros.core._checks import (
     task_vector,
 )
 from collidability_ros.core._compiled import call_kernel, kernels
-from collidability_ros.core.exceptions import ConfigError, InputError, NumericalError
+from collidability_ros.core.exceptions import ConfigError, InputError
 from collidability_ros.core.pseudoinverse import (
     DEFAULT_MAX_DAMPING,
     DEFAULT_SINGULAR_VALUE_THRESHOLD,
     DampedPseudoinverse,
     pseudoinverse_for,
 )
-from collidability_ros.core.saturation import SaturationResult, joints_on_bound, saturate
+from collidability_ros.core.saturation import (
+    SaturationResult,
+    joints_on_bound,
+    raise_on_status,
+    saturate,
+)
 from collidability_ros.core.task import TaskState
 
 __all__ = [
@@ -258,16 +263,8 @@ def dynamic_step(
         s, k, status, sns_status, sns_count, count, sns_scale = call_kernel(
             K.dynamic_bounded_step, arrays, *scalars, *outputs
         )
-        if sns_status == K.SNS_BAD_THRESHOLD:
-            raise ConfigError(
-                'singular_value_threshold', cfg.singular_value_threshold, 'a number > 0 [m/rad]'
-            )
-        if sns_status == K.SNS_BAD_MAX_DAMPING:
-            raise ConfigError('max_damping', cfg.max_damping, 'a number >= 0 [m/rad]')
-        if status == K.SATURATION_BAD_BOUND:
-            raise InputError('lower, upper', (lower, upper), 'need lower <= upper per entry')
-        if status == K.SATURATION_NOT_FINITE:
-            raise NumericalError(f'non-finite saturated command {rows}')
+        limits = (cfg.singular_value_threshold, cfg.max_damping)
+        raise_on_status(status, sns_status, *limits, (lower, upper), rows)
         if status == K.SATURATION_INFEASIBLE:
             sat = SaturationResult(rows, 0.0, 0.0, True, True)
         else:

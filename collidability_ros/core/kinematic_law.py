@@ -40,7 +40,7 @@ from collidability_ros.core.pseudoinverse import (
     DampedPseudoinverse,
     pseudoinverse_for,
 )
-from collidability_ros.core.saturation import ON_BOUND_RTOL
+from collidability_ros.core.saturation import ON_BOUND_RTOL, raise_on_status
 from collidability_ros.core.task import TaskState
 
 __all__ = ['SATURATION_MODES', 'KinematicLawConfig', 'KinematicCommand', 'kinematic_step']
@@ -177,16 +177,8 @@ def kinematic_step(
     task_scale, null_scale, status, sns_status, sns_count, on_count = call_kernel(
         K.kinematic_bounded_step, arrays, *scalars, *outputs
     )
-    if sns_status == K.SNS_BAD_THRESHOLD:
-        raise ConfigError(
-            'singular_value_threshold', cfg.singular_value_threshold, 'a number > 0 [m/rad]'
-        )
-    if sns_status == K.SNS_BAD_MAX_DAMPING:
-        raise ConfigError('max_damping', cfg.max_damping, 'a number >= 0 [m/rad]')
-    if status == K.SATURATION_BAD_BOUND:
-        raise InputError('lower, upper', (lower, upper), 'need lower <= upper per entry')
-    if status == K.SATURATION_NOT_FINITE:
-        raise NumericalError(f'non-finite saturated command {qdot}')
+    limits = (cfg.singular_value_threshold, cfg.max_damping)
+    raise_on_status(status, sns_status, *limits, (lower, upper), qdot)
     infeasible = status == K.SATURATION_INFEASIBLE
     sns_joints: tuple[int, ...] = ()
     if sns_status == K.SNS_OK:  # SNS held joints at bounds; its null term is on the others

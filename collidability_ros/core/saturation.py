@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from collidability_ros.core._compiled import call_kernel, kernels
-from collidability_ros.core.exceptions import InputError, NumericalError
+from collidability_ros.core.exceptions import ConfigError, InputError, NumericalError
 
 __all__ = [
     'SaturationResult',
@@ -51,6 +51,7 @@ __all__ = [
     'saturate',
     'saturate_bounds',
     'joints_on_bound',
+    'raise_on_status',
     'ON_BOUND_RTOL',
 ]
 
@@ -201,3 +202,32 @@ def _check_inputs(r, z, bound, bias) -> None:
         raise InputError('r, z, bound', (r.shape, z.shape, bound.shape), 'need equal (n,) shapes')
     if bias is not None and bias.shape != r.shape:
         raise InputError('bias', bias.shape, f'expected shape {r.shape}')
+
+
+def raise_on_status(
+    status: int, sns_status: int, threshold: float, max_damping: float, bounds, command
+) -> None:
+    """Raise for the statuses of a law's compiled Sat (``SATURATION_*``, ``SNS_*``).
+
+    Args:
+        status: The saturation status.
+        sns_status: The SNS status (``NO_SNS`` without SNS).
+        threshold: ε of the law's pseudoinverse [m/rad] (named when SNS rejected it).
+        max_damping: λ_max of the law's pseudoinverse [m/rad] (likewise).
+        bounds: ``(lower, upper)`` as the kernel saw them (named on a bad bound).
+        command: The command the kernel wrote (shown when it is not finite).
+
+    Raises:
+        ConfigError: SNS needed a reduced pseudoinverse with a bad ε or λ_max.
+        InputError: some ``lower_i > upper_i``.
+        NumericalError: the command is not finite.
+    """
+    k = kernels()
+    if sns_status == k.SNS_BAD_THRESHOLD:
+        raise ConfigError('singular_value_threshold', threshold, 'a number > 0 [m/rad]')
+    if sns_status == k.SNS_BAD_MAX_DAMPING:
+        raise ConfigError('max_damping', max_damping, 'a number >= 0 [m/rad]')
+    if status == k.SATURATION_BAD_BOUND:
+        raise InputError('lower, upper', bounds, 'need lower <= upper per entry')
+    if status == k.SATURATION_NOT_FINITE:
+        raise NumericalError(f'non-finite saturated command {command}')
