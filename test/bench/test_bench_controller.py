@@ -42,12 +42,17 @@ def test_floor_replays_the_step_calls_on_the_same_state(paper_cases, law):
     robot, cfg, q0, obstacles = case = paper_cases[f'paper/{law}/2']
     v = np.array([0.3, -0.2, 0.1, 0.4])
     controller, q = _stepped(case, v)
-    plan = bench_controller.trace_pinocchio_calls(controller, q, v, obstacles, 1e-3)
-    names = [name for name, _ in plan]
+    traced = bench_controller.trace_pinocchio_calls(controller, q, v, obstacles, 1e-3)
+    names = [name for name, _ in traced]
     first = 'computeAllTerms' if law == 'dynamic' else 'computeJointJacobiansTimeVariation'
     assert names[0] == first
-    assert names.count('getFrameJacobian') == len(robot.ellipsoids) + 1
+    # The step asks Pinocchio for the end effector's frame Jacobian only (the ellipsoids' come
+    # from data.J); the floor adds one getFrameJacobian per ellipsoid, as issue 12 defines it.
+    assert names.count('getFrameJacobian') == 1
     assert names.count('getFrameJacobianTimeVariation') == 1
+    plan = bench_controller.with_frame_jacobians(traced, robot)
+    assert [name for name, _ in plan].count('getFrameJacobian') == len(robot.ellipsoids) + 1
+    assert bench_controller.with_frame_jacobians(plan, robot) == plan
 
     floor_data = robot.create_data()
     bench_controller.floor_function(robot.model, floor_data, plan)(q, v)
@@ -115,8 +120,11 @@ def test_output_has_floor_and_cold_fields_and_their_ratios(tmp_path):
             r['cold']['floor']['median_us'] / r['floor']['median_us']
         )
         assert r['floor']['in_loop_median_us'] > 0.0
+        assert r['python_floor_over_floor'] == pytest.approx(
+            r['floor']['python_median_us'] / r['floor']['median_us']
+        )
         assert ('separate_dynamics_median_us' in r['floor']) == name.startswith('paper/dyn')
         assert sum(r['regions_last_step'].values()) == r['links'] * r['obstacles']
     table = proc.stdout.splitlines()
-    assert table[1].split()[:4] == ['case', 'step/floor', 'cold/hot', 'floor']
+    assert table[1].split()[:5] == ['case', 'step/floor', 'py/floor', 'cold/hot', 'floor']
     assert any(line.startswith('paper/dynamic/2') for line in table)
