@@ -16,8 +16,12 @@ if [ $# -eq 0 ]; then
   # (its module fixtures run once); test/domain_ids.py keeps the workers' DDS domains apart.
   workers="${COLLIDABILITY_TEST_WORKERS:-$(nproc)}"
   [ "$workers" -le 4 ] || workers=4
+  # Compile the Numba kernels into their on-disk cache once, before the workers and the node
+  # processes they start would each compile them at the same time (~30 s apiece).
+  echo "[test] compiling the kernels (once per checkout; cached)"
+  python -c 'from collidability_ros.core import _compiled, plane; _compiled.kernels(); plane.term_kernels()'
   echo "[test] pytest on $workers workers"
-  python -m pytest -q -n "$workers" --dist loadfile
+  python -m pytest -q -n "$workers" --dist loadfile --durations=12
 else
   echo "[test] pytest"
   python -m pytest -q "$@"
