@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import signal
 import sys
-import threading
+import time
 
 from collidability_ros.core.exceptions import CollidabilityError, ConfigError
 from collidability_ros.recording import McapWriter, QosProfile
@@ -138,13 +138,15 @@ class Recorder(Node):
         if RUNTIME != 'dds' or self.batch_period_s == 0.0:
             rclpy.spin(self)
             return
-        stop = threading.Event()
+        # The handlers only append to a list: Event.set() in a handler can deadlock on the
+        # Event's own lock when the signal lands while this thread holds it in Event.wait().
+        stopped: list[int] = []
         signals = (signal.SIGINT, signal.SIGTERM)
-        handlers = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in signals}
+        handlers = {sig: signal.signal(sig, lambda sig, _: stopped.append(sig)) for sig in signals}
         try:
-            while not stop.is_set() and rclpy.ok():
+            while not stopped and rclpy.ok():
                 rclpy.spin_once(self, timeout_sec=0.0)
-                stop.wait(self.batch_period_s)
+                time.sleep(self.batch_period_s)
             if rclpy.ok():
                 rclpy.spin_once(self, timeout_sec=0.0)
         finally:
