@@ -45,7 +45,6 @@ def kernel_chain(robot, cfg, obstacles, t_s: float):
     """``chain(q, v)``: the kinematic step at ``t_s`` as kernel calls on preallocated arrays."""
     from collidability_ros.core._compiled import kernels
     from collidability_ros.core.limits import joint_position_index
-    from collidability_ros.core.saturation import joints_on_bound
 
     k = kernels()
     model, data = robot.model, robot.create_data()
@@ -62,7 +61,8 @@ def kernel_chain(robot, cfg, obstacles, t_s: float):
     region = np.empty((n_links, n_obs), dtype=np.int8)
     e, xdot_cmd = np.empty(3), np.empty(3)
     qdot_R, qdot_N, applied, qdot = (np.empty(n) for _ in range(4))
-    at_bound = np.empty(n, dtype=np.int64)
+    at_bound, order = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+    qdot_task, qdot_null = np.empty(n), np.empty(n)
     a, b = np.ascontiguousarray(robot.a, float), np.ascontiguousarray(robot.b, float)
     predicted = obstacles.at(t_s)
     p_WO, v_WO, radius = (
@@ -119,11 +119,11 @@ def kernel_chain(robot, cfg, obstacles, t_s: float):
             return qdot
         theta = q[q_index]
         k.joint_limit_bounds(theta, theta, *limit_args, *limit_scalars, False, lower, upper)
-        k.kinematic_parts(
-            J_pinv, null_projector, x_d, xdot_d, p_WE, gain, g, e, xdot_cmd, qdot_R, qdot_N
-        )
-        k.saturate_bounds(qdot_R, qdot_N, lower, upper, qdot_R, False, qdot)
-        joints_on_bound(qdot, lower, upper)
+        k.kinematic_bounded_step(
+            J, J_pinv, null_projector, x_d, xdot_d, p_WE, gain, g, lower, upper, False,
+            sigma[-1], law.singular_value_threshold, law.max_damping, 1e-9,
+            e, xdot_cmd, qdot_R, qdot_N, qdot, qdot_task, qdot_null, order, at_bound,
+        )  # fmt: skip
         return qdot
 
     return chain

@@ -71,7 +71,6 @@ __all__ = [
     'saturate_joint_rows',
     'frame_kinematics',
     'on_bound',
-    'kinematic_parts',
     'kinematic_scale_step',
     'kinematic_bounded_step',
     'dynamic_parts',
@@ -855,16 +854,6 @@ def _kinematic_parts(
         for i in range(n):
             acc += null_projector[j, i] * g[i]
         qdot_N[j] = acc
-
-
-@njit(types.void(_IM, _IM, _IV, _IV, _IV, float64, _IV, _V, _V, _V, _V), **_OPTIONS)
-def kinematic_parts(
-    J_pinv, null_projector, x_d, xdot_d, p_WE, gain, g, e, xdot_cmd, qdot_R, qdot_N
-):
-    """:func:`_kinematic_parts` on its own (the bounded and SNS paths of the kinematic law)."""
-    _kinematic_parts(
-        J_pinv, null_projector, x_d, xdot_d, p_WE, gain, g, e, xdot_cmd, qdot_R, qdot_N
-    )
 
 
 @njit(
