@@ -37,6 +37,7 @@ from .robot import (
     RobotModel,
     fit_ellipsoid_between_joints,
 )
+from .safety import SafetyConfig
 from .self_collision import SelfCollisionParams, self_collision_pairs
 
 __all__ = [
@@ -377,6 +378,14 @@ def _plane_and_self_collision(
             pairs, p['self_collision.distance_floor_m'], p['self_collision.influence_distance_m']
         )
         out['alpha_self_collision'] = p['alpha_self_collision']
+    if p['safety.enabled']:
+        out['safety'] = SafetyConfig(
+            influence_distance_m=p['safety.influence_distance_m'],
+            margin_m=p['safety.margin_m'],
+            gain_per_s=p['safety.gain_per_s'],
+            task_weight=p['safety.task_weight'],
+            plane=p['safety.plane'],
+        )
     return out
 
 

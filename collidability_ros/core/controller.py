@@ -44,6 +44,7 @@ from .obstacles import SphereObstacles
 from .plane import PlaneParams, PlaneTermResult, plane_term
 from .pseudoinverse import damped_pseudoinverse
 from .robot import RobotModel
+from .safety import SafetyConfig
 from .self_collision import SelfCollisionParams, SelfCollisionResult, self_collision_term
 from .task import TaskState, compute_task_state, orientation_error, pose_task
 from .trajectory import BangBangLine, ConstantVelocityLine, EndEffectorTrajectory
@@ -120,6 +121,8 @@ class ControllerConfig:
             desired orientation is the trajectory's ``R_WE_d`` if it has one (live pose goals),
             else the orientation at the first step (held). The measure, manipulability and
             the null-space terms are unchanged; the null space shrinks by 3.
+        safety: The safety filter after the law (:mod:`.safety`), or None for none (the
+            paper's laws as published).
     """
 
     law: str
@@ -140,6 +143,7 @@ class ControllerConfig:
     joint_limits: JointLimitConfig = field(default_factory=JointLimitConfig)
     alpha_joint_limits: float = 0.0
     orientation: bool = False
+    safety: SafetyConfig | None = None
 
     def __post_init__(self) -> None:
         if self.law not in LAWS:

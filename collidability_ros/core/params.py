@@ -519,6 +519,48 @@ CONTROLLER = NodeSchema(
         ParamSpec(
             'alpha_self_collision', 'double', -0.01, 'Gain on grad S (< 0 pushes links apart).'
         ),
+        ParamSpec(
+            'safety.enabled',
+            'bool',
+            False,
+            "Safety filter after the law: a hard barrier on the signed distance of the URDF's "
+            'collision geometry to every sphere (core/safety.py); false: the law as published.',
+        ),
+        _positive(
+            'safety.influence_distance_m',
+            0.3,
+            'd_i: robot/sphere pairs farther apart are not constrained [m].',
+            max_value=10.0,
+        ),
+        ParamSpec(
+            'safety.margin_m',
+            'double',
+            0.02,
+            'd_s: the distance the filter keeps between the collision geometry and a sphere '
+            '[m], below safety.influence_distance_m.',
+            min_value=0.0,
+        ),
+        _positive(
+            'safety.gain_per_s',
+            5.0,
+            'gamma of the barrier ddot >= -gamma (d - d_s) [1/s].',
+            max_value=1e4,
+        ),
+        ParamSpec(
+            'safety.task_weight',
+            'double',
+            100.0,
+            'Weight of the task motion against the null-space motion (1) in the change the '
+            'filter makes: the null space gives way first.',
+            min_value=1.0,
+        ),
+        ParamSpec(
+            'safety.plane',
+            'bool',
+            True,
+            'Also keep the collision geometry on the free side of the keep-out plane '
+            '(when plane.enabled).',
+        ),
         _positive('kinematic.position_gain_per_s', 20.0, 'K_p of the kinematic law [1/s].'),
         ParamSpec(
             'kinematic.velocity_limit_rad_s',
