@@ -29,9 +29,15 @@ __all__ = [
     'ROBOT_ITEMS',
     'ROBOT_ITEMS_WHEN',
     'flatten',
+    'UNSET',
 ]
 
 TYPES = ('bool', 'int', 'double', 'string', 'double_array', 'string_array')
+#: The documented sentinel of an optional parameter left unset (a spec whose default is None),
+#: by type: ROS 2 parameters have no null and rcl cannot type an empty list, so a node declares
+#: such a parameter with this value, ``ros2 param dump`` writes it, and a file holding it
+#: (``''``, ``['']``, ``[.nan]``) is read as unset. None of them is a valid value otherwise.
+UNSET = {'string': '', 'string_array': ('',), 'double_array': (math.nan,)}
 
 
 @dataclass(frozen=True)
@@ -62,6 +68,21 @@ class ParamSpec:
     exclusive_min: bool = False
     length: int | None = None
     allow_empty: bool = False
+
+    def is_unset(self, value: Any) -> bool:
+        """True if ``value`` is this optional parameter's :data:`UNSET` sentinel."""
+        if self.default is not None or self.type not in UNSET:
+            return False
+        if self.type == 'double_array':
+            return (
+                isinstance(value, list | tuple)
+                and len(value) == 1
+                and isinstance(value[0], float)
+                and math.isnan(value[0])
+            )
+        return value == UNSET[self.type] or (
+            self.type == 'string_array' and isinstance(value, list | tuple) and list(value) == ['']
+        )
 
     def allowed(self) -> str:
         """Human-readable statement of what is allowed."""
@@ -165,7 +186,7 @@ class NodeSchema:
         for spec in self.params:
             raw = given.get(spec.name, spec.default)
             # A fixed parameter without default is optional: None when not given.
-            unset = raw is None and spec.default is None
+            unset = spec.default is None and (raw is None or spec.is_unset(raw))
             values[spec.name] = None if unset else spec.validate(raw, source=source)
         known = {spec.name for spec in self.params} | {'use_sim_time'}
         inactive = {

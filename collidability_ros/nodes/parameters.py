@@ -20,7 +20,7 @@ from typing import Any, TypeVar
 
 from collidability_ros.core.config import FILE_PARAMETERS, anchor_file_parameters
 from collidability_ros.core.exceptions import ConfigError
-from collidability_ros.core.params import NodeSchema, ParamSpec
+from collidability_ros.core.params import UNSET, NodeSchema, ParamSpec
 from collidability_ros.runtime import (
     RUNTIME,
     FloatingPointRange,
@@ -32,6 +32,7 @@ from collidability_ros.runtime import (
 __all__ = [
     'FatalConfigError',
     'descriptor',
+    'declared_default',
     'declare_schema',
     'undeclared_overrides',
     'anchor_node_file_parameters',
@@ -53,6 +54,8 @@ _TYPES = {
     'string_array': Parameter.Type.STRING_ARRAY,
 }
 _DOUBLE_MAX = sys.float_info.max
+#: The :data:`UNSET` sentinels as a parameter file (and ``ros2 param dump``) writes them.
+_UNSET_YAML = {'string': "''", 'string_array': "['']", 'double_array': '[.nan]'}
 _INT_MAX = 2**63 - 1
 
 T = TypeVar('T')
@@ -64,8 +67,11 @@ class FatalConfigError(ConfigError):
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     """Read-only descriptor of a spec: description, range (numbers) and constraints text."""
+    constraints = spec.allowed()
+    if spec.default is None and '{item}' not in spec.name and spec.type in UNSET:
+        constraints += f'; {_UNSET_YAML[spec.type]}: unset'
     desc = ParameterDescriptor(
-        description=spec.description, additional_constraints=spec.allowed(), read_only=True
+        description=spec.description, additional_constraints=constraints, read_only=True
     )
     bounded = spec.min_value is not None or spec.max_value is not None
     if spec.type == 'double' and bounded:
@@ -119,8 +125,21 @@ def _allowed_hint(spec: ParamSpec, value: Any) -> str:
     return allowed
 
 
+def declared_default(spec: ParamSpec) -> Any:
+    """The value ``spec`` is declared with: its default, else its :data:`UNSET` sentinel.
+
+    Only a required per-item spec (``{item}`` in its name, no default) is declared by type
+    alone (``Parameter.Type``): it has a value whenever the node runs.
+    """
+    if spec.default is not None:
+        return _plain(spec.default)
+    if '{item}' not in spec.name and spec.type in UNSET:
+        return list(UNSET[spec.type]) if spec.type.endswith('_array') else UNSET[spec.type]
+    return _TYPES[spec.type]
+
+
 def _declare(node: Any, spec: ParamSpec, name: str, given: dict[str, Any]) -> None:
-    default = _TYPES[spec.type] if spec.default is None else _plain(spec.default)
+    default = declared_default(spec)
     try:
         param = node.declare_parameter(name, default, descriptor(spec))
     except _RuntimeParameterError as err:

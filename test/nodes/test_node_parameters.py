@@ -6,6 +6,7 @@ value and what is allowed (no traceback). Wildcard sections (``/**``, ``/**/node
 precedence, namespaces and topic remaps reach the node.
 """
 
+import math
 from pathlib import Path
 import shutil
 import signal
@@ -14,8 +15,9 @@ import pytest
 from system_helpers import DYNAMIC, KINEMATIC, NodeProc, Observer, system_domain
 import yaml
 
-from collidability_ros.core.params import CONTROLLER
-from collidability_ros.nodes.parameters import descriptor
+from collidability_ros.core.params import CONTROLLER, ROBOT_ITEMS
+from collidability_ros.nodes.parameters import declared_default, descriptor
+from collidability_ros.runtime import Parameter
 from collidability_ros.runtime.msgs import MarkerArray
 
 # rcl: node-specific entries beat wildcard ones; among equals the later (here -p) wins.
@@ -157,3 +159,25 @@ def test_descriptors_carry_ranges_and_constraints():
     assert (rng.from_value, rng.to_value) == (0.0, 1.5707)
     assert desc.additional_constraints == spec.allowed()
     assert 'one of' in descriptor(CONTROLLER.spec('law')).additional_constraints
+
+
+def test_optional_parameters_are_declared_with_their_sentinel_and_read_back_unset():
+    """A ROS 2 parameter has no null: an unset one is declared with ``core.params.UNSET``."""
+    for name, sentinel in (
+        ('robot.srdf', ''),
+        ('command_out.joints', ['']),
+        ('dynamic.torque_limit_nm', None),  # [nan]: compared below
+    ):
+        spec = CONTROLLER.spec(name)
+        declared = declared_default(spec)
+        assert spec.is_unset(declared), name
+        if sentinel is not None:
+            assert declared == sentinel
+        assert 'unset' in descriptor(spec).additional_constraints
+        # a parameter file holding the sentinel (a dump) is read as unset
+        given = {name: declared, 'robot.ellipsoids.fit': 'joints'}  # no explicit items
+        assert CONTROLLER.resolve(given)[name] is None
+    assert math.isnan(declared_default(CONTROLLER.spec('dynamic.torque_limit_nm'))[0])
+    # a required per-item value is declared by type alone (the node fails without it)
+    frame = ROBOT_ITEMS[1][0]
+    assert declared_default(frame) == Parameter.Type.STRING

@@ -11,14 +11,27 @@ judged against that file and the parameter table of ``core/params.py``, and the 
 rclpy's texts (``rclpy/node.py`` ``_apply_descriptor``; ``rclpy/exceptions.py``).
 """
 
-from dataclasses import dataclass
 from pathlib import Path
 import sys
 
 from cyclonedds.domain import DomainParticipant
-from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import byte, float64, int64, sequence, uint8, uint64
 from dds_helpers import REPO, PlainClient, Proc, new_domain
+from param_client import (
+    DescribeParametersReply,
+    DescribeParametersRequest,
+    GetParametersReply,
+    GetParametersRequest,
+    GetParameterTypesReply,
+    GetParameterTypesRequest,
+    ListParametersReply,
+    ListParametersRequest,
+    Parameter_,
+    SetParametersAtomicallyReply,
+    SetParametersAtomicallyRequest,
+    SetParametersReply,
+    SetParametersRequest,
+    value,
+)
 import pytest
 import yaml
 
@@ -27,177 +40,6 @@ from collidability_ros.runtime.dds.discovery import loopback_environment
 
 PARAMS_FILE = Path(REPO) / 'config' / 'paper_kinematic.yaml'
 NODE = '/obstacle_tracker'
-
-
-# -- rcl_interfaces messages ------------------------------------------------------------------
-
-
-@dataclass
-class ParameterValue_(IdlStruct, typename='rcl_interfaces::msg::dds_::ParameterValue_'):  # noqa: N801
-    type: uint8
-    bool_value: bool
-    integer_value: int64
-    double_value: float64
-    string_value: str
-    byte_array_value: sequence[byte]
-    bool_array_value: sequence[bool]
-    integer_array_value: sequence[int64]
-    double_array_value: sequence[float64]
-    string_array_value: sequence[str]
-
-
-def value(**fields) -> ParameterValue_:
-    base = dict(
-        type=0,
-        bool_value=False,
-        integer_value=0,
-        double_value=0.0,
-        string_value='',
-        byte_array_value=[],
-        bool_array_value=[],
-        integer_array_value=[],
-        double_array_value=[],
-        string_array_value=[],
-    )
-    return ParameterValue_(**{**base, **fields})
-
-
-@dataclass
-class Parameter_(IdlStruct, typename='rcl_interfaces::msg::dds_::Parameter_'):  # noqa: N801
-    name: str
-    value: ParameterValue_
-
-
-@dataclass
-class FloatingPointRange_(IdlStruct, typename='rcl_interfaces::msg::dds_::FloatingPointRange_'):  # noqa: N801
-    from_value: float64
-    to_value: float64
-    step: float64
-
-
-@dataclass
-class IntegerRange_(IdlStruct, typename='rcl_interfaces::msg::dds_::IntegerRange_'):  # noqa: N801
-    from_value: int64
-    to_value: int64
-    step: uint64
-
-
-@dataclass
-class ParameterDescriptor_(IdlStruct, typename='rcl_interfaces::msg::dds_::ParameterDescriptor_'):  # noqa: N801
-    name: str
-    type: uint8
-    description: str
-    additional_constraints: str
-    read_only: bool
-    dynamic_typing: bool
-    floating_point_range: sequence[FloatingPointRange_]
-    integer_range: sequence[IntegerRange_]
-
-
-@dataclass
-class SetParametersResult_(IdlStruct, typename='rcl_interfaces::msg::dds_::SetParametersResult_'):  # noqa: N801
-    successful: bool
-    reason: str
-
-
-@dataclass
-class ListParametersResult_(  # noqa: N801
-    IdlStruct, typename='rcl_interfaces::msg::dds_::ListParametersResult_'
-):
-    names: sequence[str]
-    prefixes: sequence[str]
-
-
-# -- service samples: cdds_request_header_t (guid, seq), then the fields ----------------------
-
-_SRV = 'rcl_interfaces::srv::dds_::'
-
-
-@dataclass
-class GetParametersRequest(IdlStruct, typename=f'{_SRV}GetParameters_Request_'):
-    guid: uint64
-    seq: int64
-    names: sequence[str]
-
-
-@dataclass
-class GetParametersReply(IdlStruct, typename=f'{_SRV}GetParameters_Response_'):
-    guid: uint64
-    seq: int64
-    values: sequence[ParameterValue_]
-
-
-@dataclass
-class GetParameterTypesRequest(IdlStruct, typename=f'{_SRV}GetParameterTypes_Request_'):
-    guid: uint64
-    seq: int64
-    names: sequence[str]
-
-
-@dataclass
-class GetParameterTypesReply(IdlStruct, typename=f'{_SRV}GetParameterTypes_Response_'):
-    guid: uint64
-    seq: int64
-    types: sequence[uint8]
-
-
-@dataclass
-class DescribeParametersRequest(IdlStruct, typename=f'{_SRV}DescribeParameters_Request_'):
-    guid: uint64
-    seq: int64
-    names: sequence[str]
-
-
-@dataclass
-class DescribeParametersReply(IdlStruct, typename=f'{_SRV}DescribeParameters_Response_'):
-    guid: uint64
-    seq: int64
-    descriptors: sequence[ParameterDescriptor_]
-
-
-@dataclass
-class ListParametersRequest(IdlStruct, typename=f'{_SRV}ListParameters_Request_'):
-    guid: uint64
-    seq: int64
-    prefixes: sequence[str]
-    depth: uint64
-
-
-@dataclass
-class ListParametersReply(IdlStruct, typename=f'{_SRV}ListParameters_Response_'):
-    guid: uint64
-    seq: int64
-    result: ListParametersResult_
-
-
-@dataclass
-class SetParametersRequest(IdlStruct, typename=f'{_SRV}SetParameters_Request_'):
-    guid: uint64
-    seq: int64
-    parameters: sequence[Parameter_]
-
-
-@dataclass
-class SetParametersReply(IdlStruct, typename=f'{_SRV}SetParameters_Response_'):
-    guid: uint64
-    seq: int64
-    results: sequence[SetParametersResult_]
-
-
-@dataclass
-class SetParametersAtomicallyRequest(
-    IdlStruct, typename=f'{_SRV}SetParametersAtomically_Request_'
-):
-    guid: uint64
-    seq: int64
-    parameters: sequence[Parameter_]
-
-
-@dataclass
-class SetParametersAtomicallyReply(IdlStruct, typename=f'{_SRV}SetParametersAtomically_Response_'):
-    guid: uint64
-    seq: int64
-    result: SetParametersResult_
 
 
 @pytest.fixture(scope='module')

@@ -66,6 +66,8 @@ _ANY = SampleState.Any | ViewState.Any | InstanceState.Any
 _TAKE_MAX = 256
 #: rclpy's default timeout of ``wait_for_all_acked``: negative, wait forever.
 _FOREVER = Duration(seconds=-1)
+#: rclpy's ``type_description_service.START_TYPE_DESCRIPTION_SERVICE_PARAM``.
+START_TYPE_DESCRIPTION_SERVICE_PARAM = 'start_type_description_service'
 
 
 def dds_topic_name(fq_name: str) -> str:
@@ -369,9 +371,24 @@ class Node:
             from collidability_ros.runtime.dds.parameter_service import ParameterService
 
             self._parameter_service = ParameterService(self)
-        from collidability_ros.runtime.dds.type_description import TypeDescriptionService
+        # rclpy/type_description_service.py (Jazzy): a read-only bool, default true, that
+        # starts ~/get_type_description; declared by every node, so a dump lists it
+        if not self.has_parameter(START_TYPE_DESCRIPTION_SERVICE_PARAM):
+            self.declare_parameter(
+                START_TYPE_DESCRIPTION_SERVICE_PARAM,
+                True,
+                ParameterDescriptor(
+                    name=START_TYPE_DESCRIPTION_SERVICE_PARAM,
+                    type=Parameter.Type.BOOL.value,
+                    description='If enabled, start the ~/get_type_description service.',
+                    read_only=True,
+                ),
+            )
+        self._type_description_service = None
+        if self.get_parameter(START_TYPE_DESCRIPTION_SERVICE_PARAM).value is True:
+            from collidability_ros.runtime.dds.type_description import TypeDescriptionService
 
-        self._type_description_service = TypeDescriptionService(self)
+            self._type_description_service = TypeDescriptionService(self)
 
     # -- identity -------------------------------------------------------------------------------
 

@@ -12,8 +12,8 @@ rcl's (``Failed to parse type hash``, ``Type not currently in use by this node``
 
 Differences from rcl: ``type_sources`` stays empty (the ``.msg`` file texts are not available
 here, only their field definitions); service types are not in the cache (their RIHS01 hash
-covers the request, response and event messages); rclpy's read-only parameter
-``start_type_description_service`` is not declared (the service always runs).
+covers the request, response and event messages). As in rclpy, the node starts this service
+only when its read-only parameter ``start_type_description_service`` (default true) is true.
 """
 
 from __future__ import annotations
