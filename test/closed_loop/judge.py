@@ -17,6 +17,13 @@ motion from the parameter file, and checks a run's joint trajectory:
   left out as MoveIt does (convex hulls give a lower bound of the distance; a pair whose hulls
   touch is checked on the meshes).
 
+For the kinematic law the judge does not take the plant's trajectory on trust: it integrates
+the commanded joint velocities itself from the run's first state (``pin.integrate`` on the model
+it loaded, one control period per tick: :meth:`Judge.integrated_angles`), checks that
+trajectory, and reports how far the plant's trajectory is from it
+(``Verdict.max_trajectory_gap_rad``; a gap above ``TRAJECTORY_GAP_RAD`` is a problem: the plant
+did not do what was commanded, e.g. clipped a velocity).
+
 For comparing a run's own metrics, :meth:`Judge.min_plane_clearance` measures against any plane
 (the one a parameter file configures) and :meth:`Judge.min_pair_clearance` over any pair set,
 e.g. :meth:`Judge.enabled_pairs`: the SRDF's enabled pairs with the adjacent links kept.
@@ -56,6 +63,10 @@ MAX_RELATIVE_SPEED_M_S = 5.0
 # clearance is within this band [m] of the run's smallest, at most _MESH_TICKS of them.
 _MESH_BAND_M = 0.01
 _MESH_TICKS = 60
+#: Largest gap [rad or m] between the plant's trajectory and the judge's integration of the
+#: kinematic law's commands that is rounding (the plant integrates the same motion in
+#: ``steps_per_joint_state`` sub-steps: a few ulp per tick).
+TRAJECTORY_GAP_RAD = 1e-6
 
 
 def example_robot_data_share() -> Path:
@@ -117,6 +128,9 @@ class Verdict:
     ``plant_velocity_clamps`` counts ticks where the applied torque, through the judge's own
     forward dynamics, would have driven a joint past its URDF velocity (the plant then clamps);
     ``max_predicted_velocity_ratio`` is the largest such predicted ``|v| / limit`` (dynamic law).
+    ``max_trajectory_gap_rad`` is the largest gap between the plant's joint positions and the
+    judge's own integration of the commanded velocities (kinematic law; NaN for the dynamic
+    law), whose trajectory the clearance, plane, self-collision and position checks then use.
     """
 
     min_clearance_m: float
@@ -130,6 +144,7 @@ class Verdict:
     max_torque_ratio: float
     plant_velocity_clamps: int
     max_predicted_velocity_ratio: float = float('nan')
+    max_trajectory_gap_rad: float = float('nan')
 
     @property
     def collided(self) -> bool:
@@ -154,6 +169,10 @@ class Verdict:
             out.append(f'a link {-self.min_plane_clearance_m:.4f} m through the plane')
         if self.self_collided:
             out.append('self-collision')
+        if self.max_trajectory_gap_rad > TRAJECTORY_GAP_RAD:
+            out.append(
+                f'the plant moved {self.max_trajectory_gap_rad:.2e} rad away from the commands'
+            )
         return out
 
 
@@ -440,7 +459,12 @@ class Judge:
     ) -> Verdict:
         """Check a run (a ``RunResult``) against the URDF and the spheres' own motion."""
         names = tuple(result.info.joint_names)
-        q = self.angles(names, result.q)
+        q_plant = self.angles(names, result.q)
+        gap = math.nan
+        q = q_plant
+        if result.info.law == 'kinematic':
+            q = self.integrated_angles(result)
+            gap = float(np.max(np.abs(q - q_plant)))
         t = np.asarray(result.t_s, float)
         ticks = len(t)
         radii = [s.radius_m for s in spheres]
@@ -485,7 +509,10 @@ class Judge:
             d, hit = self.self_clearance(at(k))
             self_min, self_hit = min(self_min, d), self_hit or hit
         excess, worst = self._position_excess(names, q)
-        velocity_ratio, torque_ratio, clamps, predicted = self._rates(result, names, q)
+        plant_excess, plant_worst = self._position_excess(names, q_plant)
+        if plant_excess > excess:
+            excess, worst = plant_excess, plant_worst
+        velocity_ratio, torque_ratio, clamps, predicted = self._rates(result, names, q_plant)
         return Verdict(
             min_clearance_m=float(mesh[k_min].min()),
             min_clearance_where=where,
@@ -498,7 +525,45 @@ class Judge:
             max_torque_ratio=torque_ratio,
             plant_velocity_clamps=clamps,
             max_predicted_velocity_ratio=predicted,
+            max_trajectory_gap_rad=gap,
         )
+
+    def integrated_angles(self, result) -> np.ndarray:
+        """The kinematic law's commands integrated by the judge, (T, n) one angle per joint.
+
+        From the run's first state, ``q_{k+1} = pin.integrate(q_k, command_k dt)`` on the
+        judge's own model (locked joints welded), ``dt`` the control period: the trajectory
+        the commands produce, whatever the plant reported. A continuous joint's angle is
+        unwrapped along the run (it starts at the run's first angle).
+        """
+        names, q_run = self.run_angles(result)
+        model = self._reduced
+        command = np.asarray(result.command, float)
+        dt = float(result.info.control_period_s)
+        columns = [model.joints[model.getJointId(n)].idx_v for n in names]
+        q = self._reduced_configuration(names, q_run[0])
+        out = np.empty((len(q_run), len(names)))
+        v = np.zeros(model.nv)
+        for k in range(len(q_run)):
+            out[k] = self._angles_of_configuration(names, q)
+            v[columns] = command[k]
+            q = pin.integrate(model, q, v * dt)
+        continuous = [model.joints[model.getJointId(n)].nq == 2 for n in names]
+        for i, is_continuous in enumerate(continuous):
+            if is_continuous:
+                out[:, i] = np.unwrap(out[:, i]) + (q_run[0, i] - out[0, i])
+        return out
+
+    def _angles_of_configuration(self, names, q) -> np.ndarray:
+        model = self._reduced
+        out = np.empty(len(names))
+        for i, name in enumerate(names):
+            joint = model.joints[model.getJointId(name)]
+            if joint.nq == 2:
+                out[i] = math.atan2(q[joint.idx_q + 1], q[joint.idx_q])
+            else:
+                out[i] = q[joint.idx_q]
+        return out
 
     def _position_excess(self, names, q) -> tuple[float, str]:
         worst, worst_name = 0.0, ''
