@@ -252,6 +252,13 @@ def test_smooth_exact_gradient_matches_finite_differences_in_the_band(seed):
 
 @pytest.mark.parametrize('seed', range(10))
 def test_smooth_equals_paper_outside_the_band(seed):
+    """Values of the pairs outside the band; the gradient when every pair is outside it.
+
+    A scene of six spheres has some pair in the band (it did in 10 of 10 seeds), so the
+    gradient is compared on a second scene of one or two spheres, redrawn until none of its
+    pairs is in the band and one is in the spline (the smooth transition leaves the spline's
+    gradient as it is: a gradient that is not 0).
+    """
     rng = np.random.default_rng(2000 + seed)
     q = rng.uniform(-np.pi, np.pi, ROBOT.nq)
     obstacles = aimed_obstacles(rng, q, count=6)
@@ -261,8 +268,20 @@ def test_smooth_equals_paper_outside_the_band(seed):
     outside = ~in_band(paper, SMOOTH, margin=0.0)
     assert np.array_equal(paper.pairs.region, smooth.pairs.region)
     assert np.array_equal(paper.pairs.value[outside], smooth.pairs.value[outside])
-    if np.all(outside):
-        assert np.array_equal(paper.gradient, smooth.gradient)
+    for _ in range(500):
+        q = rng.uniform(-np.pi, np.pi, ROBOT.nq)
+        obstacles = aimed_obstacles(rng, q, count=int(rng.integers(1, 3)))
+        xdot_d = rng.normal(0, 0.5, 3)
+        paper = evaluate(q, obstacles, xdot_d, PARAMS)
+        spline = paper.pairs.region == Region.SPLINE
+        if not np.any(in_band(paper, SMOOTH, margin=0.0)) and np.any(spline):
+            break
+    else:
+        pytest.fail('no scene with every pair outside the band in 500 draws')
+    smooth = evaluate(q, obstacles, xdot_d, SMOOTH)
+    assert np.array_equal(paper.pairs.value, smooth.pairs.value)
+    assert np.any(paper.gradient != 0.0)
+    assert np.array_equal(paper.gradient, smooth.gradient)
 
 
 def boundary_angle(x_c, params):

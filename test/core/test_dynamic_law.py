@@ -11,7 +11,7 @@ velocity (|edot0| = 1.1 m/s, peak |τ_i| 299.8 N m) 0.831 s (0.832 s with g).
 
 from pathlib import Path
 
-from hypothesis import assume, given, settings
+from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pinocchio as pin
@@ -275,34 +275,72 @@ def states_near_limits(draw):
     return q, v, limits, jl, offset, g
 
 
-@settings(max_examples=1000, deadline=None)
-@given(state=states_near_limits(), mode=st.sampled_from(['scale', 'sns']))
-def test_torque_within_acceleration_bounds_keeps_the_plant_inside_its_limits(state, mode):
-    """Stopping condition: the plant's step (its own ABA) never leaves the limits."""
-    q, v, limits, jl, offset, g = state
-    task = compute_task_state(MODEL, MODEL.createData(), q, v, FID)
-    bounds = acceleration_bounds(limits, q, v, DT, jl)
-    x_d, zero = task.p_WE + offset, np.zeros(3)
-    cfg = DynamicLawConfig(KP, KV, KN, (TAU_MAX,) * N_JOINTS, saturation=mode)
-    cmd = dynamic_step(cfg, task, x_d, zero, zero, g, g, None, bounds)
-    assume(not cmd.infeasible)
-    assert np.all(np.abs(cmd.tau) <= TAU_MAX)
-    plant = Plant(MODEL, PlantConfig(time_step_s=DT), q, v, FID)
-    after = plant.step(cmd.tau)
-    lo, hi = bounds
-    tol = 1e-7 * (1.0 + np.abs(lo) + np.abs(hi))  # ABA vs the law's M and N: rounding only
-    assert np.all(after.a >= lo - tol) and np.all(after.a <= hi + tol)
-    slack = 1e-9
-    assert np.all(after.q <= limits.upper_rad + slack)
-    assert np.all(after.q >= limits.lower_rad - slack)
-    assert np.all(np.abs(after.v) <= VMAX + slack)
-    if mode == 'sns' and cmd.task_scale == 1.0 and cmd.damping == 0.0:
-        # The task acceleration is realised exactly (the null term does not leak into it).
-        scale = 1.0 + np.abs(cmd.task_acceleration).max() + np.abs(after.a).max()
-        np.testing.assert_allclose(task.J @ after.a, cmd.task_acceleration, atol=1e-8 * scale)
-    if cmd.task_scale == 1.0:  # (a scale < 1 blends them towards the braking base)
-        for j in cmd.sns_joints:
-            assert min(abs(after.a[j] - lo[j]), abs(after.a[j] - hi[j])) <= tol[j]
+@st.composite
+def states_on_a_limit(draw):
+    """A paper-arm state at rest with one joint on a position limit, the others free.
+
+    That joint may only accelerate away from its limit: a task that pushes it on makes SNS
+    hold it on its bound while the other three joints keep the full task (task scale 1).
+    """
+    rng = np.random.default_rng(draw(st.integers(0, 2**31)))
+    q = Q_START + rng.uniform(-0.5, 0.5, N_JOINTS)
+    j = int(rng.integers(N_JOINTS))
+    lower, upper = q - 1.0, q + 1.0
+    if rng.random() < 0.5:
+        upper[j] = q[j]
+    else:
+        lower[j] = q[j]
+    limits = JointLimits(lower, upper, np.full(N_JOINTS, VMAX), np.full(N_JOINTS, TAU_MAX))
+    jl = JointLimitConfig(position_margin_rad=0.0, braking_deceleration_rad_s2=2.0)
+    offset = rng.normal(size=3) * 10 ** rng.uniform(-2.5, -1.5)
+    g = rng.normal(size=N_JOINTS) * 10 ** rng.uniform(-1, 0)
+    return q, np.zeros(N_JOINTS), limits, jl, offset, g
+
+
+def test_torque_within_acceleration_bounds_keeps_the_plant_inside_its_limits():
+    """Stopping condition: the plant's step (its own ABA) never leaves the limits.
+
+    With SNS at full task scale, every joint it saturated is on its acceleration bound: that
+    branch is reached (counted) by the states with a joint on a position limit.
+    """
+    reached = {'exact task': 0, 'sns joint on its bound': 0}
+
+    @settings(max_examples=1000, deadline=None)
+    @given(
+        state=st.one_of(states_near_limits(), states_on_a_limit()),
+        mode=st.sampled_from(['scale', 'sns']),
+    )
+    def inside(state, mode):
+        q, v, limits, jl, offset, g = state
+        task = compute_task_state(MODEL, MODEL.createData(), q, v, FID)
+        bounds = acceleration_bounds(limits, q, v, DT, jl)
+        x_d, zero = task.p_WE + offset, np.zeros(3)
+        cfg = DynamicLawConfig(KP, KV, KN, (TAU_MAX,) * N_JOINTS, saturation=mode)
+        cmd = dynamic_step(cfg, task, x_d, zero, zero, g, g, None, bounds)
+        assume(not cmd.infeasible)
+        assert np.all(np.abs(cmd.tau) <= TAU_MAX)
+        plant = Plant(MODEL, PlantConfig(time_step_s=DT), q, v, FID)
+        after = plant.step(cmd.tau)
+        lo, hi = bounds
+        tol = 1e-7 * (1.0 + np.abs(lo) + np.abs(hi))  # ABA vs the law's M and N: rounding only
+        assert np.all(after.a >= lo - tol) and np.all(after.a <= hi + tol)
+        slack = 1e-9
+        assert np.all(after.q <= limits.upper_rad + slack)
+        assert np.all(after.q >= limits.lower_rad - slack)
+        assert np.all(np.abs(after.v) <= VMAX + slack)
+        if mode == 'sns' and cmd.task_scale == 1.0 and cmd.damping == 0.0:
+            # The task acceleration is realised exactly (the null term does not leak into it).
+            reached['exact task'] += 1
+            scale = 1.0 + np.abs(cmd.task_acceleration).max() + np.abs(after.a).max()
+            np.testing.assert_allclose(task.J @ after.a, cmd.task_acceleration, atol=1e-8 * scale)
+        if cmd.task_scale == 1.0 and cmd.sns_joints:  # (a scale < 1 blends them)
+            reached['sns joint on its bound'] += 1
+            event('SNS joints at full task scale')
+            for j in cmd.sns_joints:
+                assert min(abs(after.a[j] - lo[j]), abs(after.a[j] - hi[j])) <= tol[j]
+
+    inside()
+    assert reached['exact task'] >= 50 and reached['sns joint on its bound'] >= 20, reached
 
 
 @settings(max_examples=500, deadline=None)

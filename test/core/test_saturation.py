@@ -1,6 +1,6 @@
 """Property tests of collidability_ros.core.saturation (eq. 41 and eq. 63 with task scaling)."""
 
-from hypothesis import assume, given, settings
+from hypothesis import assume, event, given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
@@ -61,17 +61,56 @@ def test_feasible_task_is_left_intact(problem):
         np.testing.assert_array_equal(res.command, r + z)
 
 
-@settings(max_examples=2000, deadline=None)
-@given(problem=problems())
-def test_null_scale_is_maximal(problem):
-    """A slightly larger null scale (or task scale, when the null term is 0) violates a bound."""
-    r, z, bound, _ = problem
-    res = saturate(r, z, bound)
-    if res.null_scale < 1.0:
-        bigger = res.task_scale * r + (res.null_scale + 1e-6) * z
-        assert np.any(np.abs(bigger) > bound * (1 + 1e-12))
-    if res.task_scale < 1.0:
-        assert np.any(np.abs((res.task_scale + 1e-6) * r) > bound)
+@st.composite
+def saturating_problems(draw):
+    """(r, z, bound, None) that must saturate, drawn half and half.
+
+    Either r within the bounds and z pushing r + z past one (null scale < 1), or r itself
+    past one (task scale < 1).
+    """
+    n = draw(st.integers(1, 9))
+    rng = np.random.default_rng(draw(st.integers(0, 2**31)))
+    scale = 10.0 ** draw(st.integers(-2, 3))
+    bound = scale * rng.uniform(0.1, 2.0, n)
+    i = int(rng.integers(n))
+    if draw(st.booleans()):
+        r = bound * rng.uniform(-0.9, 0.9, n)
+        z = scale * rng.normal(size=n) * 10.0 ** rng.uniform(-3, 0)
+        # component i of r + z ends beyond its bound by 1 % to 10x the bound
+        z[i] = np.sign(rng.normal() or 1.0) * bound[i] * (1.0 + 10.0 ** rng.uniform(-2, 1))
+        z[i] -= r[i]
+    else:
+        r = scale * rng.normal(size=n)
+        r[i] = np.sign(rng.normal() or 1.0) * bound[i] * (1.0 + 10.0 ** rng.uniform(-2, 1))
+        z = scale * rng.normal(size=n) * 10.0 ** rng.uniform(-3, 0)
+    return r, z, bound, None
+
+
+def test_null_scale_is_maximal():
+    """A slightly larger null scale (or task scale, when the null term is 0) violates a bound.
+
+    Both branches are reached (counted): the random problems and ones drawn to saturate.
+    """
+    reached = {'null': 0, 'task': 0}
+
+    @settings(max_examples=2000, deadline=None)
+    @given(problem=st.one_of(problems(), saturating_problems()))
+    def maximal(problem):
+        r, z, bound, _ = problem
+        res = saturate(r, z, bound)
+        if res.null_scale < 1.0:
+            reached['null'] += 1
+            event('null scale < 1')
+            bigger = res.task_scale * r + (res.null_scale + 1e-6) * z
+            assert np.any(np.abs(bigger) > bound * (1 + 1e-12))
+        if res.task_scale < 1.0:
+            reached['task'] += 1
+            event('task scale < 1')
+            assert np.any(np.abs((res.task_scale + 1e-6) * r) > bound)
+
+    maximal()
+    # A few hundred of each in 2000 examples (measured: 1305 and 1100).
+    assert reached['null'] >= 200 and reached['task'] >= 200, reached
 
 
 @settings(max_examples=3000, deadline=None)
