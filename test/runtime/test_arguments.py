@@ -433,14 +433,23 @@ def test_resolution_validates_the_expanded_name():
         resolve_topic_name(args, 'bad name', 'n', '/', is_service=True)
 
 
-# Topic names from the design article "Topic and Service names" (valid / invalid examples).
+# Topic names from the design article "Topic and Service names" (valid / invalid examples),
+# each with its expansion for node my_node in /my_ns, {foo} -> sub and {ping} -> pong, worked
+# by hand from the article's rules (relative: namespace prefixed; ~: /my_ns/my_node).
 @pytest.mark.parametrize(
-    'name',
-    ['foo', 'abc123', '_foo', 'Foo', 'BAR', '~', 'foo/bar', '~/foo', '{foo}_bar',
-     'foo/{ping}/bar', 'foo/_bar', 'foo_/bar', 'foo_'],
+    ('name', 'expanded'),
+    [('foo', '/my_ns/foo'), ('abc123', '/my_ns/abc123'), ('_foo', '/my_ns/_foo'),
+     ('Foo', '/my_ns/Foo'), ('BAR', '/my_ns/BAR'), ('~', '/my_ns/my_node'),
+     ('foo/bar', '/my_ns/foo/bar'), ('~/foo', '/my_ns/my_node/foo'),
+     ('{foo}_bar', '/my_ns/sub_bar'), ('foo/{ping}/bar', '/my_ns/foo/pong/bar'),
+     ('foo/_bar', '/my_ns/foo/_bar'), ('foo_/bar', '/my_ns/foo_/bar'), ('foo_', '/my_ns/foo_')],
 )  # fmt: skip
-def test_valid_topic_names(name):
-    validate_topic_name(name)
+def test_valid_topic_names(name, expanded):
+    assert validate_topic_name(name) is None  # accepted: no exception, nothing returned
+    subs = {'foo': 'sub', 'ping': 'pong'}
+    full = expand_topic_name(name, 'my_node', '/my_ns', substitutions=subs)
+    assert full == expanded
+    assert validate_full_topic_name(full) is None
 
 
 @pytest.mark.parametrize('name', ['123abc', '123', 'foo bar', '', 'foo//bar', '/~', '~foo',
