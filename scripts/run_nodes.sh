@@ -4,7 +4,7 @@
 #
 #   scripts/run_nodes.sh CONFIG [--mode lockstep|realtime] [--duration S] [--record FILE.mcap]
 #                               [--measure collidability|conventional|none] [--pin] [--busy-wait]
-#                               [--composed]
+#                               [--composed] [--isolated]
 #
 # Runs from a checkout (scripts/run_nodes.sh) or from an install (colcon or pip:
 # PREFIX/lib/collidability_ros/run_nodes.sh, also `ros2 run collidability_ros run_nodes.sh`).
@@ -20,9 +20,15 @@
 # one node of a multi-node process are); in realtime it also sets
 # redundancy_controller.timing.trigger:=joint_states (answer each state on arrival: a control
 # timer in the same thread as the plant's would only add up to a period of latency).
+# --isolated keeps the run on this machine's loopback interface (ROS_AUTOMATIC_DISCOVERY_RANGE=
+# LOCALHOST and, unless CYCLONEDDS_URI is set, a Cyclone URI on lo): for tests and benchmarks
+# that must not meet other runs. Without it the nodes discover as rmw_cyclonedds does with the
+# environment it is given: with nothing set, SUBNET on the default interface, so a default
+# ROS 2 shell on the same machine sees them (`ros2 node list`, `ros2 param`, `ros2 topic`).
 # Logs go to a temporary directory printed at start. Every node is stopped on exit, Ctrl-C or
-# the failure of any; the exit status is non-zero if any node failed. With a duration the
-# script returns when the plant has finished.
+# the failure of any; the exit status is non-zero if any node failed (a node that exits 0, e.g.
+# after a signal sent to it alone, ends the run cleanly). With a duration the script returns
+# when the plant has finished.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 repo="$(cd "$here/.." && pwd)"  # a source checkout, when run from its scripts/
@@ -34,7 +40,7 @@ usage() {
 [ $# -ge 1 ] || usage
 config="$1"
 shift
-mode='' duration='' record='' measure='' pin='' busy='' composed=''
+mode='' duration='' record='' measure='' pin='' busy='' composed='' isolated=''
 while [ $# -gt 0 ]; do
   case "$1" in
     --mode) mode="${2:?--mode needs lockstep or realtime}"; shift 2 ;;
@@ -44,6 +50,7 @@ while [ $# -gt 0 ]; do
     --pin) pin=1; shift ;;
     --busy-wait) busy=1; shift ;;
     --composed) composed=1; shift ;;
+    --isolated) isolated=1; shift ;;
     -h|--help) usage ;;
     *) echo "[run_nodes] unknown argument: $1" >&2; usage ;;
   esac
@@ -58,12 +65,16 @@ if [ -n "$duration" ]; then
 fi
 
 # Discovery as ROS 2 does it (both runtimes): ROS_AUTOMATIC_DISCOVERY_RANGE, ROS_STATIC_PEERS,
-# CYCLONEDDS_URI. Unless told otherwise, stay on this machine and on its loopback interface.
-export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-if [ "$ROS_AUTOMATIC_DISCOVERY_RANGE" = LOCALHOST ] && [ -z "${CYCLONEDDS_URI:-}" ]; then
-  # collidability_ros.runtime.dds.discovery.LOOPBACK_CONFIG: the lo interface (plus what
-  # LOCALHOST sets, for DDS programs that do not read the ROS variables)
-  export CYCLONEDDS_URI='<CycloneDDS><Domain><General><Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>32</MaxAutoParticipantIndex><Peers><Peer address="localhost"/></Peers></Discovery></Domain></CycloneDDS>'
+# ROS_LOCALHOST_ONLY, CYCLONEDDS_URI, as given (nothing set: what a default ROS 2 shell uses).
+# --isolated: stay on this machine and on its loopback interface.
+if [ -n "$isolated" ]; then
+  export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+  unset ROS_LOCALHOST_ONLY
+  if [ -z "${CYCLONEDDS_URI:-}" ]; then
+    # collidability_ros.runtime.dds.discovery.LOOPBACK_CONFIG: the lo interface (plus what
+    # LOCALHOST sets, for DDS programs that do not read the ROS variables)
+    export CYCLONEDDS_URI='<CycloneDDS><Domain><General><Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>32</MaxAutoParticipantIndex><Peers><Peer address="localhost"/></Peers></Discovery></Domain></CycloneDDS>'
+  fi
 fi
 
 # Where the nodes come from, in this order: `ros2 run` when the ros2 CLI knows the package;
@@ -218,8 +229,11 @@ while :; do
   [ -n "${exited:-}" ] || continue
   for name in "${!pids[@]}"; do [ "${pids[$name]}" = "$exited" ] && break; done
   unset "pids[$name]"
-  if [[ "$name" =~ ^(simulated_plant|collidability_system)$ ]] && [ "$status" -eq 0 ]; then
+  if [[ "$name" =~ ^(simulated_plant|collidability_system)$ ]] && [ "$status" -eq 0 ] &&
+    grep -q 'finished:' "$logs/$name.log"; then
     echo "[run_nodes] $name finished: $(grep 'finished:' "$logs/$name.log" | tail -n 1)"
+  elif [ "$status" -eq 0 ]; then  # stopped by a signal of its own (e.g. kill -INT): no failure
+    echo "[run_nodes] $name exited cleanly (status 0); stopping the others"
   else
     echo "[run_nodes] $name exited with status $status (log: $logs/$name.log)" >&2
     tail -n 5 "$logs/$name.log" >&2

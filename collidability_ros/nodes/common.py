@@ -1,7 +1,8 @@
 """What the three nodes share: QoS profiles, the Jazzy ``main`` skeleton, a clock helper.
 
 :func:`run` is ``main`` as in ros2/examples on Jazzy: ``rclpy.init(args=args)``, construct,
-spin, and ``destroy_node()`` + ``rclpy.try_shutdown()`` in ``finally``. KeyboardInterrupt
+spin (with a bounded wait: :func:`spin_bounded`), and ``destroy_node()`` +
+``rclpy.try_shutdown()`` in ``finally``. KeyboardInterrupt
 (SIGINT), ExternalShutdownException (SIGTERM) and a finished run exit 0; an invalid
 configuration exits 2 after one fatal log line.
 
@@ -49,6 +50,8 @@ __all__ = [
     'init',
     'run',
     'spin_busy',
+    'spin_bounded',
+    'SIGNAL_POLL_S',
     'pin_to_cpu',
     'EXIT_CONFIG',
 ]
@@ -69,6 +72,8 @@ CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 EXIT_CONFIG = 2
 #: How long [s] a stopping node waits for its reliable readers to acknowledge its last messages.
 FLUSH_TIMEOUT_S = 1.0
+#: The longest single wait of a spinning node [s]: how late, at most, a signal is acted on.
+SIGNAL_POLL_S = 0.1
 
 
 class RunComplete(Exception):  # noqa: N818 - a signal, not an error
@@ -130,6 +135,26 @@ def spin_busy(node: Node) -> None:
     try:
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.0)
+    finally:
+        executor.shutdown()
+
+
+def spin_bounded(node: Node, timeout_s: float = SIGNAL_POLL_S) -> None:
+    """Serve ``node``'s callbacks until shutdown, never waiting longer than ``timeout_s``.
+
+    ``rclpy.spin`` waits in ``rcl_wait`` without a timeout while nothing is due, and a Python
+    signal handler runs only once the main thread is back in the interpreter: a node with no
+    message and no timer due (the recorder between runs) did not act on SIGINT (issue 20, item
+    5: caught, not pending, the main thread in ``rcl_wait``). Waiting at most ``timeout_s`` at
+    a time bounds that delay whatever C handler is installed (ours, rclpy's
+    ``signal_handler.cpp``, which only wakes the executors whose guard condition it knows).
+    Our DDS runtime's executor also wakes at once on a signal (``runtime/dds/context.py``).
+    """
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=timeout_s)
     finally:
         executor.shutdown()
 
@@ -203,7 +228,7 @@ def run(node_class: Callable[[], Node], name: str, args: list[str] | None = None
         if getattr(settings, 'busy_wait', False):
             spin_busy(node)
         else:
-            rclpy.spin(node)
+            spin_bounded(node)
     except FatalConfigError:
         return EXIT_CONFIG
     except ConfigError as err:  # raised before the node could log it (e.g. by the runtime)

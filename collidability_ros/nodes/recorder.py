@@ -19,6 +19,7 @@ import sys
 import time
 
 from collidability_ros.core.exceptions import CollidabilityError, ConfigError
+from collidability_ros.nodes.common import SIGNAL_POLL_S, init
 from collidability_ros.recording import McapWriter, QosProfile
 from collidability_ros.recording.system import (
     DEFAULT_TOPICS,
@@ -34,12 +35,16 @@ from collidability_ros.runtime import (
     ParameterDescriptor,
     QoSProfile,
     ReliabilityPolicy,
+    SingleThreadedExecutor,
     create_raw_subscription,
     get_message_class,
     rclpy,
 )
 
 __all__ = ['Recorder', 'main']
+
+#: Most ``spin_once`` rounds that take what arrived before the signal (rclpy: one each).
+_DRAIN_ROUNDS = 100_000
 
 _PARAMS = (
     ('output_path', '', 'Output .mcap file (required; must not exist).'),
@@ -131,27 +136,38 @@ class Recorder(Node):
 
         On the DDS runtime one ``spin_once`` takes every sample that has arrived, so waking up
         once per batch instead of once per message costs far less CPU (messages wait in the
-        reader history, ``queue_depth`` deep); the signals only end the loop, and a last
-        ``spin_once`` takes what arrived before them. rclpy's ``spin_once`` runs a single
-        callback, so there the node simply spins.
+        reader history, ``queue_depth`` deep). rclpy's ``spin_once`` runs a single callback, so
+        there (and with ``batch_period_s`` 0) the node spins with a bounded wait
+        (``SIGNAL_POLL_S``): an unbounded ``rcl_wait`` kept the recorder from acting on SIGINT
+        (issue 20, item 5). Either way the signals only end the loop, and what arrived before
+        them is taken before the file is finished.
         """
-        if RUNTIME != 'dds' or self.batch_period_s == 0.0:
-            rclpy.spin(self)
-            return
         # The handlers only append to a list: Event.set() in a handler can deadlock on the
         # Event's own lock when the signal lands while this thread holds it in Event.wait().
         stopped: list[int] = []
         signals = (signal.SIGINT, signal.SIGTERM)
         handlers = {sig: signal.signal(sig, lambda sig, _: stopped.append(sig)) for sig in signals}
+        executor = SingleThreadedExecutor()
+        executor.add_node(self)
+        batched = RUNTIME == 'dds' and self.batch_period_s > 0.0
         try:
             while not stopped and rclpy.ok():
-                rclpy.spin_once(self, timeout_sec=0.0)
-                time.sleep(self.batch_period_s)
-            if rclpy.ok():
-                rclpy.spin_once(self, timeout_sec=0.0)
+                if batched:
+                    executor.spin_once(timeout_sec=0.0)
+                    time.sleep(self.batch_period_s)
+                else:
+                    executor.spin_once(timeout_sec=SIGNAL_POLL_S)
+            for _ in range(_DRAIN_ROUNDS):  # what arrived before the signal
+                count = self.writer.message_count
+                if not rclpy.ok():
+                    break
+                executor.spin_once(timeout_sec=0.0)
+                if self.writer.message_count == count:
+                    break
         finally:
             for sig, handler in handlers.items():
                 signal.signal(sig, handler)
+            executor.shutdown()
 
     def close(self) -> None:
         """Finish the file (idempotent)."""
@@ -164,7 +180,7 @@ class Recorder(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Record until SIGINT/SIGTERM; exit 0, or 2 on an invalid parameter."""
-    rclpy.init(args=args)
+    init(args)  # as the other nodes: on rclpy, its handlers off (the context stays up)
     node = None
     try:
         node = Recorder()

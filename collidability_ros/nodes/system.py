@@ -43,7 +43,6 @@ from collections.abc import Callable
 import gc
 import signal
 import sys
-import threading
 
 from collidability_ros.core.exceptions import CollidabilityError, ConfigError
 from collidability_ros.nodes.common import (
@@ -87,7 +86,7 @@ DEFAULT_NODES = ('obstacle_tracker', 'redundancy_controller', 'simulated_plant')
 _PIN_ORDER = ('redundancy_controller', 'simulated_plant')
 _DRAIN_ROUNDS = 1000
 INTRA_PROCESS_FLAG = '--intra-process'
-#: With the recorder: the longest wait of one spin [s] (how soon a signal ends the loop).
+#: The longest wait of one spin [s] (how soon a signal ends the loop).
 SIGNAL_POLL_S = 0.02
 
 
@@ -152,18 +151,19 @@ def spin_nodes(nodes: dict[str, Node]) -> None:
     busy = any(getattr(s, 'busy_wait', False) for s in settings.values())
     # With the recorder, SIGINT/SIGTERM only end the loop (as the recorder's own spin does):
     # the context stays up, so the recorder can take what is still queued before it closes.
-    stop = threading.Event()
+    # The handlers only append to a list (as the recorder's): Event.set() in a handler can
+    # deadlock on the Event's own lock when the signal lands inside Event.wait().
+    stopped: list[int] = []
     signals = (signal.SIGINT, signal.SIGTERM) if 'recorder' in nodes else ()
-    handlers = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in signals}
+    handlers = {sig: signal.signal(sig, lambda sig, _: stopped.append(sig)) for sig in signals}
     gc.collect()
     gc.freeze()  # as common.run: a full collection no longer walks the models mid-run
     try:
-        if busy or signals:
-            timeout_s = 0.0 if busy else SIGNAL_POLL_S
-            while rclpy.ok() and not stop.is_set():
-                executor.spin_once(timeout_sec=timeout_s)
-        else:
-            executor.spin()
+        # Always a bounded wait (common.spin_bounded): on rclpy an unbounded rcl_wait keeps a
+        # signal's Python handler from running until something is due.
+        timeout_s = 0.0 if busy else SIGNAL_POLL_S
+        while rclpy.ok() and not stopped:
+            executor.spin_once(timeout_sec=timeout_s)
     finally:
         for sig, handler in handlers.items():
             signal.signal(sig, handler)
