@@ -7,7 +7,10 @@ sphere at (0.6, -0.2, 0.0) m) and times exactly one control step: from the curre
 configuration q [rad] to the joint velocity qd [rad/s]. A step is the end-effector pose and
 ``p_servo`` twist, the Jacobians (``jacobe``, ``jacobm``), the joint-limit velocity damper, the
 collision velocity dampers of every Panda link (panda_link1 .. panda_hand) against every obstacle,
-the QP set-up and the quadprog solve through ``qpsolvers``, all as neo.py writes them.
+the QP set-up and the quadprog solve through ``qpsolvers``, all as neo.py writes them
+(:func:`collidability_ros.evaluation.neo.neo_step` with its defaults, the port the sweep's
+``neo`` measure runs too; the sweep replaces RTB's collision dampers, whose distance Jacobian
+is in the wrong frame, see :func:`~collidability_ros.evaluation.neo.collision_dampers`).
 
 Two adaptations to roboticstoolbox 1.5.0 / qpsolvers 4, neither of which changes the maths:
 
@@ -42,12 +45,12 @@ import sys
 import time
 
 import numpy as np
-import qpsolvers as qp
 import roboticstoolbox as rtb
 import spatialgeometry as sg
 import spatialmath as sm
 
 from collidability_ros.core.exceptions import InputError, NumericalError
+from collidability_ros.evaluation.neo import neo_step
 
 __all__ = ['NeoScene', 'run_episode', 'time_neo_step', 'environment_info', 'main']
 
@@ -59,9 +62,6 @@ DT = 0.01
 
 OBSTACLE_SPEED = 0.2
 """Obstacle speed [m/s], along -y in the world frame, as in neo.py."""
-
-ARRIVAL_THRESHOLD = 0.01
-"""``p_servo`` arrival threshold on the pose error, as in neo.py."""
 
 
 class NeoScene:
@@ -110,54 +110,12 @@ class NeoScene:
         # World poses of the collision shapes for the current q (see module docstring).
         panda._update_link_tf(panda.q)
         panda.update()
-
-        Te = panda.fkine(panda.q)
-        eTep = Te.inv() * self.Tep
-        # Spatial error (neo.py's expression, its degree factor included).
-        e = np.sum(np.abs(np.r_[eTep.t, eTep.rpy() * np.pi / 180]))
-        v, arrived = rtb.p_servo(Te, self.Tep, 0.5, ARRIVAL_THRESHOLD)
-
-        Y = 0.01
-        Q = np.eye(n + 6)
-        Q[:n, :n] *= Y
-        Q[n:, n:] = (1 / e) * np.eye(6)
-
-        Aeq = np.c_[panda.jacobe(panda.q), np.eye(6)]
-        beq = v.reshape((6,))
-
-        Ain = np.zeros((n + 6, n + 6))
-        bin_ = np.zeros(n + 6)
-        ps = 0.05
-        pi = 0.9
-        Ain[:n, :n], bin_[:n] = panda.joint_velocity_damper(panda.q, ps, pi, n)
-
-        rows = 0
-        for collision in self.collisions:
-            c_Ain, c_bin = panda.link_collision_damper(
-                collision,
-                panda.q[:n],
-                0.3,
-                0.05,
-                1.0,
-                start=self.link_start,
-                end=self.link_end,
-            )
-            if c_Ain is not None and c_bin is not None:
-                c_Ain = np.c_[c_Ain, np.zeros((c_Ain.shape[0], 6))]
-                Ain = np.r_[Ain, c_Ain]
-                bin_ = np.r_[bin_, c_bin]
-                rows += c_Ain.shape[0]
-
-        c = np.r_[-panda.jacobm(panda.q).reshape((n,)), np.zeros(6)]
-        lb = -np.r_[panda.qdlim[:n], 10 * np.ones(6)]
-        ub = np.r_[panda.qdlim[:n], 10 * np.ones(6)]
-
-        qd = qp.solve_qp(Q, c, Ain, bin_, Aeq, beq, lb=lb, ub=ub, solver='quadprog')
-        if qd is None:
-            raise NumericalError('quadprog found no solution for the NEO QP')
-        panda.qd[:n] = qd[:n]
-        self.last_collision_rows = rows
-        return qd[:n], bool(arrived)
+        # neo.py's step (the port the sweep's 'neo' measure shares): its defaults are neo.py's
+        # speed bounds, error, RTB's joint velocity damper and link_collision_damper.
+        step = neo_step(panda, panda.q, self.Tep, self.collisions, self.link_start, self.link_end)
+        panda.qd[:n] = step.qd
+        self.last_collision_rows = step.collision_rows
+        return step.qd, step.arrived
 
     def advance(self, qd: np.ndarray, dt: float = DT) -> None:
         """Integrate one period dt [s] as Swift's ``env.step(dt)``: q += qd dt, obstacles move."""

@@ -34,6 +34,7 @@ import functools
 import json
 import math
 from pathlib import Path
+import subprocess
 import sys
 import time
 from typing import Any, TextIO
@@ -43,6 +44,7 @@ import numpy as np
 from ..core.config import Scenario
 from ..core.exceptions import CollidabilityError, ConfigError
 from ..core.metrics import RunMetrics, compute_metrics
+from ..core.safety import SafetyConfig
 from ..core.simulation import simulate
 from .scenes import MEASURE_VARIANTS, Scene, SweepSpec, base_scenario, load_sweep, sample_scene
 
@@ -51,7 +53,11 @@ __all__ = [
     'MANIFEST_FILE',
     'KEY_COLUMNS',
     'TIMING_COLUMNS',
+    'PEER_COLUMNS',
     'RunKey',
+    'repository_root',
+    'repo_relative',
+    'source_version',
     'planned_runs',
     'build_scenario',
     'run_one',
@@ -84,12 +90,19 @@ class RunKey:
 
 
 def planned_runs(spec: SweepSpec, scenes: int) -> list[RunKey]:
-    """Every run of ``scenes`` scenes, scene-major ('none' once, at factor 1)."""
+    """Every run of ``scenes`` scenes, scene-major.
+
+    Labels that do not depend on the gain (``none``, ``none_safe``, a peer) run once, at
+    factor 1; a peer runs only with the laws it has (``neo``: kinematic).
+    """
     keys = []
     for k in range(scenes):
         for law in spec.laws:
             for measure in spec.measures:
-                factors = (1.0,) if measure == 'none' else spec.alpha_factors
+                variant = MEASURE_VARIANTS[measure]
+                if law not in variant.laws:
+                    continue
+                factors = (1.0,) if variant.alpha_free else spec.alpha_factors
                 keys.extend(RunKey(k, law, measure, f) for f in factors)
     return keys
 
@@ -98,10 +111,17 @@ def build_scenario(spec: SweepSpec, scene: Scene, key: RunKey) -> Scenario:
     """The law's base scenario with the scene's start, path and spheres and the run's measure.
 
     Only the typed settings change; ``Scenario.values`` keeps the base file's raw values.
+    The safety filter is on for a ``_safe`` label (the base file's ``SafetyConfig``, else the
+    defaults) and off otherwise, whatever the base file says. A peer's scenario is the
+    ``none`` one (plant, bounds, rates and spheres; the peer replaces the controller).
     """
     base = base_scenario(spec.base_for(key.law))
-    measure, transition = MEASURE_VARIANTS[key.measure]
+    variant = MEASURE_VARIANTS[key.measure]
+    measure, transition = variant.measure, variant.transition
     cfg = base.controller.controller
+    safety = None
+    if variant.safe:
+        safety = cfg.safety if cfg.safety is not None else SafetyConfig()
     # The label decides the transition whatever the base file says ('collidability' is the
     # paper's measure); the band is the sweep's.
     collidability = dataclasses.replace(
@@ -113,6 +133,7 @@ def build_scenario(spec: SweepSpec, scene: Scene, key: RunKey) -> Scenario:
         alpha_measure=cfg.alpha_measure * key.alpha_factor,
         trajectory=scene.trajectory(key.law),
         collidability=collidability,
+        safety=safety,
     )
     plant = dataclasses.replace(
         base.plant,
@@ -145,6 +166,13 @@ class _EffortSplit:
         self._ticks = 0
         self._previous: np.ndarray | None = None
 
+    def from_series(self, command: np.ndarray, qdot_N: np.ndarray) -> None:
+        """The same sums from a velocity run's series (a peer: task part = command - qdot_N)."""
+        self.task = float(np.sum(np.linalg.norm(command - qdot_N, axis=1)))
+        self.null = float(np.sum(np.linalg.norm(qdot_N, axis=1)))
+        if len(command) > 2:
+            self.max_jump = float(np.max(np.linalg.norm(command[2:] - command[1:-1], axis=1)))
+
     def __call__(self, out, state, obstacles, step_us) -> None:
         law = out.law
         if hasattr(law, 'tau_R'):
@@ -170,6 +198,7 @@ def _scene(spec: SweepSpec, seed: int, index: int) -> Scene:
 def run_one(spec: SweepSpec, seed: int, key: RunKey) -> dict[str, Any]:
     """Simulate one run and return its row (``status`` 'error' with the message on failure)."""
     row: dict[str, Any] = dict(zip(KEY_COLUMNS, key.as_strings(), strict=True))
+    peer = MEASURE_VARIANTS[key.measure].peer
     try:
         scene = _scene(spec, seed, key.scene)
         row.update(scene.describe())
@@ -177,11 +206,18 @@ def run_one(spec: SweepSpec, seed: int, key: RunKey) -> dict[str, Any]:
         split = _EffortSplit()
         started, started_cpu = time.perf_counter(), time.process_time()
         # The row keeps the minima of the clearances alone: resolve only what they need.
-        result = simulate(scenario, on_tick=split, minimum_only=True)
+        if peer == 'neo':
+            from .neo import simulate_neo
+
+            result, peer_stats = simulate_neo(scenario, minimum_only=True)
+            split.from_series(result.command, result.qdot_N)
+            row.update(peer_stats)
+        else:
+            result = simulate(scenario, on_tick=split, minimum_only=True)
         row['wall_s'] = time.perf_counter() - started
         row['cpu_s'] = time.process_time() - started_cpu
-    except CollidabilityError as err:
-        row.update(status='error', error=str(err))
+    except (CollidabilityError, ImportError) as err:
+        row.update(status='error', error=str(err).replace('\n', ' '))
         return row
     dt = result.info.control_period_s
     prefix = 'tau' if key.law == 'dynamic' else 'qdot'
@@ -218,6 +254,8 @@ _SCENE_COLUMNS = (
     'redraws_singular',
     'redraws_limit',
 )
+# NEO's own counts (:func:`.neo.simulate_neo`), in sweeps with the ``neo`` measure.
+PEER_COLUMNS = ('neo_qp_failed_ticks', 'neo_active_ticks', 'neo_slack_norm_max')
 _SPLIT_COLUMNS = (
     'qdot_R_norm_integral',
     'qdot_N_applied_norm_integral',
@@ -235,6 +273,7 @@ def _columns(spec: SweepSpec) -> list[str]:
             # Per-obstacle metric: the minimum over the spheres, then one column a sphere.
             spheres = range(int(spec.obstacle_count.high))
             metric_fields.extend(f'{f.name}.sphere{j}' for j in spheres)
+    peers = [c for m in spec.measures if MEASURE_VARIANTS[m].peer for c in PEER_COLUMNS]
     return [
         *KEY_COLUMNS,
         'status',
@@ -245,6 +284,7 @@ def _columns(spec: SweepSpec) -> list[str]:
         'cpu_s',
         *metric_fields,
         *_SPLIT_COLUMNS,
+        *dict.fromkeys(peers),
     ]
 
 
@@ -291,9 +331,67 @@ def _open_results(
     return stream, writer, done
 
 
+def repository_root() -> Path:
+    """The checkout this package runs from (the directory above the package)."""
+    return Path(__file__).resolve().parents[2]
+
+
+def repo_relative(path: str | Path) -> str:
+    """``path`` relative to the repository (POSIX), else ``<outside>/<its name>``.
+
+    What the sweep records of a path: never an absolute path of the machine it ran on.
+    """
+    resolved = Path(path).resolve()
+    try:
+        return resolved.relative_to(repository_root()).as_posix()
+    except ValueError:
+        return f'<outside>/{resolved.name}'
+
+
+def source_version() -> dict[str, Any]:
+    """The repository's version: ``commit`` (HEAD) and ``modified``.
+
+    ``modified``: the package or ``config/`` differ from that commit. Both None outside a git
+    checkout.
+    """
+    root = str(repository_root())
+    try:
+        commit = subprocess.run(
+            ['git', '-C', root, 'rev-parse', 'HEAD'],
+            capture_output=True,
+            text=True,
+            timeout=30,
+            check=True,
+        ).stdout.strip()
+        status = subprocess.run(
+            ['git', '-C', root, 'status', '--porcelain', '--untracked-files=no', '--'],
+            capture_output=True,
+            text=True,
+            timeout=30,
+            check=True,
+        ).stdout
+    except (OSError, subprocess.SubprocessError):
+        return {'commit': None, 'modified': None}
+    changed = [line[3:] for line in status.splitlines()]
+    modified = any(c.startswith(('collidability_ros/', 'config/')) for c in changed)
+    return {'commit': commit, 'modified': modified}
+
+
 def _check_manifest(out: Path, spec: SweepSpec, seed: int) -> None:
-    """Write the sweep's identity, or check that a resumed sweep is the same sweep."""
-    manifest = {'sweep': spec.raw, 'sweep_file': str(spec.path), 'seed': seed}
+    """Write the sweep's identity, or check that a resumed sweep is the same sweep.
+
+    ``sweep.json``: the sweep file's (merged) content, its repository-relative path, the
+    seed, the base files, and ``commits``: every repository version that added runs (with
+    ``modified``: the package or config/ differed from that commit).
+    """
+    version = source_version()
+    manifest = {
+        'sweep': spec.raw,
+        'sweep_file': repo_relative(spec.path),
+        'seed': seed,
+        'base_files': {law: repo_relative(spec.base_for(law)) for law in spec.laws},
+        'commits': [version],
+    }
     path = out / MANIFEST_FILE
     if path.is_file():
         previous = json.loads(path.read_text())
@@ -305,8 +403,40 @@ def _check_manifest(out: Path, spec: SweepSpec, seed: int) -> None:
                     f'a directory of the same sweep (its {name} differs from {MANIFEST_FILE}); '
                     'use a new --out',
                 )
+        commits = previous.setdefault('commits', [])
+        if version not in commits:
+            commits.append(version)
+            path.write_text(json.dumps(previous, indent=2, default=str) + '\n')
         return
     path.write_text(json.dumps(manifest, indent=2, default=str) + '\n')
+
+
+def _peer_runs(spec: SweepSpec, todo: list[RunKey], log: Callable[[str], None]) -> list[RunKey]:
+    """``todo`` less the runs of a peer that cannot run here (one line each in ``log``).
+
+    Raises:
+        ConfigError: A peer on an arm it does not model (``neo``: the Panda only).
+    """
+    peers = sorted({MEASURE_VARIANTS[k.measure].peer for k in todo} - {None})
+    for peer in peers:
+        from . import neo
+
+        neo.check_panda(base_scenario(spec.base_for('kinematic')).controller.robot)
+        reason = neo.unavailable_reason()
+        if reason is None:
+            continue
+        skipped = [k for k in todo if MEASURE_VARIANTS[k.measure].peer == peer]
+        todo = [k for k in todo if MEASURE_VARIANTS[k.measure].peer != peer]
+        log(
+            f"collidability_sweep: skipping the {len(skipped)} '{peer}' runs: {reason}; run "
+            'with .venv-bench/bin/collidability_sweep (bash bench/setup_bench_env.sh) to '
+            'add them'
+        )
+    return todo
+
+
+def _stderr_line(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
 
 
 # --- progress -----------------------------------------------------------------------------------
@@ -418,6 +548,7 @@ def run_sweep(
     on_row: Callable[[dict[str, Any]], None] | None = None,
     limit: int | None = None,
     laws: tuple[str, ...] | None = None,
+    log: Callable[[str], None] | None = None,
 ) -> Path:
     """Run every missing run of ``scenes`` scenes into ``out/results.csv``; return that path.
 
@@ -433,6 +564,8 @@ def run_sweep(
         on_row: Called in this process with each row once it is written.
         limit: Stop after this many new runs (e.g. to split a sweep in parts).
         laws: Run only these of the sweep's laws (default: all).
+        log: Where the one-line notices go (a peer's runs skipped because it cannot run in
+            this process); default: stderr.
     """
     if not isinstance(spec, SweepSpec):
         spec = load_sweep(spec)
@@ -452,6 +585,11 @@ def run_sweep(
     path = out / RESULTS_FILE
     stream, writer, done = _open_results(path, spec)
     todo = [k for k in planned_runs(spec, scenes) if k.as_strings() not in done]
+    try:
+        todo = _peer_runs(spec, todo, log or _stderr_line)
+    except CollidabilityError:
+        stream.close()
+        raise
     if limit is not None:
         todo = todo[:limit]
     bar = Progress(len(todo)) if progress else None

@@ -38,8 +38,9 @@ is seeded with ``numpy.random.SeedSequence(seed, spawn_key=(k,))``, the k-th chi
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import os
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -56,6 +57,7 @@ from ..core.self_collision import ellipsoid_pair_distances, self_collision_pairs
 
 __all__ = [
     'MEASURE_VARIANTS',
+    'MeasureVariant',
     'Range',
     'SweepSpec',
     'Scene',
@@ -65,12 +67,45 @@ __all__ = [
     'base_scenario',
 ]
 
-# Measure label of a sweep -> (controller measure, collidability transition).
+
+class MeasureVariant(NamedTuple):
+    """What a measure label of a sweep runs.
+
+    Attributes:
+        measure: The controller's measure (``'none'`` for a peer).
+        transition: The collidability transition (``'paper'`` or ``'smooth'``).
+        safe: Run with the safety filter (:mod:`collidability_ros.core.safety`): the base
+            file's ``SafetyConfig`` if it has one, else the defaults; without it the filter is
+            off whatever the base file says.
+        peer: ``None`` (this package's controller) or the peer controller run instead
+            (``'neo'``: NEO, :mod:`.neo`).
+        laws: The laws the label runs with (a peer runs where it has a law).
+    """
+
+    measure: str
+    transition: str = 'paper'
+    safe: bool = False
+    peer: str | None = None
+    laws: tuple[str, ...] = ('kinematic', 'dynamic')
+
+    @property
+    def alpha_free(self) -> bool:
+        """The run does not depend on ``alpha_measure`` (run once, at factor 1)."""
+        return self.measure == 'none'
+
+
+# Measure label of a sweep -> what it runs.
 MEASURE_VARIANTS = {
-    'collidability': ('collidability', 'paper'),
-    'conventional': ('conventional', 'paper'),
-    'none': ('none', 'paper'),
-    'collidability_smooth': ('collidability', 'smooth'),
+    'collidability': MeasureVariant('collidability'),
+    'conventional': MeasureVariant('conventional'),
+    'none': MeasureVariant('none'),
+    'collidability_smooth': MeasureVariant('collidability', 'smooth'),
+    'collidability_safe': MeasureVariant('collidability', safe=True),
+    'conventional_safe': MeasureVariant('conventional', safe=True),
+    'none_safe': MeasureVariant('none', safe=True),
+    'collidability_smooth_safe': MeasureVariant('collidability', 'smooth', safe=True),
+    # NEO (Haviland and Corke 2021) is a velocity controller: the kinematic law's plant only.
+    'neo': MeasureVariant('none', peer='neo', laws=('kinematic',)),
 }
 LAWS = ('kinematic', 'dynamic')
 DIRECTIONS = ('sphere', 'horizontal')
@@ -201,15 +236,53 @@ def _positive(value: Any, name: str, allow_zero: bool = False) -> float:
     return float(value)
 
 
-def load_sweep(path: str | Path) -> SweepSpec:
-    """Read and validate a sweep file (base file paths are relative to it)."""
-    path = Path(path)
+def _sweep_document(path: Path, seen: tuple[Path, ...] = ()) -> dict:
+    """The sweep file's document with ``sweep.extends`` resolved.
+
+    ``extends: other.yaml`` (relative to this file) starts from that file's ``sweep:``
+    section: this file's keys replace its keys, and a mapping (``base``, ``start``, ``path``,
+    ``obstacles``) is merged key by key; the other file's base files are rewritten relative
+    to this file, and its ``name`` is not inherited (the default is this file's stem).
+    """
     try:
         document = yaml.safe_load(path.read_text())
     except (OSError, yaml.YAMLError) as err:
         raise ConfigError('sweep file', str(path), f'a readable YAML file ({err})') from err
     if not isinstance(document, dict) or not isinstance(document.get('sweep'), dict):
         raise ConfigError('sweep file', str(path), 'a mapping with a top-level sweep: section')
+    s = document['sweep']
+    parent_name = s.get('extends')
+    if parent_name is None:
+        return document
+    parent_path = (path.parent / str(parent_name)).resolve()
+    if parent_path in seen or parent_path == path.resolve():
+        raise ConfigError('sweep.extends', parent_name, 'a chain of sweep files without a cycle')
+    parent = dict(_sweep_document(parent_path, (*seen, path.resolve()))['sweep'])
+    parent.pop('name', None)
+    parent.pop('extends', None)
+    if isinstance(parent.get('base'), dict):
+        here = path.parent.resolve()
+        parent['base'] = {
+            law: os.path.relpath((parent_path.parent / str(file)).resolve(), here)
+            for law, file in parent['base'].items()
+        }
+    merged = dict(parent)
+    for key, value in s.items():
+        if isinstance(value, dict) and isinstance(parent.get(key), dict):
+            merged[key] = {**parent[key], **value}
+        else:
+            merged[key] = value
+    return {**document, 'sweep': merged}
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read and validate a sweep file (base file paths are relative to it).
+
+    The file may start from another one (``sweep.extends``, see :func:`_sweep_document`);
+    :attr:`SweepSpec.raw` is then the merged document (a resumed sweep must match it).
+    """
+    path = Path(path)
+    document = _sweep_document(path)
     s = document['sweep']
     base_section = _get(s, 'base', 'sweep')
     if not isinstance(base_section, dict) or not base_section:

@@ -44,3 +44,32 @@ def write_sweep(tmp_path: Path, **changes) -> Path:
     path = tmp_path / 'sweep.yaml'
     path.write_text(yaml.safe_dump({'sweep': sweep}))
     return path
+
+
+def write_panda_sweep(tmp_path: Path, **changes) -> Path:
+    """A short Panda sweep (kinematic law; the shipped file's start and spheres, 0.5 s paths)."""
+    panda = yaml.safe_load((CONFIG / 'sweeps' / 'panda.yaml').read_text())['sweep']
+    sweep = {
+        'base': {'kinematic': str(CONFIG / 'panda_kinematic.yaml')},
+        'laws': ['kinematic'],
+        'measures': ['none', 'neo'],
+        'tail_s': 0.05,
+        'start': panda['start'],
+        'path': {'direction': 'sphere', 'length_m': [0.05, 0.08], 'duration_s': [0.4, 0.5]},
+        'obstacles': panda['obstacles'],
+    }
+    sweep['obstacles'] = {**sweep['obstacles'], **changes.pop('obstacles', {})}
+    sweep.update(changes)
+    path = tmp_path / 'panda_sweep.yaml'
+    path.write_text(yaml.safe_dump({'sweep': {'name': 'test_panda', **sweep}}))
+    return path
+
+
+def write_base_with_safety(tmp_path: Path, law: str = 'kinematic', **safety) -> Path:
+    """The paper arm's base file of ``law`` with ``safety.enabled: true`` and ``safety``."""
+    document = yaml.safe_load((CONFIG / f'paper_{law}.yaml').read_text())
+    params = document['redundancy_controller']['ros__parameters']
+    params['safety'] = {'enabled': True, **safety}
+    path = tmp_path / f'paper_{law}_safe.yaml'
+    path.write_text(yaml.safe_dump(document))
+    return path

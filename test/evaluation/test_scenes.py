@@ -10,12 +10,14 @@ from hypothesis import strategies as st
 import numpy as np
 import pinocchio as pin
 import pytest
-from sweep_helpers import write_sweep
+from sweep_helpers import write_base_with_safety, write_sweep
+import yaml
 
 from collidability_ros.core.conventional import clearances
 from collidability_ros.core.exceptions import ConfigError
+from collidability_ros.core.safety import SafetyConfig
 from collidability_ros.core.self_collision import ellipsoid_pair_distances, self_collision_pairs
-from collidability_ros.evaluation.runner import RunKey, build_scenario, run_one
+from collidability_ros.evaluation.runner import RunKey, build_scenario, planned_runs, run_one
 from collidability_ros.evaluation.scenes import (
     base_scenario,
     load_sweep,
@@ -204,3 +206,76 @@ def test_torque_check_needs_the_same_arm_in_both_base_files(tmp_path):
     other = dataclasses.replace(spec, base=(spec.base[0], panda))
     with pytest.raises(ConfigError, match='sweep.base.dynamic'):
         sample_scene(other, 0, 0)
+
+
+def test_safe_labels_turn_the_filter_on_and_the_others_off(tmp_path):
+    # A base file with its own filter settings: _safe labels take them, the others none.
+    base = write_base_with_safety(tmp_path, margin_m=0.03, gain_per_s=7.0)
+    spec = load_sweep(write_sweep(tmp_path, base={'kinematic': str(base)}, laws=['kinematic']))
+    assert base_scenario(base).controller.controller.safety is not None
+    scene = sample_scene(spec, 0, 0)
+    safe = ('collidability_safe', 'conventional_safe', 'none_safe', 'collidability_smooth_safe')
+    for label in safe:
+        cfg = build_scenario(spec, scene, RunKey(0, 'kinematic', label, 1.0)).controller.controller
+        assert cfg.safety == SafetyConfig(margin_m=0.03, gain_per_s=7.0), label
+        assert cfg.measure == label.split('_')[0]
+    for label in ('collidability', 'conventional', 'none', 'collidability_smooth'):
+        cfg = build_scenario(spec, scene, RunKey(0, 'kinematic', label, 1.0)).controller.controller
+        assert cfg.safety is None, label
+    smooth = build_scenario(spec, scene, RunKey(0, 'kinematic', 'collidability_smooth_safe', 1.0))
+    assert smooth.controller.controller.collidability.transition == 'smooth'
+
+
+def test_safe_label_on_a_base_file_without_a_filter_gets_the_defaults(spec):
+    assert base_scenario(spec.base_for('dynamic')).controller.controller.safety is None
+    scene = sample_scene(spec, 0, 0)
+    cfg = build_scenario(spec, scene, RunKey(0, 'dynamic', 'conventional_safe', 2.0))
+    assert cfg.controller.controller.safety == SafetyConfig()
+    assert cfg.controller.controller.measure == 'conventional'
+    base = base_scenario(spec.base_for('dynamic')).controller.controller
+    assert cfg.controller.controller.alpha_measure == 2.0 * base.alpha_measure
+
+
+def test_gain_free_labels_run_once_and_neo_only_with_the_kinematic_law(tmp_path):
+    measures = ['collidability', 'none', 'none_safe', 'collidability_safe', 'neo']
+    spec = load_sweep(write_sweep(tmp_path, measures=measures, alpha_factors=[0.5, 1.0, 2.0]))
+    runs = planned_runs(spec, 2)
+    count = {}
+    for key in runs:
+        count[(key.law, key.measure)] = count.get((key.law, key.measure), 0) + 1
+    for law in ('kinematic', 'dynamic'):
+        assert count[(law, 'collidability')] == count[(law, 'collidability_safe')] == 6
+        assert count[(law, 'none')] == count[(law, 'none_safe')] == 2
+    assert count[('kinematic', 'neo')] == 2 and ('dynamic', 'neo') not in count
+    assert all(k.alpha_factor == 1.0 for k in runs if k.measure in ('none', 'none_safe', 'neo'))
+
+
+def test_a_sweep_file_can_extend_another(tmp_path):
+    parent = write_sweep(tmp_path)
+    child = tmp_path / 'sub' / 'effort.yaml'
+    child.parent.mkdir()
+    child.write_text(
+        yaml.safe_dump(
+            {
+                'sweep': {
+                    'extends': '../sweep.yaml',
+                    'laws': ['kinematic'],
+                    'alpha_factors': [0.5, 2.0],
+                    'obstacles': {'count': [1, 1]},
+                }
+            }
+        )
+    )
+    a, b = load_sweep(parent), load_sweep(child)
+    assert b.name == 'effort' and b.laws == ('kinematic',) and b.alpha_factors == (0.5, 2.0)
+    assert b.base_for('kinematic') == a.base_for('kinematic')
+    assert b.obstacle_count.high == 1 and b.obstacle_radius_m == a.obstacle_radius_m
+    assert b.path_length_m == a.path_length_m and b.joint_margin_rad == a.joint_margin_rad
+    # The manifest identity is the merged document: a change of the parent is a new sweep.
+    assert b.raw['sweep']['obstacles']['radius_m'] == [0.15, 0.3]
+
+
+def test_a_cycle_of_extends_is_rejected(tmp_path):
+    path = write_sweep(tmp_path, extends='sweep.yaml')
+    with pytest.raises(ConfigError, match='sweep.extends'):
+        load_sweep(path)
