@@ -12,7 +12,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import byte, float64, int64, sequence, uint8, uint64
+from cyclonedds.idl.types import byte, float64, int32, int64, sequence, uint8, uint32, uint64
+from cyclonedds.qos import Policy, Qos
 from dds_helpers import PlainClient
 import yaml
 
@@ -286,3 +287,46 @@ class ParamClient:
             _insert(params, name, python_value(msg))
         base = self.node.rsplit('/', 1)[-1]
         return yaml.dump({base: {'ros__parameters': params}}, default_flow_style=False)
+
+
+@dataclass
+class Time_(IdlStruct, typename='builtin_interfaces::msg::dds_::Time_'):  # noqa: N801
+    sec: int32
+    nanosec: uint32
+
+
+@dataclass
+class ParameterEvent_(IdlStruct, typename='rcl_interfaces::msg::dds_::ParameterEvent_'):  # noqa: N801
+    stamp: Time_
+    node: str
+    new_parameters: sequence[Parameter_]
+    changed_parameters: sequence[Parameter_]
+    deleted_parameters: sequence[Parameter_]
+
+
+@dataclass
+class Log_(IdlStruct, typename='rcl_interfaces::msg::dds_::Log_'):  # noqa: N801
+    stamp: Time_
+    level: uint8
+    name: str
+    msg: str
+    file: str
+    function: str
+    line: uint32
+
+
+#: rmw_qos_profile_parameter_events: keep last 1000, reliable, volatile.
+PARAMETER_EVENTS_QOS = Qos(
+    Policy.Reliability.Reliable(10**9),
+    Policy.Durability.Volatile,
+    Policy.History.KeepLast(1000),
+    Policy.DataRepresentation(use_cdrv0_representation=True),
+)
+#: rcl_qos_profile_rosout_default (rcl/include/rcl/logging_rosout.h): keep last 1000,
+#: reliable, transient local (lifespan 10 s is the writer's).
+ROSOUT_QOS = Qos(
+    Policy.Reliability.Reliable(10**9),
+    Policy.Durability.TransientLocal,
+    Policy.History.KeepLast(1000),
+    Policy.DataRepresentation(use_cdrv0_representation=True),
+)

@@ -118,7 +118,13 @@ def test_nodes_and_endpoints_are_announced_with_their_dds_gids(grapher):
     writers = {bytes(g.data) for g in node.writer_gid_seq}
     readers = {bytes(g.data) for g in node.reader_gid_seq}
 
-    pubs = {'rt/graph_ns/chatter', 'rr/graph_ns/grapher/get_parametersReply', 'ros_discovery_info'}
+    pubs = {
+        'rt/graph_ns/chatter',
+        'rr/graph_ns/grapher/get_parametersReply',
+        'ros_discovery_info',
+        'rt/rosout',
+        'rt/parameter_events',
+    }
     subs = {'rt/graph_ns/graph_cmd', 'rq/graph_ns/grapher/get_parametersRequest'}
     publications = _endpoints(participant, BuiltinTopicDcpsPublication, gid, pubs)
     subscriptions = _endpoints(participant, BuiltinTopicDcpsSubscription, gid, subs)
@@ -128,9 +134,12 @@ def test_nodes_and_endpoints_are_announced_with_their_dds_gids(grapher):
     assert publications['rr/graph_ns/grapher/get_parametersReply'] in writers
     assert subscriptions['rt/graph_ns/graph_cmd'] in readers
     assert subscriptions['rq/graph_ns/grapher/get_parametersRequest'] in readers
+    # as an rclpy node: its /rosout and /parameter_events writers (rcl, rclpy's Node)
+    assert publications['rt/rosout'] in writers
+    assert publications['rt/parameter_events'] in writers
     # ros_discovery_info belongs to no node; 6 parameter services + get_type_description
     assert publications['ros_discovery_info'] not in writers
-    assert (len(readers), len(writers)) == (1 + 7, 1 + 7)
+    assert (len(readers), len(writers)) == (1 + 7, 1 + 7 + 2)
     # the participant carries rmw_cyclonedds' "enclave=/;" user data
     ppant = take_until(
         participant,
@@ -180,4 +189,5 @@ def test_entry_follows_endpoints_and_nodes_that_come_and_go(grapher):
         bytes(g.data) for g in nodes['grapher'].writer_gid_seq
     }
     late = nodes['late_node']
-    assert (len(late.reader_gid_seq), len(late.writer_gid_seq)) == (7, 7)
+    # 7 services; writers: their 7 replies, /rosout and /parameter_events
+    assert (len(late.reader_gid_seq), len(late.writer_gid_seq)) == (7, 7 + 2)

@@ -140,3 +140,37 @@ def test_severity_from_string(text, level):
 def test_invalid_severity_string():
     with pytest.raises(ValueError, match='allowed'):
         rlog.severity_from_string('verbose')
+
+
+def test_rosout_sink_gets_the_nodes_records_and_its_childrens(capsys):
+    """As rcl's rosout output handler: the node's logger and its subloggers, above the level."""
+    got = []
+
+    def sink(stamp_ns, level, name, msg, file, function, line):
+        got.append((level, name, msg, function))
+
+    rlog.add_rosout_sink('node', sink)
+    try:
+        get_logger('node').info('one')
+        get_logger('node').get_child('child').warning('two')
+        get_logger('node').debug('hidden')  # below INFO: neither printed nor sent
+        get_logger('other').error('elsewhere')
+        get_logger('nodeling').error('not a child')
+    finally:
+        rlog.remove_rosout_sink('node', sink)
+    get_logger('node').info('after removal')
+    fn = 'test_rosout_sink_gets_the_nodes_records_and_its_childrens'
+    assert got == [(20, 'node', 'one', fn), (30, 'node.child', 'two', fn)]
+
+
+def test_a_failing_rosout_sink_does_not_break_logging(capsys):
+    def sink(*args):
+        get_logger('node').info('logged from the sink')  # not sent again (no recursion)
+        raise RuntimeError('publisher gone')
+
+    rlog.add_rosout_sink('node', sink)
+    try:
+        assert get_logger('node').info('still printed')
+    finally:
+        rlog.remove_rosout_sink('node', sink)
+    assert [line.endswith('still printed') for line in _lines(capsys)][0]

@@ -232,3 +232,24 @@ def test_undeclared_overrides_are_reported_with_suggestions(tmp_path):
 def test_plain_and_parameter_list_overrides():
     assert ParameterStore([Parameter('a', value=2)]).declare('a', 1).value == 2
     assert ParameterStore({'a': 3}).declare('a', 1).value == 3
+
+
+def test_declare_set_and_undeclare_raise_parameter_events_as_rclpy_publishes_them():
+    """Rclpy ``Node._set_parameters``: declared -> new, set -> changed, unset -> deleted."""
+    events = []
+    store = ParameterStore({'gain': 2.0})
+    store.on_event = lambda new, changed, deleted: events.append(
+        ([p.name for p in new], [(p.name, p.value) for p in changed], [p.name for p in deleted])
+    )
+    store.declare('gain', 1.0)
+    store.declare('typed_only', Parameter.Type.DOUBLE)  # NOT_SET: no event
+    store.declare('mode', 'a')
+    assert not store.set_atomically([Parameter('gain', value='x')]).successful  # no event
+    store.set([Parameter('gain', value=3.0)])
+    store.undeclare('mode')
+    assert events == [
+        (['gain'], [], []),
+        (['mode'], [], []),
+        ([], [('gain', 3.0)], []),
+        ([], [], ['mode']),
+    ]

@@ -15,11 +15,18 @@ the output of rcutils' console handler:
 
 Levels come from ``--log-level`` through :func:`initialize` (the node runtime calls it with
 :attr:`RosArgs.log_level` and :attr:`RosArgs.logger_levels`).
+
+``/rosout`` (as ``rcl/src/rcl/logging_rosout.c``): a node registers a sink for its logger name
+(:func:`add_rosout_sink`); every record that passes the level and is logged under that name or
+a child of it (``name.child``, rcl's subloggers) is handed to the sink with rcl's fields
+(system time stamp, severity, logger name, message, file, function, line), which publishes an
+``rcl_interfaces/msg/Log``. A sink that fails is skipped; a record logged while a sink runs
+(on the same thread) is not sent again.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 import datetime
 from enum import IntEnum
 import inspect
@@ -41,6 +48,9 @@ __all__ = [
     'clear_config',
     'format_message',
     'DEFAULT_OUTPUT_FORMAT',
+    'RosoutSink',
+    'add_rosout_sink',
+    'remove_rosout_sink',
 ]
 
 DEFAULT_OUTPUT_FORMAT = '[{severity}] [{time}] [{name}]: {message}'
@@ -70,6 +80,64 @@ _RESET = '\033[0m'
 _lock = threading.RLock()
 _levels: dict[str, LoggingSeverity] = {}
 _default_level: LoggingSeverity = _DEFAULT_LEVEL
+
+#: ``sink(stamp_ns, severity, name, message, file, function, line)``.
+RosoutSink = Callable[[int, int, str, str, str, str, int], None]
+_sinks: dict[str, list[RosoutSink]] = {}
+_in_sink = threading.local()
+
+
+def add_rosout_sink(logger_name: str, sink: RosoutSink) -> None:
+    """Send the records of ``logger_name`` and its children to ``sink`` (a node's /rosout)."""
+    with _lock:
+        _sinks.setdefault(logger_name, []).append(sink)
+
+
+def remove_rosout_sink(logger_name: str, sink: RosoutSink) -> None:
+    """Stop sending to ``sink`` (no error if it was not added)."""
+    with _lock:
+        sinks = _sinks.get(logger_name, [])
+        if sink in sinks:
+            sinks.remove(sink)
+        if not sinks:
+            _sinks.pop(logger_name, None)
+
+
+def _sinks_of(name: str) -> list[RosoutSink]:
+    """Sinks of the logger ``name``: its own, else its nearest registered ancestor's."""
+    with _lock:
+        while True:
+            if name in _sinks:
+                return list(_sinks[name])
+            if '.' not in name:
+                return []
+            name = name.rsplit('.', 1)[0]
+
+
+def _to_rosout(severity: LoggingSeverity, name: str, message: str, caller: CallerId) -> None:
+    if getattr(_in_sink, 'active', False) or not _sinks:
+        return
+    sinks = _sinks_of(name)
+    if not sinks:
+        return
+    stamp_ns = time.time_ns()  # rcutils_system_time_now, as rcl's output handler
+    _in_sink.active = True
+    try:
+        for sink in sinks:
+            try:
+                sink(
+                    stamp_ns,
+                    int(severity),
+                    name,
+                    message,
+                    caller.file_path,
+                    caller.function_name,
+                    caller.line_number,
+                )
+            except Exception:  # noqa: BLE001 - a failed /rosout publish never breaks logging
+                continue
+    finally:
+        _in_sink.active = False
 
 
 def severity_from_string(text: str) -> LoggingSeverity:
@@ -204,6 +272,7 @@ def _emit(severity: LoggingSeverity, name: str, message: str, caller: CallerId) 
     with _lock:
         stream.write(line + '\n')
         stream.flush()
+    _to_rosout(severity, name, message, caller)
 
 
 def _isatty(stream: Any) -> bool:

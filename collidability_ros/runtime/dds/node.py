@@ -42,10 +42,13 @@ from collidability_ros.runtime.dds.parameters import (
     SetParametersResult,
 )
 from collidability_ros.runtime.dds.qos import (
+    DurabilityPolicy,
     HistoryPolicy,
     QoSProfile,
+    ReliabilityPolicy,
     as_profile,
     qos_profile_clock,
+    qos_profile_parameter_events,
     qos_profile_services_default,
     to_dds_qos,
 )
@@ -66,6 +69,15 @@ _ANY = SampleState.Any | ViewState.Any | InstanceState.Any
 _TAKE_MAX = 256
 #: rclpy's default timeout of ``wait_for_all_acked``: negative, wait forever.
 _FOREVER = Duration(seconds=-1)
+#: ``rcl_qos_profile_rosout_default`` (``rcl/include/rcl/logging_rosout.h``): keep last 1000,
+#: reliable, transient local, lifespan 10 s.
+ROSOUT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    lifespan=Duration(seconds=10),
+)
 #: rclpy's ``type_description_service.START_TYPE_DESCRIPTION_SERVICE_PARAM``.
 START_TYPE_DESCRIPTION_SERVICE_PARAM = 'start_type_description_service'
 
@@ -363,6 +375,21 @@ class Node:
         self._params = ParameterStore(
             overrides, allow_undeclared_parameters=allow_undeclared_parameters
         )
+        # rcl_node_init: the node's /rosout writer (rcl_logging_rosout_init_publisher_for_node,
+        # QoS rcl_qos_profile_rosout_default); rclpy's Node: the /parameter_events writer before
+        # the first parameter is declared.
+        self._rosout_pub = None
+        if enable_rosout:
+            self._rosout_pub = self.create_publisher(
+                interfaces.get_message('rcl_interfaces/msg/Log'), '/rosout', ROSOUT_QOS
+            )
+            ros_logging.add_rosout_sink(self._logger.name, self._publish_log)
+        self._parameter_event_pub = self.create_publisher(
+            interfaces.get_message('rcl_interfaces/msg/ParameterEvent'),
+            '/parameter_events',
+            qos_profile_parameter_events,
+        )
+        self._params.on_event = self._publish_parameter_event
         self.declare_parameter('use_sim_time', False)
         if automatically_declare_parameters_from_overrides:
             for name, ov in self._params.undeclared_overrides().items():
@@ -568,8 +595,53 @@ class Node:
         self.generation += 1
         return True
 
+    def _publish_log(
+        self, stamp_ns: int, level: int, name: str, msg: str, file: str, function: str, line: int
+    ) -> None:
+        """One ``rcl_interfaces/msg/Log`` on /rosout (rcl_logging_rosout_output_handler)."""
+        pub = self._rosout_pub
+        if pub is None:
+            return
+        log = interfaces.get_message('rcl_interfaces/msg/Log')
+        stamp = Time(nanoseconds=stamp_ns).to_msg()
+        pub.publish(
+            log(
+                stamp=stamp,
+                level=level,
+                name=name,
+                msg=msg,
+                file=file,
+                function=function,
+                line=line,
+            )
+        )
+
+    def _publish_parameter_event(self, new: list, changed: list, deleted: list) -> None:
+        """One ``rcl_interfaces/msg/ParameterEvent`` (rclpy ``Node._set_parameters``)."""
+        from collidability_ros.runtime.dds.parameter_service import value_to_msg
+
+        param = interfaces.get_message('rcl_interfaces/msg/Parameter')
+
+        def msgs(parameters: list) -> list:
+            return [param(name=p.name, value=value_to_msg(p)) for p in parameters]
+
+        event = interfaces.get_message('rcl_interfaces/msg/ParameterEvent')(
+            stamp=self._clock.now().to_msg(),
+            node=self._fqn,
+            new_parameters=msgs(new),
+            changed_parameters=msgs(changed),
+            deleted_parameters=msgs(deleted),
+        )
+        try:
+            self._parameter_event_pub.publish(event)
+        except DDSException as err:
+            self._logger.warning(f'/parameter_events: {err}')
+
     def destroy_node(self) -> None:
         """Delete all entities of the node."""
+        if self._rosout_pub is not None:
+            ros_logging.remove_rosout_sink(self._logger.name, self._publish_log)
+            self._rosout_pub = None
         for pub in list(self.publishers):
             self.destroy_publisher(pub)
         for sub in list(self.subscriptions):

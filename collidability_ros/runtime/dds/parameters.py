@@ -420,6 +420,13 @@ class ParameterStore:
         self._parameters: dict[str, Parameter] = {}
         self._descriptors: dict[str, ParameterDescriptor] = {}
         self._callbacks: list[SetCallback] = []
+        #: ``on_event(new, changed, deleted)`` after each successful declare/set/undeclare,
+        #: as rclpy publishes a ``/parameter_events`` message (``Node._set_parameters``).
+        self.on_event: Callable[[list, list, list], None] | None = None
+
+    def _event(self, new=(), changed=(), deleted=()) -> None:
+        if self.on_event is not None and (new or changed or deleted):
+            self.on_event(list(new), list(changed), list(deleted))
 
     # -- declaration ---------------------------------------------------------------------
 
@@ -496,6 +503,8 @@ class ParameterStore:
         descriptor.name = name
         self._parameters[name] = parameter
         self._descriptors[name] = descriptor
+        if parameter.type_ != Parameter.Type.NOT_SET:  # rclpy: an unset one is no event
+            self._event(new=[parameter])
         return parameter
 
     def declare_parameters(
@@ -528,8 +537,10 @@ class ParameterStore:
             raise ParameterNotDeclaredException(name)
         if self._descriptors[name].read_only:
             raise ParameterImmutableException(name)
-        del self._parameters[name]
+        parameter = self._parameters.pop(name)
         del self._descriptors[name]
+        if parameter.type_ != Parameter.Type.NOT_SET:
+            self._event(deleted=[parameter])
 
     # -- queries -------------------------------------------------------------------------
 
@@ -666,11 +677,15 @@ class ParameterStore:
         result = self._run_callbacks(parameters)
         if not result.successful:
             return result
+        new, changed, deleted = [], [], []
         for parameter in parameters:
             if parameter.type_ == Parameter.Type.NOT_SET:
-                self._parameters.pop(parameter.name, None)
+                old = self._parameters.pop(parameter.name, None)
                 self._descriptors.pop(parameter.name, None)
+                if old is not None and old.type_ != Parameter.Type.NOT_SET:
+                    deleted.append(parameter)
                 continue
+            (changed if parameter.name in self._parameters else new).append(parameter)
             if parameter.name not in self._descriptors:
                 self._descriptors[parameter.name] = ParameterDescriptor(
                     name=parameter.name, dynamic_typing=True
@@ -678,6 +693,7 @@ class ParameterStore:
             if self._descriptors[parameter.name].dynamic_typing:
                 self._descriptors[parameter.name].type = parameter.type_.value
             self._parameters[parameter.name] = parameter
+        self._event(new, changed, deleted)
         return result
 
     def _run_callbacks(self, parameters: list[Parameter]) -> SetParametersResult:
