@@ -10,9 +10,15 @@ Per law (one sweep file is one arm), with the runs at ``alpha_factor`` 1 unless 
   lower;
 - the extra effort over 'none' of the same scene and law (``int |tau| - int |tau_none|``);
 - tracking error and task-scale events (runs whose primary task had to be scaled down);
-- collision rate against effort per measure over the sweep's ``alpha_factors``.
+- collision rate against effort per measure over the sweep's ``alpha_factors``;
+- with the safety filter (``*_safe`` labels): the runs where it acted and where it reported
+  infeasible, the collisions in runs it never reported infeasible (0 is its invariant), and its
+  price against the same measure without it (paired): share of runs that lose the path
+  (:func:`lost_path`), the increase of the tracking error, the joint-motion ratio;
+- NEO (``neo``): the share of runs with a failed QP and the collisions in the others.
 
-:func:`write_report` writes ``summary.json``, ``summary.md`` and the PNG figures.
+:func:`write_report` writes ``summary.json`` (``provenance``: the sweep file, seed and commits,
+repository-relative; ``laws``: the summary per law), ``summary.md`` and the PNG figures.
 """
 
 from __future__ import annotations
@@ -25,11 +31,15 @@ from typing import Any
 
 import numpy as np
 
-from .runner import KEY_COLUMNS, RESULTS_FILE, read_rows
+from .runner import KEY_COLUMNS, MANIFEST_FILE, RESULTS_FILE, read_rows, source_version
+from .scenes import MEASURE_VARIANTS
 
 __all__ = [
     'RATIO_METRICS',
     'PAIRS',
+    'LOST_PATH_FRACTION',
+    'SAFETY_COLUMNS',
+    'lost_path',
     'REDRAW_REASONS',
     'bootstrap_median',
     'paired_ratio',
@@ -37,10 +47,21 @@ __all__ = [
     'summarise',
     'format_markdown',
     'write_report',
+    'provenance',
+    'summary_document',
 ]
 
 RATIO_METRICS = ('nullspace_speed_integral', 'joint_speed_integral', 'torque_norm_integral')
-PAIRS = (('collidability', 'conventional'), ('collidability_smooth', 'collidability'))
+PAIRS = (
+    ('collidability', 'conventional'),
+    ('collidability_smooth', 'collidability'),
+    ('collidability_safe', 'conventional_safe'),
+    ('collidability_smooth_safe', 'collidability_safe'),
+)
+# A run loses the path when its largest tracking error exceeds this share of the path length.
+LOST_PATH_FRACTION = 0.1
+# Columns of the safety filter's counts (``core.metrics.RunMetrics``; absent in older sweeps).
+SAFETY_COLUMNS = ('safety_active_ticks', 'safety_infeasible_ticks')
 # Why a start draw was redrawn (columns ``redraws_<reason>``, see :mod:`.scenes`).
 REDRAW_REASONS = ('singular', 'limit', 'collision')
 # A ratio of a commanded bound above this counts as a violation (round-off allowed).
@@ -99,6 +120,57 @@ def load_results(out: Path) -> dict[tuple[str, str, str, float], dict[str, Any]]
     return table
 
 
+def lost_path(row: dict[str, Any]) -> bool:
+    """The run lost the path: max tracking error > LOST_PATH_FRACTION x the path length."""
+    error, length = row.get('max_tracking_error_m', math.nan), row.get('path_length_m', math.nan)
+    return bool(error > LOST_PATH_FRACTION * length)
+
+
+def _has(runs: list[dict], column: str) -> bool:
+    """Every run has a finite value of ``column`` (a column older sweeps lack)."""
+    return bool(runs) and all(np.isfinite(r.get(column, math.nan)) for r in runs)
+
+
+def _filter_summary(at1: dict, scenes: list, label: str) -> dict[str, Any]:
+    """The safety filter's record on the ``label`` runs and its price.
+
+    The price is against the same measure without the filter, on the same scenes (paired).
+    """
+    runs = [at1[(s, label)] for s in scenes if (s, label) in at1]
+    out: dict[str, Any] = {'runs': len(runs)}
+    if _has(runs, 'safety_infeasible_ticks'):
+        feasible = [r for r in runs if r['safety_infeasible_ticks'] == 0]
+        out['feasible_runs'] = len(feasible)
+        out['collisions_in_feasible_runs'] = int(sum(r['collided'] == 1.0 for r in feasible))
+        out['infeasible_share'] = 1.0 - len(feasible) / len(runs)
+    if _has(runs, 'safety_active_ticks'):
+        out['active_share'] = float(np.mean([r['safety_active_ticks'] > 0 for r in runs]))
+    base = label[: -len('_safe')]
+    common = [s for s in scenes if (s, label) in at1 and (s, base) in at1]
+    if common:
+        safe = [at1[(s, label)] for s in common]
+        plain = [at1[(s, base)] for s in common]
+        increase = [
+            a['max_tracking_error_m'] - b['max_tracking_error_m']
+            for a, b in zip(safe, plain, strict=True)
+        ]
+        out['price'] = {
+            'against': base,
+            'scenes': len(common),
+            'lost_path_share': float(np.mean([lost_path(r) for r in safe])),
+            'lost_path_share_without': float(np.mean([lost_path(r) for r in plain])),
+            'tracking_error_increase_m_median': _median(increase),
+            'tracking_error_increase_m_max': _max(increase),
+            **{
+                f'{metric}_ratio': paired_ratio(
+                    np.array([r[metric] for r in safe]), np.array([r[metric] for r in plain])
+                )
+                for metric in ('joint_speed_integral', 'nullspace_speed_integral')
+            },
+        }
+    return out
+
+
 def _law_summary(table: dict, law: str) -> dict[str, Any]:
     rows = {k: v for k, v in table.items() if k[1] == law and v['status'] == 'ok'}
     errors = sum(1 for k, v in table.items() if k[1] == law and v['status'] != 'ok')
@@ -117,6 +189,7 @@ def _law_summary(table: dict, law: str) -> dict[str, Any]:
         },
         'measures': {},
         'pairs': {},
+        'filter': {},
         'effort_curve': {},
     }
     speed_key = 'max_joint_speed_ratio'
@@ -146,7 +219,23 @@ def _law_summary(table: dict, law: str) -> dict[str, Any]:
             'min_clearance_after_start_m_median': _median(
                 [r.get('min_clearance_after_start_m') for r in runs]
             ),
+            'joint_speed_integral_median': _median([r['joint_speed_integral'] for r in runs]),
+            'nullspace_speed_integral_median': _median(
+                [r['nullspace_speed_integral'] for r in runs]
+            ),
+            'lost_path_share': float(np.mean([lost_path(r) for r in runs])) if runs else math.nan,
         }
+        if MEASURE_VARIANTS.get(m) is not None and MEASURE_VARIANTS[m].peer == 'neo':
+            if _has(runs, 'neo_qp_failed_ticks'):
+                clean = [r for r in runs if r['neo_qp_failed_ticks'] == 0]
+                summary['measures'][m].update(
+                    qp_failed_share=1.0 - len(clean) / len(runs),
+                    collisions_in_runs_without_qp_failure=int(
+                        sum(r['collided'] == 1.0 for r in clean)
+                    ),
+                )
+        if MEASURE_VARIANTS.get(m) is not None and MEASURE_VARIANTS[m].safe:
+            summary['filter'][m] = _filter_summary(at1, scenes, m)
     for num, den in PAIRS:
         if num not in measures or den not in measures:
             continue
@@ -235,21 +324,64 @@ def format_markdown(summary: dict[str, Any]) -> str:
             )
             + f'); failed runs: {s["failed_runs"]}.',
             '',
-            '| measure | collision rate | where none collides | speed / torque violations '
-            '| tracking error median / max [m] | task scaled | extra torque over none [N m s] '
+            '| measure | runs | collision rate | where none collides | speed / torque violations '
+            '| tracking error median / max [m] | lost path | task scaled '
+            '| joint motion median [rad] | extra torque over none [N m s] '
             '| max command jump (median) |',
-            '|---|---|---|---|---|---|---|---|',
+            '|---|---|---|---|---|---|---|---|---|---|---|',
         ]
         for m, r in s['measures'].items():
             lines.append(
-                f'| {m} | {_cell(100 * r["collision_rate"], ".1f")} % '
+                f'| {m} | {r["runs"]} | {_cell(100 * r["collision_rate"], ".1f")} % '
                 f'| {_cell(100 * r["collision_rate_where_none_collides"], ".1f")} % '
                 f'| {r["speed_violations"]} / {r["torque_violations"]} '
                 f'| {_cell(r["tracking_error_m_median"])} / {_cell(r["tracking_error_m_max"])} '
+                f'| {_cell(100 * r.get("lost_path_share", math.nan), ".1f")} % '
                 f'| {_cell(100 * r["task_scaled_share"], ".1f")} % '
+                f'| {_cell(r.get("joint_speed_integral_median", math.nan))} '
                 f'| {_cell(r["torque_extra_over_none_median"])} '
                 f'| {_cell(r["max_command_jump_median"])} |'
             )
+        for m, r in s['measures'].items():
+            if 'qp_failed_share' in r:
+                lines += [
+                    '',
+                    f'{m}: QP failed (arm halted) in {_cell(100 * r["qp_failed_share"], ".1f")} % '
+                    f'of the runs; {r["collisions_in_runs_without_qp_failure"]} collisions in '
+                    'the runs without a failure.',
+                ]
+        if s.get('filter'):
+            lines += [
+                '',
+                f'Safety filter (lost path: largest tracking error above '
+                f'{100 * LOST_PATH_FRACTION:g} % of the path length; price against the same '
+                'measure without the filter, same scenes):',
+                '',
+                '| measure | runs | filter active | infeasible | collisions in runs never '
+                'infeasible | lost path (without filter) | tracking error increase median / '
+                'max [m] | joint motion ratio to without (median, 95 % CI) |',
+                '|---|---|---|---|---|---|---|---|',
+            ]
+            for m, f in s['filter'].items():
+                price = f.get('price', {})
+                ratio = price.get('joint_speed_integral_ratio', {})
+                ci = ratio.get('ci95', [math.nan, math.nan])
+                feasible = (
+                    f'{f["collisions_in_feasible_runs"]} of {f["feasible_runs"]}'
+                    if 'feasible_runs' in f
+                    else '-'
+                )
+                lines.append(
+                    f'| {m} | {f["runs"]} '
+                    f'| {_cell(100 * f.get("active_share", math.nan), ".1f")} % '
+                    f'| {_cell(100 * f.get("infeasible_share", math.nan), ".1f")} % '
+                    f'| {feasible} '
+                    f'| {_cell(100 * price.get("lost_path_share", math.nan), ".1f")} % '
+                    f'({_cell(100 * price.get("lost_path_share_without", math.nan), ".1f")} %) '
+                    f'| {_cell(price.get("tracking_error_increase_m_median", math.nan))} / '
+                    f'{_cell(price.get("tracking_error_increase_m_max", math.nan))} '
+                    f'| {_cell(ratio.get("median", math.nan))} [{_cell(ci[0])}, {_cell(ci[1])}] |'
+                )
         if s['pairs']:
             lines += [
                 '',
@@ -356,13 +488,56 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
+def provenance(out: Path) -> dict[str, Any]:
+    """Where a summary comes from.
+
+    The sweep (``sweep.json``: its file, seed, base files and the commits that ran it, all
+    repository-relative), the results file and the commit of the analysis.
+    """
+    out = Path(out)
+    manifest_path = out / MANIFEST_FILE
+    manifest = json.loads(manifest_path.read_text()) if manifest_path.is_file() else {}
+    return {
+        'sweep_file': manifest.get('sweep_file'),
+        'seed': manifest.get('seed'),
+        'base_files': manifest.get('base_files'),
+        'run_commits': manifest.get('commits'),
+        'results_file': RESULTS_FILE,
+        'results_rows': len(read_rows(out / RESULTS_FILE)),
+        'analysis': source_version(),
+    }
+
+
+def summary_document(out: Path) -> dict[str, Any]:
+    """What ``summary.json`` holds: ``provenance`` and the analysis per law, ``laws``.
+
+    Strict JSON: NaN as null.
+    """
+    return {'provenance': provenance(out), 'laws': _jsonable(summarise(out))}
+
+
 def write_report(out: Path, figures: bool = True) -> dict[str, Any]:
-    """Write ``summary.json``, ``summary.md`` and the figures into ``out``; return the summary."""
+    """Write ``summary.json``, ``summary.md`` and the figures into ``out``; return the summary.
+
+    ``summary.json`` is :func:`summary_document` (the per-law summary under ``laws``); the
+    returned summary is the per-law one (:func:`summarise`).
+    """
     out = Path(out)
     table = load_results(out)
     summary = {law: _law_summary(table, law) for law in sorted({k[1] for k in table})}
-    (out / 'summary.json').write_text(json.dumps(_jsonable(summary), indent=2) + '\n')
-    (out / 'summary.md').write_text(format_markdown(summary) + '\n')
+    document = {'provenance': provenance(out), 'laws': _jsonable(summary)}
+    (out / 'summary.json').write_text(json.dumps(document, indent=2) + '\n')
+    source = document['provenance']
+    commits = ', '.join(
+        f'{c.get("commit") or "?"}' + (' (modified)' if c.get('modified') else '')
+        for c in source.get('run_commits') or []
+    )
+    header = (
+        f'Sweep `{source["sweep_file"]}`, seed {source["seed"]}: {source["results_rows"]} runs '
+        f'in `{RESULTS_FILE}`, run at {commits or "?"}; analysed at '
+        f'{source["analysis"]["commit"] or "?"}.\n\n'
+    )
+    (out / 'summary.md').write_text(header + format_markdown(summary) + '\n')
     if figures and summary:
         _figures(table, summary, out)
     return summary

@@ -9,6 +9,7 @@ import pytest
 
 from collidability_ros.evaluation.analysis import (
     bootstrap_median,
+    format_markdown,
     paired_ratio,
     summarise,
     write_report,
@@ -113,3 +114,77 @@ def test_report_writes_summary_table_and_figures(tmp_path):
     for name in ('summary.json', 'summary.md', 'paired_scatter_dynamic.png'):
         assert (tmp_path / name).stat().st_size > 0
     assert 'collidability/conventional' in (tmp_path / 'summary.md').read_text()
+
+
+def safe_rows(scenes=20, with_filter_columns=True):
+    """Collidability with and without the filter, 'none' and conventional_safe.
+
+    With the filter: collisions only in scenes k % 10 == 0 (the filter reported infeasible
+    there) and in scene 3 (never infeasible: the invariant broken once); the filter acts in
+    even scenes; it loses the path (error 0.02 m > 10 % of 0.1 m) in scenes k % 5 == 0, and
+    moves the joints 1.5 x as much as the same measure without it.
+    """
+    rows = []
+    for k in range(scenes):
+        common = {'scene': k, 'law': 'kinematic', 'alpha_factor': 1.0, 'status': 'ok'}
+        common.update(error='', redraws=0, path_length_m=0.1, min_task_scale=1.0)
+        common.update(max_joint_speed_ratio=0.5, max_joint_torque_ratio=float('nan'))
+        common.update(torque_norm_integral=1.0, nullspace_speed_integral=1.0)
+        safe_collided = k % 10 == 0 or k == 3
+        for measure, collided, error, motion in (
+            ('none', k % 2 == 0, 0.001, 1.0),
+            ('collidability', k % 4 == 0, 0.005, 2.0),
+            ('collidability_safe', safe_collided, 0.02 if k % 5 == 0 else 0.006, 3.0),
+            ('conventional_safe', safe_collided, 0.006, 6.0),
+        ):
+            row = {
+                **common,
+                'measure': measure,
+                'collided': str(collided),
+                'max_tracking_error_m': error,
+                'joint_speed_integral': motion,
+            }
+            if with_filter_columns:
+                safe = measure.endswith('_safe')
+                row['safety_active_ticks'] = 5 if safe and k % 2 == 0 else 0
+                row['safety_infeasible_ticks'] = 2 if safe and k % 10 == 0 else 0
+            rows.append(row)
+    return rows
+
+
+def test_filter_summary_counts_collisions_in_feasible_runs_and_its_price(tmp_path):
+    write_results(tmp_path, safe_rows())
+    s = summarise(tmp_path)['kinematic']
+    f = s['filter']['collidability_safe']
+    assert f['feasible_runs'] == 18 and f['collisions_in_feasible_runs'] == 1
+    assert f['infeasible_share'] == pytest.approx(0.1)
+    assert f['active_share'] == pytest.approx(0.5)
+    price = f['price']
+    assert price['against'] == 'collidability' and price['scenes'] == 20
+    assert price['lost_path_share'] == pytest.approx(0.2) and price['lost_path_share_without'] == 0
+    assert price['tracking_error_increase_m_median'] == pytest.approx(0.001)
+    assert price['tracking_error_increase_m_max'] == pytest.approx(0.015)
+    assert price['joint_speed_integral_ratio']['median'] == pytest.approx(1.5)
+    # Without its unfiltered twin in the sweep there is no price, only the record.
+    assert 'price' not in s['filter']['conventional_safe']
+    # The paired ratio of the pair with the filter.
+    pair = s['pairs']['collidability_safe/conventional_safe']
+    assert pair['joint_speed_integral']['median'] == pytest.approx(0.5)
+    m = s['measures']
+    assert m['collidability_safe']['collision_rate'] == pytest.approx(3 / 20)
+    # Where 'none' collides (even scenes): 0, 10 collide with the filter, of 10.
+    assert m['collidability_safe']['collision_rate_where_none_collides'] == pytest.approx(0.2)
+    assert m['collidability_safe']['lost_path_share'] == pytest.approx(0.2)
+    table = format_markdown(summarise(tmp_path))
+    assert (
+        'Safety filter' in table
+        and '| collidability_safe | 20 | 50.0 % | 10.0 % | 1 of 18' in table
+    )
+
+
+def test_filter_summary_without_the_filter_columns_still_reports_the_price(tmp_path):
+    write_results(tmp_path, safe_rows(with_filter_columns=False))
+    f = summarise(tmp_path)['kinematic']['filter']['collidability_safe']
+    assert 'feasible_runs' not in f and 'active_share' not in f
+    assert f['price']['joint_speed_integral_ratio']['median'] == pytest.approx(1.5)
+    assert 'Safety filter' in format_markdown(summarise(tmp_path))
