@@ -50,16 +50,35 @@ def test_bounds_hold_and_nothing_collides(paper_runs):
         assert np.all(np.abs(result.command) <= np.asarray(bound) * (1 + 1e-9))
 
 
+#: Largest end-effector tracking error [m] per (law, measure), 3-4x above the runs' (measured:
+#: kinematic 1.24e-4 and 1.77e-4 m, dynamic 3.02e-4 m; the dynamic law with the conventional
+#: measure 5.70e-3 m, its bound 1.75x: these in-process runs are deterministic).
+MAX_TRACKING_M = {
+    ('kinematic', 'collidability'): 5e-4,
+    ('kinematic', 'conventional'): 6e-4,
+    ('dynamic', 'collidability'): 1e-3,
+    ('dynamic', 'conventional'): 1e-2,
+}
+
+
 def test_end_effector_tracks_the_path(paper_runs):
-    _, runs = paper_runs
-    for result, metrics in runs.values():
-        assert metrics.max_tracking_error_m < 0.01
-        assert np.linalg.norm(result.x_e[-1] - result.x_d[-1]) < 1e-3
+    law, runs = paper_runs
+    for measure, (result, metrics) in runs.items():
+        assert metrics.max_tracking_error_m < MAX_TRACKING_M[law, measure], measure
+        # At the end (measured: 1.4e-7 to 4.3e-5 m).
+        assert np.linalg.norm(result.x_e[-1] - result.x_d[-1]) < 2e-4, measure
 
 
 def test_collidability_needs_less_nullspace_motion(paper_runs):
-    """The paper's claim, measured: less self-motion for the same avoidance."""
+    """The paper's claim, measured: less self-motion for the same avoidance.
+
+    The same avoidance: both runs keep the arm at least 0.15 m from the spheres (measured:
+    0.161 m, the start's clearance, in either law with either measure); the self-motion is
+    then 0.30-0.31 of the conventional measure's (measured).
+    """
     _, runs = paper_runs
+    for measure, (_, metrics) in runs.items():
+        assert not metrics.collided and metrics.min_clearance_m > 0.15, measure
     ours = runs['collidability'][1].nullspace_speed_integral
     theirs = runs['conventional'][1].nullspace_speed_integral
     assert ours < 0.5 * theirs
