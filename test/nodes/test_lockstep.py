@@ -1,7 +1,8 @@
 """The three node executables over DDS in lockstep on the paper scenarios.
 
-One module-scoped run per paper file (1.0 s simulated, past the controller's 0.5 s obstacle
-staleness bound, so obstacle states must keep arriving; the dynamic one with a busy-waiting,
+One module-scoped run per paper file (2.0 s simulated: past the controller's 0.5 s obstacle
+staleness bound, so obstacle states must keep arriving, and past the approach where an arm
+with its measure gradient flipped collides, by 1.8 s; the dynamic one with a busy-waiting,
 pinned controller) records every ``joint_states``, ``joint_command`` and ``ee_target`` in the
 test process; the tests then check the lockstep protocol, equality with the in-process
 simulator (``simulate()``, 1e-9 at every tick), tracking, bounds and clearance. A plain
@@ -36,7 +37,7 @@ from collidability_ros.core.conventional import clearances
 from collidability_ros.core.simulation import simulate
 from collidability_ros.runtime.msgs import JointState, PointStamped
 
-DURATION_S = 1.0
+DURATION_S = 2.0
 CONFIGS = {'kinematic': KINEMATIC, 'dynamic': DYNAMIC}
 #: The dynamic run's controller also busy-waits, pinned to one CPU: neither may change a result.
 CONTROLLER_ARGS = {
@@ -170,8 +171,11 @@ def test_tracking_bounds_and_clearance_from_received_states(runs, name):
         assert np.all(np.abs(msg.velocity) <= np.array(limits.velocity_limit_rad_s) + 1e-12)
         if limits.mode == 'torque':
             assert np.all(np.abs(msg.effort) <= np.array(limits.torque_limit_nm) + 1e-9)
-    assert max(errors) < 5e-3, f'end-effector tracking error {max(errors):.4f} m'
-    assert min(gaps) > 0.05, f'closest link-obstacle clearance {min(gaps):.4f} m'
+    # Measured: tracking 1.24e-4 m (kinematic) and 3.02e-4 m (dynamic), clearance 0.129 m and
+    # 0.125 m (the start's); a flipped measure gradient collides by 1.5 s (kinematic) and 1.8 s.
+    max_error_m = {'kinematic': 5e-4, 'dynamic': 1e-3}[name]
+    assert max(errors) < max_error_m, f'end-effector tracking error {max(errors):.3e} m'
+    assert min(gaps) > 0.1, f'closest link-obstacle clearance {min(gaps):.4f} m'
     law = scenario.controller.controller
     for msg in run.commands.values():
         if law.law == 'kinematic':
