@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import io
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
 from sweep_helpers import write_sweep
 
+from collidability_ros.cli.sweep import main
 from collidability_ros.core.exceptions import ConfigError
+from collidability_ros.evaluation.cluster import process_cluster, worker_environment
 from collidability_ros.evaluation.runner import (
     KEY_COLUMNS,
     RESULTS_FILE,
@@ -56,18 +60,6 @@ def test_two_worker_processes_give_the_same_results(sweep_file, serial, tmp_path
     assert comparable(path) == serial
 
 
-def test_dask_local_cluster_gives_the_same_results(sweep_file, serial, tmp_path):
-    distributed = pytest.importorskip('distributed')
-    with (
-        distributed.LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
-        ) as cluster,
-        distributed.Client(cluster) as client,
-    ):
-        path = run_sweep(sweep_file, tmp_path, SCENES, seed=5, scheduler=client, progress=False)
-    assert comparable(path) == serial
-
-
 def _worker_settings(dask_worker):
     import dask
 
@@ -76,26 +68,68 @@ def _worker_settings(dask_worker):
         'distributed.worker.memory.monitor-interval',
     )
     return (
+        os.getpid(),
         'profile' in dask_worker.periodic_callbacks,
         dask_worker._tick_interval,
         {k: dask.config.get(k) for k in keys},
     )
 
 
-def test_sweep_local_cluster_workers_run_quiet_and_give_the_same_results(
+def assert_quiet_worker_processes(client, count):
+    """``count`` workers, each its own process (not this one), with the sweep's settings."""
+    settings = list(client.run(_worker_settings).values())
+    pids = {pid for pid, *_ in settings}
+    assert len(settings) == len(pids) == count and os.getpid() not in pids
+    for _, profiling, tick_s, intervals in settings:
+        # No profiler, slow diagnostic ticks ...
+        assert not profiling
+        assert tick_s == 1.0
+        for key, value in intervals.items():
+            assert value == WORKER_DASK_CONFIG[key]
+
+
+def test_dask_local_cluster_of_worker_processes_gives_the_same_results(
     sweep_file, serial, tmp_path
 ):
     distributed = pytest.importorskip('distributed')
-    with local_cluster(1) as cluster, distributed.Client(cluster) as client:
-        (profiling, tick_s, intervals), *_ = client.run(_worker_settings).values()
+    with local_cluster(2) as cluster, distributed.Client(cluster) as client:
+        assert_quiet_worker_processes(client, 2)
         path = run_sweep(sweep_file, tmp_path, SCENES, seed=5, scheduler=client, progress=False)
-    # The worker process got the sweep's settings (no profiler, slow diagnostic ticks) ...
-    assert not profiling
-    assert tick_s == 1.0
-    for key, value in intervals.items():
-        assert value == WORKER_DASK_CONFIG[key]
     # ... which change nothing a run computes.
     assert comparable(path) == serial
+
+
+def test_real_dask_scheduler_and_worker_processes_give_the_same_results(
+    sweep_file, serial, tmp_path
+):
+    # `dask scheduler` and two `dask worker` processes on loopback (free ports), the sweep
+    # through the command line's --scheduler tcp://..., as on a cluster of machines.
+    distributed = pytest.importorskip('distributed')
+    out = tmp_path / 'out'
+    here = Path(__file__).resolve().parent  # _worker_settings travels by its module's name
+    with process_cluster(2, timeout_s=180.0, pythonpath=here) as cluster:
+        assert cluster.address.startswith('tcp://127.0.0.1:')
+        assert all(p.poll() is None for p in cluster.processes)
+        with distributed.Client(cluster.address, timeout=60) as client:
+            assert_quiet_worker_processes(client, 2)
+        args = [str(sweep_file), '--out', str(out), '--scenes', str(SCENES), '--seed', '5']
+        assert main([*args, '--scheduler', cluster.address, '--quiet', '--no-figures']) == 0
+        processes = cluster.processes
+    # Every process the cluster started has ended.
+    assert all(p.poll() is not None for p in processes)
+    assert comparable(out / RESULTS_FILE) == serial
+
+
+def test_worker_environment_spells_the_sweep_settings_as_dask_reads_them(monkeypatch):
+    dask = pytest.importorskip('dask')
+    env = worker_environment()
+    assert env['DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED'] == 'False'
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    # dask's own reading of the environment gives back the settings.
+    config = dask.config.collect_env()
+    for key, value in WORKER_DASK_CONFIG.items():
+        assert dask.config.get(key, config=config) == value, key
 
 
 def test_local_cluster_needs_a_whole_number_of_workers():
