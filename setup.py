@@ -36,9 +36,10 @@ setup(
         'mcap>=1.1',
         'rosbags>=0.10',
         'example-robot-data>=4.1',
+        'daqp>=0.6',  # the safety filter's QP solver
     ],
     extras_require={
-        'test': ['pytest>=8.0', 'hypothesis>=6.100'],
+        'test': ['pytest>=8.0', 'hypothesis>=6.100', 'proxsuite>=0.6'],
         # collidability_sweep --scheduler tcp://HOST:PORT (dask.distributed)
         'dask': ['dask[distributed]>=2024.1'],
     },

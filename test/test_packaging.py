@@ -61,6 +61,8 @@ PIP_ONLY = {
     'example_robot_data': 'example-robot-data',
     'dask': 'dask[distributed]',
     'distributed': 'dask[distributed]',
+    'daqp': 'daqp',
+    'proxsuite': 'proxsuite',  # the tests' independent QP solver
 }
 NODES = {
     'obstacle_tracker',

@@ -9,7 +9,9 @@ One step at time t from the joint state (q, v) and the obstacle states:
 4. ``g = alpha_measure grad C + alpha_manipulability grad H`` (+ ``alpha_plane grad P`` and
    ``alpha_self_collision grad S`` when the keep-out plane and self-collision terms are on);
 5. ``gdot`` by a backward difference of g over the last control period (0 on the first step);
-6. the velocity-bounded kinematic law or the torque-bounded dynamic law.
+6. the velocity-bounded kinematic law or the torque-bounded dynamic law;
+7. with ``safety`` configured, the safety filter (:mod:`.safety`) on the law's command: the
+   closest command within the law's bounds that keeps the robot's collision geometry clear.
 
 The controller's only state is what step 5 needs (the previous g and its time), so a step
 depends on the previous one only through ``gdot``; :meth:`RedundancyController.reset` clears it.
@@ -44,7 +46,7 @@ from .obstacles import SphereObstacles
 from .plane import PlaneParams, PlaneTermResult, plane_term
 from .pseudoinverse import damped_pseudoinverse
 from .robot import RobotModel
-from .safety import SafetyConfig
+from .safety import SafetyConfig, SafetyFilter, SafetyResult
 from .self_collision import SelfCollisionParams, SelfCollisionResult, self_collision_term
 from .task import TaskState, compute_task_state, orientation_error, pose_task
 from .trajectory import BangBangLine, ConstantVelocityLine, EndEffectorTrajectory
@@ -178,6 +180,8 @@ class ControllerOutput:
             ``(I - J^+ J) v`` of the measured velocity (dynamic) [rad/s].
         plane: The keep-out plane term (None when not configured).
         self_collision: The self-collision term (None when not configured).
+        safety: What the safety filter did (None when it is off); ``command`` is its output,
+            ``law`` keeps the law's own command.
     """
 
     t_s: float
@@ -194,6 +198,7 @@ class ControllerOutput:
     qdot_N: np.ndarray
     plane: PlaneTermResult | None = None
     self_collision: SelfCollisionResult | None = None
+    safety: SafetyResult | None = None
 
     @property
     def task_scale(self) -> float:
@@ -246,6 +251,9 @@ class RedundancyController:
         limits = getattr(robot, 'limits', None)
         self._limits = limits if limits is not None else limits_from_model(robot.model)
         self._q_index = joint_position_index(robot.model)
+        self._safety = None
+        if config.safety is not None:
+            self._safety = SafetyFilter(robot, config.safety, config.plane)
 
     def reset(self) -> None:
         """Forget the trajectory start and the gdot history (e.g. after a hand-over)."""
@@ -273,7 +281,8 @@ class RedundancyController:
         J_ang = task.J_ang
         law_cfg = cfg.dynamic if dynamic else cfg.kinematic
         pinv = damped_pseudoinverse(task.J, law_cfg.singular_value_threshold, law_cfg.max_damping)
-        measure = self._measure(task, J_ang, kin, obstacles.at(t_s), xdot_d, pinv.damping)
+        obstacles_t = obstacles.at(t_s)  # predicted to this step
+        measure = self._measure(task, J_ang, kin, obstacles_t, xdot_d, pinv.damping)
         manip = manipulability(task.J, J_ang)
         g = cfg.alpha_measure * measure.gradient + cfg.alpha_manipulability * manip.gradient
         theta = task.q[self._q_index]  # joint coordinates of the limited joints [rad]
@@ -293,6 +302,7 @@ class RedundancyController:
         if cfg.orientation:
             law_task, law_x, pinv = self._pose_task(task, x_d, xdot_d, xddot_d, law_cfg)
         x_d_law, xdot_d_law, xddot_d_law = law_x
+        safety = None
         if dynamic:
             bounds = None
             if jl.enabled:
@@ -301,12 +311,40 @@ class RedundancyController:
                 cfg.dynamic, law_task, x_d_law, xdot_d_law, xddot_d_law, g, gdot, pinv, bounds
             )
             command, qdot_N = law.tau, law.qdot_N
+            if self._safety is not None:
+                safety = self._safety.filter_torque(
+                    self._safety.rows(data, obstacles_t),
+                    command,
+                    cfg.dynamic.torque_limit,
+                    task.M,
+                    task.nle,
+                    task.v,
+                    dt,
+                    law_task.J,
+                    pinv.null_projector,
+                    bounds,
+                )
+                command = safety.command
         else:
             bounds = None
             if jl.enabled:
                 bounds = velocity_bounds(self._limits, theta, cfg.kinematic.velocity_limit, dt, jl)
             law = kinematic_step(cfg.kinematic, law_task, x_d_law, xdot_d_law, g, pinv, bounds)
             command, qdot_N = law.qdot, law.qdot_N_applied
+            if self._safety is not None:
+                v_max = cfg.kinematic.velocity_limit
+                lower, upper = (-v_max, v_max) if bounds is None else bounds
+                safety = self._safety.filter_velocity(
+                    self._safety.rows(data, obstacles_t),
+                    command,
+                    lower,
+                    upper,
+                    law_task.J,
+                    pinv.null_projector,
+                )
+                command = safety.command
+                if safety.changed:  # the null-space motion actually applied
+                    qdot_N = pinv.null_projector @ command
         return ControllerOutput(
             t_s,
             command,
@@ -322,6 +360,7 @@ class RedundancyController:
             qdot_N,
             plane,
             self_coll,
+            safety,
         )
 
     def _pose_task(self, task, x_d, xdot_d, xddot_d, law_cfg):

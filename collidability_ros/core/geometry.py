@@ -27,6 +27,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import heapq
 from pathlib import Path
+import weakref
 
 import coal
 import numpy as np
@@ -36,7 +37,7 @@ from .conventional import _REQUEST
 from .ellipsoid_fit import convex_hull_points, shape_points
 from .exceptions import ConfigError, ModelError
 
-__all__ = ['RobotGeometry', 'ClearanceSeries', 'clearance_series']
+__all__ = ['RobotGeometry', 'ClearanceSeries', 'clearance_series', 'geometry_of']
 
 
 def _transform(M: pin.SE3 | coal.Transform3s) -> coal.Transform3s:
@@ -164,6 +165,18 @@ class RobotGeometry:
         pin.updateGeometryPlacements(self.model, data, self.geom_model, geom_data, q)
         return [pin.SE3(M) for M in geom_data.oMg]
 
+    def hull(self, i: int):
+        """Object i's convex hull (a mesh's; a primitive itself), which contains the object."""
+        return self._hulls[i]
+
+    def support_points(self, i: int) -> np.ndarray:
+        """Points in object i's frame whose convex hull contains it, shape (P, 3) [m].
+
+        Exact vertices for meshes and boxes, circumscribed polygons for round primitives: the
+        lowest of them along a direction is the object's lowest point (within those polygons).
+        """
+        return self._points[i]
+
     def is_mesh(self, i: int) -> bool:
         """Object i is a mesh (its hull is only a bound of it)."""
         return isinstance(self.geom_model.geometryObjects[i].geometry, coal.BVHModelBase)
@@ -243,6 +256,24 @@ class RobotGeometry:
             # n.(R p + t) = (R^T n).p + n.t
             out[i] = float(np.min(points @ (M.rotation.T @ n)) + n @ M.translation) - offset_m
         return out
+
+
+# The collision geometry of each robot model seen in this process (a sweep's runs share the
+# base scenario's robot): id -> (weak reference to the robot, its geometry or None).
+_GEOMETRIES: dict[int, tuple[weakref.ref, RobotGeometry | None]] = {}
+
+
+def geometry_of(robot) -> RobotGeometry | None:
+    """``RobotGeometry.of(robot)``, built once per robot object (both are not modified)."""
+    cached = _GEOMETRIES.get(id(robot))
+    if cached is not None and cached[0]() is robot:
+        return cached[1]
+    geometry = RobotGeometry.of(robot)
+    try:
+        _GEOMETRIES[id(robot)] = (weakref.ref(robot), geometry)
+    except TypeError:  # not weakly referenceable: not cached
+        pass
+    return geometry
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .run_result import RunResult
+from .safety import STATUS_HALT, STATUS_NONE
 
 __all__ = ['RunMetrics', 'compute_metrics']
 
@@ -48,6 +49,12 @@ class RunMetrics:
             velocity sitting on the plant's bound (dynamic law).
         min_clearance_after_start_m: Per obstacle, ``(name, smallest robot clearance over
             t > 0)`` [m]; in ``as_dict`` as ``min_clearance_after_start_m.<name>``.
+        safety_active_ticks: Ticks at which the safety filter changed the command (0 without
+            the filter).
+        safety_infeasible_ticks: Ticks at which no command within the bounds held every row
+            of the filter (0 without the filter).
+        safety_max_task_change: Largest cost of the filter's change to the task (``|J dqdot|``
+            [m/s] or ``|J M^-1 dtau|`` [m/s^2]); NaN without the filter.
     """
 
     max_joint_speed_ratio: float
@@ -67,6 +74,9 @@ class RunMetrics:
     min_plane_clearance_m: float = float('nan')
     plant_clamp_steps: int = 0
     min_clearance_after_start_m: tuple[tuple[str, float], ...] = ()
+    safety_active_ticks: int = 0
+    safety_infeasible_ticks: int = 0
+    safety_max_task_change: float = float('nan')
 
     def as_dict(self) -> dict:
         """Plain JSON-serialisable values (per-obstacle values as ``<metric>.<name>``)."""
@@ -150,4 +160,16 @@ def compute_metrics(result: RunResult) -> RunMetrics:
         min_plane_clearance_m=_nanmin(result.plane_clearance_m),
         plant_clamp_steps=_plant_clamp_steps(result),
         min_clearance_after_start_m=tuple(after_start),
+        **_safety_metrics(result),
     )
+
+
+def _safety_metrics(result: RunResult) -> dict:
+    status = result.safety_status
+    if not status.size:
+        return {}
+    return {
+        'safety_active_ticks': int(np.count_nonzero(status != STATUS_NONE)),
+        'safety_infeasible_ticks': int(np.count_nonzero(status == STATUS_HALT)),
+        'safety_max_task_change': float(np.max(result.safety_task_change)),
+    }

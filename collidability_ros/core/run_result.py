@@ -89,6 +89,14 @@ class RunResult:
             plane [m], (T,); empty without a plane or geometry.
         joint_limit_excess_rad: Largest excess of a joint position over its limits [rad or
             m], (T,) (0 inside the limits); empty without limits.
+        safety_status: What the safety filter did at each tick, MoveIt Servo's codes (0
+            unchanged, 4 slowed for a collision, 5 halted: no command within the bounds held
+            every row), (T,); empty without the filter.
+        safety_min_distance_m: Smallest signed distance of a pair the filter saw within its
+            influence distance (the hulls of the collision geometry) [m], (T,) (inf: none);
+            empty without the filter.
+        safety_task_change: How much of the task the filter's change cost at each tick
+            (``|J dqdot|`` [m/s] or ``|J M^-1 dtau|`` [m/s^2]), (T,); empty without the filter.
     """
 
     info: RunInfo
@@ -121,6 +129,9 @@ class RunResult:
     self_clearance_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     plane_clearance_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     joint_limit_excess_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    safety_status: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    safety_min_distance_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    safety_task_change: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def ticks(self) -> int:

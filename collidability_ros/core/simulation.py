@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 import time
-import weakref
 
 import coal
 import numpy as np
@@ -20,7 +19,7 @@ from .config import Scenario
 from .controller import ControllerOutput, RedundancyController
 from .conventional import _REQUEST, _replace_failed_penetrations
 from .exceptions import ConfigError
-from .geometry import RobotGeometry, clearance_series
+from .geometry import clearance_series, geometry_of
 from .obstacles import SphereObstacles
 from .plant import Plant, PlantState
 from .robot import EllipsoidKinematics
@@ -295,6 +294,12 @@ def simulate(
             R_WE=R_WE,
             controller_step_us=step_us,
         )
+        if out.safety is not None:
+            rec.add(
+                safety_status=out.safety.status,
+                safety_min_distance_m=out.safety.min_distance_m,
+                safety_task_change=out.safety.task_change,
+            )
         if on_tick is not None:
             on_tick(out, state, obstacles, step_us)
     # The exact ellipsoid clearances of every tick, in one pass over the recorded poses.
@@ -367,24 +372,6 @@ def build_run_result(
 GEOMETRY_STRIDE_TICKS = 10
 
 
-# The collision geometry of each robot model seen in this process (a sweep's runs share the
-# base scenario's robot): id -> (weak reference to the robot, its geometry or None).
-_GEOMETRIES: dict[int, tuple[weakref.ref, RobotGeometry | None]] = {}
-
-
-def _geometry_of(robot) -> RobotGeometry | None:
-    """``RobotGeometry.of(robot)``, built once per robot object (both are not modified)."""
-    cached = _GEOMETRIES.get(id(robot))
-    if cached is not None and cached[0]() is robot:
-        return cached[1]
-    geometry = RobotGeometry.of(robot)
-    try:
-        _GEOMETRIES[id(robot)] = (weakref.ref(robot), geometry)
-    except TypeError:  # not weakly referenceable: not cached
-        pass
-    return geometry
-
-
 def robot_safety_series(
     scenario: Scenario, arrays: dict[str, np.ndarray], minimum_only: bool = False
 ) -> dict:
@@ -403,7 +390,7 @@ def robot_safety_series(
         lower, upper = np.asarray(limits.lower_rad), np.asarray(limits.upper_rad)
         excess = np.maximum(np.maximum(lower - x, x - upper), 0.0)
         out['joint_limit_excess_rad'] = np.max(excess, axis=1) if x.shape[1] else np.zeros(len(x))
-    geometry = _geometry_of(robot)
+    geometry = geometry_of(robot)
     if geometry is None:
         return out
     q = np.array([robot.configuration(row) for row in x]) if hasattr(robot, 'configuration') else x
