@@ -11,7 +11,11 @@ sweep:
     kinematic: ../panda_kinematic.yaml
     dynamic: ../panda_dynamic.yaml
   laws: [kinematic, dynamic]
-  measures: [collidability, conventional, none, collidability_smooth]
+  # Labels (docs/evaluation.md): *_safe with the safety filter (the base file's safety.*, else
+  # its defaults), the others without it whatever the base file says; neo: NEO on the same
+  # scenes (kinematic law; skipped with one line outside .venv-bench).
+  measures: [none, collidability, conventional, collidability_safe, conventional_safe, none_safe,
+             neo]
   alpha_factors: [1.0]           # multiples of the base alpha_measure (log-spaced for curves)
   transition_band_rad: 0.1
   tail_s: 0.5

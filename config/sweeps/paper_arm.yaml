@@ -13,7 +13,11 @@ sweep:
     kinematic: ../paper_kinematic.yaml
     dynamic: ../paper_dynamic.yaml
   laws: [kinematic, dynamic]
-  measures: [collidability, conventional, none, collidability_smooth]
+  # Labels (docs/evaluation.md): *_safe with the safety filter (the base file's safety.*, else
+  # its defaults), the others without it whatever the base file says; collidability_smooth
+  # on the paper arm only (issue 18).
+  measures: [none, collidability, conventional, collidability_safe, conventional_safe, none_safe,
+             collidability_smooth]
   # Multiples of the base file's alpha_measure, log-spaced, for collision rate against effort
   # at matched avoidance ('none' runs once). [1.0] runs the base gain only.
   alpha_factors: [1.0]

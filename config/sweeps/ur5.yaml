@@ -8,7 +8,9 @@ sweep:
     kinematic: ../ur5_kinematic.yaml
     dynamic: ../ur5_dynamic.yaml
   laws: [kinematic, dynamic]
-  measures: [collidability, conventional, none, collidability_smooth]
+  # Labels (docs/evaluation.md): *_safe with the safety filter (the base file's safety.*, else
+  # its defaults), the others without it whatever the base file says.
+  measures: [none, collidability, conventional, collidability_safe, conventional_safe, none_safe]
   alpha_factors: [1.0]           # multiples of the base alpha_measure (log-spaced for curves)
   transition_band_rad: 0.1
   tail_s: 0.5

@@ -279,3 +279,19 @@ def test_a_cycle_of_extends_is_rejected(tmp_path):
     path = write_sweep(tmp_path, extends='sweep.yaml')
     with pytest.raises(ConfigError, match='sweep.extends'):
         load_sweep(path)
+
+
+SWEEPS = sorted((Path(__file__).resolve().parents[2] / 'config' / 'sweeps').glob('*.yaml'))
+
+
+@pytest.mark.parametrize('path', SWEEPS, ids=[p.stem for p in SWEEPS])
+def test_shipped_sweep_files_load_and_effort_curves_span_16x_with_and_without_the_filter(path):
+    spec = load_sweep(path)
+    assert all(f.is_file() for f in spec.base)
+    if path.stem.endswith('_effort'):
+        factors = np.array(spec.alpha_factors)
+        assert spec.laws == ('kinematic',)
+        assert factors.max() / factors.min() >= 16.0
+        assert np.allclose(np.diff(np.log(factors)), np.log(factors[1] / factors[0]))
+        for m in ('none', 'collidability', 'conventional'):
+            assert m in spec.measures and f'{m}_safe' in spec.measures
