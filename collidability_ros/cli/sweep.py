@@ -8,6 +8,11 @@ Examples::
     collidability_sweep config/sweeps/paper_arm.yaml --out out/sweep_paper --scenes 1000 \
         --scheduler tcp://10.0.0.5:8786              # on a dask.distributed cluster
     collidability_sweep --report out/sweep_paper     # summary.json, summary.md, figures
+    .venv-bench/bin/collidability_sweep config/sweeps/panda.yaml --out results/sweeps/panda \
+        --scenes 1000 --law kinematic               # with the 'neo' peer (roboticstoolbox)
+
+Where roboticstoolbox is missing the 'neo' runs are skipped with one line on stderr and the
+rest of the sweep runs; they are added by a later call from ``.venv-bench``.
 
 The scenes, runs and statistics are :mod:`collidability_ros.evaluation`; this module only
 parses the command line.

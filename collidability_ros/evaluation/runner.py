@@ -18,6 +18,11 @@ the effort split of the law:
 
 The extra over 'none' needs the pair of runs and is computed by :mod:`.analysis`.
 
+A ``_safe`` label runs the same with the safety filter on (:func:`build_scenario`); the
+``neo`` label runs NEO instead of the controller on the same plant and scene
+(:func:`.neo.simulate_neo`, its own counts in :data:`PEER_COLUMNS`), and is skipped with one
+line where roboticstoolbox does not import (:func:`run_sweep`'s ``log``).
+
 Rows are appended to ``results.csv`` as each run ends (and flushed), so an interrupted sweep
 loses at most the runs in flight; a second call with the same directory skips the runs already
 there. Results do not depend on the executor or the number of workers: every run is a function
