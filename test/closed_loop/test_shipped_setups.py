@@ -135,9 +135,11 @@ def test_without_a_measure_the_sphere_hits_the_real_meshes(setup):
 def test_both_measures_avoid_within_every_limit(setup, measure):
     _, _, verdict = _run(setup, measure)
     assert verdict.problems() == [], verdict
-    # The end-effector task is kept: the sphere is avoided in the null space.
+    # The end-effector task is kept: the sphere is avoided in the null space. Measured: at most
+    # 1.5e-4 m (kinematic law) and 1.8e-3 m (dynamic law, its start's transient, the same with
+    # either measure); the bounds 3-4x above.
     result, metrics, _ = _run(setup, measure)
-    assert metrics.max_tracking_error_m < 0.05
+    assert metrics.max_tracking_error_m < {'kinematic': 5e-4, 'dynamic': 6e-3}[result.info.law]
 
 
 @pytest.mark.parametrize('measure', ('none', *AVOIDING))
