@@ -15,6 +15,7 @@ re-publishes the latest state, so a controller that joined late gets one.
 
 from __future__ import annotations
 
+from dataclasses import replace
 import sys
 
 from collidability_ros.core.config import TrackerSettings, tracker_settings
@@ -23,6 +24,11 @@ from collidability_ros.core.params import TRACKER
 from collidability_ros.core.tracking import ConstantVelocityTracker, KalmanParams, ScriptedSource
 from collidability_ros.messages import conversions as conv
 from collidability_ros.nodes.common import CLOCK_QOS, RELIABLE, Warnings, input_kind, now_ns, run
+from collidability_ros.nodes.live_parameters import (
+    TRACKER_TUNABLE,
+    LiveParameters,
+    build_tracker_settings,
+)
 from collidability_ros.nodes.parameters import load_settings
 from collidability_ros.runtime import Node
 from collidability_ros.runtime.msgs import Clock, MarkerArray
@@ -35,7 +41,9 @@ class ObstacleTracker(Node):
 
     def __init__(self):
         super().__init__(TRACKER.node)
-        self.settings: TrackerSettings = load_settings(self, TRACKER, tracker_settings)
+        self.settings: TrackerSettings = load_settings(
+            self, TRACKER, tracker_settings, TRACKER_TUNABLE
+        )
         s = self.settings
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
         self._t0_ns = 0 if self._sim_time else now_ns(self)
@@ -48,6 +56,7 @@ class ObstacleTracker(Node):
                 s.track_timeout_s,
             )
         )
+        self._tuning = LiveParameters(self, TRACKER, s, build_tracker_settings, TRACKER_TUNABLE)
         self._pub = self.create_publisher(MarkerArray, 'obstacles', RELIABLE)
         self._last: MarkerArray | None = None
         self._warnings = Warnings(self.get_logger())
@@ -66,6 +75,10 @@ class ObstacleTracker(Node):
         )
 
     def _publish(self) -> None:
+        if (tuned := self._tuning.take()) is not None:  # a period boundary
+            self.settings = tuned
+            params = replace(self._kalman.params, track_timeout_s=tuned.track_timeout_s)
+            self._kalman.params = params
         t_ns = now_ns(self)
         t_s = (t_ns - self._t0_ns) * 1e-9
         if self.settings.source == 'scripted':

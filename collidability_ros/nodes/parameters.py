@@ -2,7 +2,10 @@
 
 Every :class:`~collidability_ros.core.params.ParamSpec` of a
 :class:`~collidability_ros.core.params.NodeSchema` becomes one ``declare_parameter`` with a
-read-only :class:`ParameterDescriptor` (description with unit, range, allowed values); per-item
+:class:`ParameterDescriptor` (description with unit, range, allowed values; read-only, or, for
+a node that tunes live, the reason a structural one cannot change: :mod:`.live_parameters`)
+and a typed value (an optional parameter's :data:`~collidability_ros.core.params.UNSET`
+sentinel); per-item
 parameters (``obstacles.<name>.radius_m``) are declared after their item-name list is read.
 The values are validated with :meth:`NodeSchema.resolve`, and overrides that name no declared
 parameter (a misspelt name in the parameter file or a ``-p``) are rejected. Every problem is a
@@ -21,6 +24,7 @@ from typing import Any, TypeVar
 from collidability_ros.core.config import FILE_PARAMETERS, anchor_file_parameters
 from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.core.params import UNSET, NodeSchema, ParamSpec
+from collidability_ros.nodes.live_parameters import read_only_text
 from collidability_ros.runtime import (
     RUNTIME,
     FloatingPointRange,
@@ -65,13 +69,28 @@ class FatalConfigError(ConfigError):
     """A ConfigError that the node has already logged as its fatal line."""
 
 
-def descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """Read-only descriptor of a spec: description, range (numbers) and constraints text."""
+def descriptor(
+    spec: ParamSpec, live: tuple[str, ...] | None = None, node: str = ''
+) -> ParameterDescriptor:
+    """Descriptor of a spec: description, range (numbers) and constraints text.
+
+    ``live``: the names the node lets change while it runs (:mod:`.live_parameters`, whose
+    callback refuses the others with the reason, also written in the constraints); None:
+    every parameter is ``read_only`` (rclpy's own refusal).
+    """
     constraints = spec.allowed()
     if spec.default is None and '{item}' not in spec.name and spec.type in UNSET:
         constraints += f'; {_UNSET_YAML[spec.type]}: unset'
+    if live is not None:
+        constraints += '; ' + (
+            'settable while the node runs (applied at its next period)'
+            if spec.name in live
+            else read_only_text(node, spec.name)
+        )
     desc = ParameterDescriptor(
-        description=spec.description, additional_constraints=constraints, read_only=True
+        description=spec.description,
+        additional_constraints=constraints,
+        read_only=live is None,
     )
     bounded = spec.min_value is not None or spec.max_value is not None
     if spec.type == 'double' and bounded:
@@ -138,10 +157,12 @@ def declared_default(spec: ParamSpec) -> Any:
     return _TYPES[spec.type]
 
 
-def _declare(node: Any, spec: ParamSpec, name: str, given: dict[str, Any]) -> None:
+def _declare(
+    node: Any, spec: ParamSpec, name: str, given: dict[str, Any], live: tuple[str, ...] | None
+) -> None:
     default = declared_default(spec)
     try:
-        param = node.declare_parameter(name, default, descriptor(spec))
+        param = node.declare_parameter(name, default, descriptor(spec, live, node.get_name()))
     except _RuntimeParameterError as err:
         value, source = _override(node, name) or (getattr(err, 'value', None), None)
         raise ConfigError(
@@ -151,8 +172,12 @@ def _declare(node: Any, spec: ParamSpec, name: str, given: dict[str, Any]) -> No
         given[name] = _plain(param.value)
 
 
-def declare_schema(node: Any, schema: NodeSchema) -> dict[str, Any]:
+def declare_schema(
+    node: Any, schema: NodeSchema, live: tuple[str, ...] | None = None
+) -> dict[str, Any]:
     """Declare every parameter of ``schema`` on ``node``; return the validated values.
+
+    ``live``: see :func:`descriptor`.
 
     Raises:
         ConfigError: a bad value or type, a missing required per-item value, or an override
@@ -160,12 +185,12 @@ def declare_schema(node: Any, schema: NodeSchema) -> dict[str, Any]:
     """
     given: dict[str, Any] = {}
     for spec in schema.params:
-        _declare(node, spec, spec.name, given)
+        _declare(node, spec, spec.name, given, live)
     for list_name, specs in schema.items:
         _validated(node, schema.spec(list_name), list_name, given)
         for item in given.get(list_name, schema.spec(list_name).default):
             for spec in specs:
-                _declare(node, spec, spec.name.replace('{item}', item), given)
+                _declare(node, spec, spec.name.replace('{item}', item), given, live)
     unknown = undeclared_overrides(node)
     if unknown:
         name, (value, source) = next(iter(unknown.items()))
@@ -231,14 +256,21 @@ def anchor_node_file_parameters(node: Any, values: dict[str, Any]) -> dict[str, 
     return out
 
 
-def load_settings(node: Any, schema: NodeSchema, build: Callable[[dict[str, Any]], T]) -> T:
+def load_settings(
+    node: Any,
+    schema: NodeSchema,
+    build: Callable[[dict[str, Any]], T],
+    live: tuple[str, ...] | None = None,
+) -> T:
     """``build(values)`` of the declared, validated parameters; fatal log line on error.
+
+    ``live``: the names the node will let change while it runs (see :func:`descriptor`).
 
     Raises:
         FatalConfigError: after logging the problem as the node's fatal line.
     """
     try:
-        return build(anchor_node_file_parameters(node, declare_schema(node, schema)))
+        return build(anchor_node_file_parameters(node, declare_schema(node, schema, live)))
     except ConfigError as err:
         node.get_logger().fatal(str(err))
         raise FatalConfigError(err.name, err.value, err.allowed, err.source) from err

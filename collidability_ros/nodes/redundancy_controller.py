@@ -40,6 +40,12 @@ from collidability_ros.nodes.command_output import CommandOutput
 from collidability_ros.nodes.common import LATEST, RELIABLE, Warnings, input_kind, now_ns, run
 from collidability_ros.nodes.control_timer import ControlTimer
 from collidability_ros.nodes.live_input import LiveInput
+from collidability_ros.nodes.live_parameters import (
+    CONTROLLER_TUNABLE,
+    LiveParameters,
+    build_controller_settings,
+    retune_controller,
+)
 from collidability_ros.nodes.parameters import load_settings
 from collidability_ros.runtime import Node, msgs
 
@@ -51,7 +57,9 @@ class RedundancyControllerNode(Node):
 
     def __init__(self):
         super().__init__(CONTROLLER.node)
-        self.settings: ControllerSettings = load_settings(self, CONTROLLER, controller_settings)
+        self.settings: ControllerSettings = load_settings(
+            self, CONTROLLER, controller_settings, CONTROLLER_TUNABLE
+        )
         s = self.settings
         self._lockstep = s.timing_mode == 'lockstep'
         self._rate_hz = 1.0 / s.controller.control_period_s
@@ -90,6 +98,10 @@ class RedundancyControllerNode(Node):
         if not self._lockstep:
             self._timer = ControlTimer(self, self._rate_hz, self._on_timer, not self._on_arrival)
         self.create_timer(1.0 / s.diagnostics_rate_hz, self._publish_diagnostics)
+        # live tuning (gains, weights, safety margins, shaping bounds, timeouts)
+        self._tuning = LiveParameters(
+            self, CONTROLLER, s, build_controller_settings, CONTROLLER_TUNABLE
+        )
         self.get_logger().info(
             f'{s.controller.law} law, {s.controller.measure} measure, {s.timing_mode} at '
             f'{self._rate_hz:g} Hz'
@@ -145,6 +157,9 @@ class RedundancyControllerNode(Node):
 
     def _answer(self, t_ns: int) -> None:
         """Publish the command for the joint state stamped ``t_ns`` (the latest one)."""
+        if (tuned := self._tuning.take()) is not None:  # a period boundary: swap them in
+            self.settings = tuned
+            retune_controller(self._controller, tuned, self._inputs, self._live)
         if self._answered is not None and self._answered[0] == t_ns and self._lockstep:
             self._out.publish(self._answered[1])
             return
@@ -186,7 +201,7 @@ class RedundancyControllerNode(Node):
         counts = self._inputs.counts.take()
         level, message = self._inputs.status(counts['scaled'])
         law, measure = self.settings.controller.law, self.settings.controller.measure
-        values = dict(counts, law=law, measure=measure)
+        values = dict(counts, law=law, measure=measure, **self._tuning.diagnostics())
         if self._live is not None:
             values.update(command_type=self._live.kind, status=self._live.status)
         status = conv.diagnostic_status(

@@ -39,6 +39,11 @@ from collidability_ros.messages import commands
 from collidability_ros.messages import conversions as conv
 from collidability_ros.messages.wrench import parse_wrench
 from collidability_ros.nodes.common import LATEST, RELIABLE, input_kind, now_ns, run
+from collidability_ros.nodes.live_parameters import (
+    PLANT_TUNABLE,
+    LiveParameters,
+    build_plant_settings,
+)
 from collidability_ros.nodes.parameters import load_settings
 from collidability_ros.nodes.plant_loop import REPUBLISH_S, PlantLoop
 from collidability_ros.nodes.timing import REPUBLISH, TIMEOUT
@@ -59,7 +64,7 @@ class SimulatedPlant(Node):
 
     def __init__(self):
         super().__init__(PLANT.node)
-        self.settings: PlantSettings = load_settings(self, PLANT, self._build)
+        self.settings: PlantSettings = load_settings(self, PLANT, self._build, PLANT_TUNABLE)
         s = self.settings
         self._lockstep = s.timing_mode == 'lockstep'
         self._order = conv.JointOrder(s.robot.joint_names, s.robot.model)
@@ -68,6 +73,7 @@ class SimulatedPlant(Node):
         self._draw = s.robot.create_data()
         self._loop = PlantLoop(s, self.get_logger())
         self._published = 0  # realtime: ticks (states published) so far
+        self._tuning = LiveParameters(self, PLANT, s, build_plant_settings, PLANT_TUNABLE)
 
         self._state_pub = self.create_publisher(JointState, 'joint_states', RELIABLE)
         self._markers_pub = self.create_publisher(MarkerArray, 'robot_markers', 10)
@@ -143,6 +149,7 @@ class SimulatedPlant(Node):
 
     def _publish_tick(self) -> None:
         """Lockstep: ``/clock`` and the state of the tick, whose command is then awaited."""
+        self._retune()
         self._publish_state(self._loop.ticks.t_ns, clock=True)
         self._loop.lockstep_wait(time.monotonic())
 
@@ -154,7 +161,14 @@ class SimulatedPlant(Node):
         elif event == TIMEOUT:  # the safe command was applied
             self._publish_tick()
 
+    def _retune(self) -> None:
+        """A period boundary: swap in the timeouts set since the last tick."""
+        if (tuned := self._tuning.take()) is not None:
+            self.settings = self._loop.settings = tuned
+            self._loop.watchdog.timeout_s = tuned.command_timeout_s
+
     def _on_realtime_tick(self) -> None:
+        self._retune()
         for publish, every in self._every.items():
             if self._published % every == 0:
                 publish()
@@ -173,7 +187,8 @@ class SimulatedPlant(Node):
 
     def _publish_diagnostics(self) -> None:
         st, name = self._loop.diagnostics(), self.get_name()
-        status = conv.diagnostic_status(f'{name}: plant', st.level, st.message, st.values, name)
+        values = dict(st.values, **self._tuning.diagnostics())
+        status = conv.diagnostic_status(f'{name}: plant', st.level, st.message, values, name)
         self._diag_pub.publish(conv.diagnostic_array(self._stamp_ns(), [status]))
 
 

@@ -107,9 +107,12 @@ def test_describe_parameters_gives_the_declared_descriptions_units_and_ranges(tr
     rate_spec, seed_spec, source_spec = (
         TRACKER.spec(n) for n in ('publish_rate_hz', 'noise.seed', 'source')
     )
-    assert (rate.name, rate.type, rate.read_only) == ('publish_rate_hz', 3, True)
+    # read_only false: the node's set-parameters callback refuses a structural one with the
+    # reason (nodes/live_parameters.py), which the constraints state too
+    assert (rate.name, rate.type, rate.read_only) == ('publish_rate_hz', 3, False)
     assert rate.description == rate_spec.description and '[Hz]' in rate.description
-    assert rate.additional_constraints == rate_spec.allowed()
+    assert rate.additional_constraints.startswith(rate_spec.allowed() + '; ')
+    assert 'read-only while the node runs' in rate.additional_constraints
     assert [(r.from_value, r.to_value) for r in rate.floating_point_range] == [
         (rate_spec.min_value, sys.float_info.max)  # no upper bound: the largest double
     ]
@@ -145,10 +148,17 @@ def test_set_parameters_is_refused_as_rclpy_refuses_read_only_and_undeclared(tra
     setter = client(participant, 'set_parameters', SetParametersRequest, SetParametersReply)
     rate = Parameter_('publish_rate_hz', value(type=3, double_value=5.0))
     unknown = Parameter_('no_such_parameter', value(type=3, double_value=1.0))
-    results = setter.call(parameters=[rate, unknown]).results
+    sim_time = Parameter_('start_type_description_service', value(type=1, bool_value=False))
+    results = setter.call(parameters=[rate, unknown, sim_time]).results
+    structural = (
+        "parameter 'obstacle_tracker.publish_rate_hz' is read-only while the node runs: it "
+        "sets the node's period and timers at start-up; restart the node with the new value"
+    )
     assert [(r.successful, r.reason) for r in results] == [
-        (False, 'Trying to set a read-only parameter: publish_rate_hz.'),
+        (False, structural),  # the node's callback (nodes/live_parameters.py)
         (False, "Invalid access to undeclared parameter(s): ['no_such_parameter']"),
+        # a read-only descriptor: rclpy's own text (Node._apply_descriptor)
+        (False, 'Trying to set a read-only parameter: start_type_description_service.'),
     ]
     atomic = client(
         participant,
@@ -157,10 +167,7 @@ def test_set_parameters_is_refused_as_rclpy_refuses_read_only_and_undeclared(tra
         SetParametersAtomicallyReply,
     )
     result = atomic.call(parameters=[rate]).result
-    assert (result.successful, result.reason) == (
-        False,
-        'Trying to set a read-only parameter: publish_rate_hz.',
-    )
+    assert (result.successful, result.reason) == (False, structural)
     get = client(participant, 'get_parameters', GetParametersRequest, GetParametersReply)
     assert get.call(names=['publish_rate_hz']).values[0].double_value == 100.0  # unchanged
 
