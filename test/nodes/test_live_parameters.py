@@ -239,3 +239,28 @@ def test_structural_reasons(name, why):
     from collidability_ros.nodes.live_parameters import structural_reason
 
     assert why in structural_reason(name)
+
+
+def test_the_plant_and_the_tracker_take_their_timeouts_live(system):
+    participant, _, observer, _ = system
+    diagnostics = observer.record(DiagnosticArray, '/diagnostics', 50)
+    plant = ParamClient(participant, '/simulated_plant')
+    (result,) = plant.set_named({'command_timeout_s': 0.08})
+    assert result.successful, result.reason
+    (refused,) = plant.set_named({'rate_hz': 500.0})
+    assert 'read-only while the node runs' in refused.reason
+
+    def plant_update():
+        for array in diagnostics:
+            for status in array.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if status.name.startswith('simulated_plant'):
+                    if 'command_timeout_s=0.08' in values.get('last_update', ''):
+                        return values
+        return None
+
+    observer.spin_until(plant_update, 30.0, "the plant's diagnostics with the new timeout")
+    tracker = ParamClient(participant, '/obstacle_tracker')
+    (result,) = tracker.set_named({'kalman.track_timeout_s': 2.0})
+    assert result.successful, result.reason
+    assert python_value(tracker.get(['kalman.track_timeout_s'])[0]) == 2.0
