@@ -196,9 +196,11 @@ def build_cases(only: tuple[str, ...] = ()):
 def shipped_panda_cases():
     """The shipped Panda files (limits, SNS, plane, self-collision) against the same robot bare.
 
-    ``panda_shipped/<law>/<n>``: ``config/panda_<law>.yaml`` as it is; ``panda_bare/<law>/8``:
-    its robot and gains with joint limits off, task scaling, no plane and no self-collision,
-    the step those extras are judged against (same ellipsoids, same obstacles).
+    ``panda_shipped/<law>/<n>``: ``config/panda_<law>.yaml`` as it is (safety filter on);
+    ``panda_unfiltered/<law>/8``: the same without the safety filter (issue 17's ratio);
+    ``panda_bare/<law>/8``: its robot and gains with joint limits off, task scaling, no plane,
+    no self-collision and no filter, the step those extras are judged against (same ellipsoids,
+    same obstacles).
     """
     from collidability_ros.core.config import load_scenario
     from collidability_ros.core.limits import JointLimitConfig
@@ -210,14 +212,20 @@ def shipped_panda_cases():
         if not {'joint_limits', 'plane', 'self_collision'} <= {f.name for f in fields(cfg)}:
             return {}  # a baseline that predates them: no bare robot to compare with
         law_cfg = replace(getattr(cfg, law), saturation='scale')
+        # Without the safety filter too (a baseline before it has no such field).
+        no_filter = {'safety': None} if 'safety' in {f.name for f in fields(cfg)} else {}
         bare = replace(
             cfg,
             joint_limits=JointLimitConfig(enabled=False),
             plane=None,
             self_collision=None,
             **{law: law_cfg},
+            **no_filter,
         )
         cases[f'panda_bare/{law}/8'] = (robot, bare, q0, panda_obstacles(robot, 8))
+        if no_filter:
+            unfiltered = replace(cfg, **no_filter)
+            cases[f'panda_unfiltered/{law}/8'] = (robot, unfiltered, q0, panda_obstacles(robot, 8))
         for count in (1, 8, 64):
             cases[f'panda_shipped/{law}/{count}'] = (robot, cfg, q0, panda_obstacles(robot, count))
     return cases
@@ -730,6 +738,13 @@ def print_table(results: dict) -> None:
         'py: the floor plus reading its results and one empty compiled call taking them '
         '(what any Python step adds); cold: each after a sleep of one control period'
     )
+    for law in ('kinematic', 'dynamic'):
+        on, off = cases.get(f'panda_shipped/{law}/8'), cases.get(f'panda_unfiltered/{law}/8')
+        if on and off:
+            print(
+                f'safety filter ({law}, Panda, 8 spheres): step {on["median_us"]:.1f} us with, '
+                f'{off["median_us"]:.1f} us without: {on["median_us"] / off["median_us"]:.2f}x'
+            )
     neo = results.get('neo')
     if neo:
         print(f'NEO step (Panda, 2 moving spheres): median {neo["median_us"]:.1f} us')

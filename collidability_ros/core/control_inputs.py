@@ -79,7 +79,9 @@ class ControlStep:
     def status_code(self, stale_command: bool) -> int:
         """The live-command status of this step (``stale_command``: the live twist is stale)."""
         out = self.out
-        return status_code(False, stale_command, out.task_scale < 1.0, bool(out.saturated_joints))
+        safety = 0 if out.safety is None else out.safety.status
+        task_scaled, joint_bound = out.task_scale < 1.0, bool(out.saturated_joints)
+        return status_code(False, stale_command, task_scaled, joint_bound, safety)
 
 
 class ControlInputs:
@@ -221,7 +223,9 @@ def warm_up(controller: RedundancyController) -> CollidabilityError | None:
 class PeriodCounts:
     """Control periods since the last diagnostics: law steps, safe ones, scaled ones.
 
-    ``step_us_max`` is the longest law step [us].
+    ``step_us_max`` is the longest law step [us]; ``safety_slowed`` and ``safety_halted`` count
+    the steps whose command the safety filter changed, and those where no command within the
+    bounds kept every pair clear (with the filter on).
     """
 
     def __init__(self) -> None:
@@ -234,6 +238,10 @@ class PeriodCounts:
         v['steps'] += 1
         v['scaled'] += int(step.scaled)
         v['step_us_max'] = max(v['step_us_max'], step.step_us)
+        safety = step.out.safety
+        if safety is not None:
+            v['safety_slowed'] += int(safety.changed)
+            v['safety_halted'] += int(safety.infeasible)
 
     def safe(self) -> None:
         """A safe command was published."""
@@ -242,5 +250,12 @@ class PeriodCounts:
     def take(self) -> dict[str, float]:
         """The counts so far (``steps``, ``safe``, ``scaled``, ``step_us_max``); then zero."""
         taken = self.values
-        self.values = {'steps': 0, 'safe': 0, 'scaled': 0, 'step_us_max': 0.0}
+        self.values = {
+            'steps': 0,
+            'safe': 0,
+            'scaled': 0,
+            'step_us_max': 0.0,
+            'safety_slowed': 0,
+            'safety_halted': 0,
+        }
         return taken

@@ -67,8 +67,9 @@ COMMAND_TYPE_POSE = 2
 STATUS = {
     'INVALID': -1,  # no valid joint_states / obstacles: the safe command is published
     'NO_WARNING': 0,
-    'DECELERATE_FOR_COLLISION': 4,  # (Servo's meaning; not emitted: the measure acts instead)
-    'HALT_FOR_COLLISION': 5,  # (Servo's meaning; not emitted: see above)
+    'DECELERATE_FOR_COLLISION': 4,  # the safety filter changed the command (core/safety.py)
+    'HALT_FOR_COLLISION': 5,  # no command within the bounds keeps every pair clear: the least
+    # violation within them
     'JOINT_BOUND': 6,  # a joint command is saturated at a velocity/torque/position bound
     'STALE_COMMAND': 7,  # the live twist is older than command_in.timeout_s: decelerating
     'TASK_SCALED': 8,  # the bounds scaled the end-effector task (infeasible task, Sat / SNS)
@@ -84,12 +85,21 @@ STATUS_TEXT = {
 }
 
 
-def status_code(safe: bool, stale: bool, task_scaled: bool, joint_bound: bool) -> int:
-    """The status of one control period, the most severe first."""
+def status_code(
+    safe: bool, stale: bool, task_scaled: bool, joint_bound: bool, safety: int = 0
+) -> int:
+    """The status of one control period, the most severe first.
+
+    ``safety``: the safety filter's own code (0, 4 or 5, :mod:`.safety`) of the period.
+    """
     if safe:
         return STATUS['INVALID']
+    if safety == STATUS['HALT_FOR_COLLISION']:
+        return safety
     if stale:
         return STATUS['STALE_COMMAND']
+    if safety == STATUS['DECELERATE_FOR_COLLISION']:
+        return safety
     if task_scaled:
         return STATUS['TASK_SCALED']
     if joint_bound:

@@ -13,10 +13,16 @@ the block name, ``layout.dim[k].size`` its length):
   (:class:`~collidability_ros.core.collidability.Region`);
 - ``pair_distance_m`` (L x N): predicted distance per pair [m];
 - ``joint_saturation`` (n): per joint 0 (free), 1 (command, or for the dynamic law its torque
-  or acceleration, on a bound) or 2 (held at a bound by SNS, removed from the task).
+  or acceleration, on a bound) or 2 (held at a bound by SNS, removed from the task);
+- ``safety`` (:data:`SAFETY`): the safety filter's step (:mod:`collidability_ros.core.safety`):
+  its status (0 unchanged, 4 slowed for a collision, 5 halted: no command within the bounds
+  held every pair clear), the pairs it constrained, the smallest signed distance it saw [m]
+  (inf: none within its influence distance), the largest excess of a row over its bound
+  [m/s] and what the change cost the task ([m/s] kinematic, [m/s^2] dynamic); NaN when the
+  filter is off.
 
-Recordings made before ``joint_saturation`` existed (four blocks) still decode, with an empty
-``joint_saturation``.
+Recordings made before ``joint_saturation`` (four blocks) or ``safety`` (five) existed still
+decode, with those blocks empty.
 
 The first dimension's ``stride`` holds L (links) and the second's N (obstacles) is implied by
 ``size / L`` of the pair blocks.
@@ -30,7 +36,7 @@ import numpy as np
 
 from collidability_ros.core.exceptions import InputError
 
-__all__ = ['SCALARS', 'Telemetry', 'pack', 'unpack']
+__all__ = ['SCALARS', 'SAFETY', 'Telemetry', 'pack', 'unpack']
 
 SCALARS = (
     't_s',
@@ -43,8 +49,9 @@ SCALARS = (
     'infeasible',
     'controller_step_us',
 )
-BLOCKS = ('scalars', 'qdot_N', 'pair_region', 'pair_distance_m', 'joint_saturation')
-_LEGACY_BLOCKS = BLOCKS[:4]
+SAFETY = ('status', 'active_rows', 'min_distance_m', 'max_violation_m_s', 'task_change')
+BLOCKS = ('scalars', 'qdot_N', 'pair_region', 'pair_distance_m', 'joint_saturation', 'safety')
+_LEGACY_BLOCKS = (BLOCKS[:4], BLOCKS[:5])
 JOINT_FREE, JOINT_ON_BOUND, JOINT_SNS = 0, 1, 2
 
 
@@ -59,6 +66,8 @@ class Telemetry:
         pair_distance_m: Predicted distances [m], (L, N).
         joint_saturation: Per-joint saturation codes (``JOINT_*``), (n,); empty for old
             recordings.
+        safety: Values named by :data:`SAFETY` (NaN: the filter is off); empty for old
+            recordings.
     """
 
     scalars: dict[str, float]
@@ -66,6 +75,7 @@ class Telemetry:
     pair_region: np.ndarray
     pair_distance_m: np.ndarray
     joint_saturation: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int8))
+    safety: dict[str, float] = field(default_factory=dict)
 
 
 def _joint_saturation(output) -> list[float]:
@@ -76,6 +86,20 @@ def _joint_saturation(output) -> list[float]:
     for j in getattr(output, 'sns_joints', ()):
         codes[j] = float(JOINT_SNS)
     return codes
+
+
+def _safety(output) -> list[float]:
+    """The ``safety`` block of a controller output (NaN when the filter is off)."""
+    safety = getattr(output, 'safety', None)
+    if safety is None:
+        return [float('nan')] * len(SAFETY)
+    return [
+        float(safety.status),
+        float(safety.active_rows),
+        float(safety.min_distance_m),
+        float(safety.max_violation_m_s),
+        float(safety.task_change),
+    ]
 
 
 def pack(output, step_us: float, n_links: int) -> tuple[list[tuple[str, int, int]], list[float]]:
@@ -102,6 +126,7 @@ def pack(output, step_us: float, n_links: int) -> tuple[list[tuple[str, int, int
         region.ravel().tolist(),
         distance.ravel().tolist(),
         _joint_saturation(output),
+        _safety(output),
     ]
     dims = [(label, len(b), n_links) for label, b in zip(BLOCKS, blocks, strict=True)]
     return dims, [float(x) for b in blocks for x in b]
@@ -110,7 +135,7 @@ def pack(output, step_us: float, n_links: int) -> tuple[list[tuple[str, int, int
 def unpack(dims: list[tuple[str, int, int]], data: list[float]) -> Telemetry:
     """Inverse of :func:`pack`; a wrong layout raises InputError naming what is wrong."""
     labels = tuple(d[0] for d in dims)
-    if labels not in (BLOCKS, _LEGACY_BLOCKS):
+    if labels != BLOCKS and labels not in _LEGACY_BLOCKS:
         raise InputError('telemetry.layout.dim', labels, f'expected blocks {BLOCKS}')
     sizes = [d[1] for d in dims]
     if sum(sizes) != len(data) or sizes[0] != len(SCALARS):
@@ -126,4 +151,5 @@ def unpack(dims: list[tuple[str, int, int]], data: list[float]) -> Telemetry:
         pair_region=parts[2].reshape(n_links, n_obs).astype(np.int8),
         pair_distance_m=parts[3].reshape(n_links, n_obs),
         joint_saturation=(parts[4] if len(parts) > 4 else np.zeros(0)).astype(np.int8),
+        safety=dict(zip(SAFETY, parts[5].tolist(), strict=True)) if len(parts) > 5 else {},
     )

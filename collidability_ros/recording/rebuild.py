@@ -30,6 +30,7 @@ from __future__ import annotations
 import bisect
 from collections.abc import Callable
 import dataclasses
+import math
 import os
 from pathlib import Path
 import warnings
@@ -340,5 +341,12 @@ def run_result_from_recording(
             R_WE=kin.R_WE,
             controller_step_us=s['controller_step_us'],
         )
+        safety = tel.safety
+        if safety and not math.isnan(safety['status']):  # the filter was on
+            rec.add(
+                safety_status=int(safety['status']),
+                safety_min_distance_m=safety['min_distance_m'],
+                safety_task_change=safety['task_change'],
+            )
     result = build_run_result(scenario, rec)
     return dataclasses.replace(result, obstacle_radius_m=np.asarray(radius, dtype=float))

@@ -85,13 +85,16 @@ def _judge(setup: str) -> Judge:
     return _JUDGES[robot]
 
 
-def _run(setup: str, measure: str):
-    """(RunResult, its metrics, the judge's verdict), computed once per setup and measure."""
-    key = (setup, measure)
+def _run(setup: str, measure: str, safety: bool = False):
+    """(RunResult, its metrics, the judge's verdict), computed once per setup and measure.
+
+    ``safety``: with the file's safety filter (every shipped real-arm file turns it on); off,
+    the measure alone (the paper's law).
+    """
+    key = (setup, measure, safety)
     if key not in _RUNS:
-        scenario = load_scenario(
-            CONFIG / f'{setup}.yaml', {'redundancy_controller': {'measure': measure}}
-        )
+        overrides = {'measure': measure, 'safety.enabled': safety}
+        scenario = load_scenario(CONFIG / f'{setup}.yaml', {'redundancy_controller': overrides})
         result = simulate(scenario)
         verdict = _judge(setup).judge(result, _spheres(_document(setup)))
         _RUNS[key] = (result, compute_metrics(result), verdict)
@@ -140,6 +143,25 @@ def test_both_measures_avoid_within_every_limit(setup, measure):
     # either measure); the bounds 3-4x above.
     result, metrics, _ = _run(setup, measure)
     assert metrics.max_tracking_error_m < {'kinematic': 5e-4, 'dynamic': 6e-3}[result.info.law]
+
+
+@pytest.mark.parametrize('measure', ('none', 'collidability'))
+@pytest.mark.parametrize('setup', SETUPS)
+def test_with_the_safety_filter_nothing_hits_even_without_a_measure(setup, measure):
+    """The files' own filter: clear of the meshes within every limit, never infeasible."""
+    document = _document(setup)['redundancy_controller']['ros__parameters']
+    assert document['safety']['enabled']
+    result, metrics, verdict = _run(setup, measure, safety=True)
+    assert verdict.problems() == [], verdict
+    assert metrics.safety_infeasible_ticks == 0
+    # It had something to do: without it the same scene collides ('none') or comes close.
+    assert metrics.safety_active_ticks > 0 or measure == 'collidability'
+    # What the filter keeps is the margin on the hulls, which contain the meshes.
+    margin = load_scenario(CONFIG / f'{setup}.yaml').controller.controller.safety.margin_m
+    assert verdict.min_clearance_m >= margin - 2e-3
+    # The task gives way only as much as it must: without a measure the filter alone moves the
+    # arm off the path (up to 8 cm on the Kinova, measured); with one, little is left to it.
+    assert metrics.max_tracking_error_m < (0.05 if measure == 'collidability' else 0.12)
 
 
 @pytest.mark.parametrize('measure', ('none', *AVOIDING))

@@ -134,11 +134,32 @@ def test_status_names_the_problems_first_then_saturation_then_progress():
     assert x.status(3) == ('ERROR', 'one; two')
 
 
-def output(task_scale=1.0, null_scale=1.0, saturated=()):
+NO_SAFETY = {'safety_slowed': 0, 'safety_halted': 0}
+
+
+def output(task_scale=1.0, null_scale=1.0, saturated=(), safety=None):
     """The fields of a ControllerOutput that a step's counts and status read."""
     return SimpleNamespace(
-        task_scale=task_scale, null_scale=null_scale, saturated_joints=saturated
+        task_scale=task_scale, null_scale=null_scale, saturated_joints=saturated, safety=safety
     )
+
+
+def test_the_safety_filters_codes_rank_by_severity_and_are_counted():
+    slowed = SimpleNamespace(
+        status=STATUS['DECELERATE_FOR_COLLISION'], changed=True, infeasible=False
+    )
+    halted = SimpleNamespace(status=STATUS['HALT_FOR_COLLISION'], changed=True, infeasible=True)
+    scaled_and_slowed = ControlStep(output(task_scale=0.5, safety=slowed), 1.0)
+    assert scaled_and_slowed.status_code(False) == STATUS['DECELERATE_FOR_COLLISION']
+    assert scaled_and_slowed.status_code(True) == STATUS['STALE_COMMAND']
+    assert (
+        ControlStep(output(safety=halted), 1.0).status_code(True) == STATUS['HALT_FOR_COLLISION']
+    )
+    counts = PeriodCounts()
+    for safety in (slowed, halted, None):
+        counts.stepped(ControlStep(output(safety=safety), 1.0))
+    taken = counts.take()
+    assert (taken['steps'], taken['safety_slowed'], taken['safety_halted']) == (3, 2, 1)
 
 
 def test_a_steps_status_is_the_most_severe_of_its_conditions():
@@ -156,8 +177,8 @@ def test_period_counts_restart_at_each_take():
     counts.stepped(ControlStep(output(), 40.0))
     counts.stepped(ControlStep(output(null_scale=0.9), 25.0))
     counts.safe()
-    assert counts.take() == {'steps': 2, 'safe': 1, 'scaled': 1, 'step_us_max': 40.0}
-    assert counts.take() == {'steps': 0, 'safe': 0, 'scaled': 0, 'step_us_max': 0.0}
+    assert counts.take() == {'steps': 2, 'safe': 1, 'scaled': 1, 'step_us_max': 40.0, **NO_SAFETY}
+    assert counts.take() == {'steps': 0, 'safe': 0, 'scaled': 0, 'step_us_max': 0.0, **NO_SAFETY}
 
 
 def test_warm_up_leaves_the_controller_as_new():
@@ -181,4 +202,10 @@ def test_a_failed_warm_up_is_returned_and_the_controller_still_reset():
 
 
 def test_the_counts_belong_to_the_inputs_and_start_at_zero():
-    assert inputs().counts.take() == {'steps': 0, 'safe': 0, 'scaled': 0, 'step_us_max': 0.0}
+    assert inputs().counts.take() == {
+        'steps': 0,
+        'safe': 0,
+        'scaled': 0,
+        'step_us_max': 0.0,
+        **NO_SAFETY,
+    }

@@ -186,6 +186,9 @@ def test_status_most_severe_first_and_bad_limits():
     assert status_code(False, False, True, True) == STATUS['TASK_SCALED']
     assert status_code(False, False, False, True) == STATUS['JOINT_BOUND'] == 6
     assert status_code(False, False, False, False) == STATUS['NO_WARNING'] == 0
+    assert status_code(False, True, True, True, 5) == STATUS['HALT_FOR_COLLISION'] == 5
+    assert status_code(False, False, True, True, 4) == STATUS['DECELERATE_FOR_COLLISION'] == 4
+    assert status_code(True, False, False, False, 5) == STATUS['INVALID']
     with pytest.raises(ConfigError, match='command_in.max_speed_m_s'):
         LiveLimits(max_speed_m_s=0.0)
     np.testing.assert_array_equal(clamp_norm(np.array([3.0, 4.0]), 10.0), [3.0, 4.0])

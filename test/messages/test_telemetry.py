@@ -1,5 +1,6 @@
 """Telemetry layout: pack/unpack round trip and layout errors."""
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -10,6 +11,8 @@ import pytest
 from collidability_ros.core.config import load_scenario
 from collidability_ros.core.controller import RedundancyController
 from collidability_ros.core.exceptions import InputError
+from collidability_ros.core.obstacles import SphereObstacles
+from collidability_ros.core.safety import SafetyConfig
 from collidability_ros.messages import conversions as conv
 from collidability_ros.messages import telemetry
 from collidability_ros.recording.schemas import jazzy_typestore
@@ -151,3 +154,33 @@ def test_sns_step_of_the_panda_is_carried_by_the_telemetry_message(vector, scale
     s = decoded.scalars['task_scale']
     xdot = out.law.xdot_cmd
     np.testing.assert_allclose(J @ cmd, s * xdot, atol=1e-9 * np.linalg.norm(xdot))
+
+
+def test_safety_block_carries_the_filters_step_and_is_nan_when_off():
+    scenario = load_scenario(CONFIG / 'panda_kinematic.yaml')
+    settings = scenario.controller
+    on = dataclasses.replace(settings.controller, safety=SafetyConfig())
+    off = dataclasses.replace(settings.controller, safety=None)
+    n_links = len(settings.robot.ellipsoids)
+    # The shipped sphere placed on link 4's ellipsoid centre: the filter constrains it.
+    data = settings.robot.create_data()
+    pin.framesForwardKinematics(settings.robot.model, data, scenario.plant.q0)
+    p = data.oMf[settings.robot.ellipsoid_frame_ids[3]].translation
+    spheres = SphereObstacles([p + [0.0, 0.15, 0.0]], [[0.0, -0.3, 0.0]], [0.05])
+    v = np.zeros(settings.robot.nv)
+    out = RedundancyController(settings.robot, on).step(0.0, scenario.plant.q0, v, spheres)
+    decoded = telemetry.unpack(*telemetry.pack(out, 1.0, n_links))
+    assert decoded.safety == {
+        'status': out.safety.status,
+        'active_rows': out.safety.active_rows,
+        'min_distance_m': out.safety.min_distance_m,
+        'max_violation_m_s': out.safety.max_violation_m_s,
+        'task_change': out.safety.task_change,
+    }
+    assert decoded.safety['active_rows'] > 0
+    out = RedundancyController(settings.robot, off).step(0.0, scenario.plant.q0, v, spheres)
+    dims, data_ = telemetry.pack(out, 1.0, n_links)
+    assert all(math.isnan(x) for x in telemetry.unpack(dims, data_).safety.values())
+    # A recording from before the block existed: five blocks, no safety.
+    legacy = telemetry.unpack(dims[:5], data_[: sum(d[1] for d in dims[:5])])
+    assert legacy.safety == {}
