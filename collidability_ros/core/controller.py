@@ -262,6 +262,15 @@ class RedundancyController:
         self._g_prev = None
 
     @property
+    def safety_filter(self) -> SafetyFilter | None:
+        """The safety filter, None when ``config.safety`` is None.
+
+        Its ``config`` may be replaced between steps (live tuning); the rest is fixed at
+        construction.
+        """
+        return self._safety
+
+    @property
     def trajectory(self) -> EndEffectorTrajectory | None:
         """The desired trajectory, once anchored by the first step."""
         return self._trajectory

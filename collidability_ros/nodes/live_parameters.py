@@ -307,7 +307,7 @@ def retune_controller(controller: Any, settings: Any, inputs: Any, live: Any) ->
     its motion in progress). The safety filter reads its ``config`` at each call.
     """
     controller.config = replace(settings.controller, trajectory=controller.config.trajectory)
-    safety_filter = getattr(controller, '_safety', None)  # core keeps the filter private
+    safety_filter = controller.safety_filter
     if safety_filter is not None and settings.controller.safety is not None:
         safety_filter.config = settings.controller.safety
     inputs.joint_state_timeout_s = settings.joint_state_timeout_s
