@@ -6,7 +6,12 @@
 # states; test/nodes/test_servo_system.py runs the same system with the plant as a ros2_control
 # forward velocity controller (float64_multi_array).
 #
-#   scripts/servo_demo.sh [OUT_DIR]      (default: a new temporary directory)
+#   scripts/servo_demo.sh [--isolated] [OUT_DIR]      (default: a new temporary directory)
+#
+# Discovery as the environment says (nothing set: what a default ROS 2 shell on this machine
+# uses, so `ros2 node list`, `ros2 param set` and `ros2 topic echo` there see the demo);
+# --isolated keeps it on the loopback interface (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and,
+# unless CYCLONEDDS_URI is set, a Cyclone URI on lo).
 #
 # Setup: config/panda_kinematic.yaml (collision-fitted ellipsoids, URDF limits, keep-out plane,
 # self-collision) with timing.mode realtime and the outer loop at 250 Hz (the rate suggested for
@@ -16,13 +21,20 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 repo="$(cd "$here/.." && pwd)"
 [ -x "$repo/.venv/bin/python" ] && export PATH="$repo/.venv/bin:$PATH"
 config="$repo/config/panda_kinematic.yaml"
+isolated=''
+if [ "${1:-}" = --isolated ]; then
+  isolated=1
+  shift
+fi
 out="${1:-$(mktemp -d -t servo_demo.XXXXXX)}"
 mkdir -p "$out"
-export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
-if [ -z "${CYCLONEDDS_URI:-}" ]; then
-  CYCLONEDDS_URI="$(python -c 'from collidability_ros.runtime.dds.discovery import LOOPBACK_CONFIG as c; print(c)')"
-  export CYCLONEDDS_URI
+if [ -n "$isolated" ]; then
+  export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+  unset ROS_LOCALHOST_ONLY
+  if [ -z "${CYCLONEDDS_URI:-}" ]; then
+    CYCLONEDDS_URI="$(python -c 'from collidability_ros.runtime.dds.discovery import LOOPBACK_CONFIG as c; print(c)')"
+    export CYCLONEDDS_URI
+  fi
 fi
 
 # Goals relative to where the hand starts [m]: towards the sphere's side, down, across.
