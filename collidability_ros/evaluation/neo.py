@@ -14,7 +14,7 @@ NEO is the reactive controller a user would otherwise pick: Robotics Toolbox for
 with ``Q = diag(0.01 I_7, I_6 / e)`` (``e`` the pose error: NEO gives the task way through the
 slack when it is far, holds it when close), ``c = [-grad of Yoshikawa's manipulability; 0]``,
 ``p_s = 0.05``, ``p_i = 0.9`` rad, and the collision dampers ``d_i = 0.3`` m, ``d_s = 0.05`` m,
-``xi = 1`` of every Panda link shape (panda_link1 .. panda_hand, RTB's collision meshes)
+``xi = 1`` of every Panda link shape (panda_link1 .. panda_hand, RTB's collision capsules)
 against every sphere, ``n`` the unit normal from the link's nearest point to the sphere's and
 ``v_O`` the sphere's velocity. Solved with quadprog through qpsolvers. :func:`neo_step` is that
 step as neo.py writes it (``bench/neo_peer.py`` times the same function on neo.py's own scene).
@@ -44,12 +44,15 @@ to neo.py, and why:
 The two Panda models are the same arm: example-robot-data's ``panda`` (this package's plant and
 judge, fingers locked) and RTB's ``models.Panda`` (NEO's Jacobians and collision shapes) have
 the same joints in the same order (panda_joint1 .. panda_joint7; RTB's finger joints are not
-driven), the same position limits (to 1e-4 rad) and velocity bounds, and the same
+driven), the same position limits and velocity bounds (equal numbers), and the same
 end-effector frame: RTB's ``fkine`` ends at the hand's tool point (panda_link8, -45 deg about
 z, 0.1034 m along z), example-robot-data's ``panda_hand_tcp``; their poses agree to 1e-12 m
-(:func:`compare_models`, tested). What differs: RTB's collision shapes (its
-franka_description meshes) are what NEO avoids, the URDF meshes of example-robot-data are what
-the metrics judge; and NEO avoids from panda_link1 on (neo.py's ``start``), not the fingers.
+(:func:`compare_models`, tested). What differs is the geometry: NEO avoids with RTB's
+collision model, capsules of primitives (a cylinder and two end spheres per link, two on
+panda_link5 and the hand), from panda_link1 to the hand (neo.py's ``start`` and ``end``: not
+the fingers); the metrics judge example-robot-data's URDF collision meshes (coal, fingers
+included), as for every other measure. Where a capsule does not cover a mesh, NEO
+may touch with a margin the capsules report as kept.
 
 Roboticstoolbox lives in the bench environment (``bash bench/setup_bench_env.sh`` creates
 ``.venv-bench``); every import of it here is inside a function, so this package never needs
