@@ -215,7 +215,7 @@ def test_retune_swaps_new_frozen_configs_into_the_running_controller():
     )
     retune_controller(controller, new, inputs, None)
     assert controller.config.alpha_measure == -0.25
-    assert controller._safety.config.margin_m == 0.04  # the filter reads it at each call
+    assert controller.safety_filter.config.margin_m == 0.04  # read at each call
     assert inputs.obstacle_timeout_s == 0.7
     # frozen: the old configs are untouched, the new ones are replacements
     assert (old_config.alpha_measure, old_safety.margin_m) == (-0.4, 0.02)
