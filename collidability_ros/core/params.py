@@ -188,7 +188,11 @@ class NodeSchema:
             # A fixed parameter without default is optional: None when not given.
             unset = spec.default is None and (raw is None or spec.is_unset(raw))
             values[spec.name] = None if unset else spec.validate(raw, source=source)
-        known = {spec.name for spec in self.params} | {'use_sim_time'}
+        # rclpy's own parameters, which a `ros2 param dump` file holds: accepted, not used here.
+        known = {spec.name for spec in self.params} | {
+            'use_sim_time',
+            'start_type_description_service',
+        }
         inactive = {
             list_name for list_name, param, value in self.item_when if values.get(param) != value
         }

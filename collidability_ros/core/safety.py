@@ -227,11 +227,15 @@ class SafetyFilter:
         self.config = config
         self.geometry = geometry
         self.model = geometry.model
-        self._geom_data = geometry.geom_model.createData()
         objects = geometry.geom_model.geometryObjects
         # Objects fixed to the world cannot move: no joint velocity changes their distance.
         self._objects = tuple(i for i, o in enumerate(objects) if o.parentJoint != 0)
         self._joints = tuple(int(objects[i].parentJoint) for i in self._objects)
+        self._joint_ids = tuple(sorted(set(self._joints)))
+        self._joint_row = np.array([self._joint_ids.index(j) for j in self._joints], dtype=int)
+        self._H_JG = np.array([objects[i].placement.homogeneous for i in self._objects]).reshape(
+            -1, 4, 4
+        )
         self._hulls = tuple(geometry.hull(i) for i in self._objects)
         points = [geometry.support_points(i) for i in self._objects]
         self._points = tuple(points)
@@ -257,19 +261,21 @@ class SafetyFilter:
         """
         cfg = self.config
         gamma, d_s, d_i = cfg.gain_per_s, cfg.margin_m, cfg.influence_distance_m
-        pin.updateGeometryPlacements(self.model, data, self.geometry.geom_model, self._geom_data)
-        oMg = self._geom_data.oMg
-        poses = [oMg[i] for i in self._objects]
+        # Object placements from the joints' (one homogeneous matrix a joint, not an SE3 a
+        # object): H_WG = H_WJ H_JG with the objects' fixed placements in their joints.
+        oMi = data.oMi
+        H_WJ = np.array([oMi[j].homogeneous for j in self._joint_ids])
+        H_WG = H_WJ[self._joint_row] @ self._H_JG
+        R, t = H_WG[:, :3, :3], H_WG[:, :3, 3]
         # Per candidate pair: object k, sphere j (-1: plane), d, witness p_W, normal n_W
         # (from the robot towards the sphere; the plane's own normal for a plane row), b.
         k_of, j_of, d_of, p_of, n_of, b_of = [], [], [], [], [], []
-        if obstacles.count and poses:
+        count = len(R)
+        c_W = np.einsum('kij,kj->ki', R, self._c_G) + t if count else np.empty((0, 3))
+        if obstacles.count and count:
             p_WO = np.asarray(obstacles.p_WO, dtype=float).reshape(-1, 3)
             v_WO = np.asarray(obstacles.v_WO, dtype=float).reshape(-1, 3)
             radius = np.asarray(obstacles.radius, dtype=float).reshape(-1)
-            R = np.array([M.rotation for M in poses])
-            t = np.array([M.translation for M in poses])
-            c_W = np.einsum('kij,kj->ki', R, self._c_G) + t
             gap = np.linalg.norm(c_W[:, None, :] - p_WO[None, :, :], axis=2)
             lower = gap - self._R_bound[:, None] - radius[None, :]
             near_k, near_j = np.nonzero(lower < d_i)
@@ -300,24 +306,21 @@ class SafetyFilter:
                     n_of.append(n_W)
                     b_of.append(gamma * (d - d_s) + float(n_W @ v_WO[j]))
         plane = self._plane
-        if plane is not None and poses:
+        if plane is not None and count:
             n_P = np.asarray(plane.normal, dtype=float)
-            R = np.array([M.rotation for M in poses])
-            t = np.array([M.translation for M in poses])
-            c_W = np.einsum('kij,kj->ki', R, self._c_G) + t
             # Broad phase: an object's bounding sphere clear of the plane by d_i is skipped.
             near = c_W @ n_P - self._R_bound - plane.offset_m < d_i
             for k in np.nonzero(near)[0].tolist():
-                M, pts = poses[k], self._points[k]
-                heights = pts @ (M.rotation.T @ n_P)
+                pts = self._points[k]
+                heights = pts @ (R[k].T @ n_P)
                 low = int(np.argmin(heights))
-                d = float(heights[low] + n_P @ M.translation) - plane.offset_m
+                d = float(heights[low] + n_P @ t[k]) - plane.offset_m
                 if d >= d_i:
                     continue
                 k_of.append(k)
                 j_of.append(-1)
                 d_of.append(d)
-                p_of.append(M.rotation @ pts[low] + M.translation)
+                p_of.append(R[k] @ pts[low] + t[k])
                 n_of.append(-n_P)  # the row is -n_P^T J_p: the normal away from the free side
                 b_of.append(gamma * (d - d_s))
         return self._assemble(data, k_of, j_of, d_of, p_of, n_of, b_of)

@@ -1,9 +1,12 @@
 """Parameter schema: per-item groups read only when their condition holds, empty arrays."""
 
+from pathlib import Path
+
 import pytest
+import yaml
 
 from collidability_ros.core.exceptions import ConfigError
-from collidability_ros.core.params import CONTROLLER, PLANT
+from collidability_ros.core.params import CONTROLLER, PLANT, flatten
 
 
 @pytest.mark.parametrize('schema', [CONTROLLER, PLANT], ids=lambda s: s.node)
@@ -38,3 +41,14 @@ def test_other_arrays_stay_non_empty_and_new_parameters_are_validated():
         CONTROLLER.resolve({'plane.influence_distance_m': 0.0})
     defaults = CONTROLLER.resolve({'robot.ellipsoids.fit': 'collision'})
     assert defaults['plane.enabled'] is False and defaults['self_collision.enabled'] is False
+
+
+@pytest.mark.parametrize('schema', [CONTROLLER, PLANT])
+def test_a_param_dump_file_with_rclpys_own_parameters_resolves(schema):
+    """``ros2 param dump`` writes rclpy's use_sim_time and start_type_description_service."""
+    path = Path(__file__).resolve().parents[2] / 'config' / 'paper_kinematic.yaml'
+    given = flatten(yaml.safe_load(path.read_text())[schema.node]['ros__parameters'])
+    dumped = {**given, 'use_sim_time': False, 'start_type_description_service': True}
+    assert schema.resolve(dumped) == schema.resolve(given)
+    with pytest.raises(ConfigError, match='start_type_description'):
+        schema.resolve({**given, 'start_type_description': True})
