@@ -105,7 +105,7 @@ def test_sigkill_loses_at_most_the_last_second(procs, domain, tmp_path):
     assert lost_s <= 1.0
 
 
-@pytest.mark.parametrize('trial', [1, 2])
+@pytest.mark.parametrize('trial', [1, 2, 3])
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
 def test_a_signal_while_every_topic_is_sending_loses_nothing_sent_before_it(
     procs, domain, tmp_path, sig, trial
@@ -116,14 +116,16 @@ def test_a_signal_while_every_topic_is_sending_loses_nothing_sent_before_it(
     signal up to 0.1 s of traffic (about 20 messages per 200 Hz topic) waits in the reader
     history for the last pickup. The publisher keeps sending until the recorder has exited.
     Counted per topic against what the publisher sent: every message of the ticks before
-    ``SEEN`` (seen printed at least ``MARGIN_S`` before the signal: a delivery allowance on
+    ``seen`` (printed at least ``margin_s`` before the signal: a delivery allowance on
     loopback) is in the file, the file holds each topic's ticks from 0 without a gap or a
     repeat, and never more than was sent. The last pickup happens after the signal: something
     is logged at a time after it (the 200 Hz traffic never pauses for 0.1 s).
 
-    A recorder that skips the last pickup fails one of the two unless the signal lands while it
-    is taking a batch (then it loses only what was sent after the signal): two trials per
-    signal, at a random phase of the batch loop each.
+    A recorder that skips the last pickup passes only when its last batch began within about
+    the margin before the signal (it then loses only what was sent after the seen tick or
+    while the batch was taken): about a third of the trials on this loaded 2-core machine (2 of
+    6 measured). Three trials per signal, each at a random phase of the batch loop, so that all
+    six miss it about once in a thousand runs.
     """
     seen, margin_s = 400, 0.03  # 2 s of traffic: every topic has sent (diagnostics at tick 0)
     path = tmp_path / 'stopped.mcap'
