@@ -51,6 +51,12 @@
          Jazzy; the paper's arm needs none)
        pip-only: daqp (the safety filter's QP solver, core/safety.py; MIT)
        pip-only: proxsuite (tests only: an independent QP solver for the safety filter's tests)
+       The sweep's NEO peer (optional, bench/requirements.txt; imported only when a sweep runs
+       the 'neo' measure):
+       pip-only: roboticstoolbox-python
+       pip-only: spatialgeometry
+       pip-only: spatialmath-python
+       pip-only: qpsolvers
        pip-only: dask[distributed] (optional: collidability_sweep scheduler tcp://HOST:PORT)
   -->
 

@@ -63,6 +63,11 @@ PIP_ONLY = {
     'distributed': 'dask[distributed]',
     'daqp': 'daqp',
     'proxsuite': 'proxsuite',  # the tests' independent QP solver
+    # The sweep's optional 'neo' peer (evaluation/neo.py, imported lazily; .venv-bench only).
+    'qpsolvers': 'qpsolvers',
+    'roboticstoolbox': 'roboticstoolbox-python',
+    'spatialgeometry': 'spatialgeometry',
+    'spatialmath': 'spatialmath-python',
 }
 NODES = {
     'obstacle_tracker',

@@ -12,8 +12,9 @@ the block name, ``layout.dim[k].size`` its length):
 - ``pair_region`` (L x N, row-major by link): collidability region codes
   (:class:`~collidability_ros.core.collidability.Region`);
 - ``pair_distance_m`` (L x N): predicted distance per pair [m];
-- ``joint_saturation`` (n): per joint 0 (free), 1 (command, or for the dynamic law its torque
-  or acceleration, on a bound) or 2 (held at a bound by SNS, removed from the task);
+- ``joint_saturation`` (n): per joint 0 (free), 1 (the law's command, or for the dynamic law
+  its torque or acceleration, on a bound) or 2 (held at a bound by SNS, removed from the task);
+  of the law's command, before the safety filter;
 - ``safety`` (:data:`SAFETY`): the safety filter's step (:mod:`collidability_ros.core.safety`):
   its status (0 unchanged, 4 slowed for a collision, 5 halted: no command within the bounds
   held every pair clear), the pairs it constrained, the smallest signed distance it saw [m]

@@ -99,9 +99,9 @@ def test_sns_step_of_the_panda_is_carried_by_the_telemetry_message(vector, scale
     survive the message (CDR as the recorder stores it) and the recorder's decoder; the task
     scale s must satisfy ``J q̇ = s ẋ`` with a Jacobian computed here.
     """
-    scenario = load_scenario(
-        CONFIG / 'panda_kinematic.yaml', {'redundancy_controller': {'trajectory.vector': vector}}
-    )
+    # The law's own step (the file's safety filter off: its change is not the law's bound).
+    overrides = {'trajectory.vector': vector, 'safety.enabled': False}
+    scenario = load_scenario(CONFIG / 'panda_kinematic.yaml', {'redundancy_controller': overrides})
     cfg = scenario.controller.controller
     assert cfg.kinematic.saturation == 'sns' and cfg.joint_limits.enabled  # as the file says
     robot = scenario.controller.robot
