@@ -710,6 +710,14 @@ def first_use_cost() -> dict:
     }
 
 
+def _in_tree(path: str) -> str:
+    """``path`` relative to the repository when inside it, else only its file name."""
+    try:
+        return str(Path(path).resolve().relative_to(REPO))
+    except ValueError:
+        return f'(outside the tree) {Path(path).name}'
+
+
 def print_table(results: dict) -> None:
     """Ratios first (step / floor, cold / hot), then this machine's absolute times [us]."""
     cases, before = results['cases'], results.get('baseline_cases') or {}
@@ -796,7 +804,8 @@ def main(argv: list[str] | None = None) -> int:
             'cpu': args.cpu,
             'numpy': np.__version__,
             'pinocchio': pin.__version__,
-            'package': collidability_ros.__file__,
+            # Where the package was imported from, relative to this tree (no machine path).
+            'package': _in_tree(collidability_ros.__file__),
             'git_head': subprocess.run(
                 ['git', 'rev-parse', '--short', 'HEAD'], cwd=REPO, capture_output=True, text=True
             ).stdout.strip(),

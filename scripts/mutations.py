@@ -5,7 +5,7 @@
 
 The working tree (tracked and untracked, not ignored files, with their modification times, and
 the compiled kernels' cache in ``collidability_ros/core/__pycache__``, which stays valid for
-every file a mutation leaves alone) is copied once into a temporary directory; /work/main's
+every file a mutation leaves alone) is copied once into a temporary directory; the checkout's
 files are never written. First each mutation's tests run on the unmutated copy
 (the baseline: it must pass, else a "killed" would mean nothing; a mutation whose tests fail
 unmutated is reported as an error, not run). Then, per mutation, a fresh
@@ -13,7 +13,7 @@ copy of that base gets the breakage (an exact text, found exactly once, replaced
 run there (``PYTHONPATH`` is the copy: it wins over the editable install, checked each time).
 One line per mutation: ``killed`` (its tests failed) or ``survived`` (they passed). Exit
 status: 0 if every mutation was killed, 1 if one survived, 2 on an error (baseline failure, a
-text not found, a copy importing /work/main's package).
+text not found, a copy importing the checkout's package).
 """
 
 from __future__ import annotations

@@ -72,6 +72,7 @@ _DAQP_OK, _DAQP_INFEASIBLE = 1, -1
 # Weight of the shared slack's square against the cost's largest diagonal entry.
 _SLACK_WEIGHT = 1e4
 _INF = 1e30  # DAQP's "no bound"
+_EYE3 = np.eye(3)
 
 
 @dataclass(frozen=True)
@@ -291,20 +292,22 @@ class SafetyFilter:
                     if sphere is None:
                         sphere = spheres[j] = (
                             self._sphere(float(radius[j])),
-                            coal.Transform3s(np.eye(3), p_WO[j]),
+                            coal.Transform3s(_EYE3, p_WO[j]),
                         )
                     result.clear()
                     d = coal.distance(self._hulls[k], pose, sphere[0], sphere[1], request, result)
                     if d >= d_i:
                         continue
                     # (copies: coal's result arrays are views that the next query overwrites)
-                    n_W = np.array(result.normal)
                     k_of.append(k)
                     j_of.append(j)
                     d_of.append(d)
                     p_of.append(np.array(result.getNearestPoint1()))
-                    n_of.append(n_W)
-                    b_of.append(gamma * (d - d_s) + float(n_W @ v_WO[j]))
+                    n_of.append(np.array(result.normal))
+                if k_of:  # b = gamma (d - d_s) + n^T v_O, for the sphere rows at once
+                    n = np.array(n_of)
+                    v = v_WO[np.array(j_of)]
+                    b_of.extend((gamma * (np.array(d_of) - d_s) + np.sum(n * v, axis=1)).tolist())
         plane = self._plane
         if plane is not None and count:
             n_P = np.asarray(plane.normal, dtype=float)
