@@ -22,6 +22,8 @@ if [ $# -eq 0 ]; then
   python -c 'from collidability_ros.core import _compiled, plane; _compiled.kernels(); plane.term_kernels()'
   echo "[test] pytest on $workers workers"
   python -m pytest -q -n "$workers" --dist loadfile --durations=12
+  # The suite's size both ways: test instances and distinct test functions.
+  python "$repo/scripts/count_tests.py"
 else
   echo "[test] pytest"
   python -m pytest -q "$@"

@@ -415,3 +415,11 @@ def test_the_installed_run_nodes_script_runs_and_records_the_three_nodes(pip_ins
     counts = {c.topic: c.message_count for c in inspect_recording(record).channels}
     # Every state; the commands but perhaps the first few (before the recorder found the writer).
     assert counts['/joint_states'] >= 301 and counts['/joint_command'] >= 280, counts
+
+
+def test_the_license_file_is_the_apache_2_0_text_the_metadata_declare():
+    text = (REPO / 'LICENSE').read_text()
+    assert text.lstrip().startswith('Apache License') and 'Version 2.0, January 2004' in text
+    assert 'END OF TERMS AND CONDITIONS' in text
+    assert '<license>Apache-2.0</license>' in package_xml()
+    assert "license='Apache-2.0'" in (REPO / 'setup.py').read_text()
