@@ -64,6 +64,10 @@ def _tracker_start_ns(markers: list, p0: np.ndarray, v: np.ndarray) -> int:
     return _stamp_ns(marker.header.stamp) - int(round(elapsed_s * 1e9))
 
 
+# The sphere has crossed the arm's side once below this y [m] (it comes in from y = 0.6 m).
+CROSSED_Y_M = -0.3
+
+
 def _servo_run(tmp_path, measure: str, until_s: float | None = None):
     """Plant, controller (``measure``), sequencer, then tracker, over DDS in realtime.
 
@@ -125,6 +129,10 @@ def _servo_run(tmp_path, measure: str, until_s: float | None = None):
             'control_rate_hz:=250.0',
             '-p',
             f'measure:={measure}',
+            # The measure's own avoidance, as Servo's commands meet it: the file's safety filter
+            # off (it would keep even 'none' clear: test/closed_loop/test_shipped_setups.py).
+            '-p',
+            'safety.enabled:=false',
         )
         procs.append(controller)
         controller.wait_line('law,', 300.0)
@@ -132,21 +140,27 @@ def _servo_run(tmp_path, measure: str, until_s: float | None = None):
         procs.append(sequencer)
         sequencer.wait_line(f'target {names[0]}', 120.0)
         procs.append(NodeProc('obstacle_tracker', domain, '--params-file', PANDA))
+        p0, v, _ = _file_sphere()
+
+        def tracker_time_s() -> float:
+            if not markers or not states:
+                return -1.0
+            t0 = _tracker_start_ns(markers, p0, v)
+            return (_stamp_ns(states[-1].header.stamp) - t0) * 1e-9
+
         if until_s is None:
             observer.spin_until(
                 lambda: sequencer.proc.poll() is not None, 300.0, 'the sequencer to finish'
             )
             assert sequencer.wait() == 0, sequencer.text
+            # Record on until the sphere has crossed the arm's side (the goals may be reached
+            # before it has).
+            crossing_s = (CROSSED_Y_M - p0[1]) / v[1]
+            observer.spin_until(lambda: tracker_time_s() > crossing_s, 60.0, 'the crossing')
         else:
-            p0, v, _ = _file_sphere()
-
-            def far_enough() -> bool:
-                if not markers or not states:
-                    return False
-                t0 = _tracker_start_ns(markers, p0, v)
-                return _stamp_ns(states[-1].header.stamp) - t0 > until_s * 1e9
-
-            observer.spin_until(far_enough, 300.0, f'{until_s} s of the tracker')
+            observer.spin_until(
+                lambda: tracker_time_s() > until_s, 300.0, f'{until_s} s of the tracker'
+            )
     finally:
         for proc in procs:
             proc.kill()
@@ -213,7 +227,7 @@ def test_goals_reached_past_a_moving_sphere_without_collision_or_limit(tmp_path)
             assert abs(vel) <= judge.limits[name].velocity + 1e-9, (name, vel)
     # The sphere has crossed the arm's side (y from 0.6 m to below -0.3 m) while recorded.
     last = p0 + v * (_stamp_ns(states[-1].header.stamp) - t0) * 1e-9
-    assert last[1] < -0.3, last
+    assert last[1] < CROSSED_Y_M, last
     closest = _closest(judge, states, markers)
     print(f'closest clearance on the meshes {closest:.4f} m over {len(states)} states')
     assert closest > 0.0, f'collision: clearance {closest:.4f} m'
