@@ -1,0 +1,75 @@
+"""The README's headline table, from the committed sweep summaries (results/sweeps/*/).
+
+``python scripts/results_table.py`` prints one Markdown table: per arm and law, the scenes,
+the collision rate per measure with and without the safety filter and for NEO, the filtered
+runs' collisions where the filter never reported infeasible, the filter's price (lost path),
+and the collidability/conventional joint-motion ratio with its 95 % interval. Each row links
+to its summary. Nothing is typed by hand: rerun it after the sweeps grow.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+__all__ = ['table', 'main']
+
+REPO = Path(__file__).resolve().parents[1]
+MEASURES = ('none', 'collidability', 'conventional')
+
+
+def _pct(x) -> str:
+    return '-' if x is None else f'{100 * x:.0f} %'
+
+
+def _rate(measures: dict, name: str) -> str:
+    m = measures.get(name)
+    return '-' if m is None else _pct(m['collision_rate'])
+
+
+def _ratio(pairs: dict, name: str) -> str:
+    r = pairs.get(name, {}).get('joint_speed_integral')
+    if r is None:
+        return '-'
+    lo, hi = r['ci95']
+    return f'{r["median"]:.2f} [{lo:.2f}, {hi:.2f}]'
+
+
+def table(root: Path = REPO / 'results' / 'sweeps') -> str:
+    """The Markdown table of every summary under ``root``."""
+    head = (
+        '| arm, law | scenes | collisions: none / +filter | collidability / +filter | '
+        'conventional / +filter | NEO | collisions where the filter was never infeasible | '
+        'lost path with the filter (collidability) | joint motion collidability/conventional '
+        '(95 % CI): alone / with the filter |\n|---|---|---|---|---|---|---|---|---|'
+    )
+    rows = [head]
+    for summary in sorted(root.glob('*/summary.json')):
+        laws = json.loads(summary.read_text())['laws']
+        link = summary.relative_to(REPO).with_suffix('.md').as_posix()
+        for law, s in sorted(laws.items()):
+            m, f, p = s['measures'], s.get('filter', {}), s.get('pairs', {})
+            feasible = [
+                f'{k.removesuffix("_safe")} {v["collisions_in_feasible_runs"]} of '
+                f'{v["feasible_runs"]}'
+                for k, v in sorted(f.items())
+            ]
+            price = f.get('collidability_safe', {}).get('price', {})
+            lost = price.get('lost_path_share')
+            rows.append(
+                f'| [{summary.parent.name}, {law}]({link}) | {s["scenes"]} | '
+                + ' | '.join(f'{_rate(m, k)} / {_rate(m, k + "_safe")}' for k in MEASURES)
+                + f' | {_rate(m, "neo")} | {", ".join(feasible) or "-"} | {_pct(lost)} | '
+                f'{_ratio(p, "collidability/conventional")} / '
+                f'{_ratio(p, "collidability_safe/conventional_safe")} |'
+            )
+    return '\n'.join(rows)
+
+
+def main() -> int:
+    print(table())
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,53 @@
+"""scripts/results_table.py: the README's headline table is read off the summaries."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location('results_table', REPO / 'scripts/results_table.py')
+results_table = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(results_table)
+
+
+def _measure(rate):
+    return {'collision_rate': rate}
+
+
+def test_each_law_of_each_summary_is_one_row_with_its_rates_and_link(tmp_path, monkeypatch):
+    monkeypatch.setattr(results_table, 'REPO', tmp_path)
+    arm = tmp_path / 'results' / 'sweeps' / 'panda'
+    arm.mkdir(parents=True)
+    ratio = {'joint_speed_integral': {'median': 0.75, 'ci95': [0.68, 0.82]}}
+    summary = {
+        'provenance': {},
+        'laws': {
+            'kinematic': {
+                'scenes': 44,
+                'measures': {
+                    'none': _measure(0.68),
+                    'none_safe': _measure(0.14),
+                    'collidability': _measure(0.273),
+                    'collidability_safe': _measure(0.093),
+                    'conventional': _measure(0.318),
+                    'neo': _measure(0.209),
+                },
+                'filter': {
+                    'collidability_safe': {
+                        'collisions_in_feasible_runs': 0,
+                        'feasible_runs': 36,
+                        'price': {'lost_path_share': 0.186},
+                    }
+                },
+                'pairs': {'collidability/conventional': ratio},
+            }
+        },
+    }
+    (arm / 'summary.json').write_text(json.dumps(summary))
+    lines = results_table.table(tmp_path / 'results' / 'sweeps').splitlines()
+    assert len(lines) == 3  # header, rule, one row
+    row = lines[2]
+    assert row.startswith('| [panda, kinematic](results/sweeps/panda/summary.md) | 44 |')
+    for text in ('68 % / 14 %', '27 % / 9 %', '32 % / -', '| 21 % |', 'collidability 0 of 36'):
+        assert text in row, (text, row)
+    assert '| 19 % |' in row and '0.75 [0.68, 0.82] / -' in row
