@@ -197,7 +197,8 @@ def shipped_panda_cases():
     """The shipped Panda files (limits, SNS, plane, self-collision) against the same robot bare.
 
     ``panda_shipped/<law>/<n>``: ``config/panda_<law>.yaml`` as it is (safety filter on);
-    ``panda_unfiltered/<law>/8``: the same without the safety filter (issue 17's ratio);
+    ``panda_unfiltered/<law>/<n>`` (1 and 8 spheres): the same without the safety filter
+    (issue 17's ratio);
     ``panda_bare/<law>/8``: its robot and gains with joint limits off, task scaling, no plane,
     no self-collision and no filter, the step those extras are judged against (same ellipsoids,
     same obstacles).
@@ -225,7 +226,9 @@ def shipped_panda_cases():
         cases[f'panda_bare/{law}/8'] = (robot, bare, q0, panda_obstacles(robot, 8))
         if no_filter:
             unfiltered = replace(cfg, **no_filter)
-            cases[f'panda_unfiltered/{law}/8'] = (robot, unfiltered, q0, panda_obstacles(robot, 8))
+            for count in (1, 8):
+                obstacles = panda_obstacles(robot, count)
+                cases[f'panda_unfiltered/{law}/{count}'] = (robot, unfiltered, q0, obstacles)
         for count in (1, 8, 64):
             cases[f'panda_shipped/{law}/{count}'] = (robot, cfg, q0, panda_obstacles(robot, count))
     return cases
@@ -747,12 +750,15 @@ def print_table(results: dict) -> None:
         '(what any Python step adds); cold: each after a sleep of one control period'
     )
     for law in ('kinematic', 'dynamic'):
-        on, off = cases.get(f'panda_shipped/{law}/8'), cases.get(f'panda_unfiltered/{law}/8')
-        if on and off:
-            print(
-                f'safety filter ({law}, Panda, 8 spheres): step {on["median_us"]:.1f} us with, '
-                f'{off["median_us"]:.1f} us without: {on["median_us"] / off["median_us"]:.2f}x'
-            )
+        for count in (1, 8):
+            on = cases.get(f'panda_shipped/{law}/{count}')
+            off = cases.get(f'panda_unfiltered/{law}/{count}')
+            if on and off:
+                print(
+                    f'safety filter ({law}, Panda, {count} spheres): step '
+                    f'{on["median_us"]:.1f} us with, {off["median_us"]:.1f} us without: '
+                    f'{on["median_us"] / off["median_us"]:.2f}x'
+                )
     neo = results.get('neo')
     if neo:
         print(f'NEO step (Panda, 2 moving spheres): median {neo["median_us"]:.1f} us')
