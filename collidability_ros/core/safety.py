@@ -47,9 +47,10 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigError, ModelError, NumericalError
-from .geometry import RobotGeometry
+from .geometry import RobotGeometry, geometry_of
 from .obstacles import SphereObstacles
 from .plane import PlaneParams
+from .robot import RobotModel
 
 __all__ = [
     'SafetyConfig',
@@ -212,13 +213,12 @@ class SafetyFilter:
 
     def __init__(
         self,
-        robot,
+        robot: RobotModel,
         config: SafetyConfig,
         plane: PlaneParams | None = None,
         geometry: RobotGeometry | None = None,
     ) -> None:
-        from .geometry import geometry_of  # (one cache with the metrics)
-
+        # (built once per robot object: one cache with the metrics)
         geometry = geometry_of(robot) if geometry is None else geometry
         if geometry is None:
             raise ModelError(
