@@ -102,7 +102,13 @@ class ParamSpec:
         name = name or self.name
 
         def fail() -> ConfigError:
-            return ConfigError(name, value, self.allowed(), source)
+            allowed = self.allowed()
+            if self.type in ('double', 'double_array') and _has_integer(value):
+                # ROS 2 types 0 as an integer: a double parameter needs 0.0.
+                allowed += (
+                    ' (write whole numbers with a decimal point, 0.0 not 0, as ROS 2 types them)'
+                )
+            return ConfigError(name, value, allowed, source)
 
         if self.type == 'bool':
             if not isinstance(value, bool):
@@ -225,6 +231,12 @@ def flatten(mapping: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
         else:
             out[name] = value
     return out
+
+
+def _has_integer(value: Any) -> bool:
+    """``value`` is an integer, or a list holding one (bools excluded)."""
+    items = value if isinstance(value, list | tuple) else [value]
+    return any(isinstance(v, int) and not isinstance(v, bool) for v in items)
 
 
 def _vec3(name: str, default, description: str) -> ParamSpec:

@@ -52,3 +52,14 @@ def test_a_param_dump_file_with_rclpys_own_parameters_resolves(schema):
     assert schema.resolve(dumped) == schema.resolve(given)
     with pytest.raises(ConfigError, match='start_type_description'):
         schema.resolve({**given, 'start_type_description': True})
+
+
+def test_a_double_given_as_an_integer_is_told_how_to_write_it():
+    with pytest.raises(ConfigError, match=r'0\.0 not 0') as err:
+        PLANT.resolve({'initial_position_rad': [0, 0.0, 0.0, 0.0]})
+    assert 'initial_position_rad' in str(err.value) and '\n' not in str(err.value)
+    with pytest.raises(ConfigError, match=r'0\.0 not 0'):
+        CONTROLLER.resolve({'alpha_measure': -1})
+    with pytest.raises(ConfigError) as err:  # a string is wrong for another reason: no hint
+        CONTROLLER.resolve({'alpha_measure': 'fast'})
+    assert '0.0 not 0' not in str(err.value)
