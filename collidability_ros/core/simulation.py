@@ -34,6 +34,7 @@ __all__ = [
     'period_ns',
     'TickRecorder',
     'build_run_result',
+    'put_ellipsoid_clearances',
     'robot_safety_series',
 ]
 
@@ -302,7 +303,12 @@ def simulate(
             )
         if on_tick is not None:
             on_tick(out, state, obstacles, step_us)
-    # The exact ellipsoid clearances of every tick, in one pass over the recorded poses.
+    put_ellipsoid_clearances(rec, robot, radii, minimum_only)
+    return build_run_result(scenario, rec, minimum_only)
+
+
+def put_ellipsoid_clearances(rec: TickRecorder, robot, radii, minimum_only: bool) -> None:
+    """``clearance_m`` of every recorded tick, in one pass over the recorded poses."""
     rec.put(
         'clearance_m',
         ellipsoid_clearance_series(
@@ -315,7 +321,6 @@ def simulate(
             minimum_only,
         ),
     )
-    return build_run_result(scenario, rec, minimum_only)
 
 
 def _pairs(out: ControllerOutput, name: str, n_links: int, obstacles) -> np.ndarray:

@@ -78,8 +78,8 @@ from ..core.simulation import (
     TickRecorder,
     build_run_result,
     chain_points,
-    ellipsoid_clearance_series,
     period_ns,
+    put_ellipsoid_clearances,
 )
 from ..core.tracking import ScriptedSource
 
@@ -557,18 +557,7 @@ def simulate_neo(scenario: Scenario, minimum_only: bool = False) -> tuple[RunRes
             R_WE=H_WE[:, :3, :3].copy(),
             controller_step_us=step_us,
         )
-    rec.put(
-        'clearance_m',
-        ellipsoid_clearance_series(
-            rec.array('p_WC'),
-            rec.array('R_WE'),
-            robot.a,
-            robot.b,
-            rec.array('obstacle_p_W'),
-            np.array(radii),
-            minimum_only,
-        ),
-    )
+    put_ellipsoid_clearances(rec, robot, radii, minimum_only)
     stats = {
         'neo_qp_failed_ticks': failed,
         'neo_active_ticks': active,

@@ -17,9 +17,13 @@ from collidability_ros.core.simulation import simulate
 from collidability_ros.evaluation.runner import RunKey, build_scenario, run_one
 from collidability_ros.evaluation.scenes import base_scenario, load_sweep, sample_scene
 
-rtb = pytest.importorskip('roboticstoolbox')
-sg = pytest.importorskip('spatialgeometry')
-sm = pytest.importorskip('spatialmath')
+BENCH_ONLY = (
+    'the NEO peer needs the bench-only roboticstoolbox stack: run in .venv-bench '
+    '(bench/setup_bench_env.sh)'
+)
+rtb = pytest.importorskip('roboticstoolbox', reason=BENCH_ONLY)
+sg = pytest.importorskip('spatialgeometry', reason=BENCH_ONLY)
+sm = pytest.importorskip('spatialmath', reason=BENCH_ONLY)
 neo = pytest.importorskip('collidability_ros.evaluation.neo')
 
 
