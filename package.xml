@@ -49,7 +49,7 @@
        pip-only: cyclonedds (only without rclpy: the standalone DDS runtime, runtime/dds/)
        pip-only: example-robot-data (named robots panda, ur5, ...: no key, not released into
          Jazzy; the paper's arm needs none)
-       pip-only: daqp (the safety filter's QP solver, core/safety.py; MIT)
+       pip-only: daqp (the safety filter's QP solver, core/laws/safety.py; MIT)
        pip-only: proxsuite (tests only: an independent QP solver for the safety filter's tests)
        The sweep's NEO peer (optional, bench/requirements.txt; imported only when a sweep runs
        the 'neo' measure):

@@ -99,11 +99,11 @@ def panda_urdf() -> Path:
 
 def panda_controllers(law: str):
     """(robot, ControllerConfig) for the Panda, parameters from the paper scenario files."""
-    from collidability_ros.core.config import load_scenario
-    from collidability_ros.core.controller import TrajectorySpec
-    from collidability_ros.core.dynamic_law import DynamicLawConfig
-    from collidability_ros.core.kinematic_law import KinematicLawConfig
-    from collidability_ros.core.robot import RobotModel
+    from collidability_ros.core.config.scenario import load_scenario
+    from collidability_ros.core.control.controller import TrajectorySpec
+    from collidability_ros.core.laws.dynamic_law import DynamicLawConfig
+    from collidability_ros.core.laws.kinematic_law import KinematicLawConfig
+    from collidability_ros.core.model.robot import RobotModel
 
     robot = RobotModel.from_urdf(panda_urdf(), 'panda_hand', None, gravity_m_s2=(0, 0, -9.81))
     base = load_scenario(REPO / 'config' / f'paper_{law}.yaml').controller.controller
@@ -131,7 +131,7 @@ def panda_controllers(law: str):
 
 def panda_obstacles(robot, count: int, seed: int = 0):
     """``count`` spheres (radius 5 cm) 0.2-0.6 m from the links, heading at them at 0.1-0.5 m/s."""
-    from collidability_ros.core.obstacles import SphereObstacles
+    from collidability_ros.core.model.obstacles import SphereObstacles
 
     rng = np.random.default_rng(seed)
     kin = robot.ellipsoid_kinematics(robot.create_data(), PANDA_QR)
@@ -145,7 +145,7 @@ def panda_obstacles(robot, count: int, seed: int = 0):
 
 def neo_scene_obstacles():
     """NEO's two spheres (bench/neo_peer.py): radius 5 cm, moving at 0.2 m/s along -y."""
-    from collidability_ros.core.obstacles import SphereObstacles
+    from collidability_ros.core.model.obstacles import SphereObstacles
 
     p = [[0.52, 0.4, 0.3], [0.1, 0.35, 0.65]]
     return SphereObstacles(p, [[0.0, -0.2, 0.0]] * 2, [0.05, 0.05])
@@ -156,7 +156,7 @@ def build_cases(only: tuple[str, ...] = ()):
 
     ``only``: name prefixes; the Panda cases are not built when none of them can match.
     """
-    from collidability_ros.core.config import load_scenario
+    from collidability_ros.core.config.scenario import load_scenario
 
     cases = {}
     with_panda = not only or any('panda'.startswith(o) or o.startswith('panda') for o in only)
@@ -172,7 +172,7 @@ def build_cases(only: tuple[str, ...] = ()):
         robot, cfg = panda_controllers(law)
         limited = without_limits = cfg
         if 'joint_limits' in {f.name for f in fields(cfg)}:  # a baseline may predate them
-            from collidability_ros.core.limits import JointLimitConfig
+            from collidability_ros.core.model.limits import JointLimitConfig
 
             without_limits = replace(cfg, joint_limits=JointLimitConfig(enabled=False))
             limited = replace(cfg, joint_limits=JointLimitConfig(enabled=True))
@@ -203,8 +203,8 @@ def shipped_panda_cases():
     no self-collision and no filter, the step those extras are judged against (same ellipsoids,
     same obstacles).
     """
-    from collidability_ros.core.config import load_scenario
-    from collidability_ros.core.limits import JointLimitConfig
+    from collidability_ros.core.config.scenario import load_scenario
+    from collidability_ros.core.model.limits import JointLimitConfig
 
     cases = {}
     for law in ('kinematic', 'dynamic'):
@@ -417,7 +417,7 @@ def pinocchio_floors(robot, cfg, q0, obstacles) -> tuple[list, list]:
     ``'floor'`` replays the plan; for the dynamic law also ``'separate_dynamics'``
     (:func:`separate_dynamics_plan`). Each floor has its own ``pin.Data``.
     """
-    from collidability_ros.core.controller import RedundancyController
+    from collidability_ros.core.control.controller import RedundancyController
 
     # The second step of a fresh controller at q0, with a velocity that is not q.
     q = np.array(q0, dtype=float)
@@ -474,7 +474,7 @@ def time_case(robot, cfg, q0, obstacles, repeats: int, warmup: int, cold_repeats
     steps of the same closed loop each after a ``time.sleep`` of one control period, and the
     floor on the same states, each after its own sleep.
     """
-    from collidability_ros.core.controller import RedundancyController
+    from collidability_ros.core.control.controller import RedundancyController
 
     controller = RedundancyController(robot, cfg)
     plant = robot.create_data()
@@ -685,13 +685,14 @@ def first_use_cost() -> dict:
     """Seconds to import the controller and run a first measure: cold (compile) and cached."""
     code = (
         'import time; t = time.perf_counter(); '
-        'import numpy as np; from collidability_ros.core.collidability import primary_motion; '
+        'import numpy as np; '
+        'from collidability_ros.core.measures.collidability import primary_motion; '
         'primary_motion(np.eye(3, 4), np.zeros((3, 4)), np.zeros(3)); '
         'print(time.perf_counter() - t)'
     )
     baseline = (
         'import time; t = time.perf_counter(); import numpy, pinocchio; '
-        'import collidability_ros.core.controller; print(time.perf_counter() - t)'
+        'import collidability_ros.core.control.controller; print(time.perf_counter() - t)'
     )
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)

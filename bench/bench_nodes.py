@@ -409,8 +409,8 @@ def controller_step(config: Path, rate_hz: float, steps: int = 2000) -> dict:
     The closed loop of the simulator (the file's scene and plant); the sleep leaves the caches as
     a node finds them when its next state arrives.
     """
-    from collidability_ros.core.config import load_scenario
-    from collidability_ros.core.controller import RedundancyController
+    from collidability_ros.core.config.scenario import load_scenario
+    from collidability_ros.core.control.controller import RedundancyController
 
     s = load_scenario(config)
     robot, cfg = s.controller.robot, s.controller.controller

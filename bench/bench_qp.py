@@ -4,7 +4,7 @@ The QPs are the ones the filter solves in closed loop: the shipped Panda scenes 
 dynamic law, measure 'none' so that the filter has work), every step at which the law's command
 broke a row. Each QP is solved by
 
-- DAQP (``daqp.solve``, dual active set, MIT), as ``core/safety.py`` calls it;
+- DAQP (``daqp.solve``, dual active set, MIT), as ``core/laws/safety.py`` calls it;
 - proxsuite's dense ProxQP (BSD-2), set up and solved per QP (``init`` + ``solve``), the rows
   and the box as one two-sided constraint block, tolerance 1e-9,
 
@@ -28,9 +28,9 @@ import daqp
 import numpy as np
 import proxsuite
 
-from collidability_ros.core import safety
-from collidability_ros.core.config import load_scenario
-from collidability_ros.core.simulation import simulate
+from collidability_ros.core.config.scenario import load_scenario
+from collidability_ros.core.laws import safety
+from collidability_ros.core.simulation.simulator import simulate
 
 __all__ = ['capture', 'run_daqp', 'run_proxsuite', 'main']
 

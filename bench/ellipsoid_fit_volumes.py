@@ -19,7 +19,7 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from collidability_ros.core.ellipsoid_fit import fit_link_ellipsoids, shape_points
+from collidability_ros.core.model.ellipsoid_fit import fit_link_ellipsoids, shape_points
 
 SHARE = Path(pin.__file__).parents[4] / 'share'
 ROBOTS = SHARE / 'example-robot-data/robots'

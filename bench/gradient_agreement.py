@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from collidability_ros.core.collidability import collidability, primary_motion
-from collidability_ros.core.config import load_scenario
-from collidability_ros.core.obstacles import SphereObstacles
-from collidability_ros.core.simulation import simulate
+from collidability_ros.core.config.scenario import load_scenario
+from collidability_ros.core.measures.collidability import collidability, primary_motion
+from collidability_ros.core.model.obstacles import SphereObstacles
+from collidability_ros.core.simulation.simulator import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -44,7 +44,7 @@ _LWA = pin.LOCAL_WORLD_ALIGNED
 def kernel_chain(robot, cfg, obstacles, t_s: float):
     """``chain(q, v)``: the kinematic step at ``t_s`` as kernel calls on preallocated arrays."""
     from collidability_ros.core._compiled import kernels
-    from collidability_ros.core.limits import joint_position_index
+    from collidability_ros.core.model.limits import joint_position_index
 
     k = kernels()
     model, data = robot.model, robot.create_data()
@@ -139,7 +139,7 @@ def _median_us(function, calls: int) -> float:
 
 def time_case(name: str, rounds: int, calls: int) -> dict:
     """Each variant ``calls`` times per round, the variants in turns; medians over rounds."""
-    from collidability_ros.core.controller import RedundancyController
+    from collidability_ros.core.control.controller import RedundancyController
 
     robot, cfg, q0, obstacles = bc.build_cases((name,))[name]
     plain = cfg.plane is None and cfg.self_collision is None and not cfg.orientation

@@ -60,7 +60,7 @@ redundancy_controller:
     self_collision:
       enabled: true
     alpha_self_collision: -0.01
-    # Safety filter after the law (core/safety.py): a hard barrier on the distance of the
+    # Safety filter after the law (core/laws/safety.py): a hard barrier on the distance of the
     # URDF's collision geometry to every sphere and to the plane; the measure keeps the
     # motion small, the filter keeps the robot clear where the null space cannot.
     safety:

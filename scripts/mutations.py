@@ -92,7 +92,8 @@ def _check_imports_the_copy(tree: Path, env: dict[str, str]) -> None:
 
 def _compile_kernels(tree: Path, env: dict[str, str]) -> None:
     """Fill the copy's kernel cache once, before pytest and its node processes all compile."""
-    code = 'from collidability_ros.core import _compiled, plane; '
+    code = 'from collidability_ros.core import _compiled; '
+    code += 'from collidability_ros.core.measures import plane; '
     code += '_compiled.kernels(); plane.term_kernels()'
     subprocess.run([sys.executable, '-c', code], cwd=tree, env=env, check=True)
 

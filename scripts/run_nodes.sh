@@ -123,7 +123,7 @@ if [ -z "$mode" ]; then  # the file's own mode decides use_sim_time
   # shellcheck disable=SC2086  # the shebang may be "/usr/bin/env python3"
   mode="$(${node_python:-python3} - "$config" 2>/dev/null <<'PY' || true
 import sys
-from collidability_ros.core.config import load_scenario
+from collidability_ros.core.config.scenario import load_scenario
 print(load_scenario(sys.argv[1]).plant.timing_mode)
 PY
 )"

@@ -44,7 +44,7 @@ import sys
 import pinocchio as pin
 import yaml
 
-from collidability_ros.core.config import load_scenario
+from collidability_ros.core.config.scenario import load_scenario
 
 plant = load_scenario(sys.argv[1]).plant
 data = plant.robot.create_data()

@@ -1,12 +1,12 @@
 """``collidability_report RUN.mcap [--compare OTHER.mcap] --out DIR``: figures and metrics.
 
-Rebuilds the run's :class:`~collidability_ros.core.run_result.RunResult` from the recording
-(:func:`~collidability_ros.recording.rebuild.run_result_from_recording`) and writes what
+Rebuilds the run's :class:`~collidability_ros.core.simulation.run_result.RunResult` from the
+recording (:func:`~collidability_ros.recording.rebuild.run_result_from_recording`) and writes what
 ``collidability_sim`` writes for an in-process run: the figures of
 :func:`~collidability_ros.plots.write_figures` and ``metrics.json``
-(:func:`~collidability_ros.core.metrics.compute_metrics`). With ``--compare``, the other run's
-files go to ``DIR/<label>/``, the norm comparisons to ``DIR`` and a side-by-side metrics table
-to ``DIR/comparison.md`` (also printed).
+(:func:`~collidability_ros.core.simulation.metrics.compute_metrics`). With ``--compare``, the
+other run's files go to ``DIR/<label>/``, the norm comparisons to ``DIR`` and a side-by-side
+metrics table to ``DIR/comparison.md`` (also printed).
 
 An unfinished recording (killed recorder) is read up to its last complete chunk, with a warning
 saying how much was recovered. A file that is not MCAP, has unknown schemas or lacks what a
@@ -23,8 +23,8 @@ import sys
 import warnings
 
 from collidability_ros.core.exceptions import CollidabilityError
-from collidability_ros.core.metrics import RunMetrics, compute_metrics
-from collidability_ros.core.run_result import RunResult
+from collidability_ros.core.simulation.metrics import RunMetrics, compute_metrics
+from collidability_ros.core.simulation.run_result import RunResult
 
 __all__ = ['main', 'comparison_table', 'write_report']
 

@@ -16,9 +16,9 @@ from pathlib import Path
 import sys
 import time
 
-from ..core.config import load_scenario, parse_overrides
+from ..core.config.scenario import load_scenario, parse_overrides
 from ..core.exceptions import CollidabilityError
-from ..core.simulation import simulate
+from ..core.simulation.simulator import simulate
 from .report import write_report
 
 __all__ = ['main', 'build_parser', 'format_table']

@@ -3,18 +3,18 @@
 Nothing here imports rclpy, message types or DDS (a test enforces it).
 """
 
-from .collidability import CollidabilityParams, MeasureResult, Region, collidability
-from .config import Scenario, load_scenario
-from .controller import ControllerConfig, ControllerOutput, RedundancyController
-from .conventional import ConventionalParams, clearances, conventional
+from .config.scenario import Scenario, load_scenario
+from .control.controller import ControllerConfig, ControllerOutput, RedundancyController
 from .exceptions import CollidabilityError, ConfigError, InputError, ModelError, NumericalError
-from .manipulability import manipulability
-from .metrics import RunMetrics, compute_metrics
-from .obstacles import SphereObstacles
-from .plant import Plant, PlantConfig
-from .robot import LinkEllipsoid, RobotModel, paper_arm_urdf_path
-from .run_result import RunInfo, RunResult
-from .simulation import simulate
+from .measures.collidability import CollidabilityParams, MeasureResult, Region, collidability
+from .measures.conventional import ConventionalParams, clearances, conventional
+from .measures.manipulability import manipulability
+from .model.obstacles import SphereObstacles
+from .model.robot import LinkEllipsoid, RobotModel, paper_arm_urdf_path
+from .plant.plant import Plant, PlantConfig
+from .simulation.metrics import RunMetrics, compute_metrics
+from .simulation.run_result import RunInfo, RunResult
+from .simulation.simulator import simulate
 
 __all__ = [
     'CollidabilityError',

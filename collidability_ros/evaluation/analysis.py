@@ -60,7 +60,8 @@ PAIRS = (
 )
 # A run loses the path when its largest tracking error exceeds this share of the path length.
 LOST_PATH_FRACTION = 0.1
-# Columns of the safety filter's counts (``core.metrics.RunMetrics``; absent in older sweeps).
+# Columns of the safety filter's counts (``core.simulation.metrics.RunMetrics``; absent in older
+# sweeps).
 SAFETY_COLUMNS = ('safety_active_ticks', 'safety_infeasible_ticks')
 # Why a start draw was redrawn (columns ``redraws_<reason>``, see :mod:`.scenes`).
 REDRAW_REASONS = ('singular', 'limit', 'collision')

@@ -20,12 +20,14 @@ against every sphere, ``n`` the unit normal from the link's nearest point to the
 step as neo.py writes it (``bench/neo_peer.py`` times the same function on neo.py's own scene).
 
 In a sweep scene (:func:`simulate_neo`, the measure label ``neo``) NEO drives the same plant as
-the kinematic law (:class:`~collidability_ros.core.plant.Plant` in velocity mode, the base
+the kinematic law (:class:`~collidability_ros.core.plant.plant.Plant` in velocity mode, the base
 file's rates, the same start, the spheres through the same scripted tracker, predicted to each
 tick), and its run is judged like every other: the same :class:`~collidability_ros.core.
-run_result.RunResult` fields (:func:`~collidability_ros.core.simulation.build_run_result`: the
-URDF meshes' clearances, joint-limit excess, plane and self clearances), so
-:func:`~collidability_ros.core.metrics.compute_metrics` applies unchanged. What the sweep adds
+simulation.run_result.RunResult` fields
+(:func:`~collidability_ros.core.simulation.simulator.build_run_result`: the URDF meshes'
+clearances, joint-limit excess, plane and self clearances), so
+:func:`~collidability_ros.core.simulation.metrics.compute_metrics` applies unchanged. What the
+sweep adds
 to neo.py, and why:
 
 - **The goal is the scene's path, not its end.** ``Tep(t)`` is the path point ``x_d(t)`` with
@@ -69,19 +71,19 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..core.config import Scenario
+from ..core.config.scenario import Scenario
 from ..core.exceptions import ConfigError, NumericalError
-from ..core.obstacles import SphereObstacles
-from ..core.plant import Plant
-from ..core.run_result import RunResult
-from ..core.simulation import (
+from ..core.model.obstacles import SphereObstacles
+from ..core.model.tracking import ScriptedSource
+from ..core.plant.plant import Plant
+from ..core.simulation.run_result import RunResult
+from ..core.simulation.simulator import (
     TickRecorder,
     build_run_result,
     chain_points,
     period_ns,
     put_ellipsoid_clearances,
 )
-from ..core.tracking import ScriptedSource
 
 __all__ = [
     'PANDA_JOINTS',
@@ -485,7 +487,7 @@ class NeoController:
 
 
 def simulate_neo(scenario: Scenario, minimum_only: bool = False) -> tuple[RunResult, dict]:
-    """Run NEO on a scenario's plant, spheres and path, as ``core.simulation.simulate`` does.
+    """Run NEO on a scenario's plant, spheres and path, as ``simulator.simulate`` does.
 
     The same lockstep timing (integer nanoseconds, the tracker at its own rate, the command
     held by the plant between ticks) and the same recorded series; the fields NEO has no

@@ -1,11 +1,12 @@
 """Runs of a sweep: one (scene, law, measure, gain factor) per run, resumable, any executor.
 
-Each run builds a :class:`~collidability_ros.core.config.Scenario` from the law's base file and
-the scene (start configuration, path, spheres, duration) and simulates it in process
-(:func:`collidability_ros.core.simulation.simulate`, no recording, no figures). Its row holds
-the scene's descriptors, the run's metrics (:func:`~collidability_ros.core.metrics.
-compute_metrics`, whatever fields it has), the wall and CPU time of the simulation (``wall_s``,
-``cpu_s``: the CPU time of the worker process, which a loaded machine does not inflate) and
+Each run builds a :class:`~collidability_ros.core.config.scenario.Scenario` from the law's base
+file and the scene (start configuration, path, spheres, duration) and simulates it in process
+(:func:`collidability_ros.core.simulation.simulator.simulate`, no recording, no figures). Its row
+holds the scene's descriptors, the run's metrics
+(:func:`~collidability_ros.core.simulation.metrics. compute_metrics`, whatever fields it has), the
+wall and CPU time of the simulation (``wall_s``, ``cpu_s``: the CPU time of the worker process,
+which a loaded machine does not inflate) and
 the effort split of the law:
 
 - dynamic: ``tau_R_norm_integral = int |tau_R| dt`` (task torque, posture-dependent) and
@@ -46,11 +47,11 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from ..core.config import Scenario
+from ..core.config.scenario import Scenario
 from ..core.exceptions import CollidabilityError, ConfigError
-from ..core.metrics import RunMetrics, compute_metrics
-from ..core.safety import SafetyConfig
-from ..core.simulation import simulate
+from ..core.laws.safety import SafetyConfig
+from ..core.simulation.metrics import RunMetrics, compute_metrics
+from ..core.simulation.simulator import simulate
 from .scenes import MEASURE_VARIANTS, Scene, SweepSpec, base_scenario, load_sweep, sample_scene
 
 __all__ = [

@@ -9,7 +9,7 @@ parameter file per law, the measures and gain factors to run, and the distributi
   task-only motion, no link-obstacle clearance below ``start.clearance_min_m`` at t = 0,
   (optionally) no two link ellipsoids that may collide closer than
   ``start.self_clearance_min_m`` (exact distances, :mod:`~collidability_ros.core.
-  self_collision`), and no link below the base file's keep-out plane, if it has one;
+  measures.self_collision`), and no link below the base file's keep-out plane, if it has one;
 - a feasible path: the task-only motion (the roll-out below) ends on the path's end, keeps
   every bounded joint ``start.joint_margin_rad`` inside its limits, needs at most
   ``start.task_speed_max_fraction`` of the kinematic law's joint speed bound (at the path's
@@ -46,14 +46,14 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
-from ..core.config import Scenario, load_scenario
-from ..core.controller import TrajectorySpec
-from ..core.conventional import clearances
+from ..core.config.scenario import Scenario, load_scenario
+from ..core.control.controller import TrajectorySpec
 from ..core.exceptions import ConfigError
-from ..core.obstacles import SphereObstacles
-from ..core.plane import ellipsoid_plane_distance
-from ..core.robot import RobotModel
-from ..core.self_collision import ellipsoid_pair_distances, self_collision_pairs
+from ..core.measures.conventional import clearances
+from ..core.measures.plane import ellipsoid_plane_distance
+from ..core.measures.self_collision import ellipsoid_pair_distances, self_collision_pairs
+from ..core.model.obstacles import SphereObstacles
+from ..core.model.robot import RobotModel
 
 __all__ = [
     'MEASURE_VARIANTS',
@@ -74,7 +74,7 @@ class MeasureVariant(NamedTuple):
     Attributes:
         measure: The controller's measure (``'none'`` for a peer).
         transition: The collidability transition (``'paper'`` or ``'smooth'``).
-        safe: Run with the safety filter (:mod:`collidability_ros.core.safety`): the base
+        safe: Run with the safety filter (:mod:`collidability_ros.core.laws.safety`): the base
             file's ``SafetyConfig`` if it has one, else the defaults; without it the filter is
             off whatever the base file says.
         peer: ``None`` (this package's controller) or the peer controller run instead

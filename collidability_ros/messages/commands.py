@@ -1,4 +1,4 @@
-"""Joint commands on the wire in the three types of :mod:`collidability_ros.core.command_io`.
+"""Joint commands on the wire in the three types of :mod:`~.core.commands.command_io`.
 
 - ``joint_state``: as :func:`~collidability_ros.messages.conversions.command_msg` (velocity or
   effort by name, stamped with the ``joint_states`` stamp it answers).
@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from collidability_ros.core.command_io import CommandIO
+from collidability_ros.core.commands.command_io import CommandIO
 from collidability_ros.core.exceptions import InputError
 from collidability_ros.messages.conversions import JointOrder, stamp_ns, time_msg
 from collidability_ros.runtime.msgs import (

@@ -22,11 +22,15 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from collidability_ros.core.controller import ControllerOutput
+from collidability_ros.core.control.controller import ControllerOutput
 from collidability_ros.core.exceptions import InputError
-from collidability_ros.core.joint_space import configuration, has_continuous_joints, positions
-from collidability_ros.core.obstacles import SphereObstacles
-from collidability_ros.core.robot import EllipsoidKinematics
+from collidability_ros.core.model.joint_space import (
+    configuration,
+    has_continuous_joints,
+    positions,
+)
+from collidability_ros.core.model.obstacles import SphereObstacles
+from collidability_ros.core.model.robot import EllipsoidKinematics
 from collidability_ros.messages import telemetry
 from collidability_ros.runtime.msgs import (
     ColorRGBA,

@@ -1,7 +1,7 @@
 """Layout of the controller's per-step telemetry (``~/telemetry``, std_msgs/Float64MultiArray).
 
-Pure Python: packs a :class:`~collidability_ros.core.controller.ControllerOutput` into a flat
-list of floats plus block labels, and unpacks it, so that the node, the in-process simulator's
+Pure Python: packs a :class:`~collidability_ros.core.control.controller.ControllerOutput` into a
+flat list of floats plus block labels, and unpacks it, so that the node, the in-process simulator's
 recording and the report share one definition. Blocks, in order (``layout.dim[k].label`` is
 the block name, ``layout.dim[k].size`` its length):
 
@@ -10,17 +10,17 @@ the block name, ``layout.dim[k].size`` its length):
   controller step time [us];
 - ``qdot_N`` (n): null-space joint velocity [rad/s];
 - ``pair_region`` (L x N, row-major by link): collidability region codes
-  (:class:`~collidability_ros.core.collidability.Region`);
+  (:class:`~collidability_ros.core.measures.collidability.Region`);
 - ``pair_distance_m`` (L x N): predicted distance per pair [m];
 - ``joint_saturation`` (n): per joint 0 (free), 1 (the law's command, or for the dynamic law
   its torque or acceleration, on a bound) or 2 (held at a bound by SNS, removed from the task);
   of the law's command, before the safety filter;
-- ``safety`` (:data:`SAFETY`): the safety filter's step (:mod:`collidability_ros.core.safety`):
-  its status (0 unchanged, 4 slowed for a collision, 5 halted: no command within the bounds
-  held every pair clear), the pairs it constrained, the smallest signed distance it saw [m]
-  (inf: none within its influence distance), the largest excess of a row over its bound
-  [m/s] and what the change cost the task ([m/s] kinematic, [m/s^2] dynamic); NaN when the
-  filter is off.
+- ``safety`` (:data:`SAFETY`): the safety filter's step
+  (:mod:`collidability_ros.core.laws.safety`): its status (0 unchanged, 4 slowed for a collision,
+  5 halted: no command within the bounds held every pair clear), the pairs it constrained, the
+  smallest signed distance it saw [m] (inf: none within its influence distance), the largest
+  excess of a row over its bound [m/s] and what the change cost the task ([m/s] kinematic, [m/s^2]
+  dynamic); NaN when the filter is off.
 
 Recordings made before ``joint_saturation`` (four blocks) or ``safety`` (five) existed still
 decode, with those blocks empty.

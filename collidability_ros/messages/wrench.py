@@ -8,7 +8,7 @@ that frame. Any other frame is malformed input.
 from __future__ import annotations
 
 from collidability_ros.core.exceptions import InputError
-from collidability_ros.core.plant import EndEffectorWrench
+from collidability_ros.core.plant.plant import EndEffectorWrench
 from collidability_ros.messages.conversions import WORLD_FRAME
 
 __all__ = ['parse_wrench']

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from collidability_ros.core.command_io import CommandIO, gravity_torque
+from collidability_ros.core.commands.command_io import CommandIO, gravity_torque
 from collidability_ros.messages import commands
 from collidability_ros.runtime import Node
 

@@ -19,11 +19,11 @@ moveit_ros/moveit_servo/config/servo_parameters.yaml):
 - ``~/switch_command_type`` (std_msgs/Int8, Servo's CommandType numbering: 1 twist, 2 pose):
   the topic form of Servo's ``~/switch_command_type`` service; another value is warned about
   and ignored.
-- ``~/status`` (std_msgs/Int8, :data:`~collidability_ros.core.live_command.STATUS`): published
-  on change (reliable, transient local, so a late subscriber gets the current code).
+- ``~/status`` (std_msgs/Int8, :data:`~collidability_ros.core.commands.live_command.STATUS`):
+  published on change (reliable, transient local, so a late subscriber gets the current code).
 
 The shaping itself (limits, staleness, the online path, the orientation) is the pure
-:class:`~collidability_ros.core.live_command.LiveTrajectory`.
+:class:`~collidability_ros.core.commands.live_command.LiveTrajectory`.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from collidability_ros.core.live_command import (
+from collidability_ros.core.commands.live_command import (
     COMMAND_TYPE_POSE,
     COMMAND_TYPE_TWIST,
     STATUS_TEXT,

@@ -4,8 +4,8 @@ A node registers one :class:`LiveParameters` after it has declared its parameter
 (``add_on_set_parameters_callback``, rclpy's API, so the same code runs on both runtimes):
 
 - a **tunable** parameter (the node's table: :data:`CONTROLLER_TUNABLE`, ...) is checked by its
-  :class:`~collidability_ros.core.params.ParamSpec` and then by building the node's new settings
-  with ``dataclasses.replace`` on the frozen configs (their ``__post_init__`` checks the
+  :class:`~collidability_ros.core.config.params.ParamSpec` and then by building the node's new
+  settings with ``dataclasses.replace`` on the frozen configs (their ``__post_init__`` checks the
   cross-parameter rules, e.g. ``safety.margin_m`` below ``safety.influence_distance_m``). Any
   problem refuses the whole set with the one-line :class:`ConfigError` text of start-up
   (``invalid parameter 'redundancy_controller.alpha_plane' in set_parameters: got ...;
@@ -30,8 +30,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import replace
 from typing import Any
 
+from collidability_ros.core.config.params import NodeSchema, ParamSpec
 from collidability_ros.core.exceptions import ConfigError
-from collidability_ros.core.params import NodeSchema, ParamSpec
 from collidability_ros.runtime import SetParametersResult
 
 __all__ = [
@@ -300,9 +300,10 @@ class LiveParameters:
 def retune_controller(controller: Any, settings: Any, inputs: Any, live: Any) -> None:
     """Swap ``settings`` (from :meth:`LiveParameters.take`) into a running controller node.
 
-    ``controller``: its :class:`~collidability_ros.core.controller.RedundancyController` (the
-    config is read at each step; the live trajectory, if any, is kept), ``inputs``: its
-    :class:`~collidability_ros.core.control_inputs.ControlInputs` (the timeouts), ``live``: its
+    ``controller``: its :class:`~collidability_ros.core.control.controller.RedundancyController`
+    (the config is read at each step; the live trajectory, if any, is kept), ``inputs``: its
+    :class:`~collidability_ros.core.control.control_inputs.ControlInputs` (the timeouts),
+    ``live``: its
     :class:`.live_input.LiveInput` or None (the shaping bounds of the live trajectory and of
     its motion in progress). The safety filter reads its ``config`` at each call.
     """

@@ -18,10 +18,14 @@ from __future__ import annotations
 from dataclasses import replace
 import sys
 
-from collidability_ros.core.config import TrackerSettings, tracker_settings
+from collidability_ros.core.config.params import TRACKER
+from collidability_ros.core.config.scenario import TrackerSettings, tracker_settings
 from collidability_ros.core.exceptions import InputError
-from collidability_ros.core.params import TRACKER
-from collidability_ros.core.tracking import ConstantVelocityTracker, KalmanParams, ScriptedSource
+from collidability_ros.core.model.tracking import (
+    ConstantVelocityTracker,
+    KalmanParams,
+    ScriptedSource,
+)
 from collidability_ros.messages import conversions as conv
 from collidability_ros.nodes.common import CLOCK_QOS, RELIABLE, Warnings, input_kind, now_ns, run
 from collidability_ros.nodes.live_parameters import (

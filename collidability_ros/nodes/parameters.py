@@ -1,10 +1,10 @@
 """Declare a node's parameters from the core table, read them back, validate them once.
 
-Every :class:`~collidability_ros.core.params.ParamSpec` of a
-:class:`~collidability_ros.core.params.NodeSchema` becomes one ``declare_parameter`` with a
+Every :class:`~collidability_ros.core.config.params.ParamSpec` of a
+:class:`~collidability_ros.core.config.params.NodeSchema` becomes one ``declare_parameter`` with a
 :class:`ParameterDescriptor` (description with unit, range, allowed values; read-only, or, for
 a node that tunes live, the reason a structural one cannot change: :mod:`.live_parameters`)
-and a typed value (an optional parameter's :data:`~collidability_ros.core.params.UNSET`
+and a typed value (an optional parameter's :data:`~collidability_ros.core.config.params.UNSET`
 sentinel); per-item
 parameters (``obstacles.<name>.radius_m``) are declared after their item-name list is read.
 The values are validated with :meth:`NodeSchema.resolve`, and overrides that name no declared
@@ -21,9 +21,9 @@ from pathlib import Path
 import sys
 from typing import Any, TypeVar
 
-from collidability_ros.core.config import FILE_PARAMETERS, anchor_file_parameters
+from collidability_ros.core.config.params import UNSET, NodeSchema, ParamSpec
+from collidability_ros.core.config.scenario import FILE_PARAMETERS, anchor_file_parameters
 from collidability_ros.core.exceptions import ConfigError
-from collidability_ros.core.params import UNSET, NodeSchema, ParamSpec
 from collidability_ros.nodes.live_parameters import read_only_text
 from collidability_ros.runtime import (
     RUNTIME,

@@ -16,7 +16,7 @@ and ROS time are integer nanoseconds [ns], wall time is monotonic seconds [s].
 A bounded run (``duration_s`` > 0: simulated time in lockstep, wall time in realtime) logs a
 summary and raises :class:`~.common.RunComplete` when done. Counts and latencies:
 :class:`~.timing.PlantAccounting`; ticks and the safe command:
-:class:`~collidability_ros.core.plant_ticks.PlantTicks`.
+:class:`~collidability_ros.core.simulation.plant_ticks.PlantTicks`.
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from collidability_ros.core.config import PlantSettings
-from collidability_ros.core.plant_ticks import PlantTicks
+from collidability_ros.core.config.scenario import PlantSettings
+from collidability_ros.core.simulation.plant_ticks import PlantTicks
 from collidability_ros.messages.conversions import format_value
 from collidability_ros.nodes.common import RunComplete, Warnings
 from collidability_ros.nodes.timing import (

@@ -66,7 +66,7 @@ _PARAMS = (
 
 def _checked_metadata(scenario_file: str, overrides: list[str]) -> dict[str, str]:
     """The scenario metadata, once the file with its overrides has loaded (fail early)."""
-    from collidability_ros.core.config import load_scenario, parse_overrides
+    from collidability_ros.core.config.scenario import load_scenario, parse_overrides
 
     values = parse_overrides(overrides)
     load_scenario(scenario_file, values)

@@ -21,7 +21,7 @@ input (NaN/Inf, wrong lengths, unknown or missing joints, empty arrays, future s
 stale input (older than ``joint_state_timeout_s`` / ``obstacle_timeout_s``) are logged as a
 throttled warning naming the problem, and the safe command (zero velocity, or gravity
 compensation with damping) is published until valid input returns
-(:mod:`collidability_ros.core.control_inputs`).
+(:mod:`collidability_ros.core.control.control_inputs`).
 """
 
 from __future__ import annotations
@@ -29,12 +29,12 @@ from __future__ import annotations
 from dataclasses import replace
 import sys
 
-from collidability_ros.core.config import ControllerSettings, controller_settings
-from collidability_ros.core.control_inputs import CONTROL, SAFE, ControlInputs, warm_up
-from collidability_ros.core.controller import RedundancyController
+from collidability_ros.core.commands.live_command import STATUS, LiveTrajectory
+from collidability_ros.core.config.params import CONTROLLER
+from collidability_ros.core.config.scenario import ControllerSettings, controller_settings
+from collidability_ros.core.control.control_inputs import CONTROL, SAFE, ControlInputs, warm_up
+from collidability_ros.core.control.controller import RedundancyController
 from collidability_ros.core.exceptions import InputError
-from collidability_ros.core.live_command import STATUS, LiveTrajectory
-from collidability_ros.core.params import CONTROLLER
 from collidability_ros.messages import conversions as conv
 from collidability_ros.nodes.command_output import CommandOutput
 from collidability_ros.nodes.common import LATEST, RELIABLE, Warnings, input_kind, now_ns, run

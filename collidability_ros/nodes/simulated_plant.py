@@ -22,7 +22,7 @@ in lockstep, ``/clock``.
   ``joint_command`` stamped ``t_k``, re-publishing both every 50 ms of wall time meanwhile. A
   wait longer than ``lockstep_timeout_s`` (30 s for the first command) is reported and the
   safe command is applied instead. Then ``steps_per_joint_state`` plant steps, next tick. The
-  arithmetic is that of :func:`collidability_ros.core.simulation.simulate`.
+  arithmetic is that of :func:`collidability_ros.core.simulation.simulator.simulate`.
 
 With ``duration_s`` > 0 the node exits 0 after that much (simulated or wall) time.
 """
@@ -32,9 +32,9 @@ from __future__ import annotations
 import sys
 import time
 
-from collidability_ros.core.config import PlantSettings, plant_settings
+from collidability_ros.core.config.params import PLANT
+from collidability_ros.core.config.scenario import PlantSettings, plant_settings
 from collidability_ros.core.exceptions import ConfigError, InputError
-from collidability_ros.core.params import PLANT
 from collidability_ros.messages import commands
 from collidability_ros.messages import conversions as conv
 from collidability_ros.messages.wrench import parse_wrench

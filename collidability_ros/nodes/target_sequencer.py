@@ -1,7 +1,7 @@
 """``target_sequencer``: a list of end-effector goals on ``pose_target_cmds``.
 
-Parameters (:data:`~collidability_ros.core.params.SEQUENCER`): ``targets.names`` and per goal
-``targets.<name>.position_m``, ``targets.<name>.time_s`` (seconds since the first
+Parameters (:data:`~collidability_ros.core.config.params.SEQUENCER`): ``targets.names`` and per
+goal ``targets.<name>.position_m``, ``targets.<name>.time_s`` (seconds since the first
 ``joint_states``; < 0: once the end effector is within ``tolerance_m`` of the previous goal)
 and ``targets.<name>.orientation_xyzw`` (a unit quaternion in world; all zeros, the default:
 the end effector's orientation at the first ``joint_states``, held), the robot description
@@ -17,9 +17,13 @@ import sys
 
 import pinocchio as pin
 
+from collidability_ros.core.config.params import SEQUENCER
+from collidability_ros.core.config.sequence import (
+    SequencerSettings,
+    TargetSequence,
+    sequencer_settings,
+)
 from collidability_ros.core.exceptions import InputError
-from collidability_ros.core.params import SEQUENCER
-from collidability_ros.core.sequence import SequencerSettings, TargetSequence, sequencer_settings
 from collidability_ros.messages import conversions as conv
 from collidability_ros.nodes.common import LATEST, RunComplete, Warnings, input_kind, now_ns, run
 from collidability_ros.nodes.parameters import load_settings

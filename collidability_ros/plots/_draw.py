@@ -12,7 +12,7 @@ from matplotlib.patches import Patch, Polygon
 import numpy as np
 
 from collidability_ros.core.exceptions import InputError
-from collidability_ros.core.run_result import RunResult
+from collidability_ros.core.simulation.run_result import RunResult
 
 __all__ = [
     'ARM_CMAP',

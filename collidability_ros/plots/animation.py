@@ -8,7 +8,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from PIL import Image
 
 from collidability_ros.core.exceptions import InputError
-from collidability_ros.core.run_result import RunResult
+from collidability_ros.core.simulation.run_result import RunResult
 from collidability_ros.plots._draw import (
     ARM_CMAP,
     SPHERE_CMAP,

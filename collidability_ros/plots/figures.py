@@ -1,7 +1,8 @@
 """Figures of a run (the paper's Figs. 3 to 8) and a diagnostic clearance figure, as PNG files.
 
-Each ``plot_*`` function takes :class:`~collidability_ros.core.run_result.RunResult` (s) and an
-output path, writes a PNG with the Agg renderer (no display, no pyplot) and returns the path.
+Each ``plot_*`` function takes :class:`~collidability_ros.core.simulation.run_result.RunResult`
+(s) and an output path, writes a PNG with the Agg renderer (no display, no pyplot) and returns the
+path.
 :func:`write_figures` and :func:`write_comparison` write the standard sets with stable names, so
 the in-process simulator and the MCAP report produce the same files.
 """
@@ -14,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from collidability_ros.core.exceptions import InputError
-from collidability_ros.core.run_result import RunResult
+from collidability_ros.core.simulation.run_result import RunResult
 from collidability_ros.plots._draw import (
     ARM_CMAP,
     SPHERE_CMAP,

@@ -1,8 +1,8 @@
-"""Rebuild a run's :class:`~collidability_ros.core.run_result.RunResult` from its recording.
+"""Rebuild a run's :class:`~.core.simulation.run_result.RunResult` from its recording.
 
 One plotting and metrics code path for both sources: figures and ``metrics.json`` come from a
-RunResult, built in process by :func:`~collidability_ros.core.simulation.simulate` or here from
-an MCAP file written by the recorder node or by ``collidability_sim``.
+RunResult, built in process by :func:`~collidability_ros.core.simulation.simulator.simulate` or
+here from an MCAP file written by the recorder node or by ``collidability_sim``.
 
 Ticks are the joint-state stamps that the controller answered: a ``joint_states`` message, the
 ``joint_command`` with the same header stamp and the telemetry sample of that time. Fields come
@@ -17,7 +17,7 @@ from recorded quantities only:
 * obstacles: the latest ``obstacles`` state stamped at or before the tick, predicted to the tick
   (centre, ARROW velocity, radius = scale / 2);
 * ``x_e``, chain, ellipsoid poses: forward kinematics of ``q`` on the parameter file's model;
-  ``clearance_m``: :func:`~collidability_ros.core.conventional.clearances` (coal, exact);
+  ``clearance_m``: :func:`~collidability_ros.core.measures.conventional.clearances` (coal, exact);
 * run info (law, measure, names, limits, period): the parameter file stored in the
   ``collidability_ros`` metadata record.
 
@@ -38,13 +38,13 @@ import warnings
 import numpy as np
 import pinocchio as pin
 
-from collidability_ros.core.config import Scenario
-from collidability_ros.core.conventional import clearances
+from collidability_ros.core.config.scenario import Scenario
 from collidability_ros.core.exceptions import CollidabilityError
-from collidability_ros.core.obstacles import SphereObstacles
-from collidability_ros.core.plant import Plant
-from collidability_ros.core.run_result import RunResult
-from collidability_ros.core.simulation import (
+from collidability_ros.core.measures.conventional import clearances
+from collidability_ros.core.model.obstacles import SphereObstacles
+from collidability_ros.core.plant.plant import Plant
+from collidability_ros.core.simulation.run_result import RunResult
+from collidability_ros.core.simulation.simulator import (
     TickRecorder,
     build_run_result,
     chain_points,

@@ -1,8 +1,8 @@
 """MCAP recording of an in-process simulation, in the layout the recorder node writes.
 
 :class:`SimulationRecorder` is an ``on_tick`` callback for
-:func:`~collidability_ros.core.simulation.simulate`: at each control tick it serialises the
-messages the three nodes would publish in lockstep mode, with the same stamps, and writes them
+:func:`~collidability_ros.core.simulation.simulator.simulate`: at each control tick it serialises
+the messages the three nodes would publish in lockstep mode, with the same stamps, and writes them
 with log time = publish time = simulated time (as a recorder with ``use_sim_time`` logs them):
 
 * ``obstacles`` at the tracker's own ticks (stamp = sample time, the same samples the simulator
@@ -16,7 +16,7 @@ with log time = publish time = simulated time (as a recorder with ``use_sim_time
 The file's ``collidability_ros`` metadata holds the parameter file and the resolved parameter
 values (file parameters made absolute: they are stored as overrides), so
 :func:`~collidability_ros.recording.rebuild.run_result_from_recording` reproduces the run's
-:class:`~collidability_ros.core.run_result.RunResult`.
+:class:`~collidability_ros.core.simulation.run_result.RunResult`.
 """
 
 from __future__ import annotations
@@ -26,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from collidability_ros.core.config import Scenario, anchor_file_parameters
-from collidability_ros.core.run_result import RunResult
-from collidability_ros.core.simulation import period_ns, simulate
-from collidability_ros.core.tracking import ScriptedSource
+from collidability_ros.core.config.scenario import Scenario, anchor_file_parameters
+from collidability_ros.core.model.tracking import ScriptedSource
+from collidability_ros.core.simulation.run_result import RunResult
+from collidability_ros.core.simulation.simulator import period_ns, simulate
 from collidability_ros.recording.system import SCENARIO_METADATA, SYSTEM_TOPICS, scenario_metadata
 from collidability_ros.recording.wire import clock_msg
 from collidability_ros.recording.writer import McapWriter

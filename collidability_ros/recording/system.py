@@ -14,7 +14,7 @@ import tempfile
 
 import yaml
 
-from collidability_ros.core.config import Scenario, load_scenario
+from collidability_ros.core.config.scenario import Scenario, load_scenario
 from collidability_ros.core.exceptions import CollidabilityError, ConfigError
 from collidability_ros.recording.errors import RecordingError
 from collidability_ros.recording.qos import QOS_DEFAULT, QosProfile

@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from collidability_ros.core.controller import RedundancyController
+from collidability_ros.core.control.controller import RedundancyController
 
 BENCH = Path(__file__).resolve().parents[2] / 'bench'
 # The script by its path (bench/ is not a package, nor on sys.path).

@@ -12,8 +12,8 @@ from metrics_helpers import assert_same_metrics
 import pytest
 
 from collidability_ros.cli.report import main
-from collidability_ros.core.config import load_scenario
-from collidability_ros.core.metrics import compute_metrics
+from collidability_ros.core.config.scenario import load_scenario
+from collidability_ros.core.simulation.metrics import compute_metrics
 from collidability_ros.recording.sim_bag import record_simulation
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
@@ -106,7 +106,7 @@ def test_bad_file_gives_one_error_line_and_exit_2(tmp_path, kind):
 
 def test_table_puts_safety_first_and_shows_the_ratio_of_two_runs():
     from collidability_ros.cli.report import SAFETY_METRICS, comparison_table
-    from collidability_ros.core.metrics import RunMetrics
+    from collidability_ros.core.simulation.metrics import RunMetrics
 
     def metrics(null, obstacle):
         return RunMetrics(

@@ -25,9 +25,9 @@ import numpy as np
 import pytest
 import yaml
 
-from collidability_ros.core.config import load_scenario
-from collidability_ros.core.metrics import compute_metrics
-from collidability_ros.core.simulation import simulate
+from collidability_ros.core.config.scenario import load_scenario
+from collidability_ros.core.simulation.metrics import compute_metrics
+from collidability_ros.core.simulation.simulator import simulate
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
 

@@ -11,21 +11,21 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from collidability_ros.core.collidability import (
+from collidability_ros.core.laws.pseudoinverse import damped_pseudoinverse
+from collidability_ros.core.measures.collidability import (
     CollidabilityParams,
     Region,
     collidability,
     primary_motion,
 )
-from collidability_ros.core.hessian import (
+from collidability_ros.core.measures.manipulability import manipulability
+from collidability_ros.core.model.hessian import (
     hessian_along_left,
     jacobian_derivative_along,
     point_hessian,
 )
-from collidability_ros.core.manipulability import manipulability
-from collidability_ros.core.obstacles import SphereObstacles
-from collidability_ros.core.pseudoinverse import damped_pseudoinverse
-from collidability_ros.core.robot import RobotModel, paper_arm_urdf_path
+from collidability_ros.core.model.obstacles import SphereObstacles
+from collidability_ros.core.model.robot import RobotModel, paper_arm_urdf_path
 
 PANDA_URDF = (
     Path(pin.__file__).parents[4]

@@ -24,13 +24,15 @@ CORE_DIR = Path(core.__file__).parent
 
 
 def imported_roots(path: Path) -> set[str]:
+    # A relative import may climb to the core itself, not above it.
+    depth = len(path.parent.relative_to(CORE_DIR).parts)
     roots = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
             roots |= {alias.name.split('.')[0] for alias in node.names}
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
             roots.add(node.module.split('.')[0])
-        elif isinstance(node, ast.ImportFrom) and node.level >= 2:
+        elif isinstance(node, ast.ImportFrom) and node.level > depth + 1:
             roots.add('collidability_ros (outside core)')
     return roots
 
@@ -63,7 +65,7 @@ def test_core_does_not_reach_outside_itself():
 
 def test_importing_the_core_loads_no_ros_module():
     code = (
-        'import sys, collidability_ros.core, collidability_ros.core.simulation; '
+        'import sys, collidability_ros.core, collidability_ros.core.simulation.simulator; '
         f'print(sorted(m for m in sys.modules if m.split(".")[0] in {sorted(FORBIDDEN)!r}))'
     )
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, check=True)

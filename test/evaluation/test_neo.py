@@ -13,7 +13,7 @@ import pinocchio as pin
 import pytest
 from sweep_helpers import write_panda_sweep
 
-from collidability_ros.core.simulation import simulate
+from collidability_ros.core.simulation.simulator import simulate
 from collidability_ros.evaluation.runner import RunKey, build_scenario, run_one
 from collidability_ros.evaluation.scenes import base_scenario, load_sweep, sample_scene
 

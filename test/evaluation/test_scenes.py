@@ -13,10 +13,13 @@ import pytest
 from sweep_helpers import write_base_with_safety, write_sweep
 import yaml
 
-from collidability_ros.core.conventional import clearances
 from collidability_ros.core.exceptions import ConfigError
-from collidability_ros.core.safety import SafetyConfig
-from collidability_ros.core.self_collision import ellipsoid_pair_distances, self_collision_pairs
+from collidability_ros.core.laws.safety import SafetyConfig
+from collidability_ros.core.measures.conventional import clearances
+from collidability_ros.core.measures.self_collision import (
+    ellipsoid_pair_distances,
+    self_collision_pairs,
+)
 from collidability_ros.evaluation.runner import RunKey, build_scenario, planned_runs, run_one
 from collidability_ros.evaluation.scenes import (
     base_scenario,

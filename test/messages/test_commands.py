@@ -5,7 +5,7 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from collidability_ros.core.command_io import command_io
+from collidability_ros.core.commands.command_io import command_io
 from collidability_ros.core.exceptions import InputError
 from collidability_ros.messages import commands
 from collidability_ros.messages.conversions import JointOrder, stamp_ns

@@ -8,10 +8,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from collidability_ros.core.config import load_scenario
-from collidability_ros.core.description import NAMED_ROBOTS, RobotDescription
+from collidability_ros.core.config.scenario import load_scenario
 from collidability_ros.core.exceptions import InputError
-from collidability_ros.core.obstacles import SphereObstacles
+from collidability_ros.core.model.description import NAMED_ROBOTS, RobotDescription
+from collidability_ros.core.model.obstacles import SphereObstacles
 from collidability_ros.messages import conversions as conv
 from collidability_ros.messages.telemetry import unpack
 from collidability_ros.runtime.msgs import JointState, Marker, MarkerArray
@@ -113,7 +113,7 @@ def test_link_markers_are_oriented_and_scaled_ellipsoids(scenario):
 
 
 def test_telemetry_message_decodes_with_the_shared_layout(scenario):
-    from collidability_ros.core.controller import RedundancyController
+    from collidability_ros.core.control.controller import RedundancyController
 
     cs = scenario.controller
     out = RedundancyController(cs.robot, cs.controller).step(

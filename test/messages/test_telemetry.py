@@ -8,11 +8,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from collidability_ros.core.config import load_scenario
-from collidability_ros.core.controller import RedundancyController
+from collidability_ros.core.config.scenario import load_scenario
+from collidability_ros.core.control.controller import RedundancyController
 from collidability_ros.core.exceptions import InputError
-from collidability_ros.core.obstacles import SphereObstacles
-from collidability_ros.core.safety import SafetyConfig
+from collidability_ros.core.laws.safety import SafetyConfig
+from collidability_ros.core.model.obstacles import SphereObstacles
 from collidability_ros.messages import conversions as conv
 from collidability_ros.messages import telemetry
 from collidability_ros.recording.schemas import jazzy_typestore
@@ -64,7 +64,7 @@ def test_joint_saturation_block_and_legacy_layout():
 
 
 def _reference_velocity_bounds(theta, lower, upper, v_max, margin, braking, dt):
-    """The kinematic law's joint velocity bounds, written from core/limits.py's docstring.
+    """The kinematic law's joint velocity bounds, written from core/model/limits.py's docstring.
 
     Per joint, with ``d = U - m - θ`` (m at most a quarter of the range): ``hi = min(v_max,
     sqrt(2 b d), d / dt)`` for d >= 0, 0 in the margin, a motion back beyond the limit; the

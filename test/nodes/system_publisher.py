@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from collidability_ros.core.obstacles import SphereObstacles
+from collidability_ros.core.model.obstacles import SphereObstacles
 from collidability_ros.messages import conversions as conv
 from collidability_ros.recording.wire import clock_msg
 from collidability_ros.runtime import ExternalShutdownException, Node, rclpy

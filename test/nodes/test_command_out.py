@@ -21,8 +21,8 @@ from cyclonedds.topic import Topic
 import numpy as np
 from system_helpers import KINEMATIC, NodeProc, Observer, lockstep_stamps, stamp_ns, system_domain
 
-from collidability_ros.core.config import load_scenario
-from collidability_ros.core.simulation import simulate
+from collidability_ros.core.config.scenario import load_scenario
+from collidability_ros.core.simulation.simulator import simulate
 from collidability_ros.runtime.msgs import JointState
 
 DURATION_S = 0.3

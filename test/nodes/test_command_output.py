@@ -4,8 +4,8 @@ import numpy as np
 import pinocchio as pin
 from system_helpers import CONFIG_DIR
 
-from collidability_ros.core.command_io import command_io
-from collidability_ros.core.config import load_scenario
+from collidability_ros.core.commands.command_io import command_io
+from collidability_ros.core.config.scenario import load_scenario
 from collidability_ros.nodes.command_output import CommandOutput
 from collidability_ros.nodes.common import RELIABLE
 

@@ -14,8 +14,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from collidability_ros.core.config import load_scenario
-from collidability_ros.core.live_command import LiveLimits, LiveTrajectory
+from collidability_ros.core.commands.live_command import LiveLimits, LiveTrajectory
+from collidability_ros.core.config.scenario import load_scenario
 from collidability_ros.messages.conversions import time_msg
 from collidability_ros.nodes.live_input import LiveInput
 from collidability_ros.runtime.msgs import PoseStamped, TwistStamped

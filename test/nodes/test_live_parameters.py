@@ -193,10 +193,10 @@ def test_retune_swaps_new_frozen_configs_into_the_running_controller():
 
     import yaml
 
-    from collidability_ros.core.config import controller_settings
-    from collidability_ros.core.control_inputs import ControlInputs
-    from collidability_ros.core.controller import RedundancyController
-    from collidability_ros.core.params import CONTROLLER, flatten
+    from collidability_ros.core.config.params import CONTROLLER, flatten
+    from collidability_ros.core.config.scenario import controller_settings
+    from collidability_ros.core.control.control_inputs import ControlInputs
+    from collidability_ros.core.control.controller import RedundancyController
     from collidability_ros.nodes.live_parameters import (
         build_controller_settings,
         retune_controller,

@@ -12,7 +12,7 @@ import pinocchio as pin
 from system_helpers import CONFIG_DIR, NodeProc, Observer, system_domain
 import yaml
 
-from collidability_ros.core.config import load_scenario
+from collidability_ros.core.config.scenario import load_scenario
 from collidability_ros.runtime.msgs import JointState, PoseStamped
 
 PANDA = CONFIG_DIR / 'panda_kinematic.yaml'

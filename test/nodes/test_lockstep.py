@@ -32,9 +32,9 @@ from system_helpers import (
     system_domain,
 )
 
-from collidability_ros.core.config import load_scenario
-from collidability_ros.core.conventional import clearances
-from collidability_ros.core.simulation import simulate
+from collidability_ros.core.config.scenario import load_scenario
+from collidability_ros.core.measures.conventional import clearances
+from collidability_ros.core.simulation.simulator import simulate
 from collidability_ros.runtime.msgs import JointState, PointStamped
 
 DURATION_S = 2.0

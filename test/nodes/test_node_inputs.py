@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from system_helpers import DYNAMIC, KINEMATIC, NodeProc, Observer, system_domain
 
-from collidability_ros.core.config import load_scenario
-from collidability_ros.core.dynamic_law import gravity_compensation_with_damping
+from collidability_ros.core.config.scenario import load_scenario
+from collidability_ros.core.laws.dynamic_law import gravity_compensation_with_damping
 from collidability_ros.messages import conversions as conv
 from collidability_ros.nodes.common import RELIABLE
 from collidability_ros.runtime import rclpy

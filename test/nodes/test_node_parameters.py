@@ -15,7 +15,7 @@ import pytest
 from system_helpers import DYNAMIC, KINEMATIC, NodeProc, Observer, system_domain
 import yaml
 
-from collidability_ros.core.params import CONTROLLER, ROBOT_ITEMS
+from collidability_ros.core.config.params import CONTROLLER, ROBOT_ITEMS
 from collidability_ros.nodes.parameters import declared_default, descriptor
 from collidability_ros.runtime import Parameter
 from collidability_ros.runtime.msgs import MarkerArray
@@ -162,7 +162,7 @@ def test_descriptors_carry_ranges_and_constraints():
 
 
 def test_optional_parameters_are_declared_with_their_sentinel_and_read_back_unset():
-    """A ROS 2 parameter has no null: an unset one is declared with ``core.params.UNSET``."""
+    """A ROS 2 parameter has no null: an unset one is declared with ``params.UNSET``."""
     for name, sentinel in (
         ('robot.srdf', ''),
         ('command_out.joints', ['']),

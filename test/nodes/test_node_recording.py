@@ -22,9 +22,9 @@ from rosbags.typesys import get_types_from_msg
 from system_helpers import DYNAMIC, KINEMATIC, NodeProc, lockstep_stamps, system_domain
 
 from collidability_ros.cli.report import main as report_main
-from collidability_ros.core.config import load_scenario
-from collidability_ros.core.metrics import compute_metrics
-from collidability_ros.core.simulation import simulate
+from collidability_ros.core.config.scenario import load_scenario
+from collidability_ros.core.simulation.metrics import compute_metrics
+from collidability_ros.core.simulation.simulator import simulate
 from collidability_ros.recording import inspect_recording
 from collidability_ros.recording.rebuild import run_result_from_recording
 

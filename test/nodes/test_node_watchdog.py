@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 from system_helpers import DYNAMIC, KINEMATIC, NodeProc, Observer, system_domain
 
-from collidability_ros.core.config import load_scenario
+from collidability_ros.core.config.scenario import load_scenario
 from collidability_ros.runtime.msgs import DiagnosticArray, DiagnosticStatus, JointState
 
 REALTIME = ('-p', 'timing.mode:=realtime')

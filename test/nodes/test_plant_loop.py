@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from collidability_ros.core.config import load_scenario
+from collidability_ros.core.config.scenario import load_scenario
 from collidability_ros.nodes.common import RunComplete
 from collidability_ros.nodes.plant_loop import FIRST_COMMAND_TIMEOUT_S, REPUBLISH_S, PlantLoop
 from collidability_ros.nodes.timing import REPUBLISH, TIMEOUT

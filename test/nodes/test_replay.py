@@ -15,7 +15,7 @@ import sys
 from node_helpers import CONFIG, REPO, counts, recorder, wait_for
 import pytest
 
-from collidability_ros.core.config import load_scenario
+from collidability_ros.core.config.scenario import load_scenario
 from collidability_ros.recording import deserialize, read_recording
 from collidability_ros.recording.schemas import jazzy_typestore
 from collidability_ros.recording.sim_bag import record_simulation

@@ -19,7 +19,7 @@ import pytest
 from system_helpers import CONFIG_DIR, NodeProc, Observer, system_domain
 import yaml
 
-from collidability_ros.core.config import load_scenario
+from collidability_ros.core.config.scenario import load_scenario
 from collidability_ros.runtime.msgs import Int8, JointState, MarkerArray
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'closed_loop'))

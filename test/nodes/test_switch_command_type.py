@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 from system_helpers import CONFIG_DIR, NodeProc, Observer, system_domain
 
-from collidability_ros.core.config import load_scenario
+from collidability_ros.core.config.scenario import load_scenario
 from collidability_ros.messages.conversions import time_msg
 from collidability_ros.runtime.msgs import (
     DiagnosticArray,

@@ -27,8 +27,8 @@ from system_helpers import (
     system_domain,
 )
 
-from collidability_ros.core.config import load_scenario
-from collidability_ros.core.simulation import simulate
+from collidability_ros.core.config.scenario import load_scenario
+from collidability_ros.core.simulation.simulator import simulate
 from collidability_ros.recording import inspect_recording, read_recording
 from collidability_ros.runtime.msgs import JointState, MarkerArray, PointStamped
 

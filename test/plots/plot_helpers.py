@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from collidability_ros.core.run_result import RunInfo, RunResult
+from collidability_ros.core.simulation.run_result import RunInfo, RunResult
 
 _LINK_M = 1.0
 _SEMI_AXES_M = (0.5, 0.1)

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from recording_helpers import recording_copy
 
-from collidability_ros.core.config import load_scenario
-from collidability_ros.core.metrics import compute_metrics
+from collidability_ros.core.config.scenario import load_scenario
+from collidability_ros.core.simulation.metrics import compute_metrics
 from collidability_ros.recording import McapWriter, RecordingError, RecoveryWarning
 from collidability_ros.recording.rebuild import run_result_from_recording
 from collidability_ros.recording.sim_bag import record_simulation

@@ -35,8 +35,8 @@ from rosbags.highlevel import AnyReader
 import yaml
 
 from collidability_ros.cli.report import main as report_main
-from collidability_ros.core.config import load_scenario
-from collidability_ros.core.metrics import compute_metrics
+from collidability_ros.core.config.scenario import load_scenario
+from collidability_ros.core.simulation.metrics import compute_metrics
 from collidability_ros.recording import deserialize, read_recording
 from collidability_ros.recording.rebuild import run_result_from_recording
 from collidability_ros.recording.schemas import jazzy_typestore

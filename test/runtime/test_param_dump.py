@@ -1,7 +1,7 @@
 """``ros2 param dump`` of each node restarts it unchanged (issue 20, item 3).
 
 Every parameter is declared with a typed value (an optional one with its documented sentinel,
-``core.params.UNSET``), so ``get_parameters`` of all the names ``list_parameters`` gives
+``core.config.params.UNSET``), so ``get_parameters`` of all the names ``list_parameters`` gives
 answers every one (rclpy's ``ParameterService`` answers nothing if one has no value: the dump
 was ``ros__parameters: {}``), and ``describe_parameters`` of all of them too. The dump is made
 as ros2cli's ``ros2param/verb/dump.py`` makes it (:class:`param_client.ParamClient`); the node
@@ -17,7 +17,7 @@ from param_client import ParamClient
 import pytest
 import yaml
 
-from collidability_ros.core.params import SCHEMAS
+from collidability_ros.core.config.params import SCHEMAS
 from collidability_ros.runtime.dds.discovery import loopback_environment
 
 CONFIG = Path(REPO) / 'config'

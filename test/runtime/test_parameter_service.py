@@ -7,8 +7,8 @@ The client is stock cyclonedds with hand-written types (Jazzy's ``rcl_interfaces
 ``cdds_request_header_t`` (``serdata.hpp``: ``uint64 guid``, ``int64 seq``; ``rmw_send_request``
 puts the request writer's instance handle and a counter there, ``rmw_send_response`` echoes both).
 The server is a real ``obstacle_tracker`` process with the paper's parameter file; answers are
-judged against that file and the parameter table of ``core/params.py``, and the refusals against
-rclpy's texts (``rclpy/node.py`` ``_apply_descriptor``; ``rclpy/exceptions.py``).
+judged against that file and the parameter table of ``core/config/params.py``, and the refusals
+against rclpy's texts (``rclpy/node.py`` ``_apply_descriptor``; ``rclpy/exceptions.py``).
 """
 
 from pathlib import Path
@@ -35,7 +35,7 @@ from param_client import (
 import pytest
 import yaml
 
-from collidability_ros.core.params import TRACKER
+from collidability_ros.core.config.params import TRACKER
 from collidability_ros.runtime.dds.discovery import loopback_environment
 
 PARAMS_FILE = Path(REPO) / 'config' / 'paper_kinematic.yaml'

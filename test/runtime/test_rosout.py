@@ -20,7 +20,7 @@ from cyclonedds.topic import Topic
 from dds_helpers import REPO, Proc, new_domain, take_until
 from param_client import PARAMETER_EVENTS_QOS, ROSOUT_QOS, Log_, ParameterEvent_, python_value
 
-from collidability_ros.core.params import TRACKER
+from collidability_ros.core.config.params import TRACKER
 from collidability_ros.runtime.dds.discovery import loopback_environment
 
 PARAMS_FILE = Path(REPO) / 'config' / 'paper_kinematic.yaml'

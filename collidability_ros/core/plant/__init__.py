@@ -1,0 +1,1 @@
+"""The simulated arm: Pinocchio forward dynamics integrated at a fixed time step."""

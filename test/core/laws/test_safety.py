@@ -1,0 +1,336 @@
+"""The safety filter (core/laws/safety.py): its rows, its two filters and the controller's use.
+
+The rows are checked against what they claim to be, computed here from scratch: the signed
+distance of the convex hull of each collision object to the sphere (coal, the object's own
+placement from Pinocchio), its derivative by central differences through ``pin.integrate``,
+and the mesh distance it bounds from below. The filtered commands are checked against the
+rows and bounds they must hold, and against an independent QP solver (proxsuite) on the same
+problem.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import coal
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pinocchio as pin
+import proxsuite
+import pytest
+
+from collidability_ros.core.config.scenario import load_scenario
+from collidability_ros.core.control.controller import RedundancyController
+from collidability_ros.core.exceptions import ConfigError
+from collidability_ros.core.laws.safety import (
+    STATUS_DECELERATE,
+    STATUS_HALT,
+    STATUS_NONE,
+    SafetyConfig,
+    SafetyFilter,
+)
+from collidability_ros.core.laws.task import compute_task_state
+from collidability_ros.core.measures.plane import PlaneParams
+from collidability_ros.core.model.obstacles import SphereObstacles
+
+CONFIG = Path(__file__).resolve().parents[2] / 'config'
+_SCENARIO = {}
+
+
+def _panda(law: str = 'kinematic'):
+    if law not in _SCENARIO:
+        _SCENARIO[law] = load_scenario(CONFIG / f'panda_{law}.yaml')
+    return _SCENARIO[law]
+
+
+def _filter(config: SafetyConfig | None = None, plane: PlaneParams | None = None):
+    robot = _panda().controller.robot
+    return robot, SafetyFilter(robot, config or SafetyConfig(), plane)
+
+
+def _state(robot, fraction: np.ndarray) -> np.ndarray:
+    """A configuration inside the joint limits (fractions of each range, kept off the ends)."""
+    lo, hi = robot.limits.lower_rad, robot.limits.upper_rad
+    return robot.configuration(lo + (0.1 + 0.8 * fraction) * (hi - lo))
+
+
+def _kinematics(robot, q: np.ndarray) -> pin.Data:
+    data = robot.create_data()
+    pin.computeJointJacobians(robot.model, data, q)
+    return data
+
+
+def _hull_distance(filt: SafetyFilter, robot, q, i: int, p_WO, radius: float, mesh=False):
+    """Signed distance of object i (its hull, or its mesh) to a sphere, computed here."""
+    geometry = filt.geometry
+    data = robot.create_data()
+    geom_data = geometry.geom_model.createData()
+    pin.updateGeometryPlacements(robot.model, data, geometry.geom_model, geom_data, q)
+    M = geom_data.oMg[i]
+    shape = geometry.geom_model.geometryObjects[i].geometry if mesh else geometry.hull(i)
+    return coal.distance(
+        shape,
+        coal.Transform3s(M.rotation, M.translation),
+        coal.Sphere(radius),
+        coal.Transform3s(np.eye(3), np.asarray(p_WO, float)),
+        coal.DistanceRequest(),
+        coal.DistanceResult(),
+    )
+
+
+def _sphere_near(robot, q, link_index: int, offset: np.ndarray, radius: float, v=None):
+    """One sphere at a link ellipsoid's centre plus an offset [m]."""
+    data = robot.create_data()
+    pin.framesForwardKinematics(robot.model, data, q)
+    p = data.oMf[robot.ellipsoid_frame_ids[link_index]].translation + offset
+    v = np.zeros(3) if v is None else v
+    return SphereObstacles(p[None, :], np.asarray(v, float)[None, :], np.array([radius]))
+
+
+unit = st.floats(0.0, 1.0)
+fractions = st.lists(unit, min_size=7, max_size=7).map(np.array)
+offsets = st.lists(st.floats(-0.25, 0.25), min_size=3, max_size=3).map(np.array)
+links = st.integers(0, 7)
+
+
+def test_config_errors_name_the_parameter():
+    with pytest.raises(ConfigError, match='safety.margin_m'):
+        SafetyConfig(influence_distance_m=0.1, margin_m=0.1)
+    with pytest.raises(ConfigError, match='safety.gain_per_s'):
+        SafetyConfig(gain_per_s=0.0)
+    with pytest.raises(ConfigError, match='safety.task_weight'):
+        SafetyConfig(task_weight=0.5)
+    with pytest.raises(ConfigError, match='safety.influence_distance_m'):
+        SafetyConfig(influence_distance_m=-1.0)
+
+
+@settings(max_examples=40)
+@given(fractions, links, offsets, st.floats(0.03, 0.1), st.integers(0, 6))
+def test_rows_are_the_hull_distances_and_their_derivatives(fraction, link, offset, radius, axis):
+    """D of each row is the hull's signed distance; -A is its gradient in q (pin.integrate)."""
+    robot, filt = _filter()
+    q = _state(robot, fraction)
+    obstacles = _sphere_near(robot, q, link, offset, radius)
+    rows = filt.rows(_kinematics(robot, q), obstacles)
+    p_WO = obstacles.p_WO[0]
+    eps = 1e-6
+    for r in range(rows.count):
+        i, d = int(rows.object_index[r]), float(rows.distance_m[r])
+        assert d == pytest.approx(_hull_distance(filt, robot, q, i, p_WO, radius), abs=1e-9)
+        # The hull contains the mesh: its distance is never above the mesh's.
+        assert d <= _hull_distance(filt, robot, q, i, p_WO, radius, mesh=True) + 1e-7
+        assert d < filt.config.influence_distance_m
+        if d < 0.005:
+            continue  # penetration depth is not smooth everywhere: the gradient is for d > 0
+        dq = np.zeros(robot.nv)
+        dq[axis] = 1.0
+        plus = pin.integrate(robot.model, q, eps * dq)
+        minus = pin.integrate(robot.model, q, -eps * dq)
+        fd = (
+            _hull_distance(filt, robot, plus, i, p_WO, radius)
+            - _hull_distance(filt, robot, minus, i, p_WO, radius)
+        ) / (2 * eps)
+        assert -rows.A[r] @ dq == pytest.approx(fd, abs=2e-5)
+        cfg = filt.config
+        assert rows.b[r] == pytest.approx(cfg.gain_per_s * (d - cfg.margin_m), abs=1e-12)
+
+
+@settings(max_examples=25)
+@given(fractions, st.floats(0.05, 0.25), st.integers(0, 6))
+def test_plane_rows_are_the_lowest_point_heights_and_their_derivatives(fraction, offset, axis):
+    """A plane just below the arm: each row's d is the object's lowest support point height."""
+    robot, filt = _filter(plane=PlaneParams((0.0, 0.0, 1.0), 0.0))
+    q = _state(robot, fraction)
+    geometry = filt.geometry
+
+    def lowest(q_, i):
+        data = robot.create_data()
+        geom_data = geometry.geom_model.createData()
+        pin.updateGeometryPlacements(robot.model, data, geometry.geom_model, geom_data, q_)
+        M = geom_data.oMg[i]
+        return float(np.min((geometry.support_points(i) @ M.rotation.T + M.translation)[:, 2]))
+
+    # Below the lowest object beyond joint 1 (link 1's height does not change with q).
+    objects = geometry.geom_model.geometryObjects
+    heights = [lowest(q, i) for i in range(geometry.count) if objects[i].parentJoint >= 2]
+    plane = PlaneParams((0.0, 0.0, 1.0), min(heights) - offset)
+    filt = SafetyFilter(robot, SafetyConfig(), plane)
+    rows = filt.rows(_kinematics(robot, q), SphereObstacles.empty())
+    assert rows.count > 0 and np.all(rows.obstacle_index == -1)
+    assert rows.min_distance_m <= offset + 1e-12
+    eps = 1e-6
+    dq = np.zeros(robot.nv)
+    dq[axis] = 1.0
+    for r in range(rows.count):
+        i = int(rows.object_index[r])
+        assert rows.distance_m[r] == pytest.approx(lowest(q, i) - plane.offset_m, abs=1e-12)
+        plus = pin.integrate(robot.model, q, eps * dq)
+        minus = pin.integrate(robot.model, q, -eps * dq)
+        fd = (lowest(plus, i) - lowest(minus, i)) / (2 * eps)
+        # The lowest vertex can change within the step only at ties: skip those.
+        if abs(fd + rows.A[r] @ dq) > 1e-4:
+            assert lowest(q, i) == pytest.approx(np.sort(_heights(geometry, robot, q, i))[1])
+        else:
+            assert -rows.A[r] @ dq == pytest.approx(fd, abs=1e-5)
+
+
+def _heights(geometry, robot, q, i):
+    data = robot.create_data()
+    geom_data = geometry.geom_model.createData()
+    pin.updateGeometryPlacements(robot.model, data, geometry.geom_model, geom_data, q)
+    M = geom_data.oMg[i]
+    return (geometry.support_points(i) @ M.rotation.T + M.translation)[:, 2]
+
+
+def _proxsuite(H, f, A, b, lower, upper, C=None, l_c=None, u_c=None):
+    """The same QP, solved by proxsuite (dense): an independent solver."""
+    n = len(f)
+    rows = A if C is None else np.vstack([A, C])
+    lo = np.full(len(b), -1e20) if C is None else np.concatenate([np.full(len(b), -1e20), l_c])
+    hi = b if C is None else np.concatenate([b, u_c])
+    rows = np.vstack([rows, np.eye(n)])
+    lo, hi = np.concatenate([lo, lower]), np.concatenate([hi, upper])
+    qp = proxsuite.proxqp.dense.QP(n, 0, len(lo))
+    qp.settings.eps_abs = 1e-10
+    qp.init(H, f, None, None, rows, lo, hi)
+    qp.solve()
+    return qp.results.x, qp.results.info.status
+
+
+def _law_inputs(robot, q):
+    task = compute_task_state(
+        robot.model, robot.create_data(), q, np.zeros(robot.nv), robot.ee_frame_id, False
+    )
+    J = task.J
+    P = np.eye(robot.nv) - np.linalg.pinv(J) @ J
+    return J, P
+
+
+@settings(max_examples=40)
+@given(
+    fractions,
+    links,
+    offsets,
+    st.floats(0.04, 0.1),
+    st.lists(st.floats(-1, 1), min_size=10, max_size=10),
+)
+def test_filtered_velocity_holds_the_rows_and_bounds_and_is_the_qp_optimum(
+    fraction, link, offset, radius, draws
+):
+    robot, filt = _filter()
+    q = _state(robot, fraction)
+    draws = np.array(draws)
+    v_O = 0.3 * draws[7:10]
+    obstacles = _sphere_near(robot, q, link, offset, radius, v_O)
+    rows = filt.rows(_kinematics(robot, q), obstacles)
+    v_max = robot.limits.velocity_rad_s
+    lower, upper = -v_max * (0.2 + 0.8 * np.abs(draws[:7])), v_max
+    nominal = np.clip(draws[:7] * v_max, lower, upper)
+    J, P = _law_inputs(robot, q)
+    out = filt.filter_velocity(rows, nominal, lower, upper, J, P)
+    assert np.all(out.command >= lower) and np.all(out.command <= upper)
+    excess = rows.A @ out.command - rows.b if rows.count else np.zeros(1)
+    if not out.infeasible:
+        assert np.all(excess <= 1e-7)
+    assert out.max_violation_m_s == pytest.approx(max(0.0, float(np.max(excess))), abs=1e-9)
+    if not out.changed:
+        assert out.command is nominal and out.status == STATUS_NONE
+        assert np.all(excess <= 1e-9)
+        return
+    assert out.status == (STATUS_HALT if out.infeasible else STATUS_DECELERATE)
+    if out.infeasible:
+        # Least violation within the bounds: no worse than the law's own command.
+        assert out.max_violation_m_s <= max(0.0, float(np.max(rows.A @ nominal - rows.b)))
+        return
+    H = filt.config.task_weight * J.T @ J + P.T @ P + 1e-6 * np.eye(robot.nv)
+    x, _ = _proxsuite(H, -H @ nominal, rows.A, rows.b, lower, upper)
+    cost = lambda y: 0.5 * (y - nominal) @ H @ (y - nominal)  # noqa: E731
+    assert cost(out.command) <= cost(x) * (1 + 1e-6) + 1e-9
+    assert np.allclose(out.command, x, atol=1e-5)
+
+
+def test_far_spheres_leave_the_command_as_it_is():
+    robot, filt = _filter()
+    q = _panda().plant.q0
+    far = SphereObstacles(np.array([[3.0, 3.0, 3.0]]), np.zeros((1, 3)), np.array([0.1]))
+    rows = filt.rows(_kinematics(robot, q), far)
+    assert rows.count == 0 and rows.min_distance_m == np.inf
+    nominal = np.linspace(-0.5, 0.5, robot.nv)
+    J, P = _law_inputs(robot, q)
+    v_max = robot.limits.velocity_rad_s
+    out = filt.filter_velocity(rows, nominal, -v_max, v_max, J, P)
+    assert out.command is nominal and not out.changed and out.status == STATUS_NONE
+
+
+@settings(max_examples=30)
+@given(
+    fractions,
+    links,
+    offsets,
+    st.floats(0.04, 0.1),
+    st.lists(st.floats(-1, 1), min_size=17, max_size=17),
+)
+def test_filtered_torque_holds_the_rows_of_the_next_velocity_and_the_bounds(
+    fraction, link, offset, radius, draws
+):
+    scenario = _panda('dynamic')
+    robot = scenario.controller.robot
+    filt = SafetyFilter(robot, SafetyConfig())
+    draws = np.array(draws)
+    q = _state(robot, fraction)
+    v = 0.5 * draws[:7]
+    obstacles = _sphere_near(robot, q, link, offset, radius, 0.3 * draws[14:17])
+    data = robot.create_data()
+    pin.computeAllTerms(robot.model, data, q, v)
+    rows = filt.rows(data, obstacles)
+    M, nle = data.M.copy(), data.nle.copy()
+    tau_max = robot.limits.effort_nm
+    tau = np.clip(nle + 20.0 * draws[7:14], -tau_max, tau_max)
+    T = scenario.controller.controller.control_period_s
+    J, P = _law_inputs(robot, q)
+    a_lo, a_hi = np.full(robot.nv, -50.0), np.full(robot.nv, 50.0)
+    out = filt.filter_torque(rows, tau, tau_max, M, nle, v, T, J, P, (a_lo, a_hi))
+    assert np.all(np.abs(out.command) <= tau_max + 1e-12)
+    a = np.linalg.solve(M, out.command - nle)
+    v_next = v + T * a
+    if out.changed:
+        assert np.all(a >= a_lo - 1e-6) and np.all(a <= a_hi + 1e-6)
+    if not out.infeasible and rows.count:
+        assert np.all(rows.A @ v_next <= rows.b + 1e-6)
+    if not out.changed:
+        assert out.command is tau
+
+
+def test_a_sphere_faster_than_the_bounds_allow_gives_the_least_violation_within_them():
+    robot, filt = _filter()
+    q = _panda().plant.q0
+    # A sphere beside link 4 (+y of its centre) driving into it at 2 m/s; joint speeds bounded
+    # at 0.05 rad/s: no command within the bounds can keep it off.
+    fast = _sphere_near(robot, q, 3, np.array([0.0, 0.15, 0.0]), 0.05, np.array([0.0, -2.0, 0.0]))
+    rows = filt.rows(_kinematics(robot, q), fast)
+    assert rows.count > 0
+    v_max = np.full(robot.nv, 0.05)
+    J, P = _law_inputs(robot, q)
+    nominal = np.zeros(robot.nv)
+    out = filt.filter_velocity(rows, nominal, -v_max, v_max, J, P)
+    assert out.infeasible and out.status == STATUS_HALT
+    assert np.all(np.abs(out.command) <= v_max + 1e-12)
+    assert out.max_violation_m_s < float(np.max(rows.A @ nominal - rows.b))
+
+
+def test_the_controller_without_a_sphere_near_is_the_law_bit_for_bit():
+    """Safety on with nothing within d_i: the same command as safety off, bit for bit."""
+    scenario = _panda()
+    cfg = scenario.controller.controller
+    robot = scenario.controller.robot
+    q, v = scenario.plant.q0, np.zeros(robot.nv)
+    far = SphereObstacles(np.array([[3.0, 3.0, 3.0]]), np.zeros((1, 3)), np.array([0.1]))
+    off = RedundancyController(robot, dataclasses.replace(cfg, safety=None))
+    on = RedundancyController(robot, dataclasses.replace(cfg, safety=SafetyConfig(plane=False)))
+    for k in range(5):
+        a, b = off.step(0.004 * k, q, v, far), on.step(0.004 * k, q, v, far)
+        assert np.array_equal(a.command, b.command)
+        assert a.safety is None and b.safety.status == STATUS_NONE
+        q = pin.integrate(robot.model, q, a.command * 0.004)
