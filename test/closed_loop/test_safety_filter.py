@@ -20,7 +20,6 @@ from __future__ import annotations
 from pathlib import Path
 import tempfile
 
-from judge import Judge, Sphere, example_robot_data_share
 import numpy as np
 import pytest
 import yaml
@@ -28,6 +27,7 @@ import yaml
 from collidability_ros.core.config.scenario import load_scenario
 from collidability_ros.core.simulation.metrics import compute_metrics
 from collidability_ros.core.simulation.simulator import simulate
+from collidability_ros.evaluation.judge import Judge, Sphere, example_robot_data_share
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
 

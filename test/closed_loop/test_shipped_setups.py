@@ -1,4 +1,4 @@
-"""Closed loop on every shipped real-arm setup, judged by test/closed_loop/judge.py.
+"""Closed loop on every shipped real-arm setup, judged by the package's evaluation/judge.py.
 
 Each parameter file (Panda, UR5, Kinova; kinematic and dynamic law) is simulated in process
 with measure 'none', 'collidability' and 'conventional'. The judge, which loads the URDF,
@@ -12,7 +12,10 @@ its meshes and its limits itself, checks that:
 - the run's own real-geometry metrics agree with the judge's: sphere clearance and collision,
   joint-limit excess, and the plane and self clearances on the metric's own plane and pair set.
 
-The robots' files are looked up here, in example-robot-data, not through the package.
+The judge takes its files from the parameter file as ``collidability_check`` does
+(evaluation/judged_setup.py); that they are the named robots' files in example-robot-data, with
+the fingers locked, is checked against a table written out here. Its plane is z = 0 whatever
+the file's (the UR5's sits 10 cm below).
 Cost: 20 runs of 3 s simulated at 1 kHz, about one minute of CPU (measured: 62 s); the plane
 and self comparisons add about 2 s.
 """
@@ -21,14 +24,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from judge import Judge, Sphere, example_robot_data_share
-import numpy as np
 import pytest
 import yaml
 
 from collidability_ros.core.config.scenario import load_scenario
 from collidability_ros.core.simulation.metrics import compute_metrics
 from collidability_ros.core.simulation.simulator import simulate
+from collidability_ros.evaluation.judge import Judge, example_robot_data_share
+from collidability_ros.evaluation.judged_setup import JudgedSetup, judged_setup
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
 SETUPS = tuple(
@@ -52,35 +55,39 @@ def _document(setup: str) -> dict:
     return yaml.safe_load((CONFIG / f'{setup}.yaml').read_text())
 
 
-def _spheres(document: dict) -> list[Sphere]:
-    obstacles = document['obstacle_tracker']['ros__parameters']['obstacles']
-    return [
-        Sphere(
-            name,
-            np.array(obstacles[name]['position_m'], float),
-            np.array(obstacles[name].get('velocity_m_s', [0.0, 0.0, 0.0]), float),
-            float(obstacles[name]['radius_m']),
-        )
-        for name in obstacles['names']
-    ]
-
-
+_SETUPS: dict[str, JudgedSetup] = {}
 _JUDGES: dict[str, Judge] = {}
 _RUNS: dict[tuple[str, str], tuple] = {}
 
 
+def _setup(setup: str, scenario=None) -> JudgedSetup:
+    """The judge's files, locked joints and spheres, read from the file as the CLI reads them.
+
+    From ``scenario`` (the file loaded with overrides that judged_setup does not read: the
+    measure, the filter) when given, so that a run's own load serves.
+    """
+    if setup not in _SETUPS:
+        path = CONFIG / f'{setup}.yaml'
+        values = (scenario if scenario is not None else load_scenario(path)).values
+        _SETUPS[setup] = judged_setup(values, path)
+    return _SETUPS[setup]
+
+
+def _spheres(setup: str):
+    return _setup(setup).spheres
+
+
 def _judge(setup: str) -> Judge:
+    """The judge of the setup's robot, against the base plane z = 0 (one per robot)."""
     robot = setup.split('_')[0]
     if robot not in _JUDGES:
-        urdf, srdf, locked = ROBOTS[robot]
-        root = example_robot_data_share() / 'example-robot-data' / 'robots'
-        plant = _document(setup)['simulated_plant']['ros__parameters']
+        found = _setup(setup)
         _JUDGES[robot] = Judge(
-            root / urdf,
-            root / srdf,
-            [example_robot_data_share()],
-            locked,
-            gravity_m_s2=plant['robot']['gravity_m_s2'],
+            found.urdf_path,
+            found.srdf_path,
+            found.package_dirs,
+            found.locked,
+            gravity_m_s2=found.gravity_m_s2,
         )
     return _JUDGES[robot]
 
@@ -95,8 +102,9 @@ def _run(setup: str, measure: str, safety: bool = False):
     if key not in _RUNS:
         overrides = {'measure': measure, 'safety.enabled': safety}
         scenario = load_scenario(CONFIG / f'{setup}.yaml', {'redundancy_controller': overrides})
+        _setup(setup, scenario)
         result = simulate(scenario)
-        verdict = _judge(setup).judge(result, _spheres(_document(setup)))
+        verdict = _judge(setup).judge(result, _spheres(setup))
         _RUNS[key] = (result, compute_metrics(result), verdict)
     return _RUNS[key]
 
@@ -236,7 +244,7 @@ def test_the_joint_limits_hold_where_the_papers_gain_would_cross_them():
 
     The same run without the joint-limit bounds takes it well past, so the bounds are exercised.
     """
-    judge, spheres = _judge('panda_kinematic'), _spheres(_document('panda_kinematic'))
+    judge, spheres = _judge('panda_kinematic'), _spheres('panda_kinematic')
     verdicts = {}
     for enabled in (True, False):
         scenario = load_scenario(
@@ -252,3 +260,18 @@ def test_the_joint_limits_hold_where_the_papers_gain_would_cross_them():
     assert verdicts[False].max_position_excess_rad > 0.05
     assert verdicts[False].worst_position_joint == 'panda_joint2'
     assert verdicts[True].problems() == [], verdicts[True]
+
+
+@pytest.mark.parametrize('setup', SETUPS)
+def test_the_judge_reads_the_named_robots_files(setup):
+    """The URDF, SRDF and locked joints the judge took from the file are the named robot's."""
+    found = _setup(setup)
+    urdf, srdf, locked = ROBOTS[setup.split('_')[0]]
+    root = example_robot_data_share() / 'example-robot-data' / 'robots'
+    assert found.urdf_path == root / urdf
+    # The Kinova files name their own SRDF (config/kinova.srdf), the others the named robot's.
+    assert found.srdf_path == (
+        CONFIG / 'kinova.srdf' if setup.startswith('kinova') else root / srdf
+    )
+    assert dict(found.locked) == locked
+    assert all(path.is_file() for path in found.meshes.values()) and len(found.meshes) >= 7

@@ -1,10 +1,11 @@
-"""An independent judge of closed-loop runs on a real arm: test code, not the code under test.
+"""An independent judge of closed-loop runs on a real arm, on the URDF's own meshes and limits.
 
-It loads the URDF itself with Pinocchio and coal (``pin.buildModelFromUrdf``,
-``pin.buildGeomFromUrdf`` with the example-robot-data package directory), reads the joint
-limits from the URDF's XML (``<limit lower upper velocity effort>``, continuous joints without
-a position limit, as the URDF specification says), moves the spheres by their own uniform
-motion from the parameter file, and checks a run's joint trajectory:
+The judge of ``collidability_check`` and of the closed-loop tests (test/closed_loop). It keeps
+its own code path, so that it judges the controller rather than repeating it: it loads the URDF
+itself with Pinocchio and coal (``pin.buildModelFromUrdf``, ``pin.buildGeomFromUrdf`` with the
+package directories given), reads the joint limits from the URDF's XML (``<limit lower upper
+velocity effort>``, continuous joints without a position limit, as the URDF specification
+says), moves the spheres by their own uniform motion, and checks a run's joint trajectory:
 
 - clearance to every sphere on the URDF's collision geometry (``coal.distance`` against
   ``coal.Sphere``), at a dense stride plus every tick near a close approach;
@@ -28,7 +29,10 @@ For comparing a run's own metrics, :meth:`Judge.min_plane_clearance` measures ag
 (the one a parameter file configures) and :meth:`Judge.min_pair_clearance` over any pair set,
 e.g. :meth:`Judge.enabled_pairs`: the SRDF's enabled pairs with the adjacent links kept.
 
-Nothing here imports ``collidability_ros`` beyond the run's data (``RunResult`` arrays).
+Nothing here imports ``collidability_ros``: a run is read through the fields of its
+``RunResult`` (``info.joint_names``, ``info.law``, ``info.control_period_s``, ``t_s``, ``q``,
+``qdot``, ``tau``, ``command``) alone. Which files a parameter file names is
+:mod:`.judged_setup`'s.
 """
 
 from __future__ import annotations
@@ -41,7 +45,6 @@ from pathlib import Path
 import xml.etree.ElementTree as ET
 
 import coal
-from joint_angles import angles_of
 import numpy as np
 import pinocchio as pin
 
@@ -52,6 +55,7 @@ __all__ = [
     'Judge',
     'read_urdf_limits',
     'example_robot_data_share',
+    'TRAJECTORY_GAP_RAD',
 ]
 
 # Ticks either side of a stride sample are re-checked one by one when the sample's clearance is
@@ -67,6 +71,58 @@ _MESH_TICKS = 60
 #: kinematic law's commands that is rounding (the plant integrates the same motion in
 #: ``steps_per_joint_state`` sub-steps: a few ulp per tick).
 TRAJECTORY_GAP_RAD = 1e-6
+
+
+def _angles_of(q_run: np.ndarray, continuous: Sequence[bool]) -> np.ndarray:
+    """The run's positions (T, nq) as one angle per joint (T, n), n = ``len(continuous)``.
+
+    As they are when there is one column per joint; otherwise each continuous joint's
+    Pinocchio (cos, sin) pair becomes its angle (atan2).
+    """
+    q_run = np.atleast_2d(np.asarray(q_run, float))
+    if q_run.shape[1] == len(continuous):
+        return q_run
+    columns, k = [], 0
+    for is_continuous in continuous:
+        if is_continuous:
+            columns.append(np.arctan2(q_run[:, k + 1], q_run[:, k]))
+            k += 2
+        else:
+            columns.append(q_run[:, k])
+            k += 1
+    return np.column_stack(columns)
+
+
+def _unit_sphere(count: int = 64) -> np.ndarray:
+    """``count`` points spread over the unit sphere (a Fibonacci lattice), (count, 3)."""
+    k = np.arange(count) + 0.5
+    z = 1.0 - 2.0 * k / count
+    phi = np.pi * (1.0 + 5.0**0.5) * k
+    r = np.sqrt(1.0 - z * z)
+    return np.column_stack((r * np.cos(phi), r * np.sin(phi), z))
+
+
+def _surface_points(shape) -> np.ndarray:
+    """Points on a coal shape's surface, in its own frame, whose convex hull is close to it."""
+    if isinstance(shape, coal.ConvexBase):
+        return np.asarray(shape.points(), float).reshape(-1, 3)
+    if isinstance(shape, coal.Box):
+        signs = np.array([[(i >> j & 1) * 2 - 1 for j in range(3)] for i in range(8)], float)
+        return signs * np.asarray(shape.halfSide, float)
+    if isinstance(shape, coal.Sphere):
+        return shape.radius * _unit_sphere()
+    if isinstance(shape, coal.Cylinder | coal.Capsule):
+        angle = np.linspace(0.0, 2.0 * np.pi, 32, endpoint=False)
+        ring = np.column_stack((np.cos(angle), np.sin(angle), np.zeros_like(angle)))
+        rims = [shape.radius * ring + [0.0, 0.0, z] for z in (-shape.halfLength, shape.halfLength)]
+        if isinstance(shape, coal.Capsule):
+            cap = shape.radius * _unit_sphere()
+            lift = np.where(cap[:, 2:] >= 0.0, shape.halfLength, -shape.halfLength)
+            rims.append(cap + lift * [0.0, 0.0, 1.0])
+        return np.vstack(rims)
+    shape.computeLocalAABB()
+    lo, hi = np.asarray(shape.aabb_local.min_, float), np.asarray(shape.aabb_local.max_, float)
+    return np.array([[(lo, hi)[i >> j & 1][j] for j in range(3)] for i in range(8)])
 
 
 def example_robot_data_share() -> Path:
@@ -185,7 +241,8 @@ class Judge:
         package_dirs: Where ``package://`` mesh URIs resolve.
         locked: Joints held fixed during the run (name to value [rad or m]); the run's
             trajectory carries the others.
-        plane_normal: Unit normal of the keep-out plane, pointing into the free side.
+        plane_normal: Normal of the keep-out plane, pointing into the free side (normalised);
+            None: no plane (its clearance is +inf).
         plane_offset_m: The plane is ``normal . p = offset``.
         gravity_m_s2: Gravity of the plant (for the dynamic law's clamp check).
     """
@@ -196,7 +253,7 @@ class Judge:
         srdf_path: str | Path | None,
         package_dirs: Sequence[str | Path],
         locked: Mapping[str, float] | None = None,
-        plane_normal: Sequence[float] = (0.0, 0.0, 1.0),
+        plane_normal: Sequence[float] | None = (0.0, 0.0, 1.0),
         plane_offset_m: float = 0.0,
         gravity_m_s2: Sequence[float] = (0.0, 0.0, -9.81),
     ) -> None:
@@ -210,7 +267,10 @@ class Judge:
         self.geom_data = self.geom.createData()
         self.limits = read_urdf_limits(urdf_path)
         self.locked = dict(locked or {})
-        self.plane = coal.Halfspace(np.asarray(plane_normal, float), float(plane_offset_m))
+        self.plane = None
+        if plane_normal is not None:
+            n = np.asarray(plane_normal, float)
+            self.plane = coal.Halfspace(n / np.linalg.norm(n), float(plane_offset_m))
         # Moving geometry only: the base sits on the plane by construction.
         self.plane_geometry = [
             k for k, obj in enumerate(self.geom.geometryObjects) if obj.parentJoint != 0
@@ -277,7 +337,7 @@ class Judge:
         A continuous joint given as a Pinocchio (cos, sin) pair is turned into its angle.
         """
         joints = self.model.joints
-        return angles_of(q_run, [joints[self.model.getJointId(n)].nq == 2 for n in joint_names])
+        return _angles_of(q_run, [joints[self.model.getJointId(n)].nq == 2 for n in joint_names])
 
     def _place(self, angles: Mapping[str, float]) -> None:
         q = self.full_configuration(angles)
@@ -321,16 +381,26 @@ class Judge:
     def plane_clearance(self, angles: Mapping[str, float], plane=None) -> float:
         """Signed distance [m] of the lowest moving collision object to the keep-out plane.
 
-        ``plane``: a ``coal.Halfspace`` instead of the judge's own.
+        ``plane``: a ``coal.Halfspace`` instead of the judge's own (+inf if neither is set).
+        """
+        clearances = self.plane_clearances(angles, plane)
+        return float(min(clearances.values(), default=math.inf))
+
+    def plane_clearances(self, angles: Mapping[str, float], plane=None) -> dict[int, float]:
+        """Signed distance [m] of every moving collision object (by index) to the plane.
+
+        ``plane``: a ``coal.Halfspace`` instead of the judge's own (empty if neither is set).
         """
         plane = self.plane if plane is None else plane
+        if plane is None:
+            return {}
         self._place(angles)
         request, identity = coal.DistanceRequest(), coal.Transform3s()
-        best = math.inf
+        out = {}
         for k in self.plane_geometry:
             result = coal.DistanceResult()
             # The convex hull's lowest point is a mesh vertex: the same distance, faster.
-            d = coal.distance(
+            out[k] = coal.distance(
                 self._hulls[k],
                 self._transform(k),
                 plane,
@@ -338,8 +408,38 @@ class Judge:
                 request,
                 result,
             )
-            best = min(best, d)
-        return best
+        return out
+
+    # The geometry itself, for the static checks ---------------------------------------------
+
+    @property
+    def object_names(self) -> tuple[str, ...]:
+        """The collision objects' names, in the order of every per-object array."""
+        return tuple(obj.name for obj in self.geom.geometryObjects)
+
+    def hull_volumes_m3(self) -> np.ndarray:
+        """Volume [m^3] of every collision object's convex hull (a primitive's own)."""
+        return np.array([float(hull.computeVolume()) for hull in self._hulls])
+
+    def hull_vertices_W(self, angles: Mapping[str, float], k: int) -> np.ndarray:
+        """Points on object ``k``'s surface in the world [m], (m, 3), that span its hull.
+
+        A mesh's convex-hull vertices, a box's eight corners; a sphere, cylinder or capsule
+        sampled on its surface (every point is on the shape, so an ellipsoid that contains
+        the shape contains them).
+        """
+        self._place(angles)
+        p_G = _surface_points(self._hulls[k])
+        M = self.geom_data.oMg[k]
+        return p_G @ M.rotation.T + M.translation
+
+    def frame_placement(self, angles: Mapping[str, float], frame: str) -> pin.SE3:
+        """Placement of a frame of the URDF (a link's, by name) in the world."""
+        if not self.model.existFrame(frame):
+            raise KeyError(frame)
+        q = self.full_configuration(angles)
+        pin.forwardKinematics(self.model, self.data, q)
+        return pin.updateFramePlacement(self.model, self.data, self.model.getFrameId(frame))
 
     def self_clearance(self, angles: Mapping[str, float]) -> tuple[float, bool]:
         """(smallest enabled-pair distance [m], whether some pair's meshes touch).
@@ -503,7 +603,9 @@ class Judge:
         where = (
             f'{self.geom.geometryObjects[obj].name} to {spheres[sph].name} at t = {t[k_min]:.3f} s'
         )
-        plane = min(self.plane_clearance(at(k)) for k in range(0, ticks, stride))
+        plane = min(
+            (self.plane_clearance(at(k)) for k in range(0, ticks, stride)), default=math.inf
+        )
         self_min, self_hit = math.inf, False
         for k in range(0, ticks, self_stride):
             d, hit = self.self_clearance(at(k))

@@ -1,4 +1,4 @@
-"""The judge of test/closed_loop can fail: it sees collisions, limits, the plane and clamps.
+"""The package's judge (evaluation/judge.py) can fail: it sees collisions, limits, plane, clamps.
 
 Expected values come from the URDF text (its <limit> tags), from geometry read here another
 way (``urdf_geometry``: the STL files' own vertices, the boxes' sizes in the URDF text, placed
@@ -11,11 +11,18 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 import coal
-from judge import TRAJECTORY_GAP_RAD, Judge, Sphere, example_robot_data_share, read_urdf_limits
 import numpy as np
 import pinocchio as pin
 import pytest
 from urdf_geometry import collision_elements
+
+from collidability_ros.evaluation.judge import (
+    TRAJECTORY_GAP_RAD,
+    Judge,
+    Sphere,
+    example_robot_data_share,
+    read_urdf_limits,
+)
 
 ROBOTS = example_robot_data_share() / 'example-robot-data' / 'robots'
 PANDA = ROBOTS / 'panda_description' / 'urdf' / 'panda.urdf'
@@ -295,3 +302,39 @@ def test_a_continuous_joint_is_integrated_past_pi():
     integrated = kinova.integrated_angles(run)
     np.testing.assert_allclose(integrated, expected, rtol=0, atol=1e-9)
     assert integrated[-1, names.index('j2s6s200_joint_1')] == pytest.approx(9.0, abs=1e-9)
+
+
+def test_the_hull_vertices_are_mesh_vertices_read_from_the_files(judge):
+    """Each object's hull points are among its STL vertices (or box corners), placed by FK.
+
+    And they span the same extent: along any direction the farthest point is the file's.
+    """
+    rng = np.random.default_rng(5)
+    directions = rng.normal(size=(6, 3))
+    for q_arm in _configurations()[:2]:
+        angles = dict(zip(ARM, q_arm, strict=True))
+        for k, points in enumerate(_placed(q_arm)):
+            hull = judge.hull_vertices_W(angles, k)
+            gaps = np.min(np.linalg.norm(hull[:, None, :] - points[None, :, :], axis=2), axis=1)
+            assert gaps.max() < 1e-6, ELEMENTS[k].link
+            np.testing.assert_allclose(
+                (hull @ directions.T).max(axis=0), (points @ directions.T).max(axis=0), atol=1e-6
+            )
+
+
+def test_a_box_hull_has_the_volume_of_the_urdf_size(judge):
+    volumes = judge.hull_volumes_m3()
+    for k, element in enumerate(ELEMENTS):
+        if element.kind == 'box':
+            assert volumes[k] == pytest.approx(float(np.prod(element.size)), rel=1e-12)
+
+
+def test_without_a_plane_no_link_is_below_one():
+    """plane_normal None: no plane check (a robot on a ceiling, a file without a plane)."""
+    free = Judge(PANDA, None, [example_robot_data_share()], FINGERS, plane_normal=None)
+    q = np.array([0.0, 1.76, 0.0, -0.1, 0.0, 1.0, 0.0])  # the hand below z = 0
+    assert free.plane_clearance(dict(zip(ARM, q, strict=True))) == np.inf
+    verdict = free.judge(
+        _run(np.tile(q, (3, 1))), [Sphere('far', np.array([-3.0, 0.0, 0.5]), np.zeros(3), 0.1)]
+    )
+    assert not any('plane' in line for line in verdict.problems())
