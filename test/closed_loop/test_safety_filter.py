@@ -5,7 +5,7 @@ limits) in which the null space cannot carry link 4 out of a sphere's way: the l
 joint on one of its bounds for most of the run (joint 6 in the first scene, 453 of 731 ticks;
 joint 2 in the second), and the sphere hits link 4 about 4 cm deep. The scenes were drawn by
 the Panda sweep's sampler (``config/sweeps/panda.yaml``, seed 0, scenes 8 and 16) and are
-written out here as parameters. The judge (test/closed_loop/judge.py) loads the URDF, its
+written out here as parameters. The judge (evaluation/judge.py) loads the URDF, its
 meshes and its limits itself and checks:
 
 - the paper's law (filter off) hits the real meshes: the scene is meaningful;

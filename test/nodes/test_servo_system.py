@@ -3,15 +3,12 @@
 Plant on ``command_in.type: float64_multi_array`` (as a ros2_control forward velocity
 controller), controller on ``command_in.type: pose``, ``target_sequencer`` sending goals on
 arrival, tracker with the Panda file's crossing sphere (started last, so it crosses while the
-arm moves). Judged with independent code (test/closed_loop/judge.py: the URDF's collision
+arm moves). Judged with independent code (evaluation/judge.py: the URDF's collision
 meshes with pinocchio + coal, the URDF's limits) against the sphere the parameter file moves
 (not the tracker's markers): every goal reached, no collision, no joint position or velocity
 limit crossed; and, as a negative control, the same goals without a measure hit the sphere.
 No timing is asserted.
 """
-
-from pathlib import Path
-import sys
 
 import numpy as np
 import pinocchio as pin
@@ -20,10 +17,8 @@ from system_helpers import CONFIG_DIR, NodeProc, Observer, system_domain
 import yaml
 
 from collidability_ros.core.config.scenario import load_scenario
+from collidability_ros.evaluation.judge import Judge, example_robot_data_share
 from collidability_ros.runtime.msgs import Int8, JointState, MarkerArray
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'closed_loop'))
-from judge import Judge, example_robot_data_share  # noqa: E402
 
 PANDA = CONFIG_DIR / 'panda_kinematic.yaml'
 TOLERANCE_M = 0.01
