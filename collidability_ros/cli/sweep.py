@@ -8,6 +8,8 @@ Examples::
     collidability_sweep config/sweeps/paper_arm.yaml --out out/sweep_paper --scenes 1000 \
         --scheduler tcp://10.0.0.5:8786              # on a dask.distributed cluster
     collidability_sweep --report out/sweep_paper     # summary.json, summary.md, figures
+    collidability_sweep config/sweeps/paper_arm.yaml --out out/sweep_paper --contacts
+                                                     # where the collided runs were hit
     .venv-bench/bin/collidability_sweep config/sweeps/panda.yaml --out results/sweeps/panda \
         --scenes 1000 --law kinematic               # with the 'neo' peer (roboticstoolbox)
 
@@ -27,7 +29,9 @@ import sys
 
 from ..core.exceptions import CollidabilityError, ConfigError
 from ..evaluation.analysis import format_markdown, write_report
+from ..evaluation.contacts import sweep_contacts
 from ..evaluation.runner import RESULTS_FILE, run_sweep
+from ..evaluation.scenes import load_sweep
 
 __all__ = ['main', 'build_parser']
 
@@ -64,9 +68,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         '--report', type=Path, metavar='DIR', help='only analyse the results in DIR'
     )
+    parser.add_argument(
+        '--contacts',
+        action='store_true',
+        help='simulate the collided runs of --out DIR again and add where they were hit to '
+        'DIR/contacts.csv (resumes), then report',
+    )
     parser.add_argument('--no-figures', action='store_true', help='skip the PNG figures')
     parser.add_argument('--quiet', action='store_true', help='no progress bar')
     return parser
+
+
+def _notice(text: str) -> None:
+    print(f'collidability_sweep: {text}', file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -77,7 +91,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error('give SWEEP.yaml and --out DIR, or --report DIR')
     try:
         out = args.report
-        if out is None:
+        if out is None and args.contacts:
+            out = args.out
+            sweep_contacts(load_sweep(args.sweep), out, seed=args.seed, log=_notice)
+        elif out is None:
             out = args.out
             run_sweep(
                 args.sweep,

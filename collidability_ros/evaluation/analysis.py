@@ -15,7 +15,11 @@ Per law (one sweep file is one arm), with the runs at ``alpha_factor`` 1 unless 
   infeasible, the collisions in runs it never reported infeasible (0 is its invariant), and its
   price against the same measure without it (paired): share of runs that lose the path
   (:func:`lost_path`), the increase of the tracking error, the joint-motion ratio;
-- NEO (``neo``): the share of runs with a failed QP and the collisions in the others.
+- NEO (``neo``): the share of runs with a failed QP and the collisions in the others;
+- where the spheres hit, when ``contacts.csv`` is there (:mod:`.contacts`): per measure, the
+  collided runs whose every contact was outrun (no command within the speed bounds could have
+  kept that object clear from the tick before: the fixed base, the shoulder) and the rate of
+  collisions with at least one contact the arm could have outrun (the avoidable ones).
 
 :func:`write_report` writes ``summary.json`` (``provenance``: the sweep file, seed and commits,
 repository-relative; ``laws``: the summary per law), ``summary.md`` and the PNG figures.
@@ -31,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from .contacts import CONTACTS_FILE
 from .runner import KEY_COLUMNS, MANIFEST_FILE, RESULTS_FILE, read_rows, source_version
 from .scenes import MEASURE_VARIANTS
 
@@ -44,6 +49,7 @@ __all__ = [
     'bootstrap_median',
     'paired_ratio',
     'load_results',
+    'load_contacts',
     'summarise',
     'format_markdown',
     'write_report',
@@ -121,6 +127,55 @@ def load_results(out: Path) -> dict[tuple[str, str, str, float], dict[str, Any]]
     return table
 
 
+def load_contacts(out: Path) -> dict[tuple[str, str, str, float], list[dict[str, Any]]] | None:
+    """Rows of ``out/contacts.csv`` grouped by run key, numbers parsed; None without the file."""
+    path = Path(out) / CONTACTS_FILE
+    if not path.is_file():
+        return None
+    grouped: dict[tuple[str, str, str, float], list[dict[str, Any]]] = defaultdict(list)
+    for row in read_rows(path):
+        key = (row['scene'], row['law'], row['measure'], float(row['alpha_factor']))
+        parsed = {k: _number(v) for k, v in row.items() if k not in KEY_COLUMNS}
+        parsed['object'], parsed['link'] = row['object'], row['link']
+        grouped[key].append(parsed)
+    return dict(grouped)
+
+
+def _contact_summary(runs: dict[str, dict], contacts: dict, law: str, m: str) -> dict[str, Any]:
+    """Where the collided runs of measure ``m`` (scene -> row, factor 1) were hit."""
+    collided = [s for s, r in runs.items() if r['collided'] == 1.0]
+    resolved = [s for s in collided if (s, law, m, 1.0) in contacts]
+    outrun_only = avoidable = unlocated = 0
+    links: dict[str, int] = defaultdict(int)
+    mismatch = 0.0
+    for s in resolved:
+        found = [c for c in contacts[(s, law, m, 1.0)] if c['object']]
+        rerun = contacts[(s, law, m, 1.0)][0]['run_min_clearance_m']
+        mismatch = max(mismatch, abs(rerun - runs[s]['min_clearance_after_start_m']))
+        if not found:
+            unlocated += 1
+            continue
+        for link in {c['link'] for c in found}:
+            links[link] += 1
+        if all(c['retreat_margin_m_s'] < 0.0 for c in found):
+            outrun_only += 1
+        else:
+            avoidable += 1
+    complete = len(resolved) == len(collided)
+    return {
+        'collided_runs': len(collided),
+        'located_runs': len(resolved),
+        'outrun_only_runs': outrun_only,
+        'avoidable_runs': avoidable,
+        'unlocated_runs': unlocated,
+        'avoidable_collision_rate': (avoidable + unlocated) / len(runs)
+        if complete and runs
+        else math.nan,
+        'links_hit': dict(sorted(links.items(), key=lambda kv: (-kv[1], kv[0]))),
+        'rerun_clearance_mismatch_m_max': mismatch,
+    }
+
+
 def lost_path(row: dict[str, Any]) -> bool:
     """The run lost the path: max tracking error > LOST_PATH_FRACTION x the path length."""
     error, length = row.get('max_tracking_error_m', math.nan), row.get('path_length_m', math.nan)
@@ -172,7 +227,7 @@ def _filter_summary(at1: dict, scenes: list, label: str) -> dict[str, Any]:
     return out
 
 
-def _law_summary(table: dict, law: str) -> dict[str, Any]:
+def _law_summary(table: dict, law: str, contacts: dict | None = None) -> dict[str, Any]:
     rows = {k: v for k, v in table.items() if k[1] == law and v['status'] == 'ok'}
     errors = sum(1 for k, v in table.items() if k[1] == law and v['status'] != 'ok')
     measures = sorted({k[2] for k in rows})
@@ -192,6 +247,7 @@ def _law_summary(table: dict, law: str) -> dict[str, Any]:
         'pairs': {},
         'filter': {},
         'effort_curve': {},
+        'contacts': {},
     }
     speed_key = 'max_joint_speed_ratio'
     torque_key = 'max_joint_torque_ratio'
@@ -237,6 +293,9 @@ def _law_summary(table: dict, law: str) -> dict[str, Any]:
                 )
         if MEASURE_VARIANTS.get(m) is not None and MEASURE_VARIANTS[m].safe:
             summary['filter'][m] = _filter_summary(at1, scenes, m)
+        if contacts is not None:
+            by_scene = {s: at1[(s, m)] for s in scenes if (s, m) in at1}
+            summary['contacts'][m] = _contact_summary(by_scene, contacts, law, m)
     for num, den in PAIRS:
         if num not in measures or den not in measures:
             continue
@@ -301,8 +360,9 @@ def _max(values) -> float:
 def summarise(out: Path) -> dict[str, Any]:
     """The summary of a sweep directory, per law."""
     table = load_results(out)
+    contacts = load_contacts(out)
     laws = sorted({k[1] for k in table})
-    return {law: _law_summary(table, law) for law in laws}
+    return {law: _law_summary(table, law, contacts) for law in laws}
 
 
 def _cell(value: float, fmt: str = '.3g') -> str:
@@ -382,6 +442,24 @@ def format_markdown(summary: dict[str, Any]) -> str:
                     f'| {_cell(price.get("tracking_error_increase_m_median", math.nan))} / '
                     f'{_cell(price.get("tracking_error_increase_m_max", math.nan))} '
                     f'| {_cell(ratio.get("median", math.nan))} [{_cell(ci[0])}, {_cell(ci[1])}] |'
+                )
+        if s.get('contacts'):
+            lines += [
+                '',
+                'Where the spheres hit (contacts.csv: the collided runs simulated again; outrun: '
+                'at the tick before the contact no command within the speed bounds could keep '
+                'that object clear):',
+                '',
+                '| measure | collided runs | located | outrun only | avoidable | avoidable '
+                'collision rate | links hit (runs) |',
+                '|---|---|---|---|---|---|---|',
+            ]
+            for m, c in s['contacts'].items():
+                hit = ', '.join(f'{k} {v}' for k, v in list(c['links_hit'].items())[:6])
+                lines.append(
+                    f'| {m} | {c["collided_runs"]} | {c["located_runs"]} '
+                    f'| {c["outrun_only_runs"]} | {c["avoidable_runs"] + c["unlocated_runs"]} '
+                    f'| {_cell(100 * c["avoidable_collision_rate"], ".1f")} % | {hit or "-"} |'
                 )
         if s['pairs']:
             lines += [
@@ -525,7 +603,8 @@ def write_report(out: Path, figures: bool = True) -> dict[str, Any]:
     """
     out = Path(out)
     table = load_results(out)
-    summary = {law: _law_summary(table, law) for law in sorted({k[1] for k in table})}
+    contacts = load_contacts(out)
+    summary = {law: _law_summary(table, law, contacts) for law in sorted({k[1] for k in table})}
     document = {'provenance': provenance(out), 'laws': _jsonable(summary)}
     (out / 'summary.json').write_text(json.dumps(document, indent=2) + '\n')
     source = document['provenance']
