@@ -1,15 +1,21 @@
 """The README's headline table, from the committed sweep summaries (results/sweeps/*/).
 
-``python scripts/results_table.py`` prints one Markdown table: per arm and law, the scenes,
-the collision rate per measure with and without the safety filter and for NEO, the filtered
-runs' collisions where the filter never reported infeasible, the filter's price (lost path),
-and the collidability/conventional joint-motion ratio with its 95 % interval. Each row links
-to its summary. Nothing is typed by hand: rerun it after the sweeps grow.
+``python scripts/results_table.py [--link-base DIR]`` prints one Markdown table: per arm and
+law, the scenes, the collision rate per measure with and without the safety filter and for
+NEO, the filtered runs' collisions where the filter never reported infeasible, the avoidable
+collisions (a contact the arm could have outrun, from ``contacts.csv``, where the sweep has
+one) without avoidance, with the collidability measure and the filter, and for NEO, the
+filter's price (lost path), and the collidability/conventional joint-motion ratio with its 95 %
+interval. Each row links to its summary, relative to ``--link-base`` (the repository root by
+default; ``docs`` for a table pasted into docs/). Nothing is typed by hand: rerun it after the
+sweeps grow.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import os
 from pathlib import Path
 
 __all__ = ['table', 'main']
@@ -35,18 +41,29 @@ def _ratio(pairs: dict, name: str) -> str:
     return f'{r["median"]:.2f} [{lo:.2f}, {hi:.2f}]'
 
 
-def table(root: Path = REPO / 'results' / 'sweeps') -> str:
-    """The Markdown table of every summary under ``root``."""
+def _avoidable(contacts: dict) -> str:
+    cells = []
+    for name in ('none', 'collidability_safe', 'neo'):
+        rate = contacts.get(name, {}).get('avoidable_collision_rate')
+        cells.append(_pct(rate))
+    return ' / '.join(cells) if contacts else '-'
+
+
+def table(root: Path | None = None, link_base: Path | None = None) -> str:
+    """The Markdown table of every summary under ``root``, links relative to ``link_base``."""
+    root = REPO / 'results' / 'sweeps' if root is None else root
+    link_base = REPO if link_base is None else link_base
     head = (
         '| arm, law | scenes | collisions: none / +filter | collidability / +filter | '
         'conventional / +filter | NEO | collisions where the filter was never infeasible | '
+        'avoidable collisions: none / collidability+filter / NEO | '
         'lost path with the filter (collidability) | joint motion collidability/conventional '
-        '(95 % CI): alone / with the filter |\n|---|---|---|---|---|---|---|---|---|'
+        '(95 % CI): alone / with the filter |\n|---|---|---|---|---|---|---|---|---|---|'
     )
     rows = [head]
     for summary in sorted(root.glob('*/summary.json')):
         laws = json.loads(summary.read_text())['laws']
-        link = summary.relative_to(REPO).with_suffix('.md').as_posix()
+        link = Path(os.path.relpath(summary.with_suffix('.md'), link_base)).as_posix()
         for law, s in sorted(laws.items()):
             m, f, p = s['measures'], s.get('filter', {}), s.get('pairs', {})
             feasible = [
@@ -59,15 +76,24 @@ def table(root: Path = REPO / 'results' / 'sweeps') -> str:
             rows.append(
                 f'| [{summary.parent.name}, {law}]({link}) | {s["scenes"]} | '
                 + ' | '.join(f'{_rate(m, k)} / {_rate(m, k + "_safe")}' for k in MEASURES)
-                + f' | {_rate(m, "neo")} | {", ".join(feasible) or "-"} | {_pct(lost)} | '
+                + f' | {_rate(m, "neo")} | {", ".join(feasible) or "-"} '
+                f'| {_avoidable(s.get("contacts", {}))} | {_pct(lost)} | '
                 f'{_ratio(p, "collidability/conventional")} / '
                 f'{_ratio(p, "collidability_safe/conventional_safe")} |'
             )
     return '\n'.join(rows)
 
 
-def main() -> int:
-    print(table())
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        '--link-base',
+        type=Path,
+        default=REPO,
+        help='directory the summary links are relative to (default: the repository root)',
+    )
+    args = parser.parse_args(argv)
+    print(table(link_base=args.link_base.resolve()))
     return 0
 
 

@@ -50,4 +50,24 @@ def test_each_law_of_each_summary_is_one_row_with_its_rates_and_link(tmp_path, m
     assert row.startswith('| [panda, kinematic](results/sweeps/panda/summary.md) | 44 |')
     for text in ('68 % / 14 %', '27 % / 9 %', '32 % / -', '| 21 % |', 'collidability 0 of 36'):
         assert text in row, (text, row)
+    assert 'collidability 0 of 36 | - |' in row  # no contacts.csv: no avoidable rates
     assert '| 19 % |' in row and '0.75 [0.68, 0.82] / -' in row
+
+
+def test_avoidable_rates_come_from_the_contacts_and_links_follow_the_base(tmp_path, monkeypatch):
+    monkeypatch.setattr(results_table, 'REPO', tmp_path)
+    arm = tmp_path / 'results' / 'sweeps' / 'ur5'
+    arm.mkdir(parents=True)
+    contacts = {
+        'none': {'avoidable_collision_rate': 0.5},
+        'collidability_safe': {'avoidable_collision_rate': 0.0},
+    }
+    summary = {
+        'laws': {
+            'dynamic': {'scenes': 3, 'measures': {'none': _measure(0.6)}, 'contacts': contacts}
+        }
+    }
+    (arm / 'summary.json').write_text(json.dumps(summary))
+    row = results_table.table(link_base=tmp_path / 'docs').splitlines()[2]
+    assert row.startswith('| [ur5, dynamic](../results/sweeps/ur5/summary.md) | 3 |')
+    assert '| 50 % / 0 % / - |' in row
