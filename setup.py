@@ -61,6 +61,7 @@ setup(
             'collidability_sim = collidability_ros.cli.sim:main',
             'collidability_report = collidability_ros.cli.report:main',
             'collidability_sweep = collidability_ros.cli.sweep:main',
+            'collidability_check = collidability_ros.cli.check:main',
         ],
     },
 )

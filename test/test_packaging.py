@@ -83,6 +83,7 @@ ARGPARSE_SCRIPTS = {
     'collidability_sim',
     'collidability_report',
     'collidability_sweep',
+    'collidability_check',
 }
 
 
