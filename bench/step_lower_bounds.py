@@ -43,10 +43,12 @@ _LWA = pin.LOCAL_WORLD_ALIGNED
 
 def kernel_chain(robot, cfg, obstacles, t_s: float):
     """``chain(q, v)``: the kinematic step at ``t_s`` as kernel calls on preallocated arrays."""
-    from collidability_ros.core._compiled import kernels
+    from collidability_ros.core._compiled import lazy_kernels
     from collidability_ros.core.model.limits import joint_position_index
 
-    k = kernels()
+    model_k, measures_k, laws_k = (
+        lazy_kernels(f'collidability_ros.core.{sub}')() for sub in ('model', 'measures', 'laws')
+    )
     model, data = robot.model, robot.create_data()
     ee, ids = robot.ee_frame_id, list(robot.ellipsoid_frame_ids)
     n_links, n, n_obs = len(ids), model.nv, obstacles.count
@@ -94,32 +96,32 @@ def kernel_chain(robot, cfg, obstacles, t_s: float):
         pin.updateFramePlacements(model, data)
         for i, frame_id in enumerate(ids):
             H[i] = oMf[frame_id].np
-        k.frame_kinematics(H, data.J, support, p_WC, R_WE, J_lin, J_ang)
+        model_k.frame_kinematics(H, data.J, support, p_WC, R_WE, J_lin, J_ang)
         J, J_e_ang = J6[:3], J6[3:]
         p_WE = oMe.translation.copy()
         if 'trajectory' not in anchor:  # anchored at the first call, as the controller does
             anchor['trajectory'] = cfg.trajectory.build(p_WE)
         x_d, xdot_d, _ = anchor['trajectory'].sample(t_s - cfg.trajectory.start_time_s)
-        lam = k.damped_pseudoinverse(
+        lam = laws_k.damped_pseudoinverse(
             J, law.singular_value_threshold, law.max_damping, J_pinv, null_projector, sigma
         )
-        k.primary_motion(J, J_e_ang, xdot_d, lam, True, qdot_d, dqdot_d)
-        k.collidability_pairs(
+        measures_k.primary_motion(J, J_e_ang, xdot_d, lam, True, qdot_d, dqdot_d)
+        measures_k.collidability_pairs(
             p_WC, R_WE, J_lin, J_ang, a, b, p_WO, v_WO, radius, qdot_d, dqdot_d,
             *scalars, gradient, value, region, distance, phi,
         )  # fmt: skip
-        k.manipulability(J, J_e_ang, grad_h)
+        measures_k.manipulability(J, J_e_ang, grad_h)
         g = cfg.alpha_measure * gradient + cfg.alpha_manipulability * grad_h
         gain = law.position_gain_per_s
         if not jl.enabled:
-            k.kinematic_scale_step(
+            laws_k.kinematic_scale_step(
                 J_pinv, null_projector, x_d, xdot_d, p_WE, gain, g, law.velocity_limit,
                 1e-9, e, xdot_cmd, qdot_R, qdot_N, applied, qdot, at_bound,
             )  # fmt: skip
             return qdot
         theta = q[q_index]
-        k.joint_limit_bounds(theta, theta, *limit_args, *limit_scalars, False, lower, upper)
-        k.kinematic_bounded_step(
+        model_k.joint_limit_bounds(theta, theta, *limit_args, *limit_scalars, False, lower, upper)
+        laws_k.kinematic_bounded_step(
             J, J_pinv, null_projector, x_d, xdot_d, p_WE, gain, g, lower, upper, False,
             sigma[-1], law.singular_value_threshold, law.max_damping, 1e-9,
             e, xdot_cmd, qdot_R, qdot_N, qdot, qdot_task, qdot_null, order, at_bound,

@@ -70,7 +70,7 @@ from collidability_ros.core._checks import (
     set_pseudoinverse_fields,
     task_vector,
 )
-from collidability_ros.core._compiled import call_kernel, kernels
+from collidability_ros.core._compiled import call_kernel, lazy_kernels
 from collidability_ros.core.exceptions import ConfigError, InputError
 from collidability_ros.core.laws.pseudoinverse import (
     DEFAULT_MAX_DAMPING,
@@ -93,6 +93,8 @@ __all__ = [
     'dynamic_step',
     'gravity_compensation_with_damping',
 ]
+
+kernels = lazy_kernels(__package__)
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ from collidability_ros.core._checks import (
     set_pseudoinverse_fields,
     task_vector,
 )
-from collidability_ros.core._compiled import call_kernel, kernels
+from collidability_ros.core._compiled import call_kernel, lazy_kernels
 from collidability_ros.core.exceptions import ConfigError, InputError, NumericalError
 from collidability_ros.core.laws.pseudoinverse import (
     DEFAULT_MAX_DAMPING,
@@ -44,6 +44,8 @@ from collidability_ros.core.laws.saturation import ON_BOUND_RTOL, raise_on_statu
 from collidability_ros.core.laws.task import TaskState
 
 __all__ = ['SATURATION_MODES', 'KinematicLawConfig', 'KinematicCommand', 'kinematic_step']
+
+kernels = lazy_kernels(__package__)
 
 SATURATION_MODES = ('scale', 'sns')
 """``saturation``: what to do when the range-space part alone breaks a bound."""

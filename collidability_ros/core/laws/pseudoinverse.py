@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from collidability_ros.core._compiled import as_kernel_array, call_kernel, kernels
+from collidability_ros.core._compiled import as_kernel_array, call_kernel, lazy_kernels
 from collidability_ros.core.exceptions import ConfigError, InputError
 
 __all__ = [
@@ -47,6 +47,8 @@ __all__ = [
     'damping_from_sigma_min',
     'pseudoinverse_for',
 ]
+
+kernels = lazy_kernels(__package__)
 
 DEFAULT_SINGULAR_VALUE_THRESHOLD = 0.05
 """ε: smallest singular value of J [m/rad] below which damping starts."""

@@ -41,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from collidability_ros.core._compiled import call_kernel, kernels
+from collidability_ros.core._compiled import call_kernel, lazy_kernels
 from collidability_ros.core.exceptions import ConfigError, InputError, NumericalError
 
 __all__ = [
@@ -54,6 +54,8 @@ __all__ = [
     'raise_on_status',
     'ON_BOUND_RTOL',
 ]
+
+kernels = lazy_kernels(__package__)
 
 ON_BOUND_RTOL = 1e-9
 """Relative tolerance of :func:`joints_on_bound`: the scales are exact ratios, so a command on a

@@ -36,12 +36,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from collidability_ros.core._compiled import call_kernel, kernels
+from collidability_ros.core._compiled import call_kernel, lazy_kernels
 from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.core.laws.pseudoinverse import DampedPseudoinverse
 from collidability_ros.core.laws.saturation import saturate_bounds
 
 __all__ = ['SNSResult', 'sns_velocity']
+
+kernels = lazy_kernels(__package__)
 
 
 @dataclass(frozen=True)

@@ -21,10 +21,12 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from collidability_ros.core._compiled import kernels
+from collidability_ros.core._compiled import lazy_kernels
 from collidability_ros.core.exceptions import InputError, ModelError
 
 __all__ = ['TaskState', 'compute_task_state', 'orientation_error', 'pose_task']
+
+kernels = lazy_kernels(__package__)
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 

@@ -54,7 +54,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from .._compiled import call_kernel, kernels
+from .._compiled import call_kernel, lazy_kernels
 from ..exceptions import ConfigError, NumericalError
 from ..model.obstacles import SphereObstacles
 from ..model.robot import EllipsoidKinematics
@@ -68,6 +68,8 @@ __all__ = [
     'primary_motion',
     'collidability',
 ]
+
+kernels = lazy_kernels(__package__)
 
 
 class Region(IntEnum):

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._compiled import call_kernel, kernels
+from .._compiled import call_kernel, lazy_kernels
 from .collidability import MeasureResult
 
 __all__ = ['manipulability']
+
+kernels = lazy_kernels(__package__)
 
 
 def manipulability(J: np.ndarray, J_ang: np.ndarray) -> MeasureResult:

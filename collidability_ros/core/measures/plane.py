@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._compiled import call_kernel
+from .._compiled import call_kernel, lazy_kernels
 from ..exceptions import ConfigError
 from ..model.robot import EllipsoidKinematics
 
@@ -33,6 +33,8 @@ __all__ = [
     'ellipsoid_plane_distance',
     'plane_term',
 ]
+
+kernels = lazy_kernels(__package__)
 
 
 @dataclass(frozen=True)
@@ -120,26 +122,10 @@ def ellipsoid_plane_distance(
     return h, grad
 
 
-_KERNELS = None
-
-
-def term_kernels():
-    """The compiled loops of :mod:`._term_kernels`, imported (and cached) on first use."""
-    global _KERNELS
-    if _KERNELS is None:
-        from .._compiled import kernels
-
-        kernels()  # sets up Numba's cache directory as for the measures' kernels
-        from . import _term_kernels
-
-        _KERNELS = _term_kernels
-    return _KERNELS
-
-
 def plane_term(kin: EllipsoidKinematics, params: PlaneParams) -> PlaneTermResult:
     """``P(q) = sum_i c(h_i)`` over the link ellipsoids, with its exact gradient.
 
-    One compiled loop over the links (:func:`._term_kernels.plane_links`), the same formulas
+    One compiled loop over the links (:func:`._kernels.plane_links`), the same formulas
     as :func:`ellipsoid_plane_distance` and :func:`inverse_distance_barrier`.
     """
     nv, n_links = kin.J_lin.shape[-1], len(kin.a)
@@ -150,5 +136,5 @@ def plane_term(kin: EllipsoidKinematics, params: PlaneParams) -> PlaneTermResult
         kin.p_WC, kin.R_WE, kin.J_lin, kin.J_ang, kin.a, kin.b, params._normal,
     )  # fmt: skip
     scalars = (params.offset_m, params.distance_floor_m, params.influence_distance_m)
-    value = call_kernel(term_kernels().plane_links, arrays, *scalars, gradient, distance)
+    value = call_kernel(kernels().plane_links, arrays, *scalars, gradient, distance)
     return PlaneTermResult(float(value), gradient, distance)

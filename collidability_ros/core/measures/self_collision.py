@@ -25,11 +25,10 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from .._compiled import call_kernel
+from .._compiled import call_kernel, lazy_kernels
 from ..exceptions import ConfigError, ModelError
 from ..model.geometry import _REQUEST
 from ..model.robot import EllipsoidKinematics, LinkEllipsoid
-from .plane import term_kernels
 
 __all__ = [
     'SelfCollisionParams',
@@ -39,6 +38,8 @@ __all__ = [
     'ellipsoid_pair_distances',
     'self_collision_term',
 ]
+
+kernels = lazy_kernels(__package__)
 
 
 @dataclass(frozen=True)
@@ -167,7 +168,7 @@ def ellipsoid_pair_distances(
     # The gradient rows of all pairs in one compiled loop (numpy cost ~10 us a pair).
     index = np.array(pairs, dtype=np.int64).reshape(len(pairs), 2)
     arrays = (kin.J_lin, kin.J_ang, kin.p_WC, index, normal, nearest)
-    call_kernel(term_kernels().pair_distance_rows, arrays, grad)
+    call_kernel(kernels().pair_distance_rows, arrays, grad)
     return distance, grad
 
 
@@ -184,7 +185,7 @@ def self_collision_term(
     if not params.pairs:
         return SelfCollisionResult(0.0, np.zeros(nv), np.zeros(0))
     arrays = (kin.p_WC, kin.R_WE, kin.a, kin.b)
-    gaps = call_kernel(term_kernels().capsule_gaps, arrays, params._pair_index)
+    gaps = call_kernel(kernels().capsule_gaps, arrays, params._pair_index)
     near = np.flatnonzero(gaps < params.influence_distance_m)
     if near.size == 0:
         return SelfCollisionResult(0.0, np.zeros(nv), gaps)
@@ -193,5 +194,5 @@ def self_collision_term(
     distance[near] = d
     gradient = np.empty(nv)  # inverse_distance_barrier's value and slope, summed, compiled
     limits = (params.distance_floor_m, params.influence_distance_m)
-    value = call_kernel(term_kernels().barrier_sum, (d, dd_dq), *limits, gradient)
+    value = call_kernel(kernels().barrier_sum, (d, dd_dq), *limits, gradient)
     return SelfCollisionResult(float(value), gradient, distance)

@@ -22,9 +22,11 @@ from functools import lru_cache
 import numpy as np
 
 from .._compiled import as_kernel_array as _c
-from .._compiled import kernels
+from .._compiled import lazy_kernels
 
 __all__ = ['cross', 'point_hessian', 'jacobian_derivative_along', 'hessian_along_left']
+
+kernels = lazy_kernels(__package__)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

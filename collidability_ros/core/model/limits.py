@@ -49,7 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from collidability_ros.core._compiled import call_kernel, kernels
+from collidability_ros.core._compiled import call_kernel, lazy_kernels
 from collidability_ros.core.exceptions import ConfigError, ModelError
 
 __all__ = [
@@ -63,6 +63,8 @@ __all__ = [
     'acceleration_bounds',
     'joint_range_gradient',
 ]
+
+kernels = lazy_kernels(__package__)
 
 
 def _vector(name: str, value, n: int | None) -> np.ndarray:

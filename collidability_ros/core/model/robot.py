@@ -19,7 +19,7 @@ from types import MappingProxyType
 import numpy as np
 import pinocchio as pin
 
-from .._compiled import call_kernel, kernels
+from .._compiled import call_kernel, lazy_kernels
 from ..exceptions import ConfigError, ModelError
 from .description import RobotDescription, paper_arm_urdf_path
 from .ellipsoid import LinkEllipsoid
@@ -36,6 +36,8 @@ __all__ = [
     'fit_ellipsoid_between_joints',
     'fit_ellipsoids_from_collision',
 ]
+
+kernels = lazy_kernels(__package__)
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from collidability_ros.core._compiled import kernels
+from collidability_ros.core._compiled import lazy_kernels
 from collidability_ros.core.commands.trajectory import BangBangLine, ConstantVelocityLine
 from collidability_ros.core.exceptions import ConfigError, InputError
 from collidability_ros.core.laws.dynamic_law import (
@@ -35,6 +35,8 @@ PAPER_ARM = Path(__file__).parents[2] / 'collidability_ros' / 'description' / 'p
 DT = 1e-3
 TAU_MAX = 300.0
 KP, KV, KN = 100.0, 20.0, 10.0
+
+kernels = lazy_kernels('collidability_ros.core.laws')
 
 
 def paper_arm():

@@ -9,8 +9,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from collidability_ros.core._compiled import lazy_kernels
 from collidability_ros.core.exceptions import ConfigError
-from collidability_ros.core.measures.plane import term_kernels
 from collidability_ros.core.measures.self_collision import (
     SelfCollisionParams,
     ellipsoid_pair_distances,
@@ -160,7 +160,7 @@ def test_the_capsule_bound_lies_between_the_sphere_bound_and_the_true_distance(s
     R = np.stack([pin.exp3(np.array(axes[:3])), pin.exp3(np.array(axes[3:]))])
     p = np.array([[0.0, 0.0, 0.0], offset])
     pairs = np.array([[0, 1]], dtype=np.int64)
-    kernels = term_kernels()
+    kernels = lazy_kernels('collidability_ros.core.measures')()
     capsule = kernels.capsule_gaps(p, R, a, b, pairs)[0]
     sphere = kernels.bounding_sphere_gaps(p, a, b, pairs)[0]
     shapes = [coal.Ellipsoid(a[i], b[i], b[i]) for i in range(2)]

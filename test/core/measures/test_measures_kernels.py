@@ -1,8 +1,9 @@
-"""Compiled kernels against plain references written here from the documented formulas.
+"""The measures' compiled kernels (core/measures/_kernels.py) against plain references.
 
-The measures run in compiled loops (collidability_ros.core._kernels). These references are
-deliberately naive (one pair, one column at a time, numpy linear algebra) and share no code
-with the kernels; they are evaluated on random scenes of the paper arm and of the Panda.
+The measures run in compiled loops. These references are written here from the documented
+formulas, deliberately naive (one pair, one column at a time, numpy linear algebra) and share no
+code with the kernels; they are evaluated on random scenes of the paper arm and of the Panda.
+The plane and self-collision loops are checked in test_plane.py and test_self_collision.py.
 """
 
 from pathlib import Path
@@ -11,7 +12,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from collidability_ros.core.laws.pseudoinverse import damped_pseudoinverse
 from collidability_ros.core.measures.collidability import (
     CollidabilityParams,
     Region,
@@ -19,11 +19,7 @@ from collidability_ros.core.measures.collidability import (
     primary_motion,
 )
 from collidability_ros.core.measures.manipulability import manipulability
-from collidability_ros.core.model.hessian import (
-    hessian_along_left,
-    jacobian_derivative_along,
-    point_hessian,
-)
+from collidability_ros.core.model.hessian import point_hessian
 from collidability_ros.core.model.obstacles import SphereObstacles
 from collidability_ros.core.model.robot import RobotModel, paper_arm_urdf_path
 
@@ -228,23 +224,6 @@ def test_primary_motion_and_its_derivative(robot):
         np.testing.assert_allclose(motion.dqdot_d_dq, fd, atol=1e-5 * scale)
 
 
-def test_hessian_contractions_match_the_tensor():
-    rng = np.random.default_rng(5)
-    for n in (1, 4, 7):
-        J_lin, J_ang = rng.normal(size=(2, 3, n)), rng.normal(size=(2, 3, n))
-        v, y = rng.normal(size=n), rng.normal(size=3)
-        H = point_hessian(J_lin, J_ang)  # (2, 3, n, n)
-        np.testing.assert_allclose(
-            jacobian_derivative_along(J_lin, J_ang, v), H @ v, rtol=1e-12, atol=1e-12
-        )
-        np.testing.assert_allclose(
-            hessian_along_left(J_lin[0], J_ang[0], y),
-            np.einsum('r,rjk->jk', y, H[0]),
-            rtol=1e-12,
-            atol=1e-12,
-        )
-
-
 def test_manipulability_against_numpy_formula():
     rng = np.random.default_rng(9)
     for n in (3, 4, 7):
@@ -270,14 +249,3 @@ def test_non_contiguous_and_integer_inputs_are_accepted():
         manipulability(J, J_ang).value
         == manipulability(np.ascontiguousarray(J), 1.0 * J_ang).value
     )
-
-
-def test_jacobi_singular_values_match_lapack():
-    rng = np.random.default_rng(13)
-    for m, n in ((1, 3), (2, 2), (3, 3), (3, 7), (3, 9), (6, 7)):
-        for scale in (1.0, 1e-6):
-            J = rng.normal(size=(m, n)) * np.r_[1.0, np.full(m - 1, scale)][:, None]
-            p = damped_pseudoinverse(J, threshold=1e-9, max_damping=1e-9)
-            want = np.linalg.svd(J, compute_uv=False)
-            np.testing.assert_allclose(p.singular_values, want, rtol=1e-12)
-            np.testing.assert_allclose(p.J_pinv, np.linalg.pinv(J), rtol=1e-8, atol=1e-10)
