@@ -32,6 +32,13 @@ When no command within the bounds satisfies every row, the rows share one slack 
 outweighs the cost (the command within the hard bounds whose worst row is broken least) and
 the step reports ``infeasible``; the bounds are never broken.
 
+How it is computed: the rows (broad phase on bounding spheres, the exact sphere-to-hull
+distances with their witness points and normals, ``n^T J_p`` from Pinocchio's joint Jacobians)
+and the QP's data in compiled kernels (:mod:`._safety_kernels`, Numba, loaded at the first
+filter built); coal measures only shapes that are not polytopes (round primitives). DAQP
+solves the QP only when the law's command breaks a row, and the relaxed problem directly when
+one row alone cannot be held within the bounds.
+
 What it does not guarantee: a sphere that approaches faster than the arm can retreat
 (bounded speed or torque), a sphere the tracker sees late, and the linearisation error of
 one control period (keep ``d_s`` above the distance a point moves in one period).
@@ -40,12 +47,15 @@ one control period (keep ``d_s`` above the distance a point moves in one period)
 from __future__ import annotations
 
 from dataclasses import dataclass
+import itertools
+from types import ModuleType
 
 import coal
 import daqp
 import numpy as np
 import pinocchio as pin
 
+from .._compiled import lazy_kernels
 from ..exceptions import ConfigError, ModelError, NumericalError
 from ..measures.plane import PlaneParams
 from ..model.geometry import RobotGeometry, geometry_of
@@ -73,7 +83,29 @@ _DAQP_OK, _DAQP_INFEASIBLE = 1, -1
 # Weight of the shared slack's square against the cost's largest diagonal entry.
 _SLACK_WEIGHT = 1e4
 _INF = 1e30  # DAQP's "no bound"
+# A row that no command within the bounds breaks by less than this [m/s] makes the problem
+# infeasible without asking DAQP (its own feasibility tolerance is 1e-6).
+_CERTAIN_M_S = 1e-5
 _EYE3 = np.eye(3)
+# Vertices this close to a face plane lie on that face [m].
+_ON_FACE_M = 1e-10
+
+_KERNELS: ModuleType | None = None
+
+
+def _safety_kernels() -> ModuleType:
+    """The compiled rows of :mod:`._safety_kernels`, imported (and cached) on first use.
+
+    Importing the core does not import Numba; the first filter built does (~0.1 s from the
+    cache, a few seconds the first time it compiles).
+    """
+    global _KERNELS
+    if _KERNELS is None:
+        lazy_kernels(__package__)()  # Numba's cache directory set up as for the laws' kernels
+        from . import _safety_kernels as module
+
+        _KERNELS = module
+    return _KERNELS
 
 
 @dataclass(frozen=True)
@@ -249,126 +281,129 @@ class SafetyFilter:
         self._c_G = np.array(centres).reshape(-1, 3)
         self._R_bound = np.array(radii)
         self._plane = plane if config.plane else None
+        self._plane_args = (
+            (_NO_NORMAL, 0.0, False)
+            if self._plane is None
+            else (_as_f8(np.array(self._plane.normal)), float(self._plane.offset_m), True)
+        )
         self._request = coal.DistanceRequest()
         self._result = coal.DistanceResult()
         self._spheres: dict[float, coal.Sphere] = {}
+        # The velocity DoFs that move each object (the columns of its joint's Jacobian).
+        support = np.zeros((len(self._objects), self.model.nv), dtype=bool)
+        for row, joint_id in enumerate(self._joints):
+            for j in self.model.supports[joint_id][1:]:  # not 'universe'
+                joint = self.model.joints[j]
+                support[row, joint.idx_v : joint.idx_v + joint.nv] = True
+        self._support = support
+        # Polytopes (hulls of meshes, boxes): vertices, face planes and triangles, measured by
+        # the compiled kernel; other shapes (round primitives) by coal.
+        polytopes = [_polytope(h) for h in self._hulls]
+        self._polytope = np.array([p is not None for p in polytopes], dtype=bool)
+        self._arrays = (*_stacked(points, 3), *_polytope_arrays(polytopes))
+        # Per (object, sphere) pair, the face of its last nearest point: tried first next time
+        # (a hint for speed; the rows do not depend on it).
+        self._hints = np.full((len(self._objects), 0), -1, dtype=np.int64)
+        self._joint_row = np.ascontiguousarray(self._joint_row, dtype=np.int64)
+        self._H_JG = np.ascontiguousarray(self._H_JG, dtype=float)
+        self._object_ids = np.array(self._objects, dtype=np.int64)
+        self._kernel = _safety_kernels().safety_rows
 
     def rows(self, data: pin.Data, obstacles: SphereObstacles) -> SafetyRows:
         """The barrier rows at the state whose kinematics ``data`` holds.
 
         ``data`` must hold the joint placements and joint Jacobians of the state
         (``computeJointJacobians`` or the task state's ``computeAllTerms``); it is read, not
-        written.
+        written. One compiled call (:func:`._safety_kernels.safety_rows`) does the broad
+        phase, the exact distances of the polytopes and the rows; the pairs of other shapes
+        (round primitives) that pass the broad phase are measured by coal.
         """
         cfg = self.config
-        gamma, d_s, d_i = cfg.gain_per_s, cfg.margin_m, cfg.influence_distance_m
-        # Object placements from the joints' (one homogeneous matrix a joint, not an SE3 a
-        # object): H_WG = H_WJ H_JG with the objects' fixed placements in their joints.
+        nv = self.model.nv
+        if not self._objects:
+            return _no_rows(nv)
+        # The objects' joints' placements (H_WG = H_WJ H_JG is formed in the kernel).
         oMi = data.oMi
         H_WJ = np.array([oMi[j].homogeneous for j in self._joint_ids])
-        H_WG = H_WJ[self._joint_row] @ self._H_JG
-        R, t = H_WG[:, :3, :3], H_WG[:, :3, 3]
-        # Per candidate pair: object k, sphere j (-1: plane), d, witness p_W, normal n_W
-        # (from the robot towards the sphere; the plane's own normal for a plane row), b.
-        k_of, j_of, d_of, p_of, n_of, b_of = [], [], [], [], [], []
-        count = len(R)
-        c_W = np.einsum('kij,kj->ki', R, self._c_G) + t if count else np.empty((0, 3))
-        if obstacles.count and count:
-            p_WO = np.asarray(obstacles.p_WO, dtype=float).reshape(-1, 3)
-            v_WO = np.asarray(obstacles.v_WO, dtype=float).reshape(-1, 3)
-            radius = np.asarray(obstacles.radius, dtype=float).reshape(-1)
-            gap = np.linalg.norm(c_W[:, None, :] - p_WO[None, :, :], axis=2)
-            lower = gap - self._R_bound[:, None] - radius[None, :]
-            near_k, near_j = np.nonzero(lower < d_i)
-            if len(near_k):
-                result, request = self._result, self._request
-                shapes = {}
-                spheres = {}
-                for k, j in zip(near_k.tolist(), near_j.tolist(), strict=True):
-                    pose = shapes.get(k)
-                    if pose is None:
-                        pose = shapes[k] = coal.Transform3s(R[k], t[k])
-                    sphere = spheres.get(j)
-                    if sphere is None:
-                        sphere = spheres[j] = (
-                            self._sphere(float(radius[j])),
-                            coal.Transform3s(_EYE3, p_WO[j]),
-                        )
-                    result.clear()
-                    d = coal.distance(self._hulls[k], pose, sphere[0], sphere[1], request, result)
-                    if d >= d_i:
-                        continue
-                    # (copies: coal's result arrays are views that the next query overwrites)
-                    k_of.append(k)
-                    j_of.append(j)
-                    d_of.append(d)
-                    p_of.append(np.array(result.getNearestPoint1()))
-                    n_of.append(np.array(result.normal))
-                if k_of:  # b = gamma (d - d_s) + n^T v_O, for the sphere rows at once
-                    n = np.array(n_of)
-                    v = v_WO[np.array(j_of)]
-                    b_of.extend((gamma * (np.array(d_of) - d_s) + np.sum(n * v, axis=1)).tolist())
-        plane = self._plane
-        if plane is not None and count:
-            n_P = np.asarray(plane.normal, dtype=float)
-            # Broad phase: an object's bounding sphere clear of the plane by d_i is skipped.
-            near = c_W @ n_P - self._R_bound - plane.offset_m < d_i
-            for k in np.nonzero(near)[0].tolist():
-                pts = self._points[k]
-                heights = pts @ (R[k].T @ n_P)
-                low = int(np.argmin(heights))
-                d = float(heights[low] + n_P @ t[k]) - plane.offset_m
-                if d >= d_i:
-                    continue
-                k_of.append(k)
-                j_of.append(-1)
-                d_of.append(d)
-                p_of.append(R[k] @ pts[low] + t[k])
-                n_of.append(-n_P)  # the row is -n_P^T J_p: the normal away from the free side
-                b_of.append(gamma * (d - d_s))
-        return self._assemble(data, k_of, j_of, d_of, p_of, n_of, b_of)
-
-    def _assemble(self, data, k_of, j_of, d_of, p_of, n_of, b_of) -> SafetyRows:
-        """Rows ``n^T J_p = n^T J_lin + (p x n)^T J_ang`` of the candidate pairs, in one go."""
-        nv = self.model.nv
-        if not k_of:
-            return SafetyRows(
-                np.empty((0, nv)),
-                np.empty(0),
-                np.empty(0),
-                np.empty(0, int),
-                np.empty(0, int),
-                np.inf,
+        J = np.ascontiguousarray(data.J)  # (Pinocchio's is column-major)
+        if obstacles.count:
+            p_WO = _as_f8(obstacles.p_WO).reshape(-1, 3)
+            v_WO = _as_f8(obstacles.v_WO).reshape(-1, 3)
+            radius = _as_f8(obstacles.radius).reshape(-1)
+        else:
+            p_WO = v_WO = np.empty((0, 3))
+            radius = np.empty(0)
+        if self._hints.shape[1] != len(radius):
+            self._hints = np.full((len(self._objects), len(radius)), -1, dtype=np.int64)
+        A, b, d, k, j, min_d, pending = self._kernel(
+            H_WJ,
+            self._joint_row,
+            self._H_JG,
+            self._c_G,
+            self._R_bound,
+            self._polytope,
+            *self._arrays,
+            J,
+            self._support,
+            p_WO,
+            v_WO,
+            radius,
+            self._hints,
+            *self._plane_args,
+            cfg.gain_per_s,
+            cfg.margin_m,
+            cfg.influence_distance_m,
+        )
+        if len(pending):
+            A, b, d, k, j, min_d = self._with_coal_pairs(
+                pending, H_WJ, J, p_WO, v_WO, radius, (A, b, d, k, j, min_d)
             )
-        k = np.array(k_of)
-        p = np.array(p_of, dtype=float).reshape(-1, 3)
-        n = np.array(n_of, dtype=float).reshape(-1, 3)
-        d = np.array(d_of, dtype=float)
-        joints = np.asarray(self._joints)[k]
-        J = np.empty((len(k), 6, nv))
-        for joint in np.unique(joints).tolist():
-            J[joints == joint] = pin.getJointJacobian(self.model, data, joint, pin.WORLD)
-        # p x n, written out (np.cross costs more than the rest of this assembly).
-        pxn = np.stack(
-            [
-                p[:, 1] * n[:, 2] - p[:, 2] * n[:, 1],
-                p[:, 2] * n[:, 0] - p[:, 0] * n[:, 2],
-                p[:, 0] * n[:, 1] - p[:, 1] * n[:, 0],
-            ],
-            axis=1,
-        )
-        A = np.einsum('ri,rij->rj', n, J[:, :3]) + np.einsum('ri,rij->rj', pxn, J[:, 3:])
-        # A pair whose distance no joint changes cannot be constrained (only reported).
-        movable = np.any(np.abs(A) > 1e-12, axis=1)
-        objects = np.asarray(self._objects)[k]
-        return SafetyRows(
-            A[movable],
-            np.array(b_of, dtype=float)[movable],
-            d[movable],
-            objects[movable],
-            np.array(j_of, dtype=int)[movable],
-            float(d.min()),
-        )
+        return SafetyRows(A, b, d, self._object_ids[k], j, float(min_d))
+
+    def _with_coal_pairs(self, pending, H_WJ, J, p_WO, v_WO, radius, rows):
+        """``rows`` with the pairs ``pending`` (object, sphere) of non-polytopes, by coal.
+
+        Same rows as the kernel's (``n^T J_lin + (p x n)^T J_ang`` over the object's DoFs), in
+        the same order: sphere rows by object then sphere, then the plane rows.
+        """
+        A, b, d, k, j, min_d = rows
+        cfg = self.config
+        gamma, d_s, d_i = cfg.gain_per_s, cfg.margin_m, cfg.influence_distance_m
+        result, request = self._result, self._request
+        new = {'A': [], 'b': [], 'd': [], 'k': [], 'j': []}
+        for k_, j_ in pending.tolist():
+            H = H_WJ[self._joint_row[k_]] @ self._H_JG[k_]
+            sphere = self._sphere(float(radius[j_]))
+            result.clear()
+            d_ = coal.distance(
+                self._hulls[k_],
+                coal.Transform3s(H[:3, :3], H[:3, 3]),
+                sphere,
+                coal.Transform3s(_EYE3, p_WO[j_]),
+                request,
+                result,
+            )
+            if d_ >= d_i:
+                continue
+            min_d = min(min_d, d_)
+            p, n = np.array(result.getNearestPoint1()), np.array(result.normal)
+            row = (n @ J[:3] + np.cross(p, n) @ J[3:]) * self._support[k_]
+            if not np.any(np.abs(row) > 1e-12):
+                continue  # no joint changes this distance: measured, not a row
+            new['A'].append(row)
+            new['b'].append(gamma * (d_ - d_s) + n @ v_WO[j_])
+            new['d'].append(d_)
+            new['k'].append(k_)
+            new['j'].append(j_)
+        if not new['k']:
+            return A, b, d, k, j, min_d
+        A = np.vstack([A, np.array(new['A']).reshape(-1, A.shape[1])])
+        b = np.concatenate([b, new['b']])
+        d = np.concatenate([d, new['d']])
+        k = np.concatenate([k, np.array(new['k'], dtype=np.int64)])
+        j = np.concatenate([j, np.array(new['j'], dtype=np.int64)])
+        order = np.lexsort((j, k, j < 0))
+        return A[order], b[order], d[order], k[order], j[order], min_d
 
     def filter_velocity(
         self,
@@ -389,12 +424,9 @@ class SafetyFilter:
             J: Task Jacobian (3 or 6 rows), for the cost's task weight.
             null_projector: ``I - J^+ J`` of the law, for the cost's null-space part.
         """
-        if rows.count == 0 or np.all(rows.A @ qdot <= rows.b + _ROW_TOLERANCE):
+        if rows.count == 0:
             return SafetyResult(qdot, qdot, rows)
-        H = self._metric(J, null_projector)
-        x, infeasible = _solve(H, -H @ qdot, rows.A, rows.b, lower, upper, None)
-        x = np.clip(x, lower, upper)
-        return self._result_of(rows, qdot, x, rows.A @ x - rows.b, J @ (x - qdot), infeasible)
+        return self._filtered(rows, qdot, lower, upper, J, null_projector, None)
 
     def filter_torque(
         self,
@@ -427,31 +459,65 @@ class SafetyFilter:
         """
         if rows.count == 0:
             return SafetyResult(tau, tau, rows)
-        try:
-            M_inv = np.linalg.inv(M)
-        except np.linalg.LinAlgError as err:
-            raise NumericalError(f'safety filter: inertia matrix not invertible ({err})') from err
-        M_inv = 0.5 * (M_inv + M_inv.T)
-        B = period_s * rows.A @ M_inv
-        c = rows.b - rows.A @ v + B @ nle
-        if np.all(B @ tau <= c + _ROW_TOLERANCE):
-            return SafetyResult(tau, tau, rows)
-        H = M_inv @ self._metric(J, null_projector) @ M_inv
-        H = 0.5 * (H + H.T)
-        extra = None
-        if accel_bounds is not None:
-            a_lo, a_hi = accel_bounds
-            extra = (M_inv, a_lo + M_inv @ nle, a_hi + M_inv @ nle)
-        x, infeasible = _solve(H, -H @ tau, B, c, -torque_limit, torque_limit, extra)
-        x = np.clip(x, -torque_limit, torque_limit)
-        return self._result_of(rows, tau, x, B @ x - c, J @ (M_inv @ (x - tau)), infeasible)
+        dynamics = (M, nle, v, float(period_s), accel_bounds)
+        return self._filtered(rows, tau, -torque_limit, torque_limit, J, null_projector, dynamics)
 
-    def _metric(self, J: np.ndarray, null_projector: np.ndarray) -> np.ndarray:
-        """``w_t J^T J + P^T P + eps I``: the task-weighted norm of a change."""
-        nv = null_projector.shape[0]
-        P = null_projector
-        H = self.config.task_weight * (J.T @ J) + P.T @ P + _EPS * np.eye(nv)
-        return 0.5 * (H + H.T)
+    def _filtered(self, rows, nominal, lower, upper, J, P, dynamics) -> SafetyResult:
+        """Both filters: the QP of :func:`._safety_kernels.filter_problem`, solved by DAQP.
+
+        ``dynamics``: None (kinematic), or ``(M, nle, v, period_s, accel_bounds)``.
+        """
+        kernels = _safety_kernels()
+        f8 = _as_f8
+        nominal_c, J_c, P_c = f8(nominal), f8(J), f8(P)
+        torque = dynamics is not None
+        M, nle, v, period_s, accel = (
+            dynamics if torque else (_NO_MATRIX, _NO_VECTOR, _NO_VECTOR, 0.0, None)
+        )
+        with_accel = accel is not None
+        a_lo, a_hi = (f8(accel[0]), f8(accel[1])) if with_accel else (_NO_VECTOR, _NO_VECTOR)
+        lower, upper = f8(lower), f8(upper)
+        status, H, f, C, hi, lo, M_inv = kernels.filter_problem(
+            f8(rows.A),
+            f8(rows.b),
+            nominal_c,
+            J_c,
+            P_c,
+            self.config.task_weight,
+            _EPS,
+            _ROW_TOLERANCE,
+            lower,
+            upper,
+            torque,
+            f8(M),
+            f8(nle),
+            f8(v),
+            period_s,
+            with_accel,
+            a_lo,
+            a_hi,
+            _INF,
+            _CERTAIN_M_S,
+        )
+        if status == 0:
+            return SafetyResult(nominal, nominal, rows)
+        if status < 0:
+            raise NumericalError('safety filter: the inertia matrix is not positive definite')
+        m = rows.count
+        x, infeasible = _solve(kernels, H, f, C, hi, lo, m, status == 2)
+        x, worst, change, task = kernels.filter_result(
+            x, nominal_c, C, hi, m, lower, upper, J_c, torque, M_inv
+        )
+        return SafetyResult(
+            command=x,
+            nominal=nominal,
+            rows=rows,
+            changed=True,
+            infeasible=infeasible,
+            max_violation_m_s=worst,
+            command_change=change,
+            task_change=task,
+        )
 
     def _sphere(self, radius_m: float) -> coal.Sphere:
         sphere = self._spheres.get(radius_m)
@@ -459,63 +525,207 @@ class SafetyFilter:
             sphere = self._spheres[radius_m] = coal.Sphere(radius_m)
         return sphere
 
-    @staticmethod
-    def _result_of(rows, nominal, x, excess, task_delta, infeasible) -> SafetyResult:
-        return SafetyResult(
-            command=x,
-            nominal=nominal,
-            rows=rows,
-            changed=True,
-            infeasible=infeasible,
-            max_violation_m_s=float(max(0.0, np.max(excess))),
-            command_change=float(np.linalg.norm(x - nominal)),
-            task_change=float(np.linalg.norm(task_delta)),
-        )
+
+_NO_NORMAL = np.zeros(3)
+_NO_MATRIX, _NO_VECTOR = np.zeros((0, 0)), np.zeros(0)
 
 
-def _solve(H, f, A, b, lower, upper, extra) -> tuple[np.ndarray, bool]:
-    """``min 1/2 x^T H x + f^T x`` s.t. ``A x <= b`` and the bounds, by DAQP: (x, infeasible).
+def _as_f8(x) -> np.ndarray:
+    """``x`` as the kernels take arrays: float64, C-contiguous, writeable (copied if not)."""
+    if type(x) is np.ndarray and x.dtype == np.float64:
+        flags = x.flags
+        if flags.c_contiguous and flags.writeable:
+            return x
+    return np.require(x, dtype=np.float64, requirements='CW')
 
-    ``lower <= x <= upper`` are simple bounds, ``extra`` adds rows ``lo <= E x <= hi``; both
-    stay hard. When the hard problem has no solution the rows share one slack t >= 0,
-    ``A x - t <= b``, whose square is weighted far above the cost: the command within the
-    bounds whose worst row is broken least.
+
+def _no_rows(nv: int) -> SafetyRows:
+    """No pair within the influence distance."""
+    return SafetyRows(
+        np.empty((0, nv)), np.empty(0), np.empty(0), np.empty(0, int), np.empty(0, int), np.inf
+    )
+
+
+@dataclass(frozen=True)
+class _Polytope:
+    """A convex collision shape as the kernel measures it, in its own frame.
+
+    Attributes:
+        vertices: (V, 3) [m].
+        neighbours: Each vertex's neighbours along the hull's edges.
+        planes: Face planes (F, 4): unit outward normal and offset, ``n . x + o <= 0`` inside.
+        triangles: The faces as triangles (T, 9), grouped by face in plane order.
+        plane_of: Each triangle's face (T,), non-decreasing.
+        face_vertex: A vertex of each face (F,).
     """
-    n, m = len(f), len(b)
-    rows, row_lo, row_hi = A, np.full(m, -_INF), b
-    if extra is not None:
-        E, lo, hi = extra
-        rows = np.vstack([A, E])
-        row_lo, row_hi = np.concatenate([row_lo, lo]), np.concatenate([b, hi])
-    blower = np.ascontiguousarray(np.concatenate([lower, row_lo]), dtype=float)
-    bupper = np.ascontiguousarray(np.concatenate([upper, row_hi]), dtype=float)
-    x, _, flag, _ = daqp.solve(
-        np.ascontiguousarray(H, dtype=float),
-        np.ascontiguousarray(f, dtype=float),
-        np.ascontiguousarray(rows, dtype=float),
-        bupper,
-        blower,
+
+    vertices: np.ndarray
+    neighbours: tuple[tuple[int, ...], ...]
+    planes: np.ndarray
+    triangles: np.ndarray
+    plane_of: np.ndarray
+    face_vertex: np.ndarray
+
+
+def _polytope(shape) -> _Polytope | None:
+    """A coal convex (a mesh's hull) or box as a :class:`_Polytope`; None for other shapes.
+
+    Other shapes: round primitives, an inflated convex. The convex's own vertices, neighbours,
+    normals and offsets; each face is the polygon of the vertices on its plane (coplanar
+    triangles of the hull give one face), as a fan of triangles.
+
+    Raises:
+        ModelError: a face plane holds fewer than 3 vertices (not a closed convex hull).
+    """
+    if isinstance(shape, coal.Box):
+        h = np.asarray(shape.halfSide, dtype=float)
+        vertices = np.array(list(itertools.product(*[(-x, x) for x in h])))
+        # Corner i has coordinate bits (4, 2, 1): its neighbours differ in one.
+        neighbours = tuple(tuple(i ^ bit for bit in (4, 2, 1)) for i in range(8))
+        normals = np.vstack([_EYE3, -_EYE3])
+        offsets = -np.concatenate([h, h])
+    elif isinstance(shape, coal.ConvexBase) and shape.getSweptSphereRadius() == 0.0:
+        vertices = np.asarray(shape.points(), dtype=float).reshape(-1, 3)
+        neighbours = tuple(tuple(int(u) for u in shape.neighbors(v)) for v in range(len(vertices)))
+        normals = np.asarray(shape.normals(), dtype=float).reshape(-1, 3)
+        offsets = np.asarray(shape.offsets(), dtype=float).reshape(-1)
+    else:
+        return None
+    on = np.abs(vertices @ normals.T + offsets) <= _ON_FACE_M  # (V, F): vertex on plane
+    counts = on.sum(axis=0)
+    if len(counts) == 0 or counts.min() < 3:
+        raise ModelError(
+            'safety filter: a face plane of a convex collision shape holds fewer than 3 '
+            f'vertices (counts {sorted(set(counts.tolist()))[:5]}): not a closed convex hull'
+        )
+    # Faces of 3 vertices (most of a hull's) at once: the triangle itself.
+    single = np.flatnonzero(counts == 3)
+    _, vertex = np.nonzero(on[:, single].T)  # by face, then by vertex: 3 a face
+    index, first = np.unique(vertex.reshape(-1, 3), axis=0, return_index=True)
+    single = single[first]
+    planes = [np.column_stack([normals[single], offsets[single]])]
+    corners = [vertices[index]]
+    plane_of = [np.arange(len(single))]
+    face_vertex = [index[:, 0]]
+    # Polygons (coplanar triangles of the hull, a box's sides): a fan over the vertices in
+    # turn around the centre, one plane per polygon.
+    polygons: dict[bytes, int] = {}
+    for f in np.flatnonzero(counts > 3).tolist():
+        polygons.setdefault(on[:, f].tobytes(), f)
+    count = len(single)
+    for f in polygons.values():
+        ids = np.flatnonzero(on[:, f])
+        rel = vertices[ids] - vertices[ids].mean(axis=0)
+        u = rel[np.argmax(np.linalg.norm(rel, axis=1))]
+        ids = ids[np.argsort(np.arctan2(rel @ np.cross(normals[f], u), rel @ u))]
+        pts = vertices[ids]
+        fan = np.arange(1, len(pts) - 1)
+        corners.append(np.stack([np.repeat(pts[:1], len(fan), axis=0), pts[fan], pts[fan + 1]], 1))
+        plane_of.append(np.full(len(fan), count))
+        planes.append(np.append(normals[f], offsets[f])[None, :])
+        face_vertex.append(ids[:1])
+        count += 1
+    corners = np.concatenate(corners).reshape(-1, 3, 3)
+    plane_of = np.concatenate(plane_of)
+    area = np.linalg.norm(
+        np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1
     )
-    if flag == _DAQP_OK:
-        return np.asarray(x, dtype=float), False
-    if flag != _DAQP_INFEASIBLE:
-        raise NumericalError(f'safety filter: the QP solver (DAQP) failed with exit flag {flag}')
-    # The relaxed problem over [x; t]: t last, bounded below by 0.
-    H_t = np.zeros((n + 1, n + 1))
-    H_t[:n, :n] = H
-    H_t[n, n] = _SLACK_WEIGHT * max(1.0, float(np.max(np.abs(np.diag(H)))))
-    rows_t = np.zeros((len(row_lo), n + 1))
-    rows_t[:, :n] = rows
-    rows_t[:m, n] = -1.0
-    x, _, flag, _ = daqp.solve(
-        H_t,
-        np.append(f, 0.0),
-        rows_t,
-        np.concatenate([upper, [_INF], row_hi]),
-        np.concatenate([lower, [0.0], row_lo]),
+    keep = area > 1e-16  # slivers of no area (a vertex on an edge) add no point
+    return _Polytope(
+        vertices,
+        neighbours,
+        np.concatenate(planes).reshape(-1, 4),
+        corners[keep].reshape(-1, 9),
+        plane_of[keep].astype(np.int64),
+        np.concatenate(face_vertex).astype(np.int64),
     )
+
+
+def _polytope_arrays(polytopes: list[_Polytope | None]) -> tuple[np.ndarray, ...]:
+    """The polytopes one after the other, as :func:`._safety_kernels.safety_rows` takes them.
+
+    ``(vertices (3, V), adjacency (E,), adjacency_start (V + 1,), planes (4, F),
+    plane_start (K + 1,), face_start (F + 1,), face_vertex (F,), triangles (T, 9),
+    bounds (4, T))``, indices into the concatenated arrays; None (not a polytope) adds
+    nothing.
+    """
+    parts = [p for p in polytopes if p is not None]
+    vertex_base = np.cumsum([0] + [len(p.vertices) for p in parts])
+    plane_count = [0 if p is None else len(p.planes) for p in polytopes]
+    plane_start = np.zeros(len(polytopes) + 1, dtype=np.int64)
+    plane_start[1:] = np.cumsum(plane_count)
+    plane_base = np.cumsum([0] + [len(p.planes) for p in parts])
+    neighbours = [
+        [u + base for u in adjacent]
+        for p, base in zip(parts, vertex_base, strict=False)
+        for adjacent in p.neighbours
+    ]
+    adjacency_start = np.zeros(len(neighbours) + 1, dtype=np.int64)
+    adjacency_start[1:] = np.cumsum([len(a) for a in neighbours])
+    adjacency = np.array([u for a in neighbours for u in a], dtype=np.int64)
+    cat = np.concatenate
+
+    def joined(name: str, width: int) -> np.ndarray:
+        arrays = [getattr(p, name).reshape(-1, width) for p in parts]
+        return cat(arrays) if arrays else np.empty((0, width))
+
+    plane_of = cat(
+        [p.plane_of + b for p, b in zip(parts, plane_base, strict=False)] + [np.empty(0, int)]
+    )
+    triangles = np.ascontiguousarray(joined('triangles', 9), dtype=float)
+    return (
+        np.ascontiguousarray(joined('vertices', 3).T, dtype=float),
+        adjacency,
+        adjacency_start,
+        np.ascontiguousarray(joined('planes', 4).T, dtype=float),
+        plane_start,
+        np.searchsorted(plane_of, np.arange(plane_base[-1] + 1)).astype(np.int64),
+        cat(
+            [p.face_vertex + b for p, b in zip(parts, vertex_base, strict=False)]
+            + [np.empty(0, int)]
+        ).astype(np.int64),
+        triangles,
+        np.ascontiguousarray(_bounds(triangles).T),
+    )
+
+
+def _stacked(parts: list[np.ndarray], width: int) -> tuple[np.ndarray, np.ndarray]:
+    """The arrays one after the other (rows of ``width``) and where each starts, (K + 1,)."""
+    start = np.zeros(len(parts) + 1, dtype=np.int64)
+    start[1:] = np.cumsum([len(p) for p in parts])
+    rows = np.concatenate([np.asarray(p, dtype=float).reshape(-1, width) for p in parts])
+    return np.ascontiguousarray(rows.reshape(-1, width)), start
+
+
+def _bounds(triangles: np.ndarray) -> np.ndarray:
+    """A bounding sphere of each triangle (T, 9): its centroid and radius, (T, 4)."""
+    corners = triangles.reshape(-1, 3, 3)
+    centre = corners.mean(axis=1)
+    radius = np.max(np.linalg.norm(corners - centre[:, None, :], axis=2), axis=1)
+    return np.ascontiguousarray(np.column_stack([centre, radius]).reshape(-1, 4))
+
+
+def _solve(kernels, H, f, C, hi, lo, m, infeasible) -> tuple[np.ndarray, bool]:
+    """``min 1/2 x^T H x + f^T x`` s.t. ``lo <= [x; C x] <= hi``, by DAQP: (x, infeasible).
+
+    The simple bounds on x and the rows after the first ``m`` (the law's own) stay hard. When
+    the hard problem has no solution (``infeasible``: known before, one row alone cannot be
+    held within the bounds) the first m rows share one slack t >= 0, ``C x - t <= hi``, whose
+    square is weighted far above the cost: the command within the bounds whose worst row is
+    broken least (:func:`._safety_kernels.relaxed_arrays`).
+    """
+    if not infeasible:
+        x, _, flag, _ = daqp.solve(H, f, C, hi, lo)
+        if flag == _DAQP_OK:
+            return np.ascontiguousarray(x, dtype=np.float64), False
+        if flag != _DAQP_INFEASIBLE:
+            raise NumericalError(
+                f'safety filter: the QP solver (DAQP) failed with exit flag {flag}'
+            )
+    relaxed = kernels.relaxed_arrays(H, f, C, hi, lo, m, _SLACK_WEIGHT, _INF)
+    x, _, flag, _ = daqp.solve(*relaxed)
     if flag != _DAQP_OK:
         raise NumericalError(
             f'safety filter: the QP solver (DAQP) failed on the relaxed rows with exit flag {flag}'
         )
-    return np.asarray(x[:n], dtype=float), True
+    return np.ascontiguousarray(x[: len(f)], dtype=np.float64), True

@@ -35,8 +35,14 @@ from collidability_ros.core.laws.task import compute_task_state
 from collidability_ros.core.measures.plane import PlaneParams
 from collidability_ros.core.model.obstacles import SphereObstacles
 
-CONFIG = Path(__file__).resolve().parents[2] / 'config'
+CONFIG = Path(__file__).resolve().parents[3] / 'config'
 _SCENARIO = {}
+# coal's GJK/EPA run to 1e-12 [m] (their default, 1e-6, overestimates a distance by up to
+# ~1e-7 m): the filter's distances are exact, so they are compared with coal's at this
+# tolerance.
+_REQUEST = coal.DistanceRequest()
+_REQUEST.gjk_tolerance = 1e-12
+_REQUEST.epa_tolerance = 1e-12
 
 
 def _panda(law: str = 'kinematic'):
@@ -75,7 +81,7 @@ def _hull_distance(filt: SafetyFilter, robot, q, i: int, p_WO, radius: float, me
         coal.Transform3s(M.rotation, M.translation),
         coal.Sphere(radius),
         coal.Transform3s(np.eye(3), np.asarray(p_WO, float)),
-        coal.DistanceRequest(),
+        _REQUEST,
         coal.DistanceResult(),
     )
 
