@@ -35,7 +35,7 @@
   <!-- Pinocchio and coal: released into Jazzy (pip: pin, which brings coal). -->
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>coal</exec_depend>
-  <!-- Compiled kernels of the measures (core/_kernels.py). -->
+  <!-- Compiled kernels of the core (core/*/_kernels.py). -->
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

@@ -1,15 +1,17 @@
 """Mutation check: apply each breakage of ``scripts/mutations.toml`` to a copy, run its tests.
 
-``python scripts/mutations.py [--list] [--keep] [--no-baseline] [NAME ...]``
-(``scripts/mutations.sh`` runs it in the project's venv.)
+``python scripts/mutations.py [--list] [--check] [--keep] [--no-baseline] [NAME ...]``
+(``scripts/mutations.sh`` runs it in the project's venv.) ``--check`` only tells whether each
+mutation's text is found exactly once in the checkout's file, without copying or testing.
 
 The working tree (tracked and untracked, not ignored files, with their modification times, and
-the compiled kernels' cache in ``collidability_ros/core/__pycache__``, which stays valid for
-every file a mutation leaves alone) is copied once into a temporary directory; the checkout's
-files are never written. First each mutation's tests run on the unmutated copy
-(the baseline: it must pass, else a "killed" would mean nothing; a mutation whose tests fail
-unmutated is reported as an error, not run). Then, per mutation, a fresh
-copy of that base gets the breakage (an exact text, found exactly once, replaced) and its tests
+the compiled kernels' caches in ``collidability_ros/core/**/__pycache__``, which stay valid for
+every file a mutation leaves alone: a mutated kernel file's own kernels compile again, and the
+core's loader drops the caches of those that import it) is copied once into a temporary
+directory; the checkout's files are never written. First each mutation's tests run on the
+unmutated copy (the baseline: it must pass, else a "killed" would mean nothing; a mutation whose
+tests fail unmutated is reported as an error, not run). Then, per mutation, a fresh copy of that
+base gets the breakage (an exact text, found exactly once, replaced) and its tests
 run there (``PYTHONPATH`` is the copy: it wins over the editable install, checked each time).
 One line per mutation: ``killed`` (its tests failed) or ``survived`` (they passed). Exit
 status: 0 if every mutation was killed, 1 if one survived, 2 on an error (baseline failure, a
@@ -33,7 +35,7 @@ __all__ = ['main']
 
 REPO = Path(__file__).resolve().parents[1]
 LIST = REPO / 'scripts' / 'mutations.toml'
-KERNEL_CACHE = Path('collidability_ros') / 'core' / '__pycache__'
+CORE = Path('collidability_ros') / 'core'
 
 
 class MutationError(Exception):
@@ -66,12 +68,10 @@ def _copy_tree(source: Path, target: Path) -> None:
             continue
         (target / rel).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(source / rel, target / rel)
-    cache = source / KERNEL_CACHE
-    if cache.is_dir():
-        (target / KERNEL_CACHE).mkdir(parents=True, exist_ok=True)
-        for item in cache.iterdir():
-            if item.suffix in ('.nbi', '.nbc'):
-                shutil.copy2(item, target / KERNEL_CACHE / item.name)
+    for item in (source / CORE).glob('**/__pycache__/*.nb[ic]'):
+        rel = item.relative_to(source)
+        (target / rel).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(item, target / rel)
 
 
 def _environment(tree: Path) -> dict[str, str]:
@@ -91,10 +91,8 @@ def _check_imports_the_copy(tree: Path, env: dict[str, str]) -> None:
 
 
 def _compile_kernels(tree: Path, env: dict[str, str]) -> None:
-    """Fill the copy's kernel cache once, before pytest and its node processes all compile."""
-    code = 'from collidability_ros.core import _compiled; '
-    code += 'from collidability_ros.core.measures import plane; '
-    code += '_compiled.kernels(); plane.term_kernels()'
+    """Fill the copy's kernel caches once, before pytest and its node processes all compile."""
+    code = 'from collidability_ros.core import _compiled; _compiled.compile_all()'
     subprocess.run([sys.executable, '-c', code], cwd=tree, env=env, check=True)
 
 
@@ -106,9 +104,15 @@ def _pytest(tree: Path, env: dict[str, str], tests: list[str], log: Path) -> tup
     return code.returncode, lines[-1] if lines else ''
 
 
-def _apply(tree: Path, mutation: dict) -> None:
-    """Replace the one ``find`` text (or the one alternative present) by its ``replace``."""
+def _mutated(tree: Path, mutation: dict) -> str:
+    """The text of the mutation's file in ``tree`` with its breakage applied.
+
+    Raises:
+        MutationError: no ``find`` text (or no single alternative) occurs exactly once.
+    """
     path = tree / mutation['file']
+    if not path.is_file():
+        raise MutationError(f'no file {mutation["file"]}')
     text = path.read_text()
     finds, replaces = mutation['find'], mutation['replace']
     if isinstance(finds, str):
@@ -117,13 +121,34 @@ def _apply(tree: Path, mutation: dict) -> None:
     if len(present) != 1 or text.count(present[0][0]) != 1:
         counts = [text.count(f) for f in finds]
         raise MutationError(f'its text occurs {counts} times in {mutation["file"]}')
-    path.write_text(text.replace(*present[0]))
+    return text.replace(*present[0])
+
+
+def _apply(tree: Path, mutation: dict) -> None:
+    """Replace the one ``find`` text (or the one alternative present) by its ``replace``."""
+    (tree / mutation['file']).write_text(_mutated(tree, mutation))
+
+
+def _check(mutations: list[dict]) -> int:
+    """One line per mutation whose text is not in the checkout's file exactly once; 2 if any."""
+    errors = 0
+    for m in mutations:
+        try:
+            _mutated(REPO, m)
+        except MutationError as err:
+            errors += 1
+            print(f'{"error":8s} {m["name"]}  ({err})', flush=True)
+    print(f'{len(mutations) - errors} of {len(mutations)} mutations apply to the checkout')
+    return 2 if errors else 0
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('names', nargs='*', help='only these mutations (default: all)')
     parser.add_argument('--list', action='store_true', help='print the mutations and exit')
+    parser.add_argument(
+        '--check', action='store_true', help='only check that each text is found once'
+    )
     parser.add_argument('--keep', action='store_true', help='keep the temporary copies')
     parser.add_argument('--no-baseline', action='store_true', help='skip the unmutated run')
     args = parser.parse_args(argv)
@@ -137,6 +162,8 @@ def main(argv: list[str] | None = None) -> int:
         for m in mutations:
             print(f'{m["name"]}: {m["claim"]} [{" ".join(m["tests"])}]')
         return 0
+    if args.check:
+        return _check(mutations)
     work = Path(tempfile.mkdtemp(prefix='collidability-mutations-'))
     started = time.monotonic()
     try:
