@@ -141,17 +141,17 @@ def _nearest_on_face(p, f, face_start, triangles, q, out_p):
 
 
 @nb.njit(cache=True, nogil=True)
-def _point_polytope(p, polytope, f0, f1, heights, hint, out_p, out_n):
+def _point_polytope(p, polytope, f0, f1, heights, q, hint, out_p, out_n):
     """:func:`point_polytope` on an object's faces f0 to f1 of concatenated ones: (d, face).
 
     ``polytope``: the concatenated arrays ``(vertices, adjacency, adjacency_start, planes,
     face_start, face_vertex, triangles, bounds)``. ``hint``: a face to try first (-1: none);
     the face of the nearest point is returned (-1 inside), to be the next call's hint.
+    ``heights`` (at least f1 - f0) and ``q`` (3) are work arrays.
     """
     vertices, adjacency, adjacency_start, planes, face_start, face_vertex, triangles, bounds = (
         polytope
     )
-    q = np.empty(3)
     p0, p1, p2 = p[0], p[1], p[2]
     if hint >= 0:  # the face of the last call: its nearest point if the plane there supports
         d = math.sqrt(_nearest_on_face(p, hint, face_start, triangles, q, out_p))
@@ -248,7 +248,7 @@ def point_polytope(
         triangles,
         bounds,
     )
-    d, _ = _point_polytope(p, polytope, 0, F, np.empty(F), -1, out_p, out_n)
+    d, _ = _point_polytope(p, polytope, 0, F, np.empty(F), np.empty(3), -1, out_p, out_n)
     return d
 
 
@@ -340,6 +340,7 @@ def safety_rows(
     n_G = np.empty(3)
     p_W = np.empty(3)
     n_W = np.empty(3)
+    q = np.empty(3)
     for k in range(K):
         H = H_WJ[joint_row[k]]
         G = H_JG[k]
@@ -365,7 +366,7 @@ def safety_rows(
                 )
             f0, f1 = plane_start[k], plane_start[k + 1]
             centre, hints[k, j] = _point_polytope(
-                p_G, polytope_arrays, f0, f1, heights, hints[k, j], w_G, n_G
+                p_G, polytope_arrays, f0, f1, heights, q, hints[k, j], w_G, n_G
             )
             d = centre - radius[j]
             if d >= d_i:
@@ -470,17 +471,47 @@ def _cholesky_solve(L, y, out):
         out[i] = s / L[i, i]
 
 
+@nb.njit(cache=True, nogil=True)
+def _relaxed(H, f, C, hi, lo, m, slack_weight, no_bound):
+    """:func:`relaxed_arrays`."""
+    n = f.shape[0]
+    rows = C.shape[0]
+    H_t = np.zeros((n + 1, n + 1))
+    diag = 1.0
+    for i in range(n):
+        for j in range(n):
+            H_t[i, j] = H[i, j]
+        diag = max(diag, abs(H[i, i]))
+    H_t[n, n] = slack_weight * diag
+    f_t = np.zeros(n + 1)
+    f_t[:n] = f
+    C_t = np.zeros((rows, n + 1))
+    for r in range(rows):
+        for j in range(n):
+            C_t[r, j] = C[r, j]
+        if r < m:
+            C_t[r, n] = -1.0
+    hi_t = np.empty(n + 1 + rows)
+    lo_t = np.empty(n + 1 + rows)
+    for i in range(n):
+        hi_t[i], lo_t[i] = hi[i], lo[i]
+    hi_t[n], lo_t[n] = no_bound, 0.0
+    for r in range(rows):
+        hi_t[n + 1 + r], lo_t[n + 1 + r] = hi[n + r], lo[n + r]
+    return H_t, f_t, C_t, hi_t, lo_t
+
+
 @nb.njit(
     nb.types.Tuple((_i8, _f8[:, ::1], _f8[::1], _f8[:, ::1], _f8[::1], _f8[::1], _f8[:, ::1]))(
         _f8[:, ::1], _f8[::1], _f8[::1], _f8[:, ::1], _f8[:, ::1], _f8, _f8, _f8, _f8[::1],
         _f8[::1], nb.boolean, _f8[:, ::1], _f8[::1], _f8[::1], _f8, nb.boolean, _f8[::1],
-        _f8[::1], _f8, _f8),
+        _f8[::1], _f8, _f8, _f8),
     cache=True,
     nogil=True,
 )  # fmt: skip
 def filter_problem(
     A, b, nominal, J, P, task_weight, eps, tolerance, lower, upper,
-    torque, M, nle, v, period_s, with_accel, a_lo, a_hi, no_bound, certain,
+    torque, M, nle, v, period_s, with_accel, a_lo, a_hi, no_bound, certain, slack_weight,
 ):  # fmt: skip
     """The filter's QP on the law's command, as DAQP takes it, or that the command holds.
 
@@ -513,12 +544,14 @@ def filter_problem(
         no_bound: DAQP's infinity.
         certain: A barrier row that no x within the bounds breaks by less than this makes the
             problem infeasible for certain (status 2).
+        slack_weight: The relaxed problem's slack weight (:func:`relaxed_arrays`).
 
     Returns:
         ``(status, H, f, C, hi, lo, M_inv)``: status 0 the command holds every row (the rest
         unset); 1 the QP ``min 1/2 x^T H x + f^T x``, ``lo <= [x; C x] <= hi`` (the barrier
-        rows first, then the acceleration rows); 2 the same, infeasible for certain (one
-        barrier row alone cannot be held within the bounds); -1 M is not positive definite.
+        rows first, then the acceleration rows); 2 infeasible for certain (one barrier row
+        alone cannot be held within the bounds): the relaxed problem of
+        :func:`relaxed_arrays` instead (over ``[x; t]``); -1 M is not positive definite.
     """
     m, n = A.shape
     H = np.empty((n, n))
@@ -632,7 +665,10 @@ def filter_problem(
                 least += c * upper[j]
         if least > certain:
             status = 2
-    return status, H, f, C, hi, lo, M_inv
+    if status == 2:
+        H_t, f_t, C_t, hi_t, lo_t = _relaxed(H, f, C, hi, lo, m, slack_weight, no_bound)
+        return 2, H_t, f_t, C_t, hi_t, lo_t, M_inv
+    return 1, H, f, C, hi, lo, M_inv
 
 
 @nb.njit(
@@ -642,49 +678,26 @@ def filter_problem(
     nogil=True,
 )  # fmt: skip
 def relaxed_arrays(H, f, C, hi, lo, m, slack_weight, no_bound):
-    """The problem of :func:`qp_arrays` over ``[x; t]`` with the first m rows ``<= bound + t``.
+    """The problem of :func:`filter_problem` over ``[x; t]``, its first m rows ``<= hi + t``.
 
     ``t >= 0`` is a simple bound (after x's), weighted ``slack_weight max(1, max |H_ii|)`` in
-    the cost: ``(H_t, f_t, C_t, hi_t, lo_t)``.
+    the cost: ``(H_t, f_t, C_t, hi_t, lo_t)``, the rows in the same order.
     """
-    n = f.shape[0]
-    rows = C.shape[0]
-    H_t = np.zeros((n + 1, n + 1))
-    diag = 1.0
-    for i in range(n):
-        for j in range(n):
-            H_t[i, j] = H[i, j]
-        diag = max(diag, abs(H[i, i]))
-    H_t[n, n] = slack_weight * diag
-    f_t = np.zeros(n + 1)
-    f_t[:n] = f
-    C_t = np.zeros((rows, n + 1))
-    for r in range(rows):
-        for j in range(n):
-            C_t[r, j] = C[r, j]
-        if r < m:
-            C_t[r, n] = -1.0
-    hi_t = np.empty(n + 1 + rows)
-    lo_t = np.empty(n + 1 + rows)
-    for i in range(n):
-        hi_t[i], lo_t[i] = hi[i], lo[i]
-    hi_t[n], lo_t[n] = no_bound, 0.0
-    for r in range(rows):
-        hi_t[n + 1 + r], lo_t[n + 1 + r] = hi[n + r], lo[n + r]
-    return H_t, f_t, C_t, hi_t, lo_t
+    return _relaxed(H, f, C, hi, lo, m, slack_weight, no_bound)
 
 
 @nb.njit(
     nb.types.Tuple((_f8[::1], _f8, _f8, _f8))(
-        _f8[::1], _f8[::1], _f8[:, ::1], _f8[::1], _i8, _f8[::1], _f8[::1], _f8[:, ::1],
+        _f8[::1], _f8[::1], _f8[:, ::1], _f8[::1], _i8, _i8, _f8[::1], _f8[::1], _f8[:, ::1],
         nb.boolean, _f8[:, ::1]),
     cache=True,
     nogil=True,
 )  # fmt: skip
-def filter_result(x, nominal, C, hi, m, lower, upper, J, torque, M_inv):
+def filter_result(x, nominal, C, hi, m, slack, lower, upper, J, torque, M_inv):
     """The solution clipped to its bounds and what it changed.
 
-    ``C``, ``hi``: as :func:`filter_problem` returns them, the first ``m`` rows the barrier's.
+    ``C``, ``hi``: as :func:`filter_problem` returns them, the first ``m`` rows the barrier's;
+    ``slack`` 1 when they are the relaxed problem's (one more simple bound), else 0.
     ``(x, max_violation, command_change, task_change)``: the largest excess of a barrier row
     over its bound (>= 0), ``|x - nominal|`` and ``|J dx|`` (``|J M^-1 dx|`` for torques).
     """
@@ -698,7 +711,7 @@ def filter_result(x, nominal, C, hi, m, lower, upper, J, torque, M_inv):
         change += dx[i] * dx[i]
     worst = 0.0
     for r in range(m):
-        s = -hi[n + r]
+        s = -hi[n + slack + r]
         for j in range(n):
             s += C[r, j] * out[j]
         worst = max(worst, s)

@@ -498,15 +498,16 @@ class SafetyFilter:
             a_hi,
             _INF,
             _CERTAIN_M_S,
+            _SLACK_WEIGHT,
         )
         if status == 0:
             return SafetyResult(nominal, nominal, rows)
         if status < 0:
             raise NumericalError('safety filter: the inertia matrix is not positive definite')
-        m = rows.count
-        x, infeasible = _solve(kernels, H, f, C, hi, lo, m, status == 2)
+        m, relaxed = rows.count, status == 2
+        x, infeasible = _solve(kernels, H, f, C, hi, lo, m, relaxed)
         x, worst, change, task = kernels.filter_result(
-            x, nominal_c, C, hi, m, lower, upper, J_c, torque, M_inv
+            x, nominal_c, C, hi, m, int(relaxed), lower, upper, J_c, torque, M_inv
         )
         return SafetyResult(
             command=x,
@@ -705,16 +706,18 @@ def _bounds(triangles: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.column_stack([centre, radius]).reshape(-1, 4))
 
 
-def _solve(kernels, H, f, C, hi, lo, m, infeasible) -> tuple[np.ndarray, bool]:
+def _solve(kernels, H, f, C, hi, lo, m, relaxed) -> tuple[np.ndarray, bool]:
     """``min 1/2 x^T H x + f^T x`` s.t. ``lo <= [x; C x] <= hi``, by DAQP: (x, infeasible).
 
     The simple bounds on x and the rows after the first ``m`` (the law's own) stay hard. When
-    the hard problem has no solution (``infeasible``: known before, one row alone cannot be
-    held within the bounds) the first m rows share one slack t >= 0, ``C x - t <= hi``, whose
-    square is weighted far above the cost: the command within the bounds whose worst row is
-    broken least (:func:`._safety_kernels.relaxed_arrays`).
+    the hard problem has no solution the first m rows share one slack t >= 0,
+    ``C x - t <= hi``, whose square is weighted far above the cost: the command within the
+    bounds whose worst row is broken least (:func:`._safety_kernels.relaxed_arrays`).
+    ``relaxed``: the problem given is that one already (the hard one is infeasible for
+    certain, :func:`._safety_kernels.filter_problem`).
     """
-    if not infeasible:
+    n = len(f) - 1 if relaxed else len(f)
+    if not relaxed:
         x, _, flag, _ = daqp.solve(H, f, C, hi, lo)
         if flag == _DAQP_OK:
             return np.ascontiguousarray(x, dtype=np.float64), False
@@ -722,10 +725,10 @@ def _solve(kernels, H, f, C, hi, lo, m, infeasible) -> tuple[np.ndarray, bool]:
             raise NumericalError(
                 f'safety filter: the QP solver (DAQP) failed with exit flag {flag}'
             )
-    relaxed = kernels.relaxed_arrays(H, f, C, hi, lo, m, _SLACK_WEIGHT, _INF)
-    x, _, flag, _ = daqp.solve(*relaxed)
+        H, f, C, hi, lo = kernels.relaxed_arrays(H, f, C, hi, lo, m, _SLACK_WEIGHT, _INF)
+    x, _, flag, _ = daqp.solve(H, f, C, hi, lo)
     if flag != _DAQP_OK:
         raise NumericalError(
             f'safety filter: the QP solver (DAQP) failed on the relaxed rows with exit flag {flag}'
         )
-    return np.ascontiguousarray(x[: len(f)], dtype=np.float64), True
+    return np.ascontiguousarray(x[:n], dtype=np.float64), True
