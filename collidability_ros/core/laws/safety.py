@@ -323,7 +323,7 @@ class SafetyFilter:
         if not self._objects:
             return _no_rows(nv)
         # The objects' joints' placements (H_WG = H_WJ H_JG is formed in the kernel).
-        oMi = data.oMi
+        oMi = data.oMi.tolist()  # (one list of copies: cheaper than indexing the vector)
         H_WJ = np.array([oMi[j].homogeneous for j in self._joint_ids])
         J = np.ascontiguousarray(data.J)  # (Pinocchio's is column-major)
         if obstacles.count:
