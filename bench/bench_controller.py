@@ -8,6 +8,11 @@ Cases (each law, kinematic and dynamic, collidability measure with the exact gra
   ``panda_hand``, starting at NEO's ``qr``, with 1, 8, 64 and 256 spheres moving towards the arm;
 * ``panda_neo_scene``: the Panda against NEO's two moving spheres (``bench/neo_peer.py``), the
   case compared with NEO's step;
+* ``panda_shipped`` and ``panda_unfiltered``: ``config/panda_<law>.yaml`` as shipped (safety
+  filter on) and the same without the filter, each along its own closed loop; the shipped
+  cases at 1 and 8 spheres also time, right after each step, the controller without the
+  filter along its own closed loop (``paired``: the ratio under the same load, step by step)
+  and on the filtered loop's states (``same_states``);
 * ``panda_limits``: the ``panda/<law>/8`` case with the joint position limits as hard bounds
   (``joint_limits.enabled``, the URDF limits; the ``panda`` cases run without them, as before
   issue 8), and ``panda_sns``: the same with ``saturation: sns``.
@@ -54,6 +59,13 @@ Run (see ``bench/run_all.sh``)::
     .venv-bench/bin/python bench/bench_controller.py --baseline c9e428e
 
 ``--cases paper panda/dynamic`` times only the cases whose names start so.
+
+The safety filter's cost (``bench/results_controller_safety.json``, issue 17)::
+
+    nice -n 0 .venv/bin/python bench/bench_controller.py --cases panda_unfiltered \
+        panda_shipped/kinematic/1 panda_shipped/kinematic/8 panda_shipped/dynamic/1 \
+        panda_shipped/dynamic/8 --repeats 1000 --cold-repeats 0 --neo-repeats 0 \
+        --no-first-use --output bench/results_controller_safety.json
 
 Writes ``bench/results_controller.json`` and prints a table. Not a test: no pass/fail.
 """
@@ -465,8 +477,23 @@ def time_floors(functions: list, states: np.ndarray, nq: int, warmup: int) -> np
     return samples
 
 
-def time_case(robot, cfg, q0, obstacles, repeats: int, warmup: int, cold_repeats: int = 0) -> dict:
+def time_case(
+    robot,
+    cfg,
+    q0,
+    obstacles,
+    repeats: int,
+    warmup: int,
+    cold_repeats: int = 0,
+    same_states_cfg=None,
+) -> dict:
     """Time ``repeats`` steps along a closed loop (after ``warmup`` untimed steps).
+
+    With ``same_states_cfg`` (a controller configuration), two more controllers of that
+    configuration step, timed, right after each hot timed step: one on the same time, state
+    and obstacles (its command is not applied; ``same_states``), one along its own closed loop
+    from the same start (``paired``): the step of that configuration under the same load of
+    the machine, step by step.
 
     With ``cold_repeats`` > 0 also, in the same loops: the floor, i.e. the step's own Pinocchio
     calls (traced from one step, :func:`trace_pinocchio_calls`) on the same model and state
@@ -477,26 +504,44 @@ def time_case(robot, cfg, q0, obstacles, repeats: int, warmup: int, cold_repeats
     from collidability_ros.core.control.controller import RedundancyController
 
     controller = RedundancyController(robot, cfg)
-    plant = robot.create_data()
+    other = paired = None
+    if same_states_cfg is not None:
+        other = RedundancyController(robot, same_states_cfg)
+        paired = RedundancyController(robot, same_states_cfg)
+    plant, paired_plant = robot.create_data(), robot.create_data()
     dt = cfg.control_period_s
     dynamic = cfg.law == 'dynamic'
     clock = time.perf_counter_ns
     plan, floors = [], []
     if cold_repeats > 0:
         plan, floors = pinocchio_floors(robot, cfg, q0, obstacles)
-    loop = {'out': None, 'states': None}
+    loop = {'out': None, 'states': None, 'other_ns': None, 'paired_ns': None}
+
+    def advance(q, v, command):
+        """The plant over one control period: (q, v) after ``command``."""
+        if dynamic:
+            v = v + dt * pin.aba(robot.model, paired_plant, q, v, command)
+        else:
+            v = command
+        return pin.integrate(robot.model, q, v * dt), v
 
     def closed_loop(count: int, sleep_s: float = 0.0):
         """``count`` timed steps and floor calls; ``sleep_s`` > 0: each after a sleep."""
         loop['states'] = states = np.empty((count, robot.nq + robot.nv))
         step_ns = np.empty(count, dtype=np.int64)
         floor_ns = np.empty((len(floors), count), dtype=np.int64)
+        loop['other_ns'] = other_ns = np.zeros(count, dtype=np.int64)
+        loop['paired_ns'] = paired_ns = np.zeros(count, dtype=np.int64)
         q, v, t, out = np.array(q0, dtype=float), np.zeros(robot.nv), 0.0, None
         for k in range(count):
             # Restart the episode every 1000 steps (1 s): the samples stay near the start.
             if k % 1000 == 0:
                 q, v, t = np.array(q0, dtype=float), np.zeros(robot.nv), 0.0
                 controller.reset()
+                if other is not None:
+                    other.reset()
+                    paired.reset()
+                    q2, v2 = q.copy(), v.copy()
             for i, (_, floor) in enumerate(floors):
                 if sleep_s > 0.0:  # cold: the floor first, each after its sleep
                     time.sleep(sleep_s)
@@ -508,6 +553,14 @@ def time_case(robot, cfg, q0, obstacles, repeats: int, warmup: int, cold_repeats
             t0 = clock()
             out = controller.step(t, q, v, obstacles)
             step_ns[k] = clock() - t0
+            if other is not None and sleep_s == 0.0:
+                t0 = clock()
+                other.step(t, q, v, obstacles)
+                other_ns[k] = clock() - t0
+                t0 = clock()
+                command = paired.step(t, q2, v2, obstacles).command
+                paired_ns[k] = clock() - t0
+                q2, v2 = advance(q2, v2, command)
             states[k, : robot.nq], states[k, robot.nq :] = q, v
             for i, (_, floor) in enumerate(floors):
                 if sleep_s == 0.0:  # hot: the floor right after the step, same state
@@ -528,7 +581,8 @@ def time_case(robot, cfg, q0, obstacles, repeats: int, warmup: int, cold_repeats
 
     # Hot and cold in ROUNDS alternating blocks, so that both see the same load of the machine.
     rounds = ROUNDS if cold_repeats > 0 else 1
-    parts = {key: [] for key in ('step', 'in_loop', 'floor', 'cold', 'cold_floor')}
+    keys = ('step', 'in_loop', 'floor', 'cold', 'cold_floor', 'other', 'paired')
+    parts = {key: [] for key in keys}
     gc.collect()
     gc.disable()
     try:
@@ -536,6 +590,8 @@ def time_case(robot, cfg, q0, obstacles, repeats: int, warmup: int, cold_repeats
         for r in range(rounds):
             step_ns, in_loop_ns = closed_loop(_share(repeats, rounds, r))
             parts['step'].append(step_ns)
+            parts['other'].append(loop['other_ns'])
+            parts['paired'].append(loop['paired_ns'])
             parts['in_loop'].append(in_loop_ns)
             regions = np.bincount(loop['out'].measure.pairs.region.ravel(), minlength=5)
             if cold_repeats > 0:
@@ -553,6 +609,9 @@ def time_case(robot, cfg, q0, obstacles, repeats: int, warmup: int, cold_repeats
         cold_ns = np.concatenate(parts['cold'])
         cold_floor_ns = np.concatenate(parts['cold_floor'], axis=1)
     result = _stats(step_ns)
+    if other is not None:
+        result['same_states'] = _stats(np.concatenate(parts['other']))
+        result['paired'] = _stats(np.concatenate(parts['paired']))
     if cold_repeats > 0:
         result['floor'] = _stats(floor_ns[0])
         result['floor']['calls'] = [name for name, _ in plan]
@@ -592,7 +651,15 @@ def run_cases(
     for name, case in build_cases(only).items():
         if only and not name.startswith(only):
             continue
-        r = time_case(*case, repeats=repeats, warmup=warmup, cold_repeats=cold_repeats)
+        # The shipped Panda with its filter: also the step without it on the same states.
+        cfg = case[1]
+        same = None
+        if name.startswith('panda_shipped/') and getattr(cfg, 'safety', None) is not None:
+            if name.rsplit('/', 1)[1] in ('1', '8'):
+                same = replace(cfg, safety=None)
+        r = time_case(
+            *case, repeats=repeats, warmup=warmup, cold_repeats=cold_repeats, same_states_cfg=same
+        )
         results[name] = r
         line = f'  {name:28s} {r["median_us"]:9.1f} us'
         if 'floor' in r:
@@ -759,6 +826,14 @@ def print_table(results: dict) -> None:
                     f'safety filter ({law}, Panda, {count} spheres): step '
                     f'{on["median_us"]:.1f} us with, {off["median_us"]:.1f} us without: '
                     f'{on["median_us"] / off["median_us"]:.2f}x'
+                )
+            same, paired = (on or {}).get('same_states'), (on or {}).get('paired')
+            if same and paired:
+                print(
+                    '  interleaved step by step: without the filter on its own loop '
+                    f'{paired["median_us"]:.1f} us: {on["median_us"] / paired["median_us"]:.2f}x;'
+                    f" on the filtered loop's states {same['median_us']:.1f} us: "
+                    f'{on["median_us"] / same["median_us"]:.2f}x'
                 )
     neo = results.get('neo')
     if neo:
