@@ -23,7 +23,7 @@ from collidability_ros.core.control.controller import RedundancyController
 from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.core.model.obstacles import SphereObstacles
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 
 DT = st.sampled_from([1e-3, 2e-3, 4e-3, 1e-2])
 VEC = st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3).map(np.array)

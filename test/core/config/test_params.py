@@ -46,7 +46,7 @@ def test_other_arrays_stay_non_empty_and_new_parameters_are_validated():
 @pytest.mark.parametrize('schema', [CONTROLLER, PLANT])
 def test_a_param_dump_file_with_rclpys_own_parameters_resolves(schema):
     """``ros2 param dump`` writes rclpy's use_sim_time and start_type_description_service."""
-    path = Path(__file__).resolve().parents[2] / 'config' / 'paper_kinematic.yaml'
+    path = Path(__file__).resolve().parents[3] / 'config' / 'paper_kinematic.yaml'
     given = flatten(yaml.safe_load(path.read_text())[schema.node]['ros__parameters'])
     dumped = {**given, 'use_sim_time': False, 'start_type_description_service': True}
     assert schema.resolve(dumped) == schema.resolve(given)

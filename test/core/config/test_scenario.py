@@ -13,7 +13,7 @@ from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.core.model.description import NAMED_ROBOTS, paper_arm_urdf_path
 from collidability_ros.core.simulation.simulator import simulate
 
-CONFIG = Path(__file__).resolve().parents[2] / 'config'
+CONFIG = Path(__file__).resolve().parents[3] / 'config'
 
 
 @pytest.mark.parametrize('name', ['paper_kinematic', 'paper_dynamic'])

@@ -21,7 +21,7 @@ from collidability_ros.core.control.controller import RedundancyController
 from collidability_ros.core.exceptions import NumericalError
 from collidability_ros.core.model.obstacles import SphereObstacles
 
-CONFIG = Path(__file__).parents[2] / 'config'
+CONFIG = Path(__file__).parents[3] / 'config'
 DYNAMIC = load_scenario(CONFIG / 'paper_dynamic.yaml').controller
 T0 = 1_797_000_000 * 10**9  # [ns]
 MS = 1_000_000  # [ns]

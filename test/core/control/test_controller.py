@@ -20,7 +20,7 @@ from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.core.model.obstacles import SphereObstacles
 from collidability_ros.core.plant.plant import Plant
 
-CONFIG = Path(__file__).resolve().parents[2] / 'config'
+CONFIG = Path(__file__).resolve().parents[3] / 'config'
 DT = 2e-3
 STEPS = 1500  # 3 s
 

@@ -31,7 +31,7 @@ from collidability_ros.core.laws.sns import sns_velocity
 from collidability_ros.core.laws.task import compute_task_state
 from collidability_ros.core.plant.plant import Plant, PlantConfig
 
-PAPER_ARM = Path(__file__).parents[2] / 'collidability_ros' / 'description' / 'paper_arm.urdf'
+PAPER_ARM = Path(__file__).parents[3] / 'collidability_ros' / 'description' / 'paper_arm.urdf'
 DT = 1e-3
 TAU_MAX = 300.0
 KP, KV, KN = 100.0, 20.0, 10.0

@@ -22,7 +22,7 @@ from collidability_ros.core.laws.pseudoinverse import damped_pseudoinverse
 from collidability_ros.core.laws.task import compute_task_state
 from collidability_ros.core.plant.plant import Plant, PlantConfig
 
-PAPER_ARM = Path(__file__).parents[2] / 'collidability_ros' / 'description' / 'paper_arm.urdf'
+PAPER_ARM = Path(__file__).parents[3] / 'collidability_ros' / 'description' / 'paper_arm.urdf'
 Q0 = np.array([0.3, -1.2, 0.4, 1.5])
 DT = 1e-3
 VMAX = 3.0

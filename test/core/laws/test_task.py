@@ -14,7 +14,7 @@ from collidability_ros.core.laws.task import (
     pose_task,
 )
 
-PAPER_ARM = Path(__file__).parents[2] / 'collidability_ros' / 'description' / 'paper_arm.urdf'
+PAPER_ARM = Path(__file__).parents[3] / 'collidability_ros' / 'description' / 'paper_arm.urdf'
 PANDA = (
     Path(pin.__file__).parents[4]
     / 'share/example-robot-data/robots/panda_description/urdf/panda.urdf'

@@ -118,7 +118,7 @@ def test_closed_loop_the_plane_term_moves_the_links_away_and_keeps_the_task():
     from collidability_ros.core.simulation.metrics import compute_metrics
     from collidability_ros.core.simulation.simulator import simulate
 
-    config = Path(__file__).resolve().parents[2] / 'config' / 'paper_kinematic.yaml'
+    config = Path(__file__).resolve().parents[3] / 'config' / 'paper_kinematic.yaml'
     hold = {'measure': 'none', 'alpha_manipulability': 0.0, 'trajectory.vector': [0.0] * 3}
     paper = load_scenario(config)
     robot, q0 = paper.controller.robot, paper.plant.q0

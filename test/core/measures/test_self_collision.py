@@ -106,7 +106,7 @@ def test_closed_loop_the_self_term_opens_a_folded_arm_and_keeps_the_task():
     from collidability_ros.core.simulation.metrics import compute_metrics
     from collidability_ros.core.simulation.simulator import simulate
 
-    config = Path(__file__).resolve().parents[2] / 'config' / 'paper_kinematic.yaml'
+    config = Path(__file__).resolve().parents[3] / 'config' / 'paper_kinematic.yaml'
     hold = {'measure': 'none', 'alpha_manipulability': 0.0, 'trajectory.vector': [0.0] * 3}
     folded = [0.0, 0.4, 2.8, 0.8]  # link 3 folded back over link 1: pairs ~0.2 m apart
     robot = load_scenario(config).controller.robot  # its explicit ellipsoids

@@ -306,7 +306,7 @@ def test_panda_pushed_towards_its_limits_never_crosses_them(law, saturation):
 
 from collidability_ros.core.config.scenario import load_scenario  # noqa: E402
 
-PAPER_KINEMATIC = Path(__file__).parents[2] / 'config' / 'paper_kinematic.yaml'
+PAPER_KINEMATIC = Path(__file__).parents[3] / 'config' / 'paper_kinematic.yaml'
 
 
 @pytest.mark.parametrize(

@@ -18,7 +18,7 @@ from collidability_ros.core.model.description import NAMED_ROBOTS
 from collidability_ros.core.model.robot import RobotModel
 from collidability_ros.core.plant.plant import EndEffectorWrench, Plant, PlantConfig
 
-PAPER_ARM = Path(__file__).parents[2] / 'collidability_ros' / 'description' / 'paper_arm.urdf'
+PAPER_ARM = Path(__file__).parents[3] / 'collidability_ros' / 'description' / 'paper_arm.urdf'
 
 
 def paper_arm():

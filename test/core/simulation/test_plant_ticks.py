@@ -10,7 +10,7 @@ import pytest
 from collidability_ros.core.config.scenario import load_scenario
 from collidability_ros.core.simulation.plant_ticks import PlantTicks
 
-CONFIG = Path(__file__).parents[2] / 'config'
+CONFIG = Path(__file__).parents[3] / 'config'
 TORQUE = load_scenario(CONFIG / 'paper_dynamic.yaml').plant  # 1 kHz plant and states
 VELOCITY = load_scenario(CONFIG / 'paper_kinematic.yaml').plant  # limit 3 rad/s per joint
 

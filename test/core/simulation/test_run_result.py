@@ -10,7 +10,7 @@ from collidability_ros.core.simulation.metrics import compute_metrics
 from collidability_ros.core.simulation.run_result import RunResult
 from collidability_ros.core.simulation.simulator import simulate
 
-CONFIG = Path(__file__).resolve().parents[2] / 'config'
+CONFIG = Path(__file__).resolve().parents[3] / 'config'
 
 
 @pytest.fixture(scope='module')

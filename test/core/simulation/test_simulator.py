@@ -19,7 +19,7 @@ from collidability_ros.core.simulation.simulator import (
     simulate,
 )
 
-CONFIG = Path(__file__).resolve().parents[2] / 'config'
+CONFIG = Path(__file__).resolve().parents[3] / 'config'
 
 
 @pytest.fixture(scope='module', params=['kinematic', 'dynamic'])
