@@ -710,14 +710,26 @@ def _solve(kernels, H, f, C, hi, lo, m, relaxed) -> tuple[np.ndarray, bool]:
     """``min 1/2 x^T H x + f^T x`` s.t. ``lo <= [x; C x] <= hi``, by DAQP: (x, infeasible).
 
     The simple bounds on x and the rows after the first ``m`` (the law's own) stay hard. When
-    the hard problem has no solution the first m rows share one slack t >= 0,
-    ``C x - t <= hi``, whose square is weighted far above the cost: the command within the
-    bounds whose worst row is broken least (:func:`._safety_kernels.relaxed_arrays`).
-    ``relaxed``: the problem given is that one already (the hard one is infeasible for
-    certain, :func:`._safety_kernels.filter_problem`).
+    the hard problem has no solution:
+
+    1. each barrier row that no x within the simple bounds can hold alone (a sphere faster
+       than that object can retreat) gets a slack of its own, ``C_r x - s_r <= hi_r``, whose
+       square is weighted far above the cost, and every other row stays hard
+       (:func:`_own_slacks`): the rows that can be held are held, the hopeless ones are
+       broken least;
+    2. if that has no solution either (rows that conflict with each other), the first m rows
+       share one slack t >= 0, ``C x - t <= hi``: the command within the bounds whose worst
+       row is broken least (:func:`._safety_kernels.relaxed_arrays`).
+
+    ``relaxed``: the problem given is step 2's already (the hard one is infeasible for certain,
+    :func:`._safety_kernels.filter_problem`).
     """
     n = len(f) - 1 if relaxed else len(f)
-    if not relaxed:
+    if relaxed:
+        shared = (H, f, C, hi, lo)
+        H, f, C = H[:n, :n], f[:n], np.ascontiguousarray(C[:, :n])
+        hi, lo = np.concatenate([hi[:n], hi[n + 1 :]]), np.concatenate([lo[:n], lo[n + 1 :]])
+    else:
         x, _, flag, _ = daqp.solve(H, f, C, hi, lo)
         if flag == _DAQP_OK:
             return np.ascontiguousarray(x, dtype=np.float64), False
@@ -725,10 +737,48 @@ def _solve(kernels, H, f, C, hi, lo, m, relaxed) -> tuple[np.ndarray, bool]:
             raise NumericalError(
                 f'safety filter: the QP solver (DAQP) failed with exit flag {flag}'
             )
-        H, f, C, hi, lo = kernels.relaxed_arrays(H, f, C, hi, lo, m, _SLACK_WEIGHT, _INF)
-    x, _, flag, _ = daqp.solve(H, f, C, hi, lo)
+        shared = None
+    x = _own_slacks(H, f, C, hi, lo, m)
+    if x is not None:
+        return x, True
+    if shared is None:
+        shared = kernels.relaxed_arrays(H, f, C, hi, lo, m, _SLACK_WEIGHT, _INF)
+    x, _, flag, _ = daqp.solve(*shared)
     if flag != _DAQP_OK:
         raise NumericalError(
             f'safety filter: the QP solver (DAQP) failed on the relaxed rows with exit flag {flag}'
         )
     return np.ascontiguousarray(x[:n], dtype=np.float64), True
+
+
+def _own_slacks(H, f, C, hi, lo, m) -> np.ndarray | None:
+    """Step 1 of :func:`_solve`: its own slack for each barrier row hopeless alone.
+
+    None when no row is hopeless, or when the others still cannot be held together.
+    """
+    n = len(f)
+    lower, upper, b = lo[:n], hi[:n], hi[n : n + m]
+    # The least ``C_r x`` over the box, per barrier row: above ``hi_r``, no x holds it.
+    least = np.where(C[:m] > 0.0, C[:m] * lower, C[:m] * upper).sum(axis=1)
+    hopeless = np.flatnonzero(least > b + _ROW_TOLERANCE)
+    k = len(hopeless)
+    if k == 0:
+        return None
+    weight = _SLACK_WEIGHT * max(1.0, float(np.max(np.abs(np.diag(H)))))
+    H_s = np.zeros((n + k, n + k))
+    H_s[:n, :n] = H
+    H_s[n:, n:] = weight * np.eye(k)
+    C_s = np.zeros((C.shape[0], n + k))
+    C_s[:, :n] = C
+    C_s[hopeless, n + np.arange(k)] = -1.0
+    hi_s = np.concatenate([upper, np.full(k, _INF), hi[n:]])
+    lo_s = np.concatenate([lower, np.zeros(k), lo[n:]])
+    x, _, flag, _ = daqp.solve(H_s, np.concatenate([f, np.zeros(k)]), C_s, hi_s, lo_s)
+    if flag == _DAQP_INFEASIBLE:
+        return None
+    if flag != _DAQP_OK:
+        raise NumericalError(
+            f'safety filter: the QP solver (DAQP) failed on the own-slack rows with exit flag '
+            f'{flag}'
+        )
+    return np.ascontiguousarray(x[:n], dtype=np.float64)

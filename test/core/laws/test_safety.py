@@ -30,6 +30,7 @@ from collidability_ros.core.laws.safety import (
     STATUS_NONE,
     SafetyConfig,
     SafetyFilter,
+    SafetyRows,
 )
 from collidability_ros.core.laws.task import compute_task_state
 from collidability_ros.core.measures.plane import PlaneParams
@@ -324,6 +325,34 @@ def test_a_sphere_faster_than_the_bounds_allow_gives_the_least_violation_within_
     assert out.infeasible and out.status == STATUS_HALT
     assert np.all(np.abs(out.command) <= v_max + 1e-12)
     assert out.max_violation_m_s < float(np.max(rows.A @ nominal - rows.b))
+
+
+@settings(max_examples=30)
+@given(st.lists(st.floats(-1, 1), min_size=7, max_size=7), st.floats(0.1, 0.9))
+def test_a_row_no_command_can_hold_leaves_the_others_hard(draws, level):
+    """A row hopeless within the bounds leaves the others hard and is broken least.
+
+    (A sphere faster than its object can retreat must not let the other spheres in.)
+    """
+    robot, filt = _filter()
+    q = _panda().plant.q0
+    nv = robot.nv
+    v_max = np.full(nv, 1.0)
+    # Row 0 asks qdot_0 <= -10 (hopeless at |qdot| <= 1); row 1 asks qdot_1 <= -level;
+    # row 2, on two other joints, qdot_2 + qdot_3 <= level.
+    A = np.zeros((3, nv))
+    A[0, 0], A[1, 1], A[2, 2], A[2, 3] = 1.0, 1.0, 1.0, 1.0
+    b = np.array([-10.0, -level, level])
+    rows = SafetyRows(A, b, np.full(3, 0.01), np.arange(3), np.zeros(3, int), 0.01)
+    nominal = np.clip(np.array(draws) + np.array([0, 1, 1, 1, 0, 0, 0]), -1.0, 1.0)
+    J, P = _law_inputs(robot, q)
+    out = filt.filter_velocity(rows, nominal, -v_max, v_max, J, P)
+    assert out.infeasible and out.status == STATUS_HALT
+    assert np.all(np.abs(out.command) <= v_max + 1e-12)
+    excess = A @ out.command - b
+    assert excess[1] <= 1e-7 and excess[2] <= 1e-7  # held, though row 0 is not
+    assert out.command[0] == pytest.approx(-1.0, abs=1e-6)  # row 0 broken least
+    assert out.max_violation_m_s == pytest.approx(9.0, abs=1e-6)
 
 
 def test_the_controller_without_a_sphere_near_is_the_law_bit_for_bit():
