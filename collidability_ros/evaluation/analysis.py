@@ -247,8 +247,9 @@ def _law_summary(table: dict, law: str, contacts: dict | None = None) -> dict[st
         'pairs': {},
         'filter': {},
         'effort_curve': {},
-        'contacts': {},
     }
+    if contacts is not None:
+        summary['contacts'] = {}
     speed_key = 'max_joint_speed_ratio'
     torque_key = 'max_joint_torque_ratio'
     for m in measures:
