@@ -19,7 +19,7 @@ if [ $# -eq 0 ]; then
   # Compile the Numba kernels into their on-disk cache once, before the workers and the node
   # processes they start would each compile them at the same time (~30 s apiece).
   echo "[test] compiling the kernels (once per checkout; cached)"
-  python -c 'from collidability_ros.core import _compiled; _compiled.compile_all()'
+  python -c "from collidability_ros.core import _compiled; _compiled.compile_all(jobs=$workers)"
   echo "[test] pytest on $workers workers"
   python -m pytest -q -n "$workers" --dist loadfile --durations=12
   # The suite's size both ways: test instances and distinct test functions.

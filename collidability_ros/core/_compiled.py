@@ -86,13 +86,28 @@ def _kernel_files() -> list[Path]:
     return sorted(_CORE_DIR.glob('*/_*kernels.py'))
 
 
-def compile_all() -> list[str]:
+def _load_file(path: Path) -> str:
+    """Load the kernel module of ``path``; its name."""
+    return lazy_kernels(f'{_CORE}.{path.parent.name}', path.stem)().__name__
+
+
+def compile_all(jobs: int = 1) -> list[str]:
     """Load every kernel module (compiling what the cache lacks); their names, loaded.
 
     For the scripts that fill the cache before many processes would compile at once
     (``scripts/test.sh``, ``scripts/mutations.py``); the list is the kernel files on disk.
+    ``jobs`` > 1: that many processes, one module each, the largest files first (Numba
+    compiles on one core; the modules do not share compiled code).
     """
-    return [lazy_kernels(f'{_CORE}.{p.parent.name}', p.stem)().__name__ for p in _kernel_files()]
+    files = _kernel_files()
+    if jobs <= 1:
+        return [_load_file(p) for p in files]
+    import concurrent.futures  # noqa: PLC0415 (only the cache-filling scripts need it)
+
+    largest_first = sorted(files, key=lambda p: p.stat().st_size, reverse=True)
+    with concurrent.futures.ProcessPoolExecutor(jobs) as pool:
+        loaded = dict(zip(largest_first, pool.map(_load_file, largest_first), strict=True))
+    return [loaded[p] for p in files]
 
 
 def _writable(directory: Path) -> bool:

@@ -137,3 +137,7 @@ def test_compile_all_loads_every_kernel_module():
     names = _compiled.compile_all()
     assert {f'{CORE}.{sub}._kernels' for sub in ('model', 'measures', 'laws')} <= set(names)
     assert all(name in sys.modules for name in names)
+
+
+def test_compile_all_in_processes_names_the_same_modules_in_the_same_order():
+    assert _compiled.compile_all(jobs=2) == _compiled.compile_all()
