@@ -27,6 +27,7 @@ repository-relative; ``laws``: the summary per law), ``summary.md`` and the PNG 
 
 from __future__ import annotations
 
+import ast
 from collections import defaultdict
 import json
 import math
@@ -127,6 +128,18 @@ def load_results(out: Path) -> dict[tuple[str, str, str, float], dict[str, Any]]
     return table
 
 
+def _smallest(text: str) -> float:
+    """A clearance as contacts.csv holds it [m].
+
+    A number, or the smallest value of a per-sphere ``((name, value), ...)`` (the first
+    files wrote the metric as it is).
+    """
+    if text.startswith('('):
+        values = [v for _, v in ast.literal_eval(text)]
+        return min(values) if values else math.nan
+    return _number(text)
+
+
 def load_contacts(out: Path) -> dict[tuple[str, str, str, float], list[dict[str, Any]]] | None:
     """Rows of ``out/contacts.csv`` grouped by run key, numbers parsed; None without the file."""
     path = Path(out) / CONTACTS_FILE
@@ -137,6 +150,7 @@ def load_contacts(out: Path) -> dict[tuple[str, str, str, float], list[dict[str,
         key = (row['scene'], row['law'], row['measure'], float(row['alpha_factor']))
         parsed = {k: _number(v) for k, v in row.items() if k not in KEY_COLUMNS}
         parsed['object'], parsed['link'] = row['object'], row['link']
+        parsed['run_min_clearance_m'] = _smallest(row['run_min_clearance_m'])
         grouped[key].append(parsed)
     return dict(grouped)
 
@@ -151,7 +165,8 @@ def _contact_summary(runs: dict[str, dict], contacts: dict, law: str, m: str) ->
     for s in resolved:
         found = [c for c in contacts[(s, law, m, 1.0)] if c['object']]
         rerun = contacts[(s, law, m, 1.0)][0]['run_min_clearance_m']
-        mismatch = max(mismatch, abs(rerun - runs[s]['min_clearance_after_start_m']))
+        gap = abs(rerun - runs[s]['min_clearance_after_start_m'])
+        mismatch = max(mismatch, gap) if math.isfinite(gap) else math.inf
         if not found:
             unlocated += 1
             continue

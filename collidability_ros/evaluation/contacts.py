@@ -25,6 +25,7 @@ from __future__ import annotations
 from collections.abc import Callable
 import csv
 from dataclasses import dataclass
+import math
 from pathlib import Path
 from typing import Any
 
@@ -233,7 +234,9 @@ def contacts_of_run(spec: SweepSpec, seed: int, key: RunKey) -> list[dict[str, A
     geometry = RobotGeometry.of(scenario.controller.robot)
     if geometry is None:
         raise ConfigError('robot', scenario.name, 'a robot with URDF collision geometry')
-    clearance = compute_metrics(result).min_clearance_after_start_m
+    # The row's ``min_clearance_after_start_m``: the smallest over the spheres.
+    per_sphere = [v for _, v in compute_metrics(result).min_clearance_after_start_m]
+    clearance = min(per_sphere) if per_sphere else math.nan
     base = dict(zip(('scene', 'law', 'measure', 'alpha_factor'), key.as_strings(), strict=True))
     base['run_min_clearance_m'] = clearance
     found = run_contacts(result, geometry, _velocity_limit(result, geometry.model))

@@ -25,6 +25,7 @@ from collidability_ros.evaluation.contacts import CONTACTS_FILE, retreat_margin,
 from collidability_ros.evaluation.runner import RESULTS_FILE
 
 BOX_HALF_M = np.array([0.05, 0.04, 0.03])
+PER_SPHERE = "(('s0', 0.2), ('s1', -0.01))"
 
 
 def box_arm() -> RobotGeometry:
@@ -154,7 +155,8 @@ def test_the_summary_splits_collisions_into_outrun_and_avoidable(tmp_path):
                             'scene': k, 'law': 'kinematic', 'measure': measure,
                             'alpha_factor': 1.0, 'object': obj, 'link': link, 'obstacle': 0,
                             'depth_m': -0.01, 't_s': 1.0, 'retreat_margin_m_s': margin,
-                            'run_min_clearance_m': -0.01,
+                            # The first files held the per-sphere metric: its smallest.
+                            'run_min_clearance_m': -0.01 if k % 2 else PER_SPHERE,
                         }
                     )  # fmt: skip
     for name, table in ((RESULTS_FILE, rows), (CONTACTS_FILE, contacts)):
@@ -168,4 +170,5 @@ def test_the_summary_splits_collisions_into_outrun_and_avoidable(tmp_path):
     assert c['none']['avoidable_runs'] == 6
     assert c['none']['avoidable_collision_rate'] == pytest.approx(0.6)
     assert c['none']['links_hit'] == {'base': 6, 'hand': 6}
+    assert c['none']['rerun_clearance_mismatch_m_max'] == pytest.approx(0.0)
     assert '| none_safe | 2 | 2 | 2 | 0 | 0.0 % |' in format_markdown(summarise(tmp_path))
