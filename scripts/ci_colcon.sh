@@ -116,11 +116,15 @@ echo "[ci_colcon] every executable found as ros2 run finds it; --help of the arg
 share="$ws/install/$package/share/$package"
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ * 3) % 190 + 30 ))}"
 run_log="$ws/run_nodes.log"
+python_exe="$(sed -n '1s/^#!//p' "$(ros2_run_path "$package" simulated_plant)")"
+# The install is a fresh copy: fill its kernel cache once, in parallel, before three nodes
+# would each compile the same kernels.
+(cd "$ws" && $python_exe -c \
+  "from collidability_ros.core import _compiled; _compiled.compile_all(jobs=$(nproc))")
 "$(ros2_run_path "$package" run_nodes.sh)" "$share/config/paper_kinematic.yaml" \
   --mode lockstep --duration 0.3 --record "$ws/run.mcap" > "$run_log" 2>&1 ||
   { cat "$run_log" >&2; echo "[ci_colcon] run_nodes.sh from the install failed" >&2; exit 1; }
 grep -q 'finished: 301 ticks' "$run_log" || { cat "$run_log" >&2; exit 1; }
-python_exe="$(sed -n '1s/^#!//p' "$(ros2_run_path "$package" simulated_plant)")"
 (cd "$ws" && $python_exe - "$ws/run.mcap" <<'PY'
 import sys
 import collidability_ros
@@ -134,10 +138,13 @@ print('[ci_colcon] lockstep run from the install recorded', counts)
 PY
 )
 
+# What colcon test runs: the layer and packaging checks, and two of the node-run tests (the whole
+# suite, the rest of test_run_nodes.py included, ran in scripts/test.sh before this).
 COLCON_TESTS=(
   test/test_layers.py
   test/test_packaging.py ' -m' 'not packaging'  # colcon: a leading space keeps '-m' an argument
-  test/nodes/test_run_nodes.py
+  test/nodes/test_run_nodes.py::test_lockstep_run_finishes_and_stops_every_node_cleanly
+  test/nodes/test_run_nodes.py::test_default_run_is_seen_by_a_default_ros2_participant
 )
 echo "[ci_colcon] colcon test: ${COLCON_TESTS[*]}"
 "$colcon" test --base-paths src --build-base build-install --install-base install \
