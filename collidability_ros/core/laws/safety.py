@@ -710,18 +710,19 @@ def _solve(kernels, H, f, C, hi, lo, m, relaxed) -> tuple[np.ndarray, bool]:
     """``min 1/2 x^T H x + f^T x`` s.t. ``lo <= [x; C x] <= hi``, by DAQP: (x, infeasible).
 
     The simple bounds on x and the rows after the first ``m`` (the law's own) stay hard. When
-    the hard problem has no solution:
+    the hard problem has no solution, two steps, the first one's worst excess kept by the
+    second:
 
-    1. each barrier row that no x within the simple bounds can hold alone (a sphere faster
-       than that object can retreat) gets a slack of its own, ``C_r x - s_r <= hi_r``, whose
-       square is weighted far above the cost, and every other row stays hard
-       (:func:`_own_slacks`): the rows that can be held are held, the hopeless ones are
-       broken least;
-    2. if that has no solution either (rows that conflict with each other), the first m rows
-       share one slack t >= 0, ``C x - t <= hi``: the command within the bounds whose worst
-       row is broken least (:func:`._safety_kernels.relaxed_arrays`).
+    1. the first m rows share one slack t >= 0, ``C x - t <= hi``, whose square is weighted far
+       above the cost: the least worst excess ``t*`` within the bounds
+       (:func:`._safety_kernels.relaxed_arrays`);
+    2. each of those rows gets a slack of its own, ``0 <= s_r <= t*``, weighted linearly far
+       above the cost (an exact penalty): a row that can be held is held exactly, the others
+       are broken no more than needed and never by more than ``t*`` (:func:`_own_slacks`).
+       Without step 2 one hopeless row (a sphere faster than its object can retreat) let every
+       other row be broken by as much.
 
-    ``relaxed``: the problem given is step 2's already (the hard one is infeasible for certain,
+    ``relaxed``: the problem given is step 1's already (the hard one is infeasible for certain,
     :func:`._safety_kernels.filter_problem`).
     """
     n = len(f) - 1 if relaxed else len(f)
@@ -737,48 +738,38 @@ def _solve(kernels, H, f, C, hi, lo, m, relaxed) -> tuple[np.ndarray, bool]:
             raise NumericalError(
                 f'safety filter: the QP solver (DAQP) failed with exit flag {flag}'
             )
-        shared = None
-    x = _own_slacks(H, f, C, hi, lo, m)
-    if x is not None:
-        return x, True
-    if shared is None:
         shared = kernels.relaxed_arrays(H, f, C, hi, lo, m, _SLACK_WEIGHT, _INF)
     x, _, flag, _ = daqp.solve(*shared)
     if flag != _DAQP_OK:
         raise NumericalError(
             f'safety filter: the QP solver (DAQP) failed on the relaxed rows with exit flag {flag}'
         )
-    return np.ascontiguousarray(x[:n], dtype=np.float64), True
+    x = np.ascontiguousarray(x[:n], dtype=np.float64)
+    worst = float(np.max(C[:m] @ np.clip(x, lo[:n], hi[:n]) - hi[n : n + m]))
+    own = _own_slacks(H, f, C, hi, lo, m, max(worst, 0.0))
+    return (x if own is None else own), True
 
 
-def _own_slacks(H, f, C, hi, lo, m) -> np.ndarray | None:
-    """Step 1 of :func:`_solve`: its own slack for each barrier row hopeless alone.
+def _own_slacks(H, f, C, hi, lo, m, worst) -> np.ndarray | None:
+    """Step 2 of :func:`_solve`: a slack ``0 <= s_r <= worst`` for each barrier row.
 
-    None when no row is hopeless, or when the others still cannot be held together.
+    The slacks cost ``w s_r`` plus a square on the cost's scale (DAQP wants a definite H),
+    ``w`` far above that scale: an exact penalty. None when DAQP finds no solution (there is
+    one, step 1's command, up to the solver's tolerance).
     """
     n = len(f)
-    lower, upper, b = lo[:n], hi[:n], hi[n : n + m]
-    # The least ``C_r x`` over the box, per barrier row: above ``hi_r``, no x holds it.
-    least = np.where(C[:m] > 0.0, C[:m] * lower, C[:m] * upper).sum(axis=1)
-    hopeless = np.flatnonzero(least > b + _ROW_TOLERANCE)
-    k = len(hopeless)
-    if k == 0:
-        return None
-    weight = _SLACK_WEIGHT * max(1.0, float(np.max(np.abs(np.diag(H)))))
-    H_s = np.zeros((n + k, n + k))
+    scale = max(1.0, float(np.max(np.abs(np.diag(H)))))
+    H_s = np.zeros((n + m, n + m))
     H_s[:n, :n] = H
-    H_s[n:, n:] = weight * np.eye(k)
-    C_s = np.zeros((C.shape[0], n + k))
+    H_s[n:, n:] = scale * np.eye(m)  # well conditioned; the linear term decides
+    f_s = np.concatenate([f, np.full(m, _SLACK_WEIGHT * scale)])
+    C_s = np.zeros((C.shape[0], n + m))
     C_s[:, :n] = C
-    C_s[hopeless, n + np.arange(k)] = -1.0
-    hi_s = np.concatenate([upper, np.full(k, _INF), hi[n:]])
-    lo_s = np.concatenate([lower, np.zeros(k), lo[n:]])
-    x, _, flag, _ = daqp.solve(H_s, np.concatenate([f, np.zeros(k)]), C_s, hi_s, lo_s)
-    if flag == _DAQP_INFEASIBLE:
-        return None
+    C_s[np.arange(m), n + np.arange(m)] = -1.0
+    # Step 1's worst excess, with the solver's tolerance (at it exactly, DAQP may find none).
+    hi_s = np.concatenate([hi[:n], np.full(m, worst + _ROW_TOLERANCE * (1.0 + worst)), hi[n:]])
+    lo_s = np.concatenate([lo[:n], np.zeros(m), lo[n:]])
+    x, _, flag, _ = daqp.solve(H_s, f_s, C_s, hi_s, lo_s)
     if flag != _DAQP_OK:
-        raise NumericalError(
-            f'safety filter: the QP solver (DAQP) failed on the own-slack rows with exit flag '
-            f'{flag}'
-        )
+        return None
     return np.ascontiguousarray(x[:n], dtype=np.float64)

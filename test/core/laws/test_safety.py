@@ -248,8 +248,10 @@ def test_filtered_velocity_holds_the_rows_and_bounds_and_is_the_qp_optimum(
         return
     assert out.status == (STATUS_HALT if out.infeasible else STATUS_DECELERATE)
     if out.infeasible:
-        # Least violation within the bounds: no worse than the law's own command.
-        assert out.max_violation_m_s <= max(0.0, float(np.max(rows.A @ nominal - rows.b)))
+        # Least violation within the bounds: no worse than the law's own command (up to the
+        # solver's tolerance).
+        own = max(0.0, float(np.max(rows.A @ nominal - rows.b)))
+        assert out.max_violation_m_s <= own + 1e-8 * (1.0 + own)
         return
     H = filt.config.task_weight * J.T @ J + P.T @ P + 1e-6 * np.eye(robot.nv)
     x, _ = _proxsuite(H, -H @ nominal, rows.A, rows.b, lower, upper)
