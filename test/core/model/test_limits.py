@@ -284,7 +284,6 @@ def panda_loop(law: str, enabled: bool, saturation: str = 'scale', seconds: floa
     return np.array(q), outputs
 
 
-@pytest.mark.skipif(not PANDA_URDF.is_file(), reason='example-robot-data not installed')
 @pytest.mark.parametrize(
     'law, saturation',
     [('kinematic', 'scale'), ('kinematic', 'sns'), ('dynamic', 'scale'), ('dynamic', 'sns')],
