@@ -56,6 +56,7 @@ __all__ = [
     'read_urdf_limits',
     'example_robot_data_share',
     'TRAJECTORY_GAP_RAD',
+    'angles_of',
 ]
 
 # Ticks either side of a stride sample are re-checked one by one when the sample's clearance is
@@ -73,7 +74,7 @@ _MESH_TICKS = 60
 TRAJECTORY_GAP_RAD = 1e-6
 
 
-def _angles_of(q_run: np.ndarray, continuous: Sequence[bool]) -> np.ndarray:
+def angles_of(q_run: np.ndarray, continuous: Sequence[bool]) -> np.ndarray:
     """The run's positions (T, nq) as one angle per joint (T, n), n = ``len(continuous)``.
 
     As they are when there is one column per joint; otherwise each continuous joint's
@@ -337,7 +338,7 @@ class Judge:
         A continuous joint given as a Pinocchio (cos, sin) pair is turned into its angle.
         """
         joints = self.model.joints
-        return _angles_of(q_run, [joints[self.model.getJointId(n)].nq == 2 for n in joint_names])
+        return angles_of(q_run, [joints[self.model.getJointId(n)].nq == 2 for n in joint_names])
 
     def _place(self, angles: Mapping[str, float]) -> None:
         q = self.full_configuration(angles)

@@ -26,7 +26,6 @@ import math
 from pathlib import Path
 import xml.etree.ElementTree as ET
 
-from joint_angles import angles_of
 from metrics_helpers import assert_same_metrics
 import numpy as np
 import pytest
@@ -37,6 +36,7 @@ import yaml
 from collidability_ros.cli.report import main as report_main
 from collidability_ros.core.config.scenario import load_scenario
 from collidability_ros.core.simulation.metrics import compute_metrics
+from collidability_ros.evaluation.judge import angles_of
 from collidability_ros.recording import deserialize, read_recording
 from collidability_ros.recording.rebuild import run_result_from_recording
 from collidability_ros.recording.schemas import jazzy_typestore
