@@ -82,6 +82,7 @@ _EPS = 1e-6
 _DAQP_OK, _DAQP_INFEASIBLE = 1, -1
 # Weight of the shared slack's square against the cost's largest diagonal entry.
 _SLACK_WEIGHT = 1e4
+_DAQP_ACTIVE_LOWER = 3  # a constraint's sense: in the working set, at its lower bound
 _INF = 1e30  # DAQP's "no bound"
 # A row that no command within the bounds breaks by less than this [m/s] makes the problem
 # infeasible without asking DAQP (its own feasibility tolerance is 1e-6).
@@ -716,11 +717,14 @@ def _solve(kernels, H, f, C, hi, lo, m, relaxed) -> tuple[np.ndarray, bool]:
     1. the first m rows share one slack t >= 0, ``C x - t <= hi``, whose square is weighted far
        above the cost: the least worst excess ``t*`` within the bounds
        (:func:`._safety_kernels.relaxed_arrays`);
-    2. each of those rows gets a slack of its own, ``0 <= s_r <= t*``, weighted linearly far
-       above the cost (an exact penalty): a row that can be held is held exactly, the others
-       are broken no more than needed and never by more than ``t*`` (:func:`_own_slacks`).
-       Without step 2 one hopeless row (a sphere faster than its object can retreat) let every
-       other row be broken by as much.
+    2. the rows step 1's command holds stay hard; each row it breaks gets a slack of its own,
+       ``0 <= s_r <= t*``, weighted linearly far above the cost (an exact penalty): of those, a
+       row that can be held is held exactly, the others are broken no more than needed and
+       never by more than ``t*`` (:func:`_own_slacks`). Without step 2 one hopeless row (a
+       sphere faster than its object can retreat) let every other row be broken by as much.
+       Step 1's command is a solution of step 2, so step 2 has one; slacks on the broken rows
+       only (a few of tens) keep it small: with a slack on every row DAQP took one iteration
+       per slack.
 
     ``relaxed``: the problem given is step 1's already (the hard one is infeasible for certain,
     :func:`._safety_kernels.filter_problem`).
@@ -745,31 +749,38 @@ def _solve(kernels, H, f, C, hi, lo, m, relaxed) -> tuple[np.ndarray, bool]:
             f'safety filter: the QP solver (DAQP) failed on the relaxed rows with exit flag {flag}'
         )
     x = np.ascontiguousarray(x[:n], dtype=np.float64)
-    worst = float(np.max(C[:m] @ np.clip(x, lo[:n], hi[:n]) - hi[n : n + m]))
-    own = _own_slacks(H, f, C, hi, lo, m, max(worst, 0.0))
+    excess = C[:m] @ np.clip(x, lo[:n], hi[:n]) - hi[n : n + m]
+    broken = np.flatnonzero(excess > 0.0)
+    if broken.size == 0:  # step 1 holds every row, up to the solver's tolerance
+        return x, True
+    own = _own_slacks(H, f, C, hi, lo, broken, float(excess[broken].max()))
     return (x if own is None else own), True
 
 
-def _own_slacks(H, f, C, hi, lo, m, worst) -> np.ndarray | None:
-    """Step 2 of :func:`_solve`: a slack ``0 <= s_r <= worst`` for each barrier row.
+def _own_slacks(H, f, C, hi, lo, broken, worst) -> np.ndarray | None:
+    """Step 2 of :func:`_solve`: a slack ``0 <= s_r <= worst`` for each barrier row ``broken``.
 
     The slacks cost ``w s_r`` plus a square on the cost's scale (DAQP wants a definite H),
-    ``w`` far above that scale: an exact penalty. None when DAQP finds no solution (there is
-    one, step 1's command, up to the solver's tolerance).
+    ``w`` far above that scale: an exact penalty. The other rows and the bounds stay hard. None
+    when DAQP finds no solution (there is one, step 1's command, up to the solver's tolerance).
     """
-    n = len(f)
+    n, k = len(f), len(broken)
     scale = max(1.0, float(np.max(np.abs(np.diag(H)))))
-    H_s = np.zeros((n + m, n + m))
+    H_s = np.zeros((n + k, n + k))
     H_s[:n, :n] = H
-    H_s[n:, n:] = scale * np.eye(m)  # well conditioned; the linear term decides
-    f_s = np.concatenate([f, np.full(m, _SLACK_WEIGHT * scale)])
-    C_s = np.zeros((C.shape[0], n + m))
+    H_s[n:, n:] = scale * np.eye(k)  # well conditioned; the linear term decides
+    f_s = np.concatenate([f, np.full(k, _SLACK_WEIGHT * scale)])
+    C_s = np.zeros((C.shape[0], n + k))
     C_s[:, :n] = C
-    C_s[np.arange(m), n + np.arange(m)] = -1.0
+    C_s[broken, n + np.arange(k)] = -1.0
     # Step 1's worst excess, with the solver's tolerance (at it exactly, DAQP may find none).
-    hi_s = np.concatenate([hi[:n], np.full(m, worst + _ROW_TOLERANCE * (1.0 + worst)), hi[n:]])
-    lo_s = np.concatenate([lo[:n], np.zeros(m), lo[n:]])
-    x, _, flag, _ = daqp.solve(H_s, f_s, C_s, hi_s, lo_s)
+    hi_s = np.concatenate([hi[:n], np.full(k, worst + _ROW_TOLERANCE * (1.0 + worst)), hi[n:]])
+    lo_s = np.concatenate([lo[:n], np.zeros(k), lo[n:]])
+    # DAQP's working set starts with every slack at zero, where most end (sense DAQP_ACTIVE |
+    # DAQP_LOWER of its csrc/include/constants.h): without it DAQP adds them one at a time.
+    sense = np.zeros(len(hi_s), dtype=np.intc)
+    sense[n : n + k] = _DAQP_ACTIVE_LOWER
+    x, _, flag, _ = daqp.solve(H_s, f_s, C_s, hi_s, lo_s, sense)
     if flag != _DAQP_OK:
         return None
     return np.ascontiguousarray(x[:n], dtype=np.float64)
