@@ -2,7 +2,9 @@
 
 ``python scripts/results_table.py [--link-base DIR]`` prints one Markdown table: per arm and
 law, the scenes, the collision rate per measure with and without the safety filter and for
-NEO, the filtered runs' collisions where the filter never reported infeasible, the avoidable
+NEO, the share of runs that failed in any way (a sphere, a self-collision, the keep-out plane, a
+joint limit), the filtered runs' collisions (and other failures) where the filter never
+reported infeasible, the avoidable
 collisions (a contact the arm could have outrun, from ``contacts.csv``, where the sweep has
 one) without avoidance, with the collidability measure and the filter, and for NEO, the
 filter's price (lost path), and the collidability/conventional joint-motion ratio with its 95 %
@@ -33,6 +35,22 @@ def _rate(measures: dict, name: str) -> str:
     return '-' if m is None else _pct(m['collision_rate'])
 
 
+def _failed(measures: dict) -> str:
+    cells = []
+    for name in ('none', 'collidability_safe', 'conventional_safe', 'neo'):
+        rate = measures.get(name, {}).get('failure_rate')
+        cells.append(_pct(rate))
+    return ' / '.join(cells)
+
+
+def _feasible(name: str, record: dict) -> str:
+    """Collisions in the runs the filter never reported infeasible, and the other failures."""
+    text = f'{name} {record["collisions_in_feasible_runs"]} of {record["feasible_runs"]}'
+    counts = record.get('failures_in_feasible_runs')
+    other = None if counts is None else counts['any'] - counts['obstacle']
+    return text + (f' (+{other} other failures)' if other else '')
+
+
 def _ratio(pairs: dict, name: str) -> str:
     r = pairs.get(name, {}).get('joint_speed_integral')
     if r is None:
@@ -55,10 +73,12 @@ def table(root: Path | None = None, link_base: Path | None = None) -> str:
     link_base = REPO if link_base is None else link_base
     head = (
         '| arm, law | scenes | collisions: none / +filter | collidability / +filter | '
-        'conventional / +filter | NEO | collisions where the filter was never infeasible | '
+        'conventional / +filter | NEO | runs failed in any way (a sphere, itself, the plane, a '
+        'joint limit): none / collidability+filter / conventional+filter / NEO | collisions '
+        'where the filter was never infeasible | '
         'avoidable collisions: none / collidability+filter / NEO | '
         'lost path with the filter (collidability) | joint motion collidability/conventional '
-        '(95 % CI): alone / with the filter |\n|---|---|---|---|---|---|---|---|---|---|'
+        '(95 % CI): alone / with the filter |\n|---|---|---|---|---|---|---|---|---|---|---|'
     )
     rows = [head]
     for summary in sorted(root.glob('*/summary.json')):
@@ -66,17 +86,13 @@ def table(root: Path | None = None, link_base: Path | None = None) -> str:
         link = Path(os.path.relpath(summary.with_suffix('.md'), link_base)).as_posix()
         for law, s in sorted(laws.items()):
             m, f, p = s['measures'], s.get('filter', {}), s.get('pairs', {})
-            feasible = [
-                f'{k.removesuffix("_safe")} {v["collisions_in_feasible_runs"]} of '
-                f'{v["feasible_runs"]}'
-                for k, v in sorted(f.items())
-            ]
+            feasible = [_feasible(k.removesuffix('_safe'), v) for k, v in sorted(f.items())]
             price = f.get('collidability_safe', {}).get('price', {})
             lost = price.get('lost_path_share')
             rows.append(
                 f'| [{summary.parent.name}, {law}]({link}) | {s["scenes"]} | '
                 + ' | '.join(f'{_rate(m, k)} / {_rate(m, k + "_safe")}' for k in MEASURES)
-                + f' | {_rate(m, "neo")} | {", ".join(feasible) or "-"} '
+                + f' | {_rate(m, "neo")} | {_failed(m)} | {", ".join(feasible) or "-"} '
                 f'| {_avoidable(s.get("contacts", {}))} | {_pct(lost)} | '
                 f'{_ratio(p, "collidability/conventional")} / '
                 f'{_ratio(p, "collidability_safe/conventional_safe")} |'

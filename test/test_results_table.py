@@ -71,3 +71,37 @@ def test_avoidable_rates_come_from_the_contacts_and_links_follow_the_base(tmp_pa
     row = results_table.table(link_base=tmp_path / 'docs').splitlines()[2]
     assert row.startswith('| [ur5, dynamic](../results/sweeps/ur5/summary.md) | 3 |')
     assert '| 50 % / 0 % / - |' in row
+
+
+def test_failures_of_every_kind_have_their_column_and_join_the_feasible_record(
+    tmp_path, monkeypatch
+):
+    monkeypatch.setattr(results_table, 'REPO', tmp_path)
+    arm = tmp_path / 'results' / 'sweeps' / 'paper_arm'
+    arm.mkdir(parents=True)
+    measures = {
+        'none': {'collision_rate': 0.6, 'failure_rate': 0.64},
+        'collidability_safe': {'collision_rate': 0.04, 'failure_rate': 0.09},
+        'neo': {'collision_rate': 0.2, 'failure_rate': 0.3},
+    }
+    counts = {'obstacle': 0, 'self': 2, 'plane': 0, 'joint_limit': 1, 'any': 3}
+    record = {'collisions_in_feasible_runs': 0, 'feasible_runs': 50}
+    summary = {
+        'laws': {
+            'dynamic': {
+                'scenes': 57,
+                'measures': measures,
+                'filter': {
+                    'collidability_safe': {**record, 'failures_in_feasible_runs': counts},
+                    'conventional_safe': {
+                        **record,
+                        'failures_in_feasible_runs': {'any': 0, 'obstacle': 0},
+                    },
+                },
+            }
+        }
+    }
+    (arm / 'summary.json').write_text(json.dumps(summary))
+    row = results_table.table().splitlines()[2]
+    assert '| 64 % / 9 % / - / 30 % |' in row
+    assert 'collidability 0 of 50 (+3 other failures), conventional 0 of 50 |' in row

@@ -3,6 +3,9 @@
 Per law (one sweep file is one arm), with the runs at ``alpha_factor`` 1 unless stated:
 
 - collision rate per measure, overall and among the scenes where 'none' collides;
+- failures of every kind (:func:`failures`): an obstacle hit, a self-collision, a link through
+  the keep-out plane, a joint past its position limit; a run with any of them failed, whatever
+  its bounds did;
 - bound violations: runs whose commanded joint speed (or torque) ratio exceeds 1;
 - paired ratios collidability / conventional (and collidability_smooth / collidability) of
   the null-space motion, the joint motion and the torque integral: median with a bootstrap
@@ -46,6 +49,9 @@ __all__ = [
     'LOST_PATH_FRACTION',
     'SAFETY_COLUMNS',
     'lost_path',
+    'FAILURE_KINDS',
+    'LIMIT_TOLERANCE_RAD',
+    'failures',
     'REDRAW_REASONS',
     'bootstrap_median',
     'paired_ratio',
@@ -70,6 +76,10 @@ LOST_PATH_FRACTION = 0.1
 # Columns of the safety filter's counts (``core.simulation.metrics.RunMetrics``; absent in older
 # sweeps).
 SAFETY_COLUMNS = ('safety_active_ticks', 'safety_infeasible_ticks')
+# The kinds of failure of a run (:func:`failures`).
+FAILURE_KINDS = ('obstacle', 'self', 'plane', 'joint_limit')
+# A joint past its position limit by more than this counts as crossing it [rad].
+LIMIT_TOLERANCE_RAD = 1e-6
 # Why a start draw was redrawn (columns ``redraws_<reason>``, see :mod:`.scenes`).
 REDRAW_REASONS = ('singular', 'limit', 'collision')
 # A ratio of a commanded bound above this counts as a violation (round-off allowed).
@@ -197,6 +207,31 @@ def lost_path(row: dict[str, Any]) -> bool:
     return bool(error > LOST_PATH_FRACTION * length)
 
 
+def failures(row: dict[str, Any]) -> dict[str, bool]:
+    """The failures of a run, by kind (:data:`FAILURE_KINDS`), from the judged columns.
+
+    ``obstacle``: a link touched a sphere (``collided``); ``self``: two links touched
+    (``self_collided``); ``plane``: a link went through the keep-out plane
+    (``min_plane_clearance_m`` < 0); ``joint_limit``: a joint passed its position limit by more
+    than :data:`LIMIT_TOLERANCE_RAD` (``max_joint_limit_excess_rad``). A column the sweep does
+    not have (an older sweep; no plane in the scene) counts as no failure of that kind.
+    """
+    return {
+        'obstacle': row.get('collided') == 1.0,
+        'self': row.get('self_collided') == 1.0,
+        'plane': bool(row.get('min_plane_clearance_m', math.nan) < 0.0),
+        'joint_limit': bool(row.get('max_joint_limit_excess_rad', math.nan) > LIMIT_TOLERANCE_RAD),
+    }
+
+
+def _failure_counts(runs: list[dict]) -> dict[str, int]:
+    """Runs with each kind of failure and with any (``any``)."""
+    kinds = [failures(r) for r in runs]
+    counts = {k: int(sum(f[k] for f in kinds)) for k in FAILURE_KINDS}
+    counts['any'] = int(sum(any(f.values()) for f in kinds))
+    return counts
+
+
 def _has(runs: list[dict], column: str) -> bool:
     """Every run has a finite value of ``column`` (a column older sweeps lack)."""
     return bool(runs) and all(np.isfinite(r.get(column, math.nan)) for r in runs)
@@ -213,6 +248,7 @@ def _filter_summary(at1: dict, scenes: list, label: str) -> dict[str, Any]:
         feasible = [r for r in runs if r['safety_infeasible_ticks'] == 0]
         out['feasible_runs'] = len(feasible)
         out['collisions_in_feasible_runs'] = int(sum(r['collided'] == 1.0 for r in feasible))
+        out['failures_in_feasible_runs'] = _failure_counts(feasible)
         out['infeasible_share'] = 1.0 - len(feasible) / len(runs)
     if _has(runs, 'safety_active_ticks'):
         out['active_share'] = float(np.mean([r['safety_active_ticks'] > 0 for r in runs]))
@@ -280,6 +316,8 @@ def _law_summary(table: dict, law: str, contacts: dict | None = None) -> dict[st
             'runs': len(runs),
             'collision_rate': float(collided.mean()) if runs else math.nan,
             'collision_rate_where_none_collides': float(np.mean(among)) if among else math.nan,
+            'failures': _failure_counts(runs),
+            'failure_rate': _failure_counts(runs)['any'] / len(runs) if runs else math.nan,
             'speed_violations': int(sum(r[speed_key] > _VIOLATION for r in runs)),
             'torque_violations': int(sum(r[torque_key] > _VIOLATION for r in runs)),
             'tracking_error_m_median': _median([r['max_tracking_error_m'] for r in runs]),
@@ -381,6 +419,11 @@ def summarise(out: Path) -> dict[str, Any]:
     return {law: _law_summary(table, law, contacts) for law in laws}
 
 
+def _kinds(counts: dict[str, int]) -> str:
+    """Runs that self-collided / crossed the plane / crossed a joint limit."""
+    return ' / '.join(str(counts[k]) for k in ('self', 'plane', 'joint_limit'))
+
+
 def _cell(value: float, fmt: str = '.3g') -> str:
     return '-' if value is None or not np.isfinite(value) else format(value, fmt)
 
@@ -401,16 +444,19 @@ def format_markdown(summary: dict[str, Any]) -> str:
             )
             + f'); failed runs: {s["failed_runs"]}.',
             '',
-            '| measure | runs | collision rate | where none collides | speed / torque violations '
+            '| measure | runs | collision rate | where none collides | any failure '
+            '| self / plane / joint limit | speed / torque violations '
             '| tracking error median / max [m] | lost path | task scaled '
             '| joint motion median [rad] | extra torque over none [N m s] '
             '| max command jump (median) |',
-            '|---|---|---|---|---|---|---|---|---|---|---|',
+            '|---|---|---|---|---|---|---|---|---|---|---|---|---|',
         ]
         for m, r in s['measures'].items():
             lines.append(
                 f'| {m} | {r["runs"]} | {_cell(100 * r["collision_rate"], ".1f")} % '
                 f'| {_cell(100 * r["collision_rate_where_none_collides"], ".1f")} % '
+                f'| {_cell(100 * r["failure_rate"], ".1f")} % '
+                f'| {_kinds(r["failures"])} '
                 f'| {r["speed_violations"]} / {r["torque_violations"]} '
                 f'| {_cell(r["tracking_error_m_median"])} / {_cell(r["tracking_error_m_max"])} '
                 f'| {_cell(100 * r.get("lost_path_share", math.nan), ".1f")} % '
@@ -435,9 +481,10 @@ def format_markdown(summary: dict[str, Any]) -> str:
                 'measure without the filter, same scenes):',
                 '',
                 '| measure | runs | filter active | infeasible | collisions in runs never '
-                'infeasible | lost path (without filter) | tracking error increase median / '
-                'max [m] | joint motion ratio to without (median, 95 % CI) |',
-                '|---|---|---|---|---|---|---|---|',
+                'infeasible | self / plane / joint limit there | lost path (without filter) '
+                '| tracking error increase median / max [m] | joint motion ratio to without '
+                '(median, 95 % CI) |',
+                '|---|---|---|---|---|---|---|---|---|',
             ]
             for m, f in s['filter'].items():
                 price = f.get('price', {})
@@ -453,6 +500,7 @@ def format_markdown(summary: dict[str, Any]) -> str:
                     f'| {_cell(100 * f.get("active_share", math.nan), ".1f")} % '
                     f'| {_cell(100 * f.get("infeasible_share", math.nan), ".1f")} % '
                     f'| {feasible} '
+                    f'| {_kinds(f["failures_in_feasible_runs"]) if "feasible_runs" in f else "-"} '
                     f'| {_cell(100 * price.get("lost_path_share", math.nan), ".1f")} % '
                     f'({_cell(100 * price.get("lost_path_share_without", math.nan), ".1f")} %) '
                     f'| {_cell(price.get("tracking_error_increase_m_median", math.nan))} / '

@@ -188,3 +188,47 @@ def test_filter_summary_without_the_filter_columns_still_reports_the_price(tmp_p
     assert 'feasible_runs' not in f and 'active_share' not in f
     assert f['price']['joint_speed_integral_ratio']['median'] == pytest.approx(1.5)
     assert 'Safety filter' in format_markdown(summarise(tmp_path))
+
+
+def test_every_kind_of_failure_is_counted_and_a_run_fails_once(tmp_path):
+    """Obstacle, self, plane and joint-limit failures by kind; 'any' is their union."""
+    rows = []
+    for k in range(10):
+        row = {
+            'scene': k,
+            'law': 'kinematic',
+            'measure': 'collidability_safe',
+            'alpha_factor': 1.0,
+            'status': 'ok',
+            'error': '',
+            'max_joint_speed_ratio': 0.5,
+            'max_joint_torque_ratio': float('nan'),
+            'max_tracking_error_m': 0.001,
+            'path_length_m': 0.1,
+            'min_task_scale': 1.0,
+            'torque_norm_integral': 1.0,
+            'nullspace_speed_integral': 1.0,
+            'joint_speed_integral': 1.0,
+            # Scene 0 hits a sphere and itself (one failed run); 1 only itself; 2 the plane;
+            # 3 a joint limit; 4 a limit by round-off only (not a failure); 5 no plane at all.
+            'collided': str(k == 0),
+            'self_collided': str(k in (0, 1)),
+            'min_plane_clearance_m': {2: -0.01, 5: float('inf')}.get(k, 0.2),
+            'max_joint_limit_excess_rad': {3: 0.05, 4: 1e-9}.get(k, 0.0),
+            # The filter reported infeasible in scene 3 only.
+            'safety_infeasible_ticks': 4 if k == 3 else 0,
+            'safety_active_ticks': 4,
+        }
+        rows.append(row)
+    write_results(tmp_path, rows)
+    s = summarise(tmp_path)['kinematic']
+    m = s['measures']['collidability_safe']
+    assert m['failures'] == {'obstacle': 1, 'self': 2, 'plane': 1, 'joint_limit': 1, 'any': 4}
+    assert m['failure_rate'] == pytest.approx(0.4)
+    assert m['collision_rate'] == pytest.approx(0.1)
+    f = s['filter']['collidability_safe']
+    assert f['feasible_runs'] == 9 and f['collisions_in_feasible_runs'] == 1
+    assert f['failures_in_feasible_runs']['any'] == 3  # scene 3's limit was infeasible
+    table = format_markdown(summarise(tmp_path))
+    assert '| 10.0 % | - % | 40.0 % | 2 / 1 / 1 |' in table
+    assert '| 1 of 9 | 2 / 1 / 0 |' in table
