@@ -327,7 +327,7 @@ class RedundancyController:
             command, qdot_N = law.tau, law.qdot_N
             if self._safety is not None:
                 safety = self._safety.filter_torque(
-                    self._safety.rows(data, obstacles_t),
+                    self._safety.rows(data, obstacles_t, task.q, task.v),
                     command,
                     cfg.dynamic.torque_limit,
                     task.M,
@@ -349,7 +349,7 @@ class RedundancyController:
                 v_max = cfg.kinematic.velocity_limit
                 lower, upper = (-v_max, v_max) if bounds is None else bounds
                 safety = self._safety.filter_velocity(
-                    self._safety.rows(data, obstacles_t),
+                    self._safety.rows(data, obstacles_t, task.q, task.v),
                     command,
                     lower,
                     upper,

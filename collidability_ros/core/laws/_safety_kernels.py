@@ -14,6 +14,8 @@ triangle's bounding sphere.
 :func:`safety_rows` builds every row of :meth:`.safety.SafetyFilter.rows` in one call: the
 objects' placements from their joints', the bounding-sphere broad phase, the exact distances
 of the polytope objects, the keep-out plane rows and ``n^T J_p`` from the joint Jacobians.
+:func:`self_candidates` is the broad phase of the self-collision rows: the checked pairs whose
+bounding spheres come closer than the self influence distance (coal measures those).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import math
 import numba as nb
 import numpy as np
 
-__all__ = ['point_polytope', 'safety_rows']
+__all__ = ['point_polytope', 'safety_rows', 'self_candidates']
 
 _f8, _i8 = nb.float64, nb.int64
 
@@ -730,3 +732,54 @@ def filter_result(x, nominal, C, hi, m, slack, lower, upper, J, torque, M_inv):
             s += J[r, j] * dx[j]
         task += s * s
     return out, worst, math.sqrt(change), math.sqrt(task)
+
+
+@nb.njit(
+    nb.types.Tuple((_i8[::1], _f8[:, :, ::1]))(
+        _f8[:, :, ::1], _i8[::1], _f8[:, :, ::1], _f8[:, ::1], _f8[::1], _i8[:, ::1], _f8
+    ),
+    cache=True,
+    nogil=True,
+)
+def self_candidates(H_WJ, joint_row, H_JG, c_G, R_bound, pairs, d_i):
+    """Broad phase of the self rows: the pairs whose bounding spheres are closer than ``d_i``.
+
+    Objects k = 0..K-1 (every object of a checked pair), pairs p = 0..P-1.
+
+    Args:
+        H_WJ: Placements of the objects' joints (J, 4, 4).
+        joint_row: Each object's row of ``H_WJ`` (K,).
+        H_JG: The objects' fixed placements in their joints (K, 4, 4).
+        c_G: Centre of each object's bounding sphere in its frame (K, 3) [m].
+        R_bound: Its radius (K,) [m].
+        pairs: The checked pairs (P, 2), object indices.
+        d_i: The self influence distance [m].
+
+    Returns:
+        ``(candidates, H_WG)``: the indices of the pairs that pass (ascending) and every
+        object's world placement (K, 3, 4) ``[R | t]``.
+    """
+    K, P = H_JG.shape[0], pairs.shape[0]
+    H_WG = np.empty((K, 3, 4))
+    c_W = np.empty((K, 3))
+    for k in range(K):
+        H = H_WJ[joint_row[k]]
+        G = H_JG[k]
+        for r in range(3):  # H_WG = H_WJ H_JG
+            for c in range(4):
+                H_WG[k, r, c] = H[r, 0] * G[0, c] + H[r, 1] * G[1, c] + H[r, 2] * G[2, c]
+            H_WG[k, r, 3] += H[r, 3]
+        for r in range(3):
+            c_W[k, r] = (
+                H_WG[k, r, 0] * c_G[k, 0] + H_WG[k, r, 1] * c_G[k, 1]
+                + H_WG[k, r, 2] * c_G[k, 2] + H_WG[k, r, 3]
+            )  # fmt: skip
+    out = np.empty(P, dtype=np.int64)
+    m = 0
+    for p in range(P):
+        a, b = pairs[p, 0], pairs[p, 1]
+        e0, e1, e2 = c_W[a, 0] - c_W[b, 0], c_W[a, 1] - c_W[b, 1], c_W[a, 2] - c_W[b, 2]
+        if math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - R_bound[a] - R_bound[b] < d_i:
+            out[m] = p
+            m += 1
+    return out[:m], H_WG

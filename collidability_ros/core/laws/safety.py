@@ -59,6 +59,7 @@ from .._compiled import lazy_kernels
 from ..exceptions import ConfigError, ModelError, NumericalError
 from ..measures.plane import PlaneParams
 from ..model.geometry import RobotGeometry, geometry_of
+from ..model.limits import joint_position_index, limits_from_model
 from ..model.obstacles import SphereObstacles
 from ..model.robot import RobotModel
 
@@ -70,10 +71,15 @@ __all__ = [
     'STATUS_NONE',
     'STATUS_DECELERATE',
     'STATUS_HALT',
+    'ROW_PLANE',
+    'ROW_SELF',
+    'ROW_JOINT_LIMIT',
 ]
 
 # MoveIt Servo's status codes (moveit_servo StatusCode): what the filter did to the command.
 STATUS_NONE, STATUS_DECELERATE, STATUS_HALT = 0, 4, 5
+# ``SafetyRows.obstacle_index`` of the rows that are not against a sphere (a sphere's is >= 0).
+ROW_PLANE, ROW_SELF, ROW_JOINT_LIMIT = -1, -2, -3
 
 # A nominal command that breaks no row by more than this is passed through unchanged [m/s].
 _ROW_TOLERANCE = 1e-9
@@ -121,6 +127,17 @@ class SafetyConfig:
             space gives way first).
         plane: Also keep every collision object on the free side of the controller's keep-out
             plane (when one is configured), with the same barrier.
+        self_collision: Also keep the robot's checked self-collision pairs apart (collision
+            objects on links that are not parent and child; the SRDF's enabled pairs when the
+            robot has one), with the same barrier.
+        self_influence_distance_m: Self pairs farther apart are not constrained [m] (< 1).
+        self_margin_m: d_s of the self rows: the distance kept between two links' hulls [m]
+            (>= 0, < ``self_influence_distance_m``). Separate from ``margin_m``, which also
+            covers the tracker's latency and a sphere's motion in one period.
+        joint_limits: Also keep every joint with a finite position limit inside it, with the
+            barrier ``qdot_i <= gamma (q_max_i - m - q_i)`` (and its mirror at ``q_min_i``).
+        joint_limit_margin_rad: m of the joint-limit rows [rad, or m for a prismatic joint]
+            (>= 0, < 1).
     """
 
     influence_distance_m: float = 0.3
@@ -128,9 +145,28 @@ class SafetyConfig:
     gain_per_s: float = 5.0
     task_weight: float = 100.0
     plane: bool = True
+    self_collision: bool = True
+    # Pairs within 5 cm: wider than the 2 cm self margin plus what two links close on each other in
+    # the few periods the barrier needs to react, and narrow enough that the checked pairs of
+    # the shipped arms are outside it in their usual poses (no rows, no QP).
+    self_influence_distance_m: float = 0.05
+    self_margin_m: float = 0.02
+    joint_limits: bool = True
+    # Inside the law's own margin (joint_limits.position_margin_rad, 0.05 rad): with both on
+    # the law's bounds keep the joint clear first; more than a joint moves in one 4 ms period
+    # at 2.6 rad/s (0.01 rad).
+    joint_limit_margin_rad: float = 0.02
 
     def __post_init__(self) -> None:
-        for name in ('influence_distance_m', 'margin_m', 'gain_per_s', 'task_weight'):
+        for name in (
+            'influence_distance_m',
+            'margin_m',
+            'gain_per_s',
+            'task_weight',
+            'self_influence_distance_m',
+            'self_margin_m',
+            'joint_limit_margin_rad',
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise ConfigError(f'safety.{name}', value, 'a finite number')
@@ -150,8 +186,28 @@ class SafetyConfig:
             raise ConfigError('safety.gain_per_s', self.gain_per_s, 'a number in (0, 1e4) [1/s]')
         if not 1.0 <= self.task_weight < 1e8:
             raise ConfigError('safety.task_weight', self.task_weight, 'a number in [1, 1e8)')
-        if not isinstance(self.plane, bool):
-            raise ConfigError('safety.plane', self.plane, 'true or false')
+        for name in ('plane', 'self_collision', 'joint_limits'):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f'safety.{name}', getattr(self, name), 'true or false')
+        if not 0.0 < self.self_influence_distance_m < 1.0:
+            raise ConfigError(
+                'safety.self_influence_distance_m',
+                self.self_influence_distance_m,
+                'a number in (0, 1) [m]',
+            )
+        if not 0.0 <= self.self_margin_m < self.self_influence_distance_m:
+            raise ConfigError(
+                'safety.self_margin_m',
+                self.self_margin_m,
+                'a number >= 0 and < safety.self_influence_distance_m '
+                f'({self.self_influence_distance_m:g}) [m]',
+            )
+        if not 0.0 <= self.joint_limit_margin_rad < 1.0:
+            raise ConfigError(
+                'safety.joint_limit_margin_rad',
+                self.joint_limit_margin_rad,
+                'a number in [0, 1) [rad]',
+            )
 
 
 @dataclass(frozen=True)
@@ -160,16 +216,30 @@ class SafetyRows:
 
     Built by :meth:`SafetyFilter.rows`, consumed by the two filters; tests inspect them.
 
+    Rows in this order: sphere rows (by object, then sphere), plane rows, self rows (by pair),
+    joint-limit rows (by joint, upper before lower).
+
     Attributes:
-        A: One row per constrained pair, shape (m, nv) [m/rad]: ``n^T J_p`` (a sphere) or
-            ``-n^T J_p`` (the plane, ``n`` its normal).
-        b: ``gamma (d - d_s) + n^T v_O`` (sphere) or ``gamma (d - d_s)`` (plane), shape (m,)
-            [m/s].
-        distance_m: Signed distance d of each row's pair [m], shape (m,).
-        object_index: Collision object (index in the robot geometry) of each row, shape (m,).
-        obstacle_index: Sphere of each row, -1 for the plane, shape (m,).
-        min_distance_m: Smallest signed distance of any pair within the influence distance,
-            rows or not (a pair the joints cannot move is not a row) [m]; inf when none.
+        A: One row per constrained pair, shape (m, nv) [m/rad]: ``n^T J_p`` (a sphere),
+            ``-n^T J_p`` (the plane, ``n`` its normal), ``n^T (J_a(p_a) - J_b(p_b))`` (a self
+            pair, ``n`` the unit normal from a's witness point ``p_a`` towards b's), ``e_i``
+            (joint i's upper limit) or ``-e_i`` (its lower limit).
+        b: ``gamma (d - d_s) + n^T v_O`` (sphere), ``gamma (d - d_s)`` (plane, self pair),
+            ``gamma (q_max_i - m - q_i)`` or ``gamma (q_i - q_min_i - m)`` (joint limit),
+            shape (m,) [m/s or rad/s].
+        distance_m: Signed distance d of each row's pair [m], or a joint-limit row's distance
+            ``q_max_i - q_i`` or ``q_i - q_min_i`` to its limit [rad], shape (m,).
+        object_index: Collision object (index in the robot geometry) of each row, object a of
+            a self pair, the velocity DoF i of a joint-limit row, shape (m,).
+        obstacle_index: Sphere of each row; :data:`ROW_PLANE` (-1) for the plane,
+            :data:`ROW_SELF` (-2) for a self pair, :data:`ROW_JOINT_LIMIT` (-3), shape (m,).
+        min_distance_m: Smallest signed distance of any robot/sphere or robot/plane pair
+            within the influence distance, rows or not (a pair the joints cannot move is not a
+            row) [m]; inf when none.
+        partner_index: Object b of each self row, -1 for the other rows, shape (m,); None when
+            there is no self row.
+        min_self_distance_m: Smallest signed distance of a self pair within the self influence
+            distance [m]; inf when none (or ``self_collision`` off).
     """
 
     A: np.ndarray
@@ -178,6 +248,8 @@ class SafetyRows:
     object_index: np.ndarray
     obstacle_index: np.ndarray
     min_distance_m: float
+    partner_index: np.ndarray | None = None
+    min_self_distance_m: float = np.inf
 
     @property
     def count(self) -> int:
@@ -309,23 +381,107 @@ class SafetyFilter:
         self._H_JG = np.ascontiguousarray(self._H_JG, dtype=float)
         self._object_ids = np.array(self._objects, dtype=np.int64)
         self._kernel = _safety_kernels().safety_rows
+        self._init_self_pairs(objects)
+        self._init_joint_limits(robot)
 
-    def rows(self, data: pin.Data, obstacles: SphereObstacles) -> SafetyRows:
+    def _init_self_pairs(self, objects) -> None:
+        """The self pairs: the geometry's checked pairs whose links are not parent and child.
+
+        Those are the pairs the judge of the closed-loop runs counts (evaluation/judge.py: the
+        SRDF's enabled pairs, adjacent links left out as MoveIt does); a parent and child's
+        hulls meet at their joint, so their distance is about zero in every pose.
+        """
+        parents = self.model.parents
+        pairs = []
+        for a, b in self.geometry.self_pairs:
+            ja, jb = int(objects[a].parentJoint), int(objects[b].parentJoint)
+            if ja == jb or parents[ja] == jb or parents[jb] == ja:
+                continue
+            pairs.append((a, b))
+        ids = sorted({k for pair in pairs for k in pair})  # the objects of the self rows
+        local = {k: i for i, k in enumerate(ids)}
+        self._self_object_ids = np.array(ids, dtype=np.int64)
+        self._self_pairs = np.array(
+            [(local[a], local[b]) for a, b in pairs], dtype=np.int64
+        ).reshape(-1, 2)
+        self._self_pair_list = [(local[a], local[b]) for a, b in pairs]
+        # With self rows, the joint placements read are those of the self objects' joints too
+        # (the universe's for an object on the base); the sphere rows index into them.
+        self._all_joint_ids = tuple(
+            sorted(set(self._joint_ids) | {int(objects[k].parentJoint) for k in ids})
+        )
+        self._joint_row_all = np.array(
+            [self._all_joint_ids.index(j) for j in self._joints], dtype=np.int64
+        )
+        self._self_joint_row = np.array(
+            [self._all_joint_ids.index(int(objects[k].parentJoint)) for k in ids], dtype=np.int64
+        )
+        self._self_H_JG = np.ascontiguousarray(
+            np.array([objects[k].placement.homogeneous for k in ids]).reshape(-1, 4, 4)
+        )
+        spheres = [_bounding_sphere(self.geometry.support_points(k)) for k in ids]
+        self._self_c_G = np.ascontiguousarray(np.array([c for c, _ in spheres]).reshape(-1, 3))
+        self._self_R = np.array([r for _, r in spheres], dtype=float)
+        self._self_hulls = tuple(self.geometry.hull(k) for k in ids)
+        support = np.zeros((len(ids), self.model.nv))
+        for row, k in enumerate(ids):
+            for j in self.model.supports[int(objects[k].parentJoint)][1:]:  # not 'universe'
+                joint = self.model.joints[j]
+                support[row, joint.idx_v : joint.idx_v + joint.nv] = 1.0
+        self._self_support = support
+        self._self_kernel = _safety_kernels().self_candidates
+        # Hull against hull: coal's GJK/EPA run to 1e-10 m (their default, 1e-6, overestimates
+        # a distance by up to ~1e-7 m); only the pairs the broad phase passes are measured.
+        self._self_request = coal.DistanceRequest()
+        self._self_request.gjk_tolerance = 1e-10
+        self._self_request.epa_tolerance = 1e-10
+        self._self_result = coal.DistanceResult()
+
+    def _init_joint_limits(self, robot: RobotModel) -> None:
+        """The position limits of the joint-limit rows: the robot's (its URDF's), per DoF."""
+        limits = getattr(robot, 'limits', None)
+        limits = limits if limits is not None else limits_from_model(self.model)
+        self._q_index = joint_position_index(self.model)
+        self._q_max = np.array(limits.upper_rad, dtype=float)  # +inf: no upper limit
+        self._q_min = np.array(limits.lower_rad, dtype=float)  # -inf: no lower limit
+        self._v_max = np.array(limits.velocity_rad_s, dtype=float)
+        self._limited = bool(np.any(np.isfinite(self._q_max) | np.isfinite(self._q_min)))
+
+    def rows(
+        self,
+        data: pin.Data,
+        obstacles: SphereObstacles,
+        q: np.ndarray | None = None,
+        v: np.ndarray | None = None,
+    ) -> SafetyRows:
         """The barrier rows at the state whose kinematics ``data`` holds.
 
         ``data`` must hold the joint placements and joint Jacobians of the state
         (``computeJointJacobians`` or the task state's ``computeAllTerms``); it is read, not
         written. One compiled call (:func:`._safety_kernels.safety_rows`) does the broad
         phase, the exact distances of the polytopes and the rows; the pairs of other shapes
-        (round primitives) that pass the broad phase are measured by coal.
+        (round primitives) that pass the broad phase are measured by coal. The self pairs
+        (``config.self_collision``) pass a compiled broad phase on bounding spheres
+        (:func:`._safety_kernels.self_candidates`), then coal measures hull against hull.
+
+        Args:
+            data: The state's kinematics (read only).
+            obstacles: The spheres, at this step's time.
+            q: The state's configuration (nq,), for the joint-limit rows
+                (``config.joint_limits``); None: no joint-limit rows.
+            v: Its joint velocity (nv,) [rad/s], or None: a joint-limit row is made when the
+                joint's barrier bound is below its speed (``max(|v_i|, the URDF's velocity
+                limit)``); a row no command near that speed breaks is left out.
         """
         cfg = self.config
         nv = self.model.nv
         if not self._objects:
             return _no_rows(nv)
+        with_self = cfg.self_collision and len(self._self_pair_list) > 0
         # The objects' joints' placements (H_WG = H_WJ H_JG is formed in the kernel).
         oMi = data.oMi.tolist()  # (one list of copies: cheaper than indexing the vector)
-        H_WJ = np.array([oMi[j].homogeneous for j in self._joint_ids])
+        joint_ids = self._all_joint_ids if with_self else self._joint_ids
+        H_WJ = np.array([oMi[j].homogeneous for j in joint_ids])
         J = np.ascontiguousarray(data.J)  # (Pinocchio's is column-major)
         if obstacles.count:
             p_WO = _as_f8(obstacles.p_WO).reshape(-1, 3)
@@ -338,7 +494,7 @@ class SafetyFilter:
             self._hints = np.full((len(self._objects), len(radius)), -1, dtype=np.int64)
         A, b, d, k, j, min_d, pending = self._kernel(
             H_WJ,
-            self._joint_row,
+            self._joint_row_all if with_self else self._joint_row,
             self._H_JG,
             self._c_G,
             self._R_bound,
@@ -359,7 +515,144 @@ class SafetyFilter:
             A, b, d, k, j, min_d = self._with_coal_pairs(
                 pending, H_WJ, J, p_WO, v_WO, radius, (A, b, d, k, j, min_d)
             )
-        return SafetyRows(A, b, d, self._object_ids[k], j, float(min_d))
+        k = self._object_ids[k]
+        extra, min_self = [], np.inf
+        if with_self:
+            rows_self, min_self = self._self_rows(H_WJ, J)
+            if rows_self is not None:
+                extra.append(rows_self)
+        if cfg.joint_limits and q is not None and self._limited:
+            rows_limit = self._limit_rows(q, v)
+            if rows_limit is not None:
+                extra.append(rows_limit)
+        if not extra:
+            return SafetyRows(A, b, d, k, j, float(min_d), None, float(min_self))
+        partner = [np.full(len(b), -1, dtype=np.int64)]
+        for rows_ in extra:
+            A = np.vstack([A, rows_[0]])
+            partner.append(rows_[5])
+        cat = np.concatenate
+        return SafetyRows(
+            A,
+            cat([b] + [r[1] for r in extra]),
+            cat([d] + [r[2] for r in extra]),
+            cat([k] + [r[3] for r in extra]),
+            cat([j] + [r[4] for r in extra]),
+            float(min_d),
+            cat(partner),
+            float(min_self),
+        )
+
+    def _self_rows(self, H_WJ, J):
+        """The self rows ``(A, b, d, a, -2, b)`` (None when none) and the smallest distance.
+
+        A pair (a, b) within the self influence distance with hull witness points ``p_a``,
+        ``p_b`` and unit normal ``n`` from a towards b has ``ddot = n^T (J_b(p_b) -
+        J_a(p_a)) v``; the row ``-ddot <= gamma (d - d_s)`` is ``n^T (J_a - J_b) v <= ...``.
+        """
+        cfg = self.config
+        d_i = cfg.self_influence_distance_m
+        candidates, H_WG = self._self_kernel(
+            H_WJ,
+            self._self_joint_row,
+            self._self_H_JG,
+            self._self_c_G,
+            self._self_R,
+            self._self_pairs,
+            d_i,
+        )
+        if not len(candidates):
+            return None, np.inf
+        gamma, d_s = cfg.gain_per_s, cfg.self_margin_m
+        result, request, hulls = self._self_result, self._self_request, self._self_hulls
+        support, ids = self._self_support, self._self_object_ids
+        A_, b_, d_, a_, p_ = [], [], [], [], []
+        min_self = np.inf
+        for c in candidates.tolist():
+            a, b = self._self_pair_list[c]
+            Ha, Hb = H_WG[a], H_WG[b]
+            result.clear()
+            d = coal.distance(
+                hulls[a],
+                coal.Transform3s(Ha[:, :3], Ha[:, 3]),
+                hulls[b],
+                coal.Transform3s(Hb[:, :3], Hb[:, 3]),
+                request,
+                result,
+            )
+            if not d > -2.0 * min(self._self_R[a], self._self_R[b]):
+                # Deeper than an object is thick (or not a number): EPA failed on a deep
+                # penetration (coal then returns -DBL_MAX); coal's default tolerance again.
+                result.clear()
+                d = coal.distance(
+                    hulls[a],
+                    coal.Transform3s(Ha[:, :3], Ha[:, 3]),
+                    hulls[b],
+                    coal.Transform3s(Hb[:, :3], Hb[:, 3]),
+                    _DEFAULT_REQUEST,
+                    result,
+                )
+                if not d > -2.0 * min(self._self_R[a], self._self_R[b]):
+                    continue  # no distance to linearise: measured nowhere, not a row
+            if d >= d_i:
+                continue
+            min_self = min(min_self, d)
+            n = np.array(result.normal)  # unit, from a towards b
+            p_a, p_b = np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
+            row = (n @ J[:3] + np.cross(p_a, n) @ J[3:]) * support[a]
+            row -= (n @ J[:3] + np.cross(p_b, n) @ J[3:]) * support[b]
+            if not np.any(np.abs(row) > 1e-12):
+                continue  # no joint changes this distance: measured, not a row
+            A_.append(row)
+            b_.append(gamma * (d - d_s))
+            d_.append(d)
+            a_.append(ids[a])
+            p_.append(ids[b])
+        if not A_:
+            return None, min_self
+        m = len(A_)
+        rows = (
+            np.array(A_).reshape(m, -1),
+            np.array(b_),
+            np.array(d_),
+            np.array(a_, dtype=np.int64),
+            np.full(m, ROW_SELF, dtype=np.int64),
+            np.array(p_, dtype=np.int64),
+        )
+        return rows, min_self
+
+    def _limit_rows(self, q, v):
+        """The joint-limit rows ``(A, b, d, i, -3, -1)`` at configuration q, None when none.
+
+        ``qdot_i <= gamma (q_max_i - m - q_i)`` (row ``e_i``) and ``-qdot_i <= gamma (q_i -
+        q_min_i - m)`` (row ``-e_i``), for the joints whose bound is below their speed reach.
+        """
+        cfg = self.config
+        theta = np.asarray(q, dtype=float)[self._q_index]  # [rad or m]; inf limits give inf
+        room_hi, room_lo = self._q_max - theta, theta - self._q_min
+        m, gamma = cfg.joint_limit_margin_rad, cfg.gain_per_s
+        bound_hi, bound_lo = gamma * (room_hi - m), gamma * (room_lo - m)
+        reach = self._v_max if v is None else np.maximum(self._v_max, np.abs(v))
+        up, down = np.flatnonzero(bound_hi < reach), np.flatnonzero(bound_lo < reach)
+        count = len(up) + len(down)
+        if count == 0:
+            return None
+        nv = self.model.nv
+        joints = np.concatenate([up, down])
+        order = np.argsort(joints, kind='stable')  # by joint, upper before lower
+        A = np.zeros((count, nv))
+        A[np.arange(len(up)), up] = 1.0
+        A[len(up) + np.arange(len(down)), down] = -1.0
+        b = np.concatenate([bound_hi[up], bound_lo[down]])
+        d = np.concatenate([room_hi[up], room_lo[down]])
+        return (
+            A[order],
+            b[order],
+            d[order],
+            joints[order].astype(np.int64),
+            np.full(count, ROW_JOINT_LIMIT, dtype=np.int64),
+            np.full(count, -1, dtype=np.int64),
+        )
 
     def _with_coal_pairs(self, pending, H_WJ, J, p_WO, v_WO, radius, rows):
         """``rows`` with the pairs ``pending`` (object, sphere) of non-polytopes, by coal.
@@ -529,6 +822,7 @@ class SafetyFilter:
 
 
 _NO_NORMAL = np.zeros(3)
+_DEFAULT_REQUEST = coal.DistanceRequest()
 _NO_MATRIX, _NO_VECTOR = np.zeros((0, 0)), np.zeros(0)
 
 
@@ -539,6 +833,12 @@ def _as_f8(x) -> np.ndarray:
         if flags.c_contiguous and flags.writeable:
             return x
     return np.require(x, dtype=np.float64, requirements='CW')
+
+
+def _bounding_sphere(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """A bounding sphere of an object's support points: its box's centre and radius [m]."""
+    c = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    return c, float(np.max(np.linalg.norm(points - c, axis=1)))
 
 
 def _no_rows(nv: int) -> SafetyRows:

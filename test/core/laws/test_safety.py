@@ -52,9 +52,14 @@ def _panda(law: str = 'kinematic'):
     return _SCENARIO[law]
 
 
+# The sphere and plane rows alone (the self rows are tested in test_safety_self.py): at some
+# of the states drawn here two links are within the self influence distance.
+_SPHERES = SafetyConfig(self_collision=False)
+
+
 def _filter(config: SafetyConfig | None = None, plane: PlaneParams | None = None):
     robot = _panda().controller.robot
-    return robot, SafetyFilter(robot, config or SafetyConfig(), plane)
+    return robot, SafetyFilter(robot, config or _SPHERES, plane)
 
 
 def _state(robot, fraction: np.ndarray) -> np.ndarray:
@@ -163,7 +168,7 @@ def test_plane_rows_are_the_lowest_point_heights_and_their_derivatives(fraction,
     objects = geometry.geom_model.geometryObjects
     heights = [lowest(q, i) for i in range(geometry.count) if objects[i].parentJoint >= 2]
     plane = PlaneParams((0.0, 0.0, 1.0), min(heights) - offset)
-    filt = SafetyFilter(robot, SafetyConfig(), plane)
+    filt = SafetyFilter(robot, _SPHERES, plane)
     rows = filt.rows(_kinematics(robot, q), SphereObstacles.empty())
     assert rows.count > 0 and np.all(rows.obstacle_index == -1)
     assert rows.min_distance_m <= offset + 1e-12
@@ -286,7 +291,7 @@ def test_filtered_torque_holds_the_rows_of_the_next_velocity_and_the_bounds(
 ):
     scenario = _panda('dynamic')
     robot = scenario.controller.robot
-    filt = SafetyFilter(robot, SafetyConfig())
+    filt = SafetyFilter(robot, _SPHERES)
     draws = np.array(draws)
     q = _state(robot, fraction)
     v = 0.5 * draws[:7]
