@@ -65,6 +65,8 @@ redundancy_controller:
     # motion small, the filter keeps the robot clear where the null space cannot.
     safety:
       enabled: true
+      self_collision: true          # rows for the SRDF's pairs (docs/safety.md)
+      joint_limits: true            # rows for the URDF's position limits
     trajectory:
       kind: constant_velocity
       vector: [0.0, 0.1, 0.0]       # [m/s] sideways, towards the sphere

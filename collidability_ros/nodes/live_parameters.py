@@ -64,6 +64,9 @@ CONTROLLER_TUNABLE = (
     'safety.margin_m',
     'safety.gain_per_s',
     'safety.task_weight',
+    'safety.self_influence_distance_m',
+    'safety.self_margin_m',
+    'safety.joint_limit_margin_rad',
     'command_in.max_speed_m_s',
     'command_in.max_angular_speed_rad_s',
     'command_in.max_acceleration_m_s2',
@@ -94,6 +97,8 @@ _CHOICES = (
     'command_out.effort_includes_gravity',
     'safety.enabled',
     'safety.plane',
+    'safety.self_collision',
+    'safety.joint_limits',
     'plane.enabled',
     'self_collision.enabled',
     'joint_limits.enabled',
@@ -143,6 +148,9 @@ def build_controller_settings(s: Any, v: Mapping[str, Any]) -> Any:
             margin_m=v['safety.margin_m'],
             gain_per_s=v['safety.gain_per_s'],
             task_weight=v['safety.task_weight'],
+            self_influence_distance_m=v['safety.self_influence_distance_m'],
+            self_margin_m=v['safety.self_margin_m'],
+            joint_limit_margin_rad=v['safety.joint_limit_margin_rad'],
         )
     config = replace(
         c,

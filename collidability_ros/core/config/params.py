@@ -599,6 +599,42 @@ CONTROLLER = NodeSchema(
             'Also keep the collision geometry on the free side of the keep-out plane '
             '(when plane.enabled).',
         ),
+        ParamSpec(
+            'safety.self_collision',
+            'bool',
+            True,
+            "Also keep the robot's self-collision pairs apart (collision objects of links "
+            "that are not parent and child; the SRDF's enabled pairs when the robot has one).",
+        ),
+        _positive(
+            'safety.self_influence_distance_m',
+            0.05,
+            'Self pairs farther apart are not constrained [m].',
+            max_value=1.0,
+        ),
+        ParamSpec(
+            'safety.self_margin_m',
+            'double',
+            0.02,
+            'd_s of the self rows: the distance the filter keeps between two links [m], below '
+            'safety.self_influence_distance_m.',
+            min_value=0.0,
+        ),
+        ParamSpec(
+            'safety.joint_limits',
+            'bool',
+            True,
+            'Also keep every joint inside its URDF position limit: qdot_i <= gamma (q_max_i - '
+            'm - q_i) and the mirror at q_min_i (joints without a finite limit: none).',
+        ),
+        ParamSpec(
+            'safety.joint_limit_margin_rad',
+            'double',
+            0.02,
+            'm of the joint-limit rows: the distance kept from each position limit [rad].',
+            min_value=0.0,
+            max_value=1.0,
+        ),
         _positive('kinematic.position_gain_per_s', 20.0, 'K_p of the kinematic law [1/s].'),
         ParamSpec(
             'kinematic.velocity_limit_rad_s',

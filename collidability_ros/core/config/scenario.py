@@ -385,6 +385,11 @@ def _plane_and_self_collision(
             gain_per_s=p['safety.gain_per_s'],
             task_weight=p['safety.task_weight'],
             plane=p['safety.plane'],
+            self_collision=p['safety.self_collision'],
+            self_influence_distance_m=p['safety.self_influence_distance_m'],
+            self_margin_m=p['safety.self_margin_m'],
+            joint_limits=p['safety.joint_limits'],
+            joint_limit_margin_rad=p['safety.joint_limit_margin_rad'],
         )
     return out
 
