@@ -13,10 +13,16 @@ meshes and its limits itself and checks:
   clamps nothing, and the filter never reported infeasible;
 - the end effector keeps to the path within a few centimetres (the task gives way where it
   must).
+
+And one paper-arm scene (``config/sweeps/paper_arm.yaml``, seed 0, scene 24, kinematic law,
+``collidability_safe``), rebuilt by the sweep's own sampler, in which the filter pushes link 3
+away from the sphere and into link 1: without the self rows the judge finds the two links'
+meshes in contact, with them it finds no self-collision and nothing else wrong.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 import tempfile
 
@@ -25,9 +31,13 @@ import pytest
 import yaml
 
 from collidability_ros.core.config.scenario import load_scenario
+from collidability_ros.core.laws.safety import SafetyConfig, SafetyFilter
 from collidability_ros.core.simulation.metrics import compute_metrics
 from collidability_ros.core.simulation.simulator import simulate
 from collidability_ros.evaluation.judge import Judge, Sphere, example_robot_data_share
+from collidability_ros.evaluation.judged_setup import judged_setup
+from collidability_ros.evaluation.runner import RunKey, build_scenario
+from collidability_ros.evaluation.scenes import load_sweep, sample_scene
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
 
@@ -127,3 +137,69 @@ def test_the_filtered_law_keeps_clear_within_every_limit(name):
     assert metrics.max_tracking_error_m < 0.12
     # Tracking is given up only while the filter acts: the path's end is reached again.
     assert np.linalg.norm(result.x_d[-1] - result.x_e[-1]) < 0.01
+
+
+@pytest.mark.parametrize('arm', ['panda', 'paper'])
+def test_the_self_rows_cover_the_pairs_the_judge_counts(arm):
+    """The filter's self pairs are the judge's self-collision pairs, by object name.
+
+    (The UR5's and the Kinova's agree too; their judges take 1-12 s to load, so not here.)
+    """
+    path = CONFIG / f'{arm}_kinematic.yaml'
+    scenario = load_scenario(path)
+    filt = SafetyFilter(scenario.controller.robot, SafetyConfig())
+    names, ids = filt.geometry.object_names, filt._self_object_ids
+    ours = {frozenset((names[ids[a]], names[ids[b]])) for a, b in filt._self_pair_list}
+    judge = _judge() if arm == 'panda' else judged_setup(scenario.values, path).judge
+    object_names = judge.object_names
+    theirs = {frozenset((object_names[a], object_names[b])) for a, b in judge.self_pairs}
+    assert ours == theirs and len(ours) > 0
+
+
+# The paper arm's scene 24: its links 1 and 3 meet about 1.55 s into the run without the self
+# rows; the run is cut at 1.6 s (of 3.15 s) to keep the test short.
+_SELF_SCENE, _SELF_DURATION_S = 24, 1.6
+_SELF_RUNS: dict[object, tuple] = {}
+
+
+def _self_run(self_rows: bool):
+    if 'scene' not in _SELF_RUNS:
+        spec = load_sweep(CONFIG / 'sweeps' / 'paper_arm.yaml')
+        scene = sample_scene(spec, 0, _SELF_SCENE)
+        key = RunKey(_SELF_SCENE, 'kinematic', 'collidability_safe', 1.0)
+        scenario = build_scenario(spec, scene, key)
+        judge = judged_setup(scenario.values, spec.base_for('kinematic')).judge
+        _SELF_RUNS['scene'] = (scene, scenario, judge)
+    if self_rows not in _SELF_RUNS:
+        scene, scenario, judge = _SELF_RUNS['scene']
+        controller = scenario.controller.controller
+        safety = dataclasses.replace(
+            controller.safety, self_collision=self_rows, joint_limits=self_rows
+        )
+        scenario = dataclasses.replace(
+            scenario,
+            controller=dataclasses.replace(
+                scenario.controller, controller=dataclasses.replace(controller, safety=safety)
+            ),
+            plant=dataclasses.replace(scenario.plant, duration_s=_SELF_DURATION_S),
+        )
+        result = simulate(scenario)
+        ob = scene.obstacles
+        spheres = [
+            Sphere(name, ob.p_WO[j], ob.v_WO[j], float(ob.radius[j]))
+            for j, name in enumerate(ob.names)
+        ]
+        _SELF_RUNS[self_rows] = (result, judge.judge(result, spheres))
+    return _SELF_RUNS[self_rows]
+
+
+def test_without_the_self_rows_the_filter_pushes_link_3_into_link_1():
+    _, verdict = _self_run(False)
+    assert verdict.self_collided, verdict
+
+
+def test_the_self_rows_keep_the_links_apart():
+    result, verdict = _self_run(True)
+    assert verdict.problems() == [], verdict
+    assert verdict.min_self_clearance_m > 0.0
+    assert result.safety_status.size == result.ticks
