@@ -14,8 +14,9 @@ triangle's bounding sphere.
 :func:`safety_rows` builds every row of :meth:`.safety.SafetyFilter.rows` in one call: the
 objects' placements from their joints', the bounding-sphere broad phase, the exact distances
 of the polytope objects, the keep-out plane rows and ``n^T J_p`` from the joint Jacobians.
-:func:`self_candidates` is the broad phase of the self-collision rows: the checked pairs whose
-bounding spheres come closer than the self influence distance (coal measures those).
+:func:`self_and_limit_rows` is the broad phase of the self-collision rows (the checked pairs
+whose bounding spheres come closer than the self influence distance and that may have come
+closer since coal last measured them: coal measures those) and the joint-limit rows.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ import math
 import numba as nb
 import numpy as np
 
-__all__ = ['point_polytope', 'safety_rows', 'self_candidates']
+__all__ = ['point_polytope', 'safety_rows', 'self_and_limit_rows']
 
 _f8, _i8 = nb.float64, nb.int64
 
@@ -735,51 +736,126 @@ def filter_result(x, nominal, C, hi, m, slack, lower, upper, J, torque, M_inv):
 
 
 @nb.njit(
-    nb.types.Tuple((_i8[::1], _f8[:, :, ::1]))(
-        _f8[:, :, ::1], _i8[::1], _f8[:, :, ::1], _f8[:, ::1], _f8[::1], _i8[:, ::1], _f8
+    nb.types.Tuple((_i8[::1], _f8[:, :, ::1], _f8[:, ::1]))(
+        _f8[:, :, ::1], _f8[::1], _i8[::1], _f8[:, ::1], _f8[::1], _f8[::1], _f8[::1],
+        nb.boolean, nb.boolean,
     ),
     cache=True,
     nogil=True,
-)
-def self_candidates(H_WJ, joint_row, H_JG, c_G, R_bound, pairs, d_i):
-    """Broad phase of the self rows: the pairs whose bounding spheres are closer than ``d_i``.
+)  # fmt: skip
+def self_and_limit_rows(H_WJ, statics, indices, last, q, v, scalars, with_self, with_limits):
+    """Broad phase of the self rows and the joint-limit rows of :meth:`.safety.SafetyFilter.rows`.
 
-    Objects k = 0..K-1 (every object of a checked pair), pairs p = 0..P-1.
+    Self pairs: objects k = 0..K-1 (every object of a checked pair), pairs p = 0..P-1. A pair
+    passes when its bounding spheres are closer than ``d_i`` and it cannot be shown to stay
+    ``d_i`` apart since it was last measured: each object's points moved by at most ``|t -
+    t_last| + |R - R_last|_F r_origin`` (``r_origin`` the largest distance of its points from
+    its frame's origin), so the pair's distance is at least its last distance minus the two
+    motions. The caller measures the pairs that pass and records them in ``last``.
+
+    Joint-limit rows: for each velocity DoF i with ``theta_i = q[q_index[i]]``, the row ``e_i``
+    with bound ``gamma (q_max_i - margin - theta_i)`` and ``-e_i`` with ``gamma (theta_i -
+    q_min_i - margin)``, each only when its bound is below ``max(v_max_i, |v_i|)`` (infinite
+    limits: none), by joint, upper before lower.
+
+    The fixed data comes packed in two arrays (passing an array to a kernel costs about a
+    microsecond; this runs at every step).
 
     Args:
-        H_WJ: Placements of the objects' joints (J, 4, 4).
-        joint_row: Each object's row of ``H_WJ`` (K,).
-        H_JG: The objects' fixed placements in their joints (K, 4, 4).
-        c_G: Centre of each object's bounding sphere in its frame (K, 3) [m].
-        R_bound: Its radius (K,) [m].
-        pairs: The checked pairs (P, 2), object indices.
-        d_i: The self influence distance [m].
+        H_WJ: Placements of the joints the sphere rows read (J, 4, 4).
+        statics: ``K * 16`` the objects' fixed placements in their joints ``H_JG``, ``K * 5``
+            per object its bounding sphere's centre (in its frame) and radius and
+            ``r_origin`` [m], ``3 * nv`` ``q_max``, ``q_min`` and the velocity limit per DoF.
+        indices: ``[K, P, nv]``, each object's row of ``H_WJ`` (K; -1: fixed to the world),
+            the pairs (2 P, object indices), each DoF's coordinate in q (nv).
+        last: Per pair (P, 25): its two objects' placements ``[R | t]`` (2 x 12, row-major)
+            and its distance (minus coal's tolerance) when last measured; ``-inf``: never.
+        q: The configuration (nq,) (empty without the limits).
+        v: The joint velocity (nv,) [rad/s].
+        scalars: ``[d_i, gamma, margin]``: the self influence distance [m], the barrier's gain
+            [1/s], the joint-limit rows' margin [rad].
+        with_self: Whether to run the self pairs' broad phase.
+        with_limits: Whether to make the joint-limit rows.
 
     Returns:
-        ``(candidates, H_WG)``: the indices of the pairs that pass (ascending) and every
-        object's world placement (K, 3, 4) ``[R | t]``.
+        ``(candidates, H_WG, limit_rows)``: the self pairs to measure (ascending), every self
+        object's world placement (K, 3, 4) ``[R | t]``, and the joint-limit rows (L, nv + 3):
+        ``A``, the bound ``b``, the distance to the limit [rad] and the DoF.
     """
-    K, P = H_JG.shape[0], pairs.shape[0]
+    K, P, nv = indices[0], indices[1], indices[2]
+    d_i, gamma, margin = scalars[0], scalars[1], scalars[2]
+    H_JG = statics[: 16 * K].reshape((K, 4, 4))
+    objects = statics[16 * K : 21 * K].reshape((K, 5))
+    limits = statics[21 * K : 21 * K + 3 * nv].reshape((3, nv))
+    q_max, q_min, v_max = limits[0], limits[1], limits[2]
+    joint_row = indices[3 : 3 + K]
+    pairs = indices[3 + K : 3 + K + 2 * P].reshape((P, 2))
+    q_index = indices[3 + K + 2 * P : 3 + K + 2 * P + nv]
     H_WG = np.empty((K, 3, 4))
-    c_W = np.empty((K, 3))
-    for k in range(K):
-        H = H_WJ[joint_row[k]]
-        G = H_JG[k]
-        for r in range(3):  # H_WG = H_WJ H_JG
-            for c in range(4):
-                H_WG[k, r, c] = H[r, 0] * G[0, c] + H[r, 1] * G[1, c] + H[r, 2] * G[2, c]
-            H_WG[k, r, 3] += H[r, 3]
-        for r in range(3):
-            c_W[k, r] = (
-                H_WG[k, r, 0] * c_G[k, 0] + H_WG[k, r, 1] * c_G[k, 1]
-                + H_WG[k, r, 2] * c_G[k, 2] + H_WG[k, r, 3]
-            )  # fmt: skip
     out = np.empty(P, dtype=np.int64)
     m = 0
-    for p in range(P):
-        a, b = pairs[p, 0], pairs[p, 1]
-        e0, e1, e2 = c_W[a, 0] - c_W[b, 0], c_W[a, 1] - c_W[b, 1], c_W[a, 2] - c_W[b, 2]
-        if math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - R_bound[a] - R_bound[b] < d_i:
+    if with_self:
+        c_W = np.empty((K, 3))
+        for k in range(K):
+            G = H_JG[k]
+            if joint_row[k] < 0:  # fixed to the world: H_WG = H_JG
+                for r in range(3):
+                    for c in range(4):
+                        H_WG[k, r, c] = G[r, c]
+            else:
+                H = H_WJ[joint_row[k]]
+                for r in range(3):  # H_WG = H_WJ H_JG
+                    for c in range(4):
+                        H_WG[k, r, c] = H[r, 0] * G[0, c] + H[r, 1] * G[1, c] + H[r, 2] * G[2, c]
+                    H_WG[k, r, 3] += H[r, 3]
+            for r in range(3):
+                c_W[k, r] = (
+                    H_WG[k, r, 0] * objects[k, 0] + H_WG[k, r, 1] * objects[k, 1]
+                    + H_WG[k, r, 2] * objects[k, 2] + H_WG[k, r, 3]
+                )  # fmt: skip
+        for p in range(P):
+            a, b = pairs[p, 0], pairs[p, 1]
+            e0, e1, e2 = c_W[a, 0] - c_W[b, 0], c_W[a, 1] - c_W[b, 1], c_W[a, 2] - c_W[b, 2]
+            if math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - objects[a, 3] - objects[b, 3] >= d_i:
+                continue  # the bounding spheres are d_i apart
+            moved = 0.0
+            for s in range(2):
+                k = pairs[p, s]
+                rot, trans = 0.0, 0.0
+                for r in range(3):
+                    for c in range(3):
+                        x = H_WG[k, r, c] - last[p, 12 * s + 4 * r + c]
+                        rot += x * x
+                    x = H_WG[k, r, 3] - last[p, 12 * s + 4 * r + 3]
+                    trans += x * x
+                moved += math.sqrt(trans) + math.sqrt(rot) * objects[k, 4]
+            if last[p, 24] - moved >= d_i:
+                continue  # d_i apart when last measured, and neither moved enough since
             out[m] = p
             m += 1
-    return out[:m], H_WG
+    rows = 0
+    for i in range(nv if with_limits else 0):  # (q is empty without the limits)
+        reach = max(v_max[i], abs(v[i]))
+        theta = q[q_index[i]]
+        if gamma * (q_max[i] - margin - theta) < reach:
+            rows += 1
+        if gamma * (theta - q_min[i] - margin) < reach:
+            rows += 1
+    limit_rows = np.zeros((rows, nv + 3))
+    r = 0
+    for i in range(nv if rows else 0):
+        if r == rows:
+            break
+        reach = max(v_max[i], abs(v[i]))
+        theta = q[q_index[i]]
+        hi = gamma * (q_max[i] - margin - theta)
+        if hi < reach:
+            row = limit_rows[r]
+            row[i], row[nv], row[nv + 1], row[nv + 2] = 1.0, hi, q_max[i] - theta, i
+            r += 1
+        lo = gamma * (theta - q_min[i] - margin)
+        if lo < reach:
+            row = limit_rows[r]
+            row[i], row[nv], row[nv + 1], row[nv + 2] = -1.0, lo, theta - q_min[i], i
+            r += 1
+    return out[:m], H_WG, limit_rows

@@ -405,16 +405,16 @@ class SafetyFilter:
             [(local[a], local[b]) for a, b in pairs], dtype=np.int64
         ).reshape(-1, 2)
         self._self_pair_list = [(local[a], local[b]) for a, b in pairs]
-        # With self rows, the joint placements read are those of the self objects' joints too
-        # (the universe's for an object on the base); the sphere rows index into them.
-        self._all_joint_ids = tuple(
-            sorted(set(self._joint_ids) | {int(objects[k].parentJoint) for k in ids})
-        )
-        self._joint_row_all = np.array(
-            [self._all_joint_ids.index(j) for j in self._joints], dtype=np.int64
-        )
+        # Each self object's row of the sphere rows' joint placements; -1: fixed to the world
+        # (an object on the base), whose placement is its own.
         self._self_joint_row = np.array(
-            [self._all_joint_ids.index(int(objects[k].parentJoint)) for k in ids], dtype=np.int64
+            [
+                -1
+                if objects[k].parentJoint == 0
+                else self._joint_ids.index(objects[k].parentJoint)
+                for k in ids
+            ],
+            dtype=np.int64,
         )
         self._self_H_JG = np.ascontiguousarray(
             np.array([objects[k].placement.homogeneous for k in ids]).reshape(-1, 4, 4)
@@ -429,7 +429,20 @@ class SafetyFilter:
                 joint = self.model.joints[j]
                 support[row, joint.idx_v : joint.idx_v + joint.nv] = 1.0
         self._self_support = support
-        self._self_kernel = _safety_kernels().self_candidates
+        # Largest distance of an object's points from its frame's origin [m]: bounds how far
+        # its points move with its placement (the broad phase's motion bound).
+        self._self_r_origin = np.array(
+            [float(np.max(np.linalg.norm(self.geometry.support_points(k), axis=1))) for k in ids]
+        ).reshape(-1)
+        # Per pair, the placements [R | t] of its two objects and its distance (minus coal's
+        # tolerance) when coal last measured it; -inf: never (the broad phase's memory: a pair
+        # still d_i apart by that bound is not measured again; the rows do not depend on it).
+        self._self_last = np.zeros((len(pairs), 25))
+        self._self_last[:, 24] = -np.inf
+        self._self_objects = np.ascontiguousarray(
+            np.column_stack([self._self_c_G, self._self_R, self._self_r_origin]).reshape(-1, 5)
+        )
+        self._self_kernel = _safety_kernels().self_and_limit_rows
         # Hull against hull: coal's GJK/EPA run to 1e-10 m (their default, 1e-6, overestimates
         # a distance by up to ~1e-7 m); only the pairs the broad phase passes are measured.
         self._self_request = coal.DistanceRequest()
@@ -446,6 +459,28 @@ class SafetyFilter:
         self._q_min = np.array(limits.lower_rad, dtype=float)  # -inf: no lower limit
         self._v_max = np.array(limits.velocity_rad_s, dtype=float)
         self._limited = bool(np.any(np.isfinite(self._q_max) | np.isfinite(self._q_min)))
+        self._q_index = np.array(self._q_index, dtype=np.int64)  # (writeable: the kernel's type)
+        self._zero_v = np.zeros(self.model.nv)
+        # The kernel's fixed data, packed (see :func:`._safety_kernels.self_and_limit_rows`).
+        K, P = len(self._self_object_ids), len(self._self_pair_list)
+        self._statics = np.concatenate(
+            [
+                self._self_H_JG.reshape(-1),
+                self._self_objects.reshape(-1),
+                self._q_max,
+                self._q_min,
+                self._v_max,
+            ]
+        )
+        self._indices = np.concatenate(
+            [
+                [K, P, self.model.nv],
+                self._self_joint_row,
+                self._self_pairs.reshape(-1),
+                self._q_index,
+            ]
+        ).astype(np.int64)
+        self._scalars = np.zeros(3)
 
     def rows(
         self,
@@ -461,8 +496,10 @@ class SafetyFilter:
         written. One compiled call (:func:`._safety_kernels.safety_rows`) does the broad
         phase, the exact distances of the polytopes and the rows; the pairs of other shapes
         (round primitives) that pass the broad phase are measured by coal. The self pairs
-        (``config.self_collision``) pass a compiled broad phase on bounding spheres
-        (:func:`._safety_kernels.self_candidates`), then coal measures hull against hull.
+        (``config.self_collision``) pass a compiled broad phase on bounding spheres and on how
+        far each pair's objects moved since coal last measured it
+        (:func:`._safety_kernels.self_and_limit_rows`, which also makes the joint-limit rows),
+        then coal measures hull against hull.
 
         Args:
             data: The state's kinematics (read only).
@@ -480,8 +517,7 @@ class SafetyFilter:
         with_self = cfg.self_collision and len(self._self_pair_list) > 0
         # The objects' joints' placements (H_WG = H_WJ H_JG is formed in the kernel).
         oMi = data.oMi.tolist()  # (one list of copies: cheaper than indexing the vector)
-        joint_ids = self._all_joint_ids if with_self else self._joint_ids
-        H_WJ = np.array([oMi[j].homogeneous for j in joint_ids])
+        H_WJ = np.array([oMi[j].homogeneous for j in self._joint_ids])
         J = np.ascontiguousarray(data.J)  # (Pinocchio's is column-major)
         if obstacles.count:
             p_WO = _as_f8(obstacles.p_WO).reshape(-1, 3)
@@ -494,7 +530,7 @@ class SafetyFilter:
             self._hints = np.full((len(self._objects), len(radius)), -1, dtype=np.int64)
         A, b, d, k, j, min_d, pending = self._kernel(
             H_WJ,
-            self._joint_row_all if with_self else self._joint_row,
+            self._joint_row,
             self._H_JG,
             self._c_G,
             self._R_bound,
@@ -517,14 +553,9 @@ class SafetyFilter:
             )
         k = self._object_ids[k]
         extra, min_self = [], np.inf
-        if with_self:
-            rows_self, min_self = self._self_rows(H_WJ, J)
-            if rows_self is not None:
-                extra.append(rows_self)
-        if cfg.joint_limits and q is not None and self._limited:
-            rows_limit = self._limit_rows(q, v)
-            if rows_limit is not None:
-                extra.append(rows_limit)
+        with_limits = cfg.joint_limits and q is not None and self._limited
+        if with_self or with_limits:
+            extra, min_self = self._self_and_limit_rows(H_WJ, J, q, v, with_self, with_limits)
         if not extra:
             return SafetyRows(A, b, d, k, j, float(min_d), None, float(min_self))
         partner = [np.full(len(b), -1, dtype=np.int64)]
@@ -543,26 +574,58 @@ class SafetyFilter:
             float(min_self),
         )
 
-    def _self_rows(self, H_WJ, J):
-        """The self rows ``(A, b, d, a, -2, b)`` (None when none) and the smallest distance.
+    def _self_and_limit_rows(self, H_WJ, J, q, v, with_self, with_limits):
+        """The self rows and the joint-limit rows (a list of row tuples) and ``min_self``.
 
-        A pair (a, b) within the self influence distance with hull witness points ``p_a``,
-        ``p_b`` and unit normal ``n`` from a towards b has ``ddot = n^T (J_b(p_b) -
+        One compiled call (:func:`._safety_kernels.self_and_limit_rows`) does the self pairs'
+        broad phase and the joint-limit rows; coal measures the self pairs that pass.
+        Self rows: a pair (a, b) within the self influence distance with hull witness points
+        ``p_a``, ``p_b`` and unit normal ``n`` from a towards b has ``ddot = n^T (J_b(p_b) -
         J_a(p_a)) v``; the row ``-ddot <= gamma (d - d_s)`` is ``n^T (J_a - J_b) v <= ...``.
+        Joint-limit rows: ``qdot_i <= gamma (q_max_i - m - q_i)`` (row ``e_i``) and ``-qdot_i
+        <= gamma (q_i - q_min_i - m)`` (row ``-e_i``), for the joints whose bound is below their
+        speed reach.
         """
         cfg = self.config
         d_i = cfg.self_influence_distance_m
-        candidates, H_WG = self._self_kernel(
-            H_WJ,
-            self._self_joint_row,
-            self._self_H_JG,
-            self._self_c_G,
-            self._self_R,
-            self._self_pairs,
-            d_i,
-        )
-        if not len(candidates):
-            return None, np.inf
+        q_ = _as_f8(q) if with_limits else _NO_VECTOR
+        v_ = self._zero_v if v is None else _as_f8(v)
+        scalars = self._scalars
+        scalars[0], scalars[1], scalars[2] = d_i, cfg.gain_per_s, cfg.joint_limit_margin_rad
+        candidates, H_WG, limit_rows = self._self_kernel(
+            H_WJ, self._statics, self._indices, self._self_last, q_, v_, scalars, with_self,
+            with_limits,
+        )  # fmt: skip
+        extra = []
+        min_self = np.inf
+        if len(candidates):
+            rows_self, min_self = self._self_rows(candidates, H_WG, J)
+            if rows_self is not None:
+                extra.append(rows_self)
+        count = len(limit_rows)
+        if count:
+            nv = self.model.nv
+            extra.append(
+                (
+                    np.ascontiguousarray(limit_rows[:, :nv]),
+                    limit_rows[:, nv].copy(),
+                    limit_rows[:, nv + 1].copy(),
+                    limit_rows[:, nv + 2].astype(np.int64),
+                    np.full(count, ROW_JOINT_LIMIT, dtype=np.int64),
+                    np.full(count, -1, dtype=np.int64),
+                )
+            )
+        return extra, min_self
+
+    def _self_rows(self, candidates, H_WG, J):
+        """The self rows ``(A, b, d, a, -2, b)`` of the candidates (None: none), ``min_self``.
+
+        Each measured pair's placements and distance are recorded for the next step's broad
+        phase.
+        """
+        cfg = self.config
+        d_i = cfg.self_influence_distance_m
+        last = self._self_last
         gamma, d_s = cfg.gain_per_s, cfg.self_margin_m
         result, request, hulls = self._self_result, self._self_request, self._self_hulls
         support, ids = self._self_support, self._self_object_ids
@@ -593,7 +656,10 @@ class SafetyFilter:
                     result,
                 )
                 if not d > -2.0 * min(self._self_R[a], self._self_R[b]):
+                    last[c, 24] = -np.inf  # measured again next step
                     continue  # no distance to linearise: measured nowhere, not a row
+            last[c, :12], last[c, 12:24] = Ha.reshape(12), Hb.reshape(12)
+            last[c, 24] = d - _SELF_TOLERANCE_M
             if d >= d_i:
                 continue
             min_self = min(min_self, d)
@@ -620,39 +686,6 @@ class SafetyFilter:
             np.array(p_, dtype=np.int64),
         )
         return rows, min_self
-
-    def _limit_rows(self, q, v):
-        """The joint-limit rows ``(A, b, d, i, -3, -1)`` at configuration q, None when none.
-
-        ``qdot_i <= gamma (q_max_i - m - q_i)`` (row ``e_i``) and ``-qdot_i <= gamma (q_i -
-        q_min_i - m)`` (row ``-e_i``), for the joints whose bound is below their speed reach.
-        """
-        cfg = self.config
-        theta = np.asarray(q, dtype=float)[self._q_index]  # [rad or m]; inf limits give inf
-        room_hi, room_lo = self._q_max - theta, theta - self._q_min
-        m, gamma = cfg.joint_limit_margin_rad, cfg.gain_per_s
-        bound_hi, bound_lo = gamma * (room_hi - m), gamma * (room_lo - m)
-        reach = self._v_max if v is None else np.maximum(self._v_max, np.abs(v))
-        up, down = np.flatnonzero(bound_hi < reach), np.flatnonzero(bound_lo < reach)
-        count = len(up) + len(down)
-        if count == 0:
-            return None
-        nv = self.model.nv
-        joints = np.concatenate([up, down])
-        order = np.argsort(joints, kind='stable')  # by joint, upper before lower
-        A = np.zeros((count, nv))
-        A[np.arange(len(up)), up] = 1.0
-        A[len(up) + np.arange(len(down)), down] = -1.0
-        b = np.concatenate([bound_hi[up], bound_lo[down]])
-        d = np.concatenate([room_hi[up], room_lo[down]])
-        return (
-            A[order],
-            b[order],
-            d[order],
-            joints[order].astype(np.int64),
-            np.full(count, ROW_JOINT_LIMIT, dtype=np.int64),
-            np.full(count, -1, dtype=np.int64),
-        )
 
     def _with_coal_pairs(self, pending, H_WJ, J, p_WO, v_WO, radius, rows):
         """``rows`` with the pairs ``pending`` (object, sphere) of non-polytopes, by coal.
@@ -823,6 +856,9 @@ class SafetyFilter:
 
 _NO_NORMAL = np.zeros(3)
 _DEFAULT_REQUEST = coal.DistanceRequest()
+# coal's hull-to-hull tolerance for the self pairs (their GJK/EPA run to 1e-10 m), kept off a
+# recorded distance so that the broad phase's bound stays below the true distance [m].
+_SELF_TOLERANCE_M = 1e-9
 _NO_MATRIX, _NO_VECTOR = np.zeros((0, 0)), np.zeros(0)
 
 

@@ -220,3 +220,26 @@ def test_nothing_near_and_the_new_rows_off_change_nothing():
         data, SphereObstacles.empty(), q
     )
     assert on.count == 0 and off.count == 0 and on.min_self_distance_m == np.inf
+
+
+@settings(max_examples=4, deadline=None)
+@given(fractions, st.lists(st.floats(-1, 1), min_size=7, max_size=7).map(np.array))
+def test_self_rows_do_not_depend_on_the_broad_phases_memory(fraction, step):
+    """Along a path, the rows of a filter that remembers its last measurements are a fresh one's.
+
+    The broad phase skips a pair it last measured farther than d_i when its objects cannot have
+    moved enough since; steps of up to 0.02 rad a joint both skip and re-measure pairs.
+    """
+    robot = _panda().controller.robot
+    config = SafetyConfig(self_influence_distance_m=0.1)
+    carried, fresh = SafetyFilter(robot, config), SafetyFilter(robot, config)
+    q = _state(robot, 0.1 + 0.8 * fraction)
+    for k in range(8):
+        data = _kinematics(robot, q)
+        a = carried.rows(data, SphereObstacles.empty())
+        fresh._self_last[:, -1] = -np.inf  # forgets every measurement: each pair measured
+        b = fresh.rows(data, SphereObstacles.empty())
+        assert np.array_equal(a.A, b.A) and np.array_equal(a.b, b.b)
+        assert np.array_equal(a.distance_m, b.distance_m)
+        assert a.min_self_distance_m == b.min_self_distance_m
+        q = pin.integrate(robot.model, q, 0.02 * step * (1 + k % 3))
