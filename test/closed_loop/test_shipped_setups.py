@@ -253,6 +253,8 @@ def test_the_joint_limits_hold_where_the_papers_gain_would_cross_them():
                 'redundancy_controller': {
                     'alpha_measure': -0.4,
                     'joint_limits.enabled': enabled,
+                    # the law's bounds alone: the filter's joint-limit rows would hold it too
+                    'safety.joint_limits': False,
                 }
             },
         )

@@ -14,6 +14,14 @@ the next control sample. ``d_s`` is the margin kept. For the kinematic law ``v+`
 command itself; for the dynamic law it is the semi-implicit Euler step of the paper's
 dynamics, ``v+ = v + T M^-1 (tau - N)``, so the same row is linear in tau.
 
+With ``self_collision``, the same barrier holds the robot's self pairs (a, b) apart (the
+checked pairs of links that are not parent and child, those the judge counts): ``ddot = n^T
+(J_b(p_b) - J_a(p_a)) v+`` with the hulls' witness points and the unit normal from a towards
+b (coal, hull against hull). With ``joint_limits``, each joint with a finite position limit
+has ``v+_i <= gamma (q_max_i - m - q_i)`` and ``v+_i >= -gamma (q_i - q_min_i - m)``, made
+only where the bound is below the joint's speed. Both are barrier rows like the others
+(relaxed on an infeasible step); the law's own bounds stay hard.
+
 Why this form for the torque law (and not an exponential CBF on ``dddot``): on the sampled
 plant the next position follows from the next velocity, so the first-order barrier on ``v+``
 is of relative degree one in tau and needs neither ``Jdot_p v`` nor the dropped curvature
@@ -552,30 +560,35 @@ class SafetyFilter:
                 pending, H_WJ, J, p_WO, v_WO, radius, (A, b, d, k, j, min_d)
             )
         k = self._object_ids[k]
-        extra, min_self = [], np.inf
         with_limits = cfg.joint_limits and q is not None and self._limited
-        if with_self or with_limits:
-            extra, min_self = self._self_and_limit_rows(H_WJ, J, q, v, with_self, with_limits)
-        if not extra:
-            return SafetyRows(A, b, d, k, j, float(min_d), None, float(min_self))
-        partner = [np.full(len(b), -1, dtype=np.int64)]
-        for rows_ in extra:
-            A = np.vstack([A, rows_[0]])
-            partner.append(rows_[5])
-        cat = np.concatenate
-        return SafetyRows(
-            A,
-            cat([b] + [r[1] for r in extra]),
-            cat([d] + [r[2] for r in extra]),
-            cat([k] + [r[3] for r in extra]),
-            cat([j] + [r[4] for r in extra]),
-            float(min_d),
-            cat(partner),
-            float(min_self),
+        if not (with_self or with_limits):
+            return SafetyRows(A, b, d, k, j, float(min_d))
+        rows_self, limit_rows, min_self = self._self_and_limit_rows(
+            H_WJ, J, q, v, with_self, with_limits
         )
+        m_s = 0 if rows_self is None else len(rows_self[1])
+        if m_s + len(limit_rows) == 0:
+            return SafetyRows(A, b, d, k, j, float(min_d), None, float(min_self))
+        # One allocation per field and slice copies (cheaper than concatenating).
+        m, end, total = len(b), len(b) + m_s, len(b) + m_s + len(limit_rows)
+        A_, b_, d_ = np.empty((total, nv)), np.empty(total), np.empty(total)
+        k_, j_ = np.empty(total, dtype=np.int64), np.empty(total, dtype=np.int64)
+        partner = np.full(total, -1, dtype=np.int64)
+        A_[:m], b_[:m], d_[:m], k_[:m], j_[:m] = A, b, d, k, j
+        if m_s:
+            A_[m:end], b_[m:end], d_[m:end], k_[m:end] = rows_self[:4]
+            j_[m:end], partner[m:end] = ROW_SELF, rows_self[5]
+        if end < total:  # the kernel's layout: A, b, the distance, the DoF
+            A_[end:], b_[end:], d_[end:] = (
+                limit_rows[:, :nv],
+                limit_rows[:, nv],
+                limit_rows[:, nv + 1],
+            )
+            k_[end:], j_[end:] = limit_rows[:, nv + 2], ROW_JOINT_LIMIT
+        return SafetyRows(A_, b_, d_, k_, j_, float(min_d), partner, float(min_self))
 
     def _self_and_limit_rows(self, H_WJ, J, q, v, with_self, with_limits):
-        """The self rows and the joint-limit rows (a list of row tuples) and ``min_self``.
+        """``(self rows or None, joint-limit rows (L, nv + 3), min_self)``.
 
         One compiled call (:func:`._safety_kernels.self_and_limit_rows`) does the self pairs'
         broad phase and the joint-limit rows; coal measures the self pairs that pass.
@@ -596,26 +609,10 @@ class SafetyFilter:
             H_WJ, self._statics, self._indices, self._self_last, q_, v_, scalars, with_self,
             with_limits,
         )  # fmt: skip
-        extra = []
-        min_self = np.inf
+        rows_self, min_self = None, np.inf
         if len(candidates):
             rows_self, min_self = self._self_rows(candidates, H_WG, J)
-            if rows_self is not None:
-                extra.append(rows_self)
-        count = len(limit_rows)
-        if count:
-            nv = self.model.nv
-            extra.append(
-                (
-                    np.ascontiguousarray(limit_rows[:, :nv]),
-                    limit_rows[:, nv].copy(),
-                    limit_rows[:, nv + 1].copy(),
-                    limit_rows[:, nv + 2].astype(np.int64),
-                    np.full(count, ROW_JOINT_LIMIT, dtype=np.int64),
-                    np.full(count, -1, dtype=np.int64),
-                )
-            )
-        return extra, min_self
+        return rows_self, limit_rows, min_self
 
     def _self_rows(self, candidates, H_WG, J):
         """The self rows ``(A, b, d, a, -2, b)`` of the candidates (None: none), ``min_self``.
@@ -753,6 +750,8 @@ class SafetyFilter:
         """
         if rows.count == 0:
             return SafetyResult(qdot, qdot, rows)
+        if rows.partner_index is not None and _holds(rows, qdot):
+            return SafetyResult(qdot, qdot, rows)
         return self._filtered(rows, qdot, lower, upper, J, null_projector, None)
 
     def filter_torque(
@@ -786,6 +785,10 @@ class SafetyFilter:
         """
         if rows.count == 0:
             return SafetyResult(tau, tau, rows)
+        if rows.partner_index is not None:
+            v_next = v + period_s * np.linalg.solve(M, tau - nle)
+            if _holds(rows, v_next):
+                return SafetyResult(tau, tau, rows)
         dynamics = (M, nle, v, float(period_s), accel_bounds)
         return self._filtered(rows, tau, -torque_limit, torque_limit, J, null_projector, dynamics)
 
@@ -869,6 +872,16 @@ def _as_f8(x) -> np.ndarray:
         if flags.c_contiguous and flags.writeable:
             return x
     return np.require(x, dtype=np.float64, requirements='CW')
+
+
+def _holds(rows: SafetyRows, x: np.ndarray) -> bool:
+    """Whether ``x`` (the command or the next velocity) holds every row, as the kernel checks.
+
+    The check of :func:`._safety_kernels.filter_problem` without its call (about 40 us with
+    its 21 arguments): used when the self or joint-limit rows are there, which a joint near a
+    limit keeps there at every step while the law's command holds them.
+    """
+    return bool(np.all(rows.A @ x <= rows.b + _ROW_TOLERANCE))
 
 
 def _bounding_sphere(points: np.ndarray) -> tuple[np.ndarray, float]:
