@@ -631,28 +631,17 @@ class SafetyFilter:
         for c in candidates.tolist():
             a, b = self._self_pair_list[c]
             Ha, Hb = H_WG[a], H_WG[b]
+            pose_a = coal.Transform3s(Ha[:, :3], Ha[:, 3])
+            pose_b = coal.Transform3s(Hb[:, :3], Hb[:, 3])
+            deepest = -2.0 * min(self._self_R[a], self._self_R[b])
             result.clear()
-            d = coal.distance(
-                hulls[a],
-                coal.Transform3s(Ha[:, :3], Ha[:, 3]),
-                hulls[b],
-                coal.Transform3s(Hb[:, :3], Hb[:, 3]),
-                request,
-                result,
-            )
-            if not d > -2.0 * min(self._self_R[a], self._self_R[b]):
+            d = coal.distance(hulls[a], pose_a, hulls[b], pose_b, request, result)
+            if not d > deepest:
                 # Deeper than an object is thick (or not a number): EPA failed on a deep
                 # penetration (coal then returns -DBL_MAX); coal's default tolerance again.
                 result.clear()
-                d = coal.distance(
-                    hulls[a],
-                    coal.Transform3s(Ha[:, :3], Ha[:, 3]),
-                    hulls[b],
-                    coal.Transform3s(Hb[:, :3], Hb[:, 3]),
-                    _DEFAULT_REQUEST,
-                    result,
-                )
-                if not d > -2.0 * min(self._self_R[a], self._self_R[b]):
+                d = coal.distance(hulls[a], pose_a, hulls[b], pose_b, _DEFAULT_REQUEST, result)
+                if not d > deepest:
                     last[c, 24] = -np.inf  # measured again next step
                     continue  # no distance to linearise: measured nowhere, not a row
             last[c, :12], last[c, 12:24] = Ha.reshape(12), Hb.reshape(12)
