@@ -48,8 +48,9 @@ In the same run it also times:
 * NEO's step (``bench/neo_peer.py:time_neo_step``; needs ``.venv-bench``, see
   ``bench/setup_bench_env.sh``): in this process when roboticstoolbox imports, else in a
   subprocess of ``.venv-bench/bin/python``;
-* with ``--baseline REV``, the same cases with the package as it was at git revision REV
-  (exported with ``git archive`` to a temporary directory) and with this tree, both as
+* with ``--baseline REV``, the same cases with the package and the scenario files
+  (``config/``) as they were at git revision REV (exported with ``git archive`` to a
+  temporary directory) and with this tree, both as
   subprocesses on the same core in alternating turns: the "before" column and the speed-up,
   the median over turns of before / now;
 * the kernels' first-use cost: compile with an empty ``NUMBA_CACHE_DIR`` and load from it.
@@ -65,7 +66,7 @@ The safety filter's cost (``bench/results_controller_safety.json``, issue 17)::
     nice -n 0 .venv/bin/python bench/bench_controller.py --cases panda_unfiltered \
         panda_shipped/kinematic/1 panda_shipped/kinematic/8 panda_shipped/dynamic/1 \
         panda_shipped/dynamic/8 --repeats 1000 --cold-repeats 0 --neo-repeats 0 \
-        --no-first-use --output bench/results_controller_safety.json
+        --no-first-use --baseline 5c3885f --output bench/results_controller_safety.json
 
 Writes ``bench/results_controller.json`` and prints a table. Not a test: no pass/fail.
 """
@@ -90,6 +91,8 @@ import pinocchio as pin
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
+CONFIG = REPO / 'config'
+"""The scenario files the cases load; a ``--baseline`` subprocess points it at its own tree's."""
 PANDA_QR = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, np.pi / 4])
 OBSTACLE_COUNTS = (1, 8, 64, 256)
 
@@ -118,7 +121,7 @@ def panda_controllers(law: str):
     from collidability_ros.core.model.robot import RobotModel
 
     robot = RobotModel.from_urdf(panda_urdf(), 'panda_hand', None, gravity_m_s2=(0, 0, -9.81))
-    base = load_scenario(REPO / 'config' / f'paper_{law}.yaml').controller.controller
+    base = load_scenario(CONFIG / f'paper_{law}.yaml').controller.controller
     if law == 'kinematic':
         cfg = replace(
             base,
@@ -173,7 +176,7 @@ def build_cases(only: tuple[str, ...] = ()):
     cases = {}
     with_panda = not only or any('panda'.startswith(o) or o.startswith('panda') for o in only)
     for law in ('kinematic', 'dynamic'):
-        s = load_scenario(REPO / 'config' / f'paper_{law}.yaml')
+        s = load_scenario(CONFIG / f'paper_{law}.yaml')
         cases[f'paper/{law}/2'] = (
             s.controller.robot,
             s.controller.controller,
@@ -220,7 +223,7 @@ def shipped_panda_cases():
 
     cases = {}
     for law in ('kinematic', 'dynamic'):
-        s = load_scenario(REPO / 'config' / f'panda_{law}.yaml')
+        s = load_scenario(CONFIG / f'panda_{law}.yaml')
         robot, cfg, q0 = s.controller.robot, s.controller.controller, s.plant.q0
         if not {'joint_limits', 'plane', 'self_collision'} <= {f.name for f in fields(cfg)}:
             return {}  # a baseline that predates them: no bare robot to compare with
@@ -698,15 +701,21 @@ def baseline_cases(
     args += ['--cases', *only] if only else []
     turns: dict[str, list] = {'before': [], 'now': []}
     with tempfile.TemporaryDirectory() as tmp:
+        # The package and its own scenario files: this tree's files may carry keys REV's
+        # loader does not know (and REV's cases are REV's shipped files).
         archive = subprocess.run(
-            ['git', 'archive', rev, 'collidability_ros'], cwd=REPO, capture_output=True, check=True
+            ['git', 'archive', rev, 'collidability_ros', 'config'],
+            cwd=REPO,
+            capture_output=True,
+            check=True,
         )
         subprocess.run(['tar', '-x', '-C', tmp], input=archive.stdout, check=True)
         trees = {'before': dict(os.environ, PYTHONPATH=tmp), 'now': dict(os.environ)}
         trees['now'].pop('PYTHONPATH', None)
+        tree_args = {'before': ['--config-dir', str(Path(tmp) / 'config')], 'now': []}
         for _ in range(BASELINE_ROUNDS):
             for key, env in trees.items():
-                result = run_subprocess(sys.executable, args, env)
+                result = run_subprocess(sys.executable, args + tree_args[key], env)
                 if result['package'].startswith(tmp) != (key == 'before'):
                     raise RuntimeError(f'{key} imported the wrong package: {result["package"]}')
                 turns[key].append(result['cases'])
@@ -851,6 +860,7 @@ def print_table(results: dict) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    global CONFIG  # --config-dir: the scenario files the cases load
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--repeats', type=int, default=2000, help='timed steps per case')
     parser.add_argument('--warmup', type=int, default=200, help='untimed steps first')
@@ -868,8 +878,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--neo-repeats', type=int, default=1000, help='timed NEO steps (0: skip)')
     parser.add_argument('--no-first-use', action='store_true', help='skip the compile timing')
     parser.add_argument('--cases-only', action='store_true', help=argparse.SUPPRESS)
+    parser.add_argument('--config-dir', type=Path, default=CONFIG, help=argparse.SUPPRESS)
     parser.add_argument('--output', type=Path, default=HERE / 'results_controller.json')
     args = parser.parse_args(argv)
+    CONFIG = args.config_dir
     os.sched_setaffinity(0, {args.cpu})
     import collidability_ros
 
