@@ -16,7 +16,8 @@ objects' placements from their joints', the bounding-sphere broad phase, the exa
 of the polytope objects, the keep-out plane rows and ``n^T J_p`` from the joint Jacobians.
 :func:`self_and_limit_rows` is the broad phase of the self-collision rows (the checked pairs
 whose bounding spheres come closer than the self influence distance and that may have come
-closer since coal last measured them: coal measures those) and the joint-limit rows.
+closer since coal last measured them: coal measures those) and the joint-limit rows;
+:func:`self_rows` makes the self rows of coal's measurements.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ import math
 import numba as nb
 import numpy as np
 
-__all__ = ['point_polytope', 'safety_rows', 'self_and_limit_rows']
+__all__ = ['point_polytope', 'safety_rows', 'self_and_limit_rows', 'self_rows']
 
 _f8, _i8 = nb.float64, nb.int64
 
@@ -859,3 +860,78 @@ def self_and_limit_rows(H_WJ, statics, indices, last, q, v, scalars, with_self, 
             row[i], row[nv], row[nv + 1], row[nv + 2] = -1.0, lo, theta - q_min[i], i
             r += 1
     return out[:m], H_WG, limit_rows
+
+
+@nb.njit(
+    nb.types.Tuple((_f8[:, ::1], _f8[::1], _f8[::1], _i8[::1], _i8[::1], _f8))(
+        _i8[::1], _f8[:, ::1], _f8[:, :, ::1], _f8[:, ::1], nb.boolean[:, ::1], _i8[:, ::1],
+        _i8[::1], _f8[:, ::1], _f8[::1]),
+    cache=True,
+    nogil=True,
+)  # fmt: skip
+def self_rows(candidates, measured, H_WG, J, support, pairs, object_ids, last, scalars):
+    """The self rows of the pairs coal measured, and each measurement recorded in ``last``.
+
+    A pair (a, b) at distance ``d < d_i`` with witness points ``p_a``, ``p_b`` and unit normal
+    ``n`` from a towards b has ``ddot = n^T (J_b(p_b) - J_a(p_a)) v``; its row is ``n^T (J_a(p_a)
+    - J_b(p_b)) v <= gamma (d - d_s)``, made when a joint changes the distance (some entry of
+    the row above 1e-12).
+
+    Args:
+        candidates: The pairs measured (C,), as :func:`self_and_limit_rows` returned them.
+        measured: Per candidate (C, 10): coal's distance [m] (NaN: coal found none, the pair
+            is measured again next step), the unit normal from a towards b, ``p_a`` and
+            ``p_b`` in the world frame [m] (read only when the distance is below ``d_i``).
+        H_WG: Every self object's world placement (K, 3, 4) ``[R | t]``.
+        J: The joint Jacobians in the world frame (6, nv), ``data.J``.
+        support: The velocity DoFs that move each self object (K, nv).
+        pairs: The pairs' objects (P, 2).
+        object_ids: Each self object's index in the robot geometry (K,).
+        last: Per pair (P, 25), as in :func:`self_and_limit_rows`; each measured pair's
+            placements and distance minus ``tolerance`` are written, ``-inf`` when NaN.
+        scalars: ``[d_i, gamma, d_s, tolerance]``: the self influence distance [m], the
+            barrier's gain [1/s], the self margin [m], coal's tolerance kept off a recorded
+            distance [m].
+
+    Returns:
+        ``(A, b, d, a, partner, min_self)``: the rows (by candidate), object a's and b's
+        indices in the robot geometry, and the smallest distance below ``d_i`` (inf: none).
+    """
+    d_i, gamma, d_s, tolerance = scalars[0], scalars[1], scalars[2], scalars[3]
+    C, nv = candidates.shape[0], J.shape[1]
+    A = np.empty((C, nv))
+    b = np.empty(C)
+    d_of = np.empty(C)
+    a_of = np.empty(C, dtype=np.int64)
+    b_of = np.empty(C, dtype=np.int64)
+    row_b = np.empty(nv)
+    min_self = np.inf
+    m = 0
+    for i in range(C):
+        c = candidates[i]
+        d = measured[i, 0]
+        if math.isnan(d):
+            last[c, 24] = -np.inf  # no distance: measured again next step
+            continue
+        for s in range(2):
+            k = pairs[c, s]
+            for r in range(3):
+                for col in range(4):
+                    last[c, 12 * s + 4 * r + col] = H_WG[k, r, col]
+        last[c, 24] = d - tolerance
+        if d >= d_i:
+            continue
+        min_self = min(min_self, d)
+        n_W = measured[i, 1:4]
+        ka, kb = pairs[c, 0], pairs[c, 1]
+        _row(J, support[ka], measured[i, 4:7], n_W, A[m])
+        _row(J, support[kb], measured[i, 7:10], n_W, row_b)
+        movable = False
+        for col in range(nv):
+            A[m, col] -= row_b[col]
+            movable = movable or abs(A[m, col]) > 1e-12
+        if not movable:
+            continue  # no joint changes this distance: measured, not a row
+        b[m], d_of[m], a_of[m], b_of[m] = gamma * (d - d_s), d, object_ids[ka], object_ids[kb]
+        m += 1
+    return A[:m], b[:m], d_of[:m], a_of[:m], b_of[:m], min_self

@@ -431,12 +431,17 @@ class SafetyFilter:
         self._self_c_G = np.ascontiguousarray(np.array([c for c, _ in spheres]).reshape(-1, 3))
         self._self_R = np.array([r for _, r in spheres], dtype=float)
         self._self_hulls = tuple(self.geometry.hull(k) for k in ids)
-        support = np.zeros((len(ids), self.model.nv))
+        support = np.zeros((len(ids), self.model.nv), dtype=bool)
         for row, k in enumerate(ids):
             for j in self.model.supports[int(objects[k].parentJoint)][1:]:  # not 'universe'
                 joint = self.model.joints[j]
-                support[row, joint.idx_v : joint.idx_v + joint.nv] = 1.0
+                support[row, joint.idx_v : joint.idx_v + joint.nv] = True
         self._self_support = support
+        # A pair's distance below this is not a measurement (EPA failed on a deep
+        # penetration): minus twice the thinner object's bounding radius [m].
+        self._self_deepest = [
+            -2.0 * min(self._self_R[a], self._self_R[b]) for a, b in self._self_pair_list
+        ]
         # Largest distance of an object's points from its frame's origin [m]: bounds how far
         # its points move with its placement (the broad phase's motion bound).
         self._self_r_origin = np.array(
@@ -451,6 +456,9 @@ class SafetyFilter:
             np.column_stack([self._self_c_G, self._self_R, self._self_r_origin]).reshape(-1, 5)
         )
         self._self_kernel = _safety_kernels().self_and_limit_rows
+        self._self_row_kernel = _safety_kernels().self_rows
+        # [d_i, gamma, d_s, coal's tolerance] of the self rows (the first three set each step).
+        self._self_row_scalars = np.array([0.0, 0.0, 0.0, _SELF_TOLERANCE_M])
         # Hull against hull: coal's GJK/EPA run to 1e-10 m (their default, 1e-6, overestimates
         # a distance by up to ~1e-7 m); only the pairs the broad phase passes are measured.
         self._self_request = coal.DistanceRequest()
@@ -617,61 +625,49 @@ class SafetyFilter:
     def _self_rows(self, candidates, H_WG, J):
         """The self rows ``(A, b, d, a, -2, b)`` of the candidates (None: none), ``min_self``.
 
-        Each measured pair's placements and distance are recorded for the next step's broad
-        phase.
+        coal measures each candidate, hull against hull (the tight tolerance, then coal's
+        default on a failed deep penetration); the rows and the record of each measurement
+        for the next step's broad phase are compiled (:func:`._safety_kernels.self_rows`).
         """
         cfg = self.config
         d_i = cfg.self_influence_distance_m
-        last = self._self_last
-        gamma, d_s = cfg.gain_per_s, cfg.self_margin_m
         result, request, hulls = self._self_result, self._self_request, self._self_hulls
-        support, ids = self._self_support, self._self_object_ids
-        A_, b_, d_, a_, p_ = [], [], [], [], []
-        min_self = np.inf
-        for c in candidates.tolist():
+        deepest = self._self_deepest
+        # Per candidate: the distance (NaN: none), the normal from a towards b, p_a, p_b.
+        measured = np.empty((len(candidates), 10))
+        poses = {}  # an object's coal placement, made once a step
+        for i, c in enumerate(candidates.tolist()):
             a, b = self._self_pair_list[c]
-            Ha, Hb = H_WG[a], H_WG[b]
-            pose_a = coal.Transform3s(Ha[:, :3], Ha[:, 3])
-            pose_b = coal.Transform3s(Hb[:, :3], Hb[:, 3])
-            deepest = -2.0 * min(self._self_R[a], self._self_R[b])
+            for k in (a, b):
+                if k not in poses:
+                    H = H_WG[k]
+                    poses[k] = coal.Transform3s(H[:, :3], H[:, 3])
+            pose_a, pose_b = poses[a], poses[b]
             result.clear()
             d = coal.distance(hulls[a], pose_a, hulls[b], pose_b, request, result)
-            if not d > deepest:
+            if not d > deepest[c]:
                 # Deeper than an object is thick (or not a number): EPA failed on a deep
                 # penetration (coal then returns -DBL_MAX); coal's default tolerance again.
                 result.clear()
                 d = coal.distance(hulls[a], pose_a, hulls[b], pose_b, _DEFAULT_REQUEST, result)
-                if not d > deepest:
-                    last[c, 24] = -np.inf  # measured again next step
-                    continue  # no distance to linearise: measured nowhere, not a row
-            last[c, :12], last[c, 12:24] = Ha.reshape(12), Hb.reshape(12)
-            last[c, 24] = d - _SELF_TOLERANCE_M
-            if d >= d_i:
-                continue
-            min_self = min(min_self, d)
-            n = np.array(result.normal)  # unit, from a towards b
-            p_a, p_b = np.array(result.getNearestPoint1()), np.array(result.getNearestPoint2())
-            row = (n @ J[:3] + np.cross(p_a, n) @ J[3:]) * support[a]
-            row -= (n @ J[:3] + np.cross(p_b, n) @ J[3:]) * support[b]
-            if not np.any(np.abs(row) > 1e-12):
-                continue  # no joint changes this distance: measured, not a row
-            A_.append(row)
-            b_.append(gamma * (d - d_s))
-            d_.append(d)
-            a_.append(ids[a])
-            p_.append(ids[b])
-        if not A_:
+                if not d > deepest[c]:
+                    d = np.nan  # no distance to linearise: measured nowhere, not a row
+            row = measured[i]
+            row[0] = d
+            if d < d_i:
+                row[1:4] = result.normal  # unit, from a towards b
+                row[4:7] = result.getNearestPoint1()
+                row[7:10] = result.getNearestPoint2()
+        scalars = self._self_row_scalars
+        scalars[0], scalars[1], scalars[2] = d_i, cfg.gain_per_s, cfg.self_margin_m
+        A, b_, d_, a_, p_, min_self = self._self_row_kernel(
+            candidates, measured, H_WG, _as_f8(J), self._self_support, self._self_pairs,
+            self._self_object_ids, self._self_last, scalars,
+        )  # fmt: skip
+        m = len(b_)
+        if not m:
             return None, min_self
-        m = len(A_)
-        rows = (
-            np.array(A_).reshape(m, -1),
-            np.array(b_),
-            np.array(d_),
-            np.array(a_, dtype=np.int64),
-            np.full(m, ROW_SELF, dtype=np.int64),
-            np.array(p_, dtype=np.int64),
-        )
-        return rows, min_self
+        return (A, b_, d_, a_, np.full(m, ROW_SELF, dtype=np.int64), p_), min_self
 
     def _with_coal_pairs(self, pending, H_WJ, J, p_WO, v_WO, radius, rows):
         """``rows`` with the pairs ``pending`` (object, sphere) of non-polytopes, by coal.
