@@ -27,7 +27,16 @@ import math
 import numba as nb
 import numpy as np
 
-__all__ = ['point_polytope', 'safety_rows', 'self_and_limit_rows', 'self_rows']
+__all__ = [
+    'filter_problem',
+    'filter_result',
+    'own_slack_arrays',
+    'point_polytope',
+    'relaxed_arrays',
+    'safety_rows',
+    'self_and_limit_rows',
+    'self_rows',
+]
 
 _f8, _i8 = nb.float64, nb.int64
 
@@ -688,6 +697,72 @@ def relaxed_arrays(H, f, C, hi, lo, m, slack_weight, no_bound):
     the cost: ``(H_t, f_t, C_t, hi_t, lo_t)``, the rows in the same order.
     """
     return _relaxed(H, f, C, hi, lo, m, slack_weight, no_bound)
+
+
+@nb.njit(
+    nb.types.Tuple(
+        (_i8, _f8[:, ::1], _f8[::1], _f8[:, ::1], _f8[::1], _f8[::1], nb.int32[::1])
+    )(_f8[:, ::1], _f8[::1], _f8[:, ::1], _f8[::1], _f8[::1], _f8[::1], _i8, _f8, _f8, nb.int32),
+    cache=True,
+    nogil=True,
+)  # fmt: skip
+def own_slack_arrays(H_t, f_t, C_t, hi_t, lo_t, x_t, m, slack_weight, tolerance, active):
+    """Step 2 of an infeasible step: a slack of its own for each barrier row step 1 breaks.
+
+    Step 1 is the problem of :func:`relaxed_arrays` (over ``[x; t]``, the first ``m`` rows
+    sharing the slack t) and ``x_t`` its solution. A row is broken when its excess at step 1's
+    command clipped to its bounds is above 0; the worst excess is ``w``. Step 2, over ``[x;
+    s]`` (k slacks, one per broken row in row order): ``0 <= s_i <= w + tolerance (1 + w)``
+    (at ``w`` exactly DAQP may find none), cost ``1/2 x^T H x + f^T x + sum (W s_i + 1/2 W_q
+    s_i^2)`` with ``W_q = max(1, max |H_ii|)`` (DAQP wants a definite H; well conditioned) and
+    ``W = slack_weight W_q`` (an exact penalty), the broken rows ``C_r x - s_i <= hi_r``, the
+    other rows and the bounds hard, and DAQP's working set starting with every slack at its
+    lower bound (sense ``active``), where most end.
+
+    Returns:
+        ``(k, H_s, f_s, C_s, hi_s, lo_s, sense)``; k = 0: step 1's command breaks no row (up
+        to the solver's tolerance), the arrays unset.
+    """
+    n = f_t.shape[0] - 1
+    rows = C_t.shape[0]
+    broken = np.empty(m, dtype=np.int64)
+    k, worst = 0, 0.0
+    for r in range(m):
+        s = 0.0
+        for j in range(n):
+            s += C_t[r, j] * min(max(x_t[j], lo_t[j]), hi_t[j])
+        s -= hi_t[n + 1 + r]
+        if s > 0.0:
+            broken[k] = r
+            k += 1
+            worst = max(worst, s)
+    H_s = np.zeros((n + k, n + k))
+    f_s = np.empty(n + k)
+    C_s = np.zeros((rows, n + k))
+    hi_s = np.empty(n + k + rows)
+    lo_s = np.empty(n + k + rows)
+    sense = np.zeros(n + k + rows, dtype=np.int32)
+    if k == 0:
+        return 0, H_s, f_s, C_s, hi_s, lo_s, sense
+    scale = 1.0
+    for i in range(n):
+        scale = max(scale, abs(H_t[i, i]))
+        for j in range(n):
+            H_s[i, j] = H_t[i, j]
+        f_s[i] = f_t[i]
+        hi_s[i], lo_s[i] = hi_t[i], lo_t[i]
+    bound = worst + tolerance * (1.0 + worst)
+    for i in range(k):
+        H_s[n + i, n + i] = scale
+        f_s[n + i] = slack_weight * scale
+        hi_s[n + i], lo_s[n + i] = bound, 0.0
+        sense[n + i] = active
+        C_s[broken[i], n + i] = -1.0
+    for r in range(rows):
+        for j in range(n):
+            C_s[r, j] = C_t[r, j]
+        hi_s[n + k + r], lo_s[n + k + r] = hi_t[n + 1 + r], lo_t[n + 1 + r]
+    return k, H_s, f_s, C_s, hi_s, lo_s, sense
 
 
 @nb.njit(

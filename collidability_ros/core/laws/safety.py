@@ -1054,20 +1054,18 @@ def _solve(kernels, H, f, C, hi, lo, m, relaxed) -> tuple[np.ndarray, bool]:
     2. the rows step 1's command holds stay hard; each row it breaks gets a slack of its own,
        ``0 <= s_r <= t*``, weighted linearly far above the cost (an exact penalty): of those, a
        row that can be held is held exactly, the others are broken no more than needed and
-       never by more than ``t*`` (:func:`_own_slacks`). Without step 2 one hopeless row (a
-       sphere faster than its object can retreat) let every other row be broken by as much.
-       Step 1's command is a solution of step 2, so step 2 has one; slacks on the broken rows
-       only (a few of tens) keep it small: with a slack on every row DAQP took one iteration
-       per slack.
+       never by more than ``t*`` (:func:`._safety_kernels.own_slack_arrays`). Without step 2
+       one hopeless row (a sphere faster than its object can retreat) let every other row be
+       broken by as much. Step 1's command is a solution of step 2, so step 2 has one (up to
+       the solver's tolerance: if DAQP finds none, step 1's command is kept); slacks on the
+       broken rows only (a few of tens) keep it small: with a slack on every row DAQP took
+       one iteration per slack.
 
     ``relaxed``: the problem given is step 1's already (the hard one is infeasible for certain,
     :func:`._safety_kernels.filter_problem`).
     """
-    n = len(f) - 1 if relaxed else len(f)
     if relaxed:
-        shared = (H, f, C, hi, lo)
-        H, f, C = H[:n, :n], f[:n], np.ascontiguousarray(C[:, :n])
-        hi, lo = np.concatenate([hi[:n], hi[n + 1 :]]), np.concatenate([lo[:n], lo[n + 1 :]])
+        shared, n = (H, f, C, hi, lo), len(f) - 1
     else:
         x, _, flag, _ = daqp.solve(H, f, C, hi, lo)
         if flag == _DAQP_OK:
@@ -1076,45 +1074,20 @@ def _solve(kernels, H, f, C, hi, lo, m, relaxed) -> tuple[np.ndarray, bool]:
             raise NumericalError(
                 f'safety filter: the QP solver (DAQP) failed with exit flag {flag}'
             )
-        shared = kernels.relaxed_arrays(H, f, C, hi, lo, m, _SLACK_WEIGHT, _INF)
-    x, _, flag, _ = daqp.solve(*shared)
+        shared, n = kernels.relaxed_arrays(H, f, C, hi, lo, m, _SLACK_WEIGHT, _INF), len(f)
+    x_t, _, flag, _ = daqp.solve(*shared)
     if flag != _DAQP_OK:
         raise NumericalError(
             f'safety filter: the QP solver (DAQP) failed on the relaxed rows with exit flag {flag}'
         )
-    x = np.ascontiguousarray(x[:n], dtype=np.float64)
-    excess = C[:m] @ np.clip(x, lo[:n], hi[:n]) - hi[n : n + m]
-    broken = np.flatnonzero(excess > 0.0)
-    if broken.size == 0:  # step 1 holds every row, up to the solver's tolerance
-        return x, True
-    own = _own_slacks(H, f, C, hi, lo, broken, float(excess[broken].max()))
-    return (x if own is None else own), True
-
-
-def _own_slacks(H, f, C, hi, lo, broken, worst) -> np.ndarray | None:
-    """Step 2 of :func:`_solve`: a slack ``0 <= s_r <= worst`` for each barrier row ``broken``.
-
-    The slacks cost ``w s_r`` plus a square on the cost's scale (DAQP wants a definite H),
-    ``w`` far above that scale: an exact penalty. The other rows and the bounds stay hard. None
-    when DAQP finds no solution (there is one, step 1's command, up to the solver's tolerance).
-    """
-    n, k = len(f), len(broken)
-    scale = max(1.0, float(np.max(np.abs(np.diag(H)))))
-    H_s = np.zeros((n + k, n + k))
-    H_s[:n, :n] = H
-    H_s[n:, n:] = scale * np.eye(k)  # well conditioned; the linear term decides
-    f_s = np.concatenate([f, np.full(k, _SLACK_WEIGHT * scale)])
-    C_s = np.zeros((C.shape[0], n + k))
-    C_s[:, :n] = C
-    C_s[broken, n + np.arange(k)] = -1.0
-    # Step 1's worst excess, with the solver's tolerance (at it exactly, DAQP may find none).
-    hi_s = np.concatenate([hi[:n], np.full(k, worst + _ROW_TOLERANCE * (1.0 + worst)), hi[n:]])
-    lo_s = np.concatenate([lo[:n], np.zeros(k), lo[n:]])
-    # DAQP's working set starts with every slack at zero, where most end (sense DAQP_ACTIVE |
-    # DAQP_LOWER of its csrc/include/constants.h): without it DAQP adds them one at a time.
-    sense = np.zeros(len(hi_s), dtype=np.intc)
-    sense[n : n + k] = _DAQP_ACTIVE_LOWER
-    x, _, flag, _ = daqp.solve(H_s, f_s, C_s, hi_s, lo_s, sense)
-    if flag != _DAQP_OK:
-        return None
-    return np.ascontiguousarray(x[:n], dtype=np.float64)
+    x_t = _as_f8(x_t)
+    # DAQP's working set starts with every slack at zero (sense DAQP_ACTIVE | DAQP_LOWER of
+    # its csrc/include/constants.h), where most end: without it DAQP adds them one at a time.
+    k, *own = kernels.own_slack_arrays(
+        *shared, x_t, m, _SLACK_WEIGHT, _ROW_TOLERANCE, _DAQP_ACTIVE_LOWER
+    )
+    if k:  # step 1's command breaks some row (else it holds them all, up to the tolerance)
+        x, _, flag, _ = daqp.solve(*own)
+        if flag == _DAQP_OK:
+            x_t = x
+    return np.ascontiguousarray(x_t[:n], dtype=np.float64), True
