@@ -735,8 +735,6 @@ class SafetyFilter:
         """
         if rows.count == 0:
             return SafetyResult(qdot, qdot, rows)
-        if rows.partner_index is not None and _holds(rows, qdot):
-            return SafetyResult(qdot, qdot, rows)
         return self._filtered(rows, qdot, lower, upper, J, null_projector, None)
 
     def filter_torque(
@@ -770,10 +768,6 @@ class SafetyFilter:
         """
         if rows.count == 0:
             return SafetyResult(tau, tau, rows)
-        if rows.partner_index is not None:
-            v_next = v + period_s * np.linalg.solve(M, tau - nle)
-            if _holds(rows, v_next):
-                return SafetyResult(tau, tau, rows)
         dynamics = (M, nle, v, float(period_s), accel_bounds)
         return self._filtered(rows, tau, -torque_limit, torque_limit, J, null_projector, dynamics)
 
@@ -857,16 +851,6 @@ def _as_f8(x) -> np.ndarray:
         if flags.c_contiguous and flags.writeable:
             return x
     return np.require(x, dtype=np.float64, requirements='CW')
-
-
-def _holds(rows: SafetyRows, x: np.ndarray) -> bool:
-    """Whether ``x`` (the command or the next velocity) holds every row, as the kernel checks.
-
-    The check of :func:`._safety_kernels.filter_problem` without its call (about 40 us with
-    its 21 arguments): used when the self or joint-limit rows are there, which a joint near a
-    limit keeps there at every step while the law's command holds them.
-    """
-    return bool(np.all(rows.A @ x <= rows.b + _ROW_TOLERANCE))
 
 
 def _bounding_sphere(points: np.ndarray) -> tuple[np.ndarray, float]:
