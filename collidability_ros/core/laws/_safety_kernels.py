@@ -39,6 +39,9 @@ __all__ = [
 ]
 
 _f8, _i8 = nb.float64, nb.int64
+# ``obstacle_index`` of a self row and of a joint-limit row (:data:`.safety.ROW_SELF`,
+# :data:`.safety.ROW_JOINT_LIMIT`).
+_ROW_SELF, _ROW_JOINT_LIMIT = -2, -3
 
 
 @nb.njit(cache=True, nogil=True, inline='always')
@@ -812,14 +815,18 @@ def filter_result(x, nominal, C, hi, m, slack, lower, upper, J, torque, M_inv):
 
 
 @nb.njit(
-    nb.types.Tuple((_i8[::1], _f8[:, :, ::1], _f8[:, ::1]))(
+    nb.types.Tuple((_i8[::1], _f8[:, :, ::1], _f8[:, ::1], _f8[::1], _f8[::1], _i8[::1],
+                    _i8[::1], _i8[::1]))(
         _f8[:, :, ::1], _f8[::1], _i8[::1], _f8[:, ::1], _f8[::1], _f8[::1], _f8[::1],
-        nb.boolean, nb.boolean,
+        nb.boolean, nb.boolean, _f8[:, ::1], _f8[::1], _f8[::1], _i8[::1], _i8[::1],
     ),
     cache=True,
     nogil=True,
 )  # fmt: skip
-def self_and_limit_rows(H_WJ, statics, indices, last, q, v, scalars, with_self, with_limits):
+def self_and_limit_rows(
+    H_WJ, statics, indices, last, q, v, scalars, with_self, with_limits,
+    A_in, b_in, d_in, k_in, j_in,
+):  # fmt: skip
     """Broad phase of the self rows and the joint-limit rows of :meth:`.safety.SafetyFilter.rows`.
 
     Self pairs: objects k = 0..K-1 (every object of a checked pair), pairs p = 0..P-1. A pair
@@ -852,11 +859,18 @@ def self_and_limit_rows(H_WJ, statics, indices, last, q, v, scalars, with_self, 
             [1/s], the joint-limit rows' margin [rad].
         with_self: Whether to run the self pairs' broad phase.
         with_limits: Whether to make the joint-limit rows.
+        A_in: The sphere and plane rows (m, nv), as :func:`safety_rows` returns them (the
+            objects' indices in the robot geometry).
+        b_in: Their bounds (m,).
+        d_in: Their distances (m,).
+        k_in: Their objects (m,).
+        j_in: Their obstacles (m,).
 
     Returns:
-        ``(candidates, H_WG, limit_rows)``: the self pairs to measure (ascending), every self
-        object's world placement (K, 3, 4) ``[R | t]``, and the joint-limit rows (L, nv + 3):
-        ``A``, the bound ``b``, the distance to the limit [rad] and the DoF.
+        ``(candidates, H_WG, A, b, d, object, obstacle, partner)``: the self pairs to measure
+        (ascending), every self object's world placement (K, 3, 4) ``[R | t]``, and the rows
+        given followed by the joint-limit rows (``e_i`` or ``-e_i``, the bound, the distance to
+        the limit [rad], the DoF i, :data:`_ROW_JOINT_LIMIT`), partner -1 for every row.
     """
     K, P, nv = indices[0], indices[1], indices[2]
     d_i, gamma, margin = scalars[0], scalars[1], scalars[2]
@@ -917,35 +931,51 @@ def self_and_limit_rows(H_WJ, statics, indices, last, q, v, scalars, with_self, 
             rows += 1
         if gamma * (theta - q_min[i] - margin) < reach:
             rows += 1
-    limit_rows = np.zeros((rows, nv + 3))
-    r = 0
+    m_in = b_in.shape[0]
+    A_out = np.zeros((m_in + rows, nv))
+    b_out = np.empty(m_in + rows)
+    d_out = np.empty(m_in + rows)
+    k_out = np.empty(m_in + rows, dtype=np.int64)
+    j_out = np.empty(m_in + rows, dtype=np.int64)
+    partner = np.full(m_in + rows, -1, dtype=np.int64)
+    for r in range(m_in):
+        for c in range(nv):
+            A_out[r, c] = A_in[r, c]
+        b_out[r], d_out[r], k_out[r], j_out[r] = b_in[r], d_in[r], k_in[r], j_in[r]
+    r = m_in
     for i in range(nv if rows else 0):
-        if r == rows:
+        if r == m_in + rows:
             break
         reach = max(v_max[i], abs(v[i]))
         theta = q[q_index[i]]
         hi = gamma * (q_max[i] - margin - theta)
         if hi < reach:
-            row = limit_rows[r]
-            row[i], row[nv], row[nv + 1], row[nv + 2] = 1.0, hi, q_max[i] - theta, i
+            A_out[r, i], b_out[r], d_out[r] = 1.0, hi, q_max[i] - theta
+            k_out[r], j_out[r] = i, _ROW_JOINT_LIMIT
             r += 1
         lo = gamma * (theta - q_min[i] - margin)
         if lo < reach:
-            row = limit_rows[r]
-            row[i], row[nv], row[nv + 1], row[nv + 2] = -1.0, lo, theta - q_min[i], i
+            A_out[r, i], b_out[r], d_out[r] = -1.0, lo, theta - q_min[i]
+            k_out[r], j_out[r] = i, _ROW_JOINT_LIMIT
             r += 1
-    return out[:m], H_WG, limit_rows
+    return out[:m], H_WG, A_out, b_out, d_out, k_out, j_out, partner
 
 
 @nb.njit(
-    nb.types.Tuple((_f8[:, ::1], _f8[::1], _f8[::1], _i8[::1], _i8[::1], _f8))(
+    nb.types.Tuple((_f8[:, ::1], _f8[::1], _f8[::1], _i8[::1], _i8[::1], _i8[::1], _i8, _f8))(
         _i8[::1], _f8[:, ::1], _f8[:, :, ::1], _f8[:, ::1], nb.boolean[:, ::1], _i8[:, ::1],
-        _i8[::1], _f8[:, ::1], _f8[::1]),
+        _i8[::1], _f8[:, ::1], _f8[::1], _f8[:, ::1], _f8[::1], _f8[::1], _i8[::1], _i8[::1],
+        _i8[::1], _i8),
     cache=True,
     nogil=True,
 )  # fmt: skip
-def self_rows(candidates, measured, H_WG, J, support, pairs, object_ids, last, scalars):
-    """The self rows of the pairs coal measured, and each measurement recorded in ``last``.
+def self_rows(
+    candidates, measured, H_WG, J, support, pairs, object_ids, last, scalars,
+    A_in, b_in, d_in, k_in, j_in, partner_in, at,
+):  # fmt: skip
+    """The self rows of the pairs coal measured, inserted into the rows given at row ``at``.
+
+    Each measurement is recorded in ``last`` for the next step's broad phase.
 
     A pair (a, b) at distance ``d < d_i`` with witness points ``p_a``, ``p_b`` and unit normal
     ``n`` from a towards b has ``ddot = n^T (J_b(p_b) - J_a(p_a)) v``; its row is ``n^T (J_a(p_a)
@@ -967,10 +997,20 @@ def self_rows(candidates, measured, H_WG, J, support, pairs, object_ids, last, s
         scalars: ``[d_i, gamma, d_s, tolerance]``: the self influence distance [m], the
             barrier's gain [1/s], the self margin [m], coal's tolerance kept off a recorded
             distance [m].
+        A_in: The other rows (m, nv), as :func:`self_and_limit_rows` returns them.
+        b_in: Their bounds (m,).
+        d_in: Their distances (m,).
+        k_in: Their objects (m,).
+        j_in: Their obstacles (m,).
+        partner_in: Their partners (m,).
+        at: Where the self rows go: after the sphere and plane rows, before the joint-limit
+            rows.
 
     Returns:
-        ``(A, b, d, a, partner, min_self)``: the rows (by candidate), object a's and b's
-        indices in the robot geometry, and the smallest distance below ``d_i`` (inf: none).
+        ``(A, b, d, object, obstacle, partner, count, min_self)``: the rows given with the
+        self rows (by candidate: object a's index in the robot geometry, :data:`_ROW_SELF`,
+        object b's) inserted, their count, and the smallest distance below ``d_i`` (inf:
+        none).
     """
     d_i, gamma, d_s, tolerance = scalars[0], scalars[1], scalars[2], scalars[3]
     C, nv = candidates.shape[0], J.shape[1]
@@ -1009,4 +1049,22 @@ def self_rows(candidates, measured, H_WG, J, support, pairs, object_ids, last, s
             continue  # no joint changes this distance: measured, not a row
         b[m], d_of[m], a_of[m], b_of[m] = gamma * (d - d_s), d, object_ids[ka], object_ids[kb]
         m += 1
-    return A[:m], b[:m], d_of[:m], a_of[:m], b_of[:m], min_self
+    total = b_in.shape[0] + m
+    A_out = np.empty((total, nv))
+    b_out = np.empty(total)
+    d_out = np.empty(total)
+    k_out = np.empty(total, dtype=np.int64)
+    j_out = np.empty(total, dtype=np.int64)
+    partner = np.empty(total, dtype=np.int64)
+    for r in range(total):
+        if at <= r < at + m:  # a self row
+            s = r - at
+            src_A, b_out[r], d_out[r] = A[s], b[s], d_of[s]
+            k_out[r], j_out[r], partner[r] = a_of[s], _ROW_SELF, b_of[s]
+        else:
+            s = r if r < at else r - m
+            src_A, b_out[r], d_out[r] = A_in[s], b_in[s], d_in[s]
+            k_out[r], j_out[r], partner[r] = k_in[s], j_in[s], partner_in[s]
+        for col in range(nv):
+            A_out[r, col] = src_A[col]
+    return A_out, b_out, d_out, k_out, j_out, partner, m, min_self

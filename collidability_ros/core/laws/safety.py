@@ -571,35 +571,16 @@ class SafetyFilter:
         with_limits = cfg.joint_limits and q is not None and self._limited
         if not (with_self or with_limits):
             return SafetyRows(A, b, d, k, j, float(min_d))
-        rows_self, limit_rows, min_self = self._self_and_limit_rows(
-            H_WJ, J, q, v, with_self, with_limits
+        return self._with_self_and_limit_rows(
+            (A, b, d, k, j), float(min_d), H_WJ, J, q, v, with_self, with_limits
         )
-        m_s = 0 if rows_self is None else len(rows_self[1])
-        if m_s + len(limit_rows) == 0:
-            return SafetyRows(A, b, d, k, j, float(min_d), None, float(min_self))
-        # One allocation per field and slice copies (cheaper than concatenating).
-        m, end, total = len(b), len(b) + m_s, len(b) + m_s + len(limit_rows)
-        A_, b_, d_ = np.empty((total, nv)), np.empty(total), np.empty(total)
-        k_, j_ = np.empty(total, dtype=np.int64), np.empty(total, dtype=np.int64)
-        partner = np.full(total, -1, dtype=np.int64)
-        A_[:m], b_[:m], d_[:m], k_[:m], j_[:m] = A, b, d, k, j
-        if m_s:
-            A_[m:end], b_[m:end], d_[m:end], k_[m:end] = rows_self[:4]
-            j_[m:end], partner[m:end] = ROW_SELF, rows_self[5]
-        if end < total:  # the kernel's layout: A, b, the distance, the DoF
-            A_[end:], b_[end:], d_[end:] = (
-                limit_rows[:, :nv],
-                limit_rows[:, nv],
-                limit_rows[:, nv + 1],
-            )
-            k_[end:], j_[end:] = limit_rows[:, nv + 2], ROW_JOINT_LIMIT
-        return SafetyRows(A_, b_, d_, k_, j_, float(min_d), partner, float(min_self))
 
-    def _self_and_limit_rows(self, H_WJ, J, q, v, with_self, with_limits):
-        """``(self rows or None, joint-limit rows (L, nv + 3), min_self)``.
+    def _with_self_and_limit_rows(self, rows, min_d, H_WJ, J, q, v, with_self, with_limits):
+        """:class:`SafetyRows` of ``rows`` (sphere and plane rows) with the self and limit rows.
 
         One compiled call (:func:`._safety_kernels.self_and_limit_rows`) does the self pairs'
-        broad phase and the joint-limit rows; coal measures the self pairs that pass.
+        broad phase and appends the joint-limit rows; coal measures the self pairs that pass,
+        whose rows go between the two (:meth:`_self_rows`).
         Self rows: a pair (a, b) within the self influence distance with hull witness points
         ``p_a``, ``p_b`` and unit normal ``n`` from a towards b has ``ddot = n^T (J_b(p_b) -
         J_a(p_a)) v``; the row ``-ddot <= gamma (d - d_s)`` is ``n^T (J_a - J_b) v <= ...``.
@@ -608,26 +589,30 @@ class SafetyFilter:
         speed reach.
         """
         cfg = self.config
-        d_i = cfg.self_influence_distance_m
         q_ = _as_f8(q) if with_limits else _NO_VECTOR
         v_ = self._zero_v if v is None else _as_f8(v)
         scalars = self._scalars
-        scalars[0], scalars[1], scalars[2] = d_i, cfg.gain_per_s, cfg.joint_limit_margin_rad
-        candidates, H_WG, limit_rows = self._self_kernel(
+        scalars[0], scalars[1] = cfg.self_influence_distance_m, cfg.gain_per_s
+        scalars[2] = cfg.joint_limit_margin_rad
+        candidates, H_WG, *merged = self._self_kernel(
             H_WJ, self._statics, self._indices, self._self_last, q_, v_, scalars, with_self,
-            with_limits,
+            with_limits, *rows,
         )  # fmt: skip
-        rows_self, min_self = None, np.inf
+        min_self = np.inf
         if len(candidates):
-            rows_self, min_self = self._self_rows(candidates, H_WG, J)
-        return rows_self, limit_rows, min_self
+            merged, min_self = self._self_rows(candidates, H_WG, J, merged, len(rows[1]))
+        if len(merged[1]) == len(rows[1]):  # no self or joint-limit row
+            return SafetyRows(*rows, min_d, None, float(min_self))
+        A, b, d, k, j, partner = merged
+        return SafetyRows(A, b, d, k, j, min_d, partner, float(min_self))
 
-    def _self_rows(self, candidates, H_WG, J):
-        """The self rows ``(A, b, d, a, -2, b)`` of the candidates (None: none), ``min_self``.
+    def _self_rows(self, candidates, H_WG, J, rows, at):
+        """``rows`` (A, b, d, object, obstacle, partner) with the candidates' self rows at ``at``.
 
         coal measures each candidate, hull against hull (the tight tolerance, then coal's
-        default on a failed deep penetration); the rows and the record of each measurement
-        for the next step's broad phase are compiled (:func:`._safety_kernels.self_rows`).
+        default on a failed deep penetration); the rows, their insertion and the record of
+        each measurement for the next step's broad phase are compiled
+        (:func:`._safety_kernels.self_rows`). Returns ``(rows, min_self)``.
         """
         cfg = self.config
         d_i = cfg.self_influence_distance_m
@@ -660,14 +645,11 @@ class SafetyFilter:
                 row[7:10] = result.getNearestPoint2()
         scalars = self._self_row_scalars
         scalars[0], scalars[1], scalars[2] = d_i, cfg.gain_per_s, cfg.self_margin_m
-        A, b_, d_, a_, p_, min_self = self._self_row_kernel(
+        *merged, _, min_self = self._self_row_kernel(
             candidates, measured, H_WG, _as_f8(J), self._self_support, self._self_pairs,
-            self._self_object_ids, self._self_last, scalars,
+            self._self_object_ids, self._self_last, scalars, *rows, at,
         )  # fmt: skip
-        m = len(b_)
-        if not m:
-            return None, min_self
-        return (A, b_, d_, a_, np.full(m, ROW_SELF, dtype=np.int64), p_), min_self
+        return merged, min_self
 
     def _with_coal_pairs(self, pending, H_WJ, J, p_WO, v_WO, radius, rows):
         """``rows`` with the pairs ``pending`` (object, sphere) of non-polytopes, by coal.
