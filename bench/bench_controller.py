@@ -52,7 +52,8 @@ In the same run it also times:
   (``config/``) as they were at git revision REV (exported with ``git archive`` to a
   temporary directory) and with this tree, both as
   subprocesses on the same core in alternating turns: the "before" column and the speed-up,
-  the median over turns of before / now;
+  the median over turns of before / now, and for the shipped cases each tree's filter ratios
+  (``same_states``, ``paired``) over its own turns (``baseline_cases``, ``baseline_turns_now``);
 * the kernels' first-use cost: compile with an empty ``NUMBA_CACHE_DIR`` and load from it.
 
 Run (see ``bench/run_all.sh``)::
@@ -692,9 +693,10 @@ def baseline_cases(
     """The hot step of the cases with the package at git ``rev`` and with this tree.
 
     Both as subprocesses on the same core, in ``BASELINE_ROUNDS`` alternating turns, so that
-    both see the same spells of the shared machine. Returns ``(before, speedup)``: per case the
-    baseline's median over turns (``median_us``, ``p10_us``) and the median over turns of the
-    per-turn ratio baseline / this tree (``median``, ``p10``).
+    both see the same spells of the shared machine. Returns ``(before, speedup, this_tree)``:
+    per case the baseline's medians over turns (:func:`_over_turns`), the median over turns of
+    the per-turn ratio baseline / this tree (``median``, ``p10``), and this tree's medians
+    over its turns.
     """
     args = [str(Path(__file__)), '--cases-only', '--repeats', str(repeats)]
     args += ['--warmup', str(warmup), '--cpu', str(cpu), '--cold-repeats', '0']
@@ -719,20 +721,29 @@ def baseline_cases(
                 if result['package'].startswith(tmp) != (key == 'before'):
                     raise RuntimeError(f'{key} imported the wrong package: {result["package"]}')
                 turns[key].append(result['cases'])
-    before, speedup = {}, {}
+    before, speedup, this_tree = {}, {}, {}
     for name in turns['before'][0]:
         if name not in turns['now'][0]:
             continue
         old = [t[name] for t in turns['before']]
         now = [t[name] for t in turns['now']]
-        before[name] = {k: float(np.median([o[k] for o in old])) for k in ('median_us', 'p10_us')}
+        before[name], this_tree[name] = _over_turns(old), _over_turns(now)
         speedup[name] = {
             k: float(
                 np.median([o[f'{k}_us'] / n[f'{k}_us'] for o, n in zip(old, now, strict=True)])
             )
             for k in ('median', 'p10')
         }
-    return before, speedup
+    return before, speedup, this_tree
+
+
+def _over_turns(results: list[dict]) -> dict:
+    """A case's medians over turns: the step's and, when timed, ``same_states``, ``paired``."""
+    out = {k: float(np.median([r[k] for r in results])) for k in ('median_us', 'p10_us')}
+    for key in ('same_states', 'paired'):  # the step without the filter, beside it
+        if all(key in r for r in results):
+            out[key] = {'median_us': float(np.median([r[key]['median_us'] for r in results]))}
+    return out
 
 
 def neo_step(repeats: int, cpu: int) -> dict | None:
@@ -844,6 +855,19 @@ def print_table(results: dict) -> None:
                     f" on the filtered loop's states {same['median_us']:.1f} us: "
                     f'{on["median_us"] / same["median_us"]:.2f}x'
                 )
+            name = f'panda_shipped/{law}/{count}'
+            turns = (
+                (f'baseline {results.get("baseline")}', before),
+                ('this tree', results.get('baseline_turns_now') or {}),
+            )
+            for label, tree in turns:  # the subprocess turns of --baseline, side by side
+                r = tree.get(name, {})
+                if 'same_states' in r and 'paired' in r:
+                    print(
+                        f'  {label} (subprocess turns): step {r["median_us"]:.1f} us with the '
+                        f'filter, {r["median_us"] / r["paired"]["median_us"]:.2f}x paired, '
+                        f'{r["median_us"] / r["same_states"]["median_us"]:.2f}x same states'
+                    )
     neo = results.get('neo')
     if neo:
         print(f'NEO step (Panda, 2 moving spheres): median {neo["median_us"]:.1f} us')
@@ -913,8 +937,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.baseline:
         print(f'timing baseline {args.baseline}', file=sys.stderr)
         results['baseline'] = args.baseline
-        results['baseline_cases'], results['speedup'] = baseline_cases(
-            args.baseline, args.repeats, args.warmup, args.cpu, only
+        results['baseline_cases'], results['speedup'], results['baseline_turns_now'] = (
+            baseline_cases(args.baseline, args.repeats, args.warmup, args.cpu, only)
         )
     if args.neo_repeats > 0:
         print('timing NEO', file=sys.stderr)
