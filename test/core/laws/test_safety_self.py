@@ -27,6 +27,7 @@ from collidability_ros.core.laws.safety import (
     SafetyFilter,
 )
 from collidability_ros.core.laws.task import compute_task_state
+from collidability_ros.core.measures.plane import PlaneParams
 from collidability_ros.core.model.obstacles import SphereObstacles
 
 CONFIG = Path(__file__).resolve().parents[3] / 'config'
@@ -150,6 +151,45 @@ def test_self_rows_leave_the_sphere_rows_as_they_were(fraction):
     assert np.array_equal(on.object_index[keep], off.object_index)
     assert on.min_distance_m == off.min_distance_m
     assert off.partner_index is None and off.min_self_distance_m == np.inf
+
+
+@settings(max_examples=4, deadline=None)
+@given(near_ends)
+def test_rows_of_every_kind_come_in_the_documented_order_and_as_each_alone(fraction):
+    """Sphere, plane, self, then joint-limit rows; each kind as a filter with it alone makes it."""
+    robot = _panda().controller.robot
+    q = _state(robot, np.clip(fraction, 0.0, 1.0))
+    data = _kinematics(robot, q)
+    pin.framesForwardKinematics(robot.model, data, q)
+    p = data.oMf[robot.ee_frame_id].translation + np.array([0.05, 0.0, 0.0])
+    spheres = SphereObstacles(p[None, :], np.zeros((1, 3)), np.array([0.05]))
+    plane = PlaneParams((0.0, 0.0, 1.0), float(p[2]) - 0.2)  # 0.2 m below the hand
+    wide = {'influence_distance_m': 0.5, 'self_influence_distance_m': 0.4}
+    rows = SafetyFilter(robot, SafetyConfig(**wide), plane).rows(data, spheres, q)
+    kind = np.select(
+        [rows.obstacle_index >= 0, rows.obstacle_index == -1, rows.obstacle_index == ROW_SELF],
+        [0, 1, 2],
+        3,
+    )
+    assert set(kind.tolist()) == {0, 1, 2, 3}  # this state has rows of every kind
+    assert np.all(np.diff(kind) >= 0)
+    assert np.all((rows.partner_index >= 0) == (kind == 2))
+    off = {'self_collision': False, 'joint_limits': False}
+    sphere_rows = SafetyFilter(robot, SafetyConfig(**wide, **off), plane).rows(data, spheres)
+    self_rows = SafetyFilter(robot, SafetyConfig(**wide, joint_limits=False)).rows(data, spheres)
+    limit_rows = SafetyFilter(robot, SafetyConfig(self_collision=False)).rows(
+        data, SphereObstacles.empty(), q
+    )
+    alone = (
+        (kind <= 1, sphere_rows, np.ones(sphere_rows.count, dtype=bool)),
+        (kind == 2, self_rows, self_rows.obstacle_index == ROW_SELF),
+        (kind == 3, limit_rows, limit_rows.obstacle_index == ROW_JOINT_LIMIT),
+    )
+    for mine, other, theirs in alone:
+        assert np.array_equal(rows.A[mine], other.A[theirs])
+        assert np.array_equal(rows.b[mine], other.b[theirs])
+        assert np.array_equal(rows.distance_m[mine], other.distance_m[theirs])
+        assert np.array_equal(rows.object_index[mine], other.object_index[theirs])
 
 
 @settings(max_examples=8, deadline=None)
