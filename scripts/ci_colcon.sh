@@ -17,10 +17,10 @@
 #      argparse ones answer --help;
 #   3. a short lockstep run of the three nodes from the install with --record, through the
 #      installed run_nodes.sh and the installed share config; the recording is checked;
-#   4. `colcon test` of a subset (COLCON_TESTS below: the layer and package checks, and the
-#      node tests that start the installed executables through run_nodes.sh: separate and
-#      composed, with the recorder; the whole suite already ran under scripts/test.sh, and step 3
-#      recorded from the install), failing the step on any test failure.
+#   4. `colcon test` of a subset (COLCON_TESTS below: the layer and package checks, and a node
+#      test that starts the installed executables through run_nodes.sh in real time and finds
+#      them from a default participant; the whole suite already ran under scripts/test.sh, and
+#      step 3 ran and recorded the nodes from the install), failing the step on any test failure.
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 package=collidability_ros
@@ -39,8 +39,8 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "[ci_colcon] creating $venv (colcon from PyPI, pinned in constraints.txt)"
   rm -rf "$venv"
   python3 -m venv "$venv"
-  "$venv/bin/python" -m pip install -q --disable-pip-version-check -c "$repo/constraints.txt" \
-    -r "$repo/requirements-colcon.txt"
+  "$venv/bin/python" -m pip install -q --no-compile --disable-pip-version-check \
+    -c "$repo/constraints.txt" -r "$repo/requirements-colcon.txt"
   # The package's dependencies, as a site directory (its .pth files run: pin's cmeel prefix).
   own_site="$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_path("purelib"))')"
   echo "import site; site.addsitedir('$deps_site')" > "$own_site/zz_collidability_deps.pth"
@@ -118,9 +118,10 @@ export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ * 3) % 190 + 30 ))}"
 run_log="$ws/run_nodes.log"
 python_exe="$(sed -n '1s/^#!//p' "$(ros2_run_path "$package" simulated_plant)")"
 # The install is a fresh copy: fill its kernel cache once, in parallel, before three nodes
-# would each compile the same kernels.
-(cd "$ws" && $python_exe -c \
-  "from collidability_ros.core import _compiled; _compiled.compile_all(jobs=$(nproc))")
+# would each compile the same kernels. The runs below use the paper files, whose safety filter
+# is off: its kernels (half of the compile time) are left to a first use.
+(cd "$ws" && $python_exe -c "from collidability_ros.core import _compiled
+_compiled.compile_all(jobs=$(nproc), skip=('laws._safety_kernels',))")
 "$(ros2_run_path "$package" run_nodes.sh)" "$share/config/paper_kinematic.yaml" \
   --mode lockstep --duration 0.3 --record "$ws/run.mcap" > "$run_log" 2>&1 ||
   { cat "$run_log" >&2; echo "[ci_colcon] run_nodes.sh from the install failed" >&2; exit 1; }
@@ -138,12 +139,12 @@ print('[ci_colcon] lockstep run from the install recorded', counts)
 PY
 )
 
-# What colcon test runs: the layer and packaging checks, and two of the node-run tests (the whole
-# suite, the rest of test_run_nodes.py included, ran in scripts/test.sh before this).
+# What colcon test runs: the layer and packaging checks, and a node-run test in real time (the
+# lockstep run from the install is step 3 above; the whole suite, the rest of test_run_nodes.py
+# included, ran in scripts/test.sh before this).
 COLCON_TESTS=(
   test/test_layers.py
   test/test_packaging.py ' -m' 'not packaging'  # colcon: a leading space keeps '-m' an argument
-  test/nodes/test_run_nodes.py::test_lockstep_run_finishes_and_stops_every_node_cleanly
   test/nodes/test_run_nodes.py::test_default_run_is_seen_by_a_default_ros2_participant
 )
 echo "[ci_colcon] colcon test: ${COLCON_TESTS[*]}"

@@ -17,8 +17,10 @@ want="$(cat "$repo/constraints.txt" "$repo/requirements.txt" "$repo/requirements
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "[setup] installing Python dependencies (pinned in constraints.txt)"
   "$venv/bin/python" -m pip install -q --disable-pip-version-check --upgrade pip setuptools wheel
-  "$venv/bin/python" -m pip install -q --disable-pip-version-check -c "$repo/constraints.txt" \
-    -r "$repo/requirements.txt" -r "$repo/requirements-test.txt"
+  # --no-compile: Python writes the .pyc of what it imports; byte-compiling every installed
+  # module up front took about a third of the install here.
+  "$venv/bin/python" -m pip install -q --no-compile --disable-pip-version-check \
+    -c "$repo/constraints.txt" -r "$repo/requirements.txt" -r "$repo/requirements-test.txt"
   "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation \
     -e "$repo"
   # rclpy's Python sources, for the facade-signature test only: unpacked into a folder that is

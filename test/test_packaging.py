@@ -8,11 +8,11 @@ package the code names is an ``exec_depend``.
 Marked ``packaging`` (part of the suite; ``-m 'not packaging'`` skips it): the wheel, built from
 this tree, is installed into a virtual environment of its own with pip resolving the
 dependencies from the wheel's metadata only (``-c constraints.txt`` pins the versions; no
-requirements file), then every console script starts, ``collidability_sim`` runs from the
-installed share config, and the installed ``run_nodes.sh`` runs the three nodes with
-``--record``. The environment is kept in ``.venv-pkgtest`` (``COLLIDABILITY_PKGTEST_VENV``)
-and rebuilt only when constraints.txt or setup.py change (a hash, as scripts/setup_env.sh
-does); the wheel itself is rebuilt and reinstalled on every run.
+requirements file), then every console script starts and every installed share config loads
+with the installed robot files (the nodes run from an install in scripts/ci_colcon.sh). The
+environment is kept in ``.venv-pkgtest`` (``COLLIDABILITY_PKGTEST_VENV``) and rebuilt only when
+constraints.txt or setup.py change (a hash, as scripts/setup_env.sh does); the wheel itself is
+rebuilt and reinstalled on every run.
 """
 
 from __future__ import annotations
@@ -305,7 +305,9 @@ def installed_venv(wheel: Path) -> Path:
     if not stamp.is_file() or stamp.read_text() != key:
         shutil.rmtree(venv, ignore_errors=True)
         subprocess.run([sys.executable, '-m', 'venv', str(venv)], check=True, timeout=300)
-        _pip(python, 'install', '-c', constraints, str(wheel))
+        # --no-compile: no .pyc of the whole environment up front (Python writes those of what
+        # it imports); the install is what it checks, not byte-compilation.
+        _pip(python, 'install', '--no-compile', '-c', constraints, str(wheel))
         stamp.write_text(key)
     else:  # same constraints and setup.py: same dependencies; only our code changed
         _pip(python, 'install', '--force-reinstall', '--no-deps', str(wheel))
@@ -379,11 +381,27 @@ def test_the_installed_console_scripts_start(pip_install, tmp_path):
 
 
 @pytest.mark.packaging
-def test_collidability_sim_runs_from_the_installed_share_config(pip_install, tmp_path):
-    config = pip_install / 'share' / PACKAGE / 'config' / 'paper_kinematic.yaml'
+def test_the_installed_share_configs_load_with_the_installed_robot_files(pip_install, tmp_path):
+    """Every shipped parameter file loads from the install: its robot files resolve there.
+
+    Running the nodes from an install is scripts/ci_colcon.sh's (the colcon install: the three
+    nodes through the installed run_nodes.sh, recorded); here the wheel's share/ is checked
+    without compiling the kernels a second time.
+    """
+    share = pip_install / 'share' / PACKAGE
+    names = sorted(p.name for p in (REPO / 'config').glob('*.yaml'))
+    assert names and names == sorted(p.name for p in (share / 'config').glob('*.yaml'))
+    script = (
+        'import sys\n'
+        'import collidability_ros\n'
+        'from collidability_ros.core.config.scenario import load_scenario\n'
+        'for path in sys.argv[1:]:\n'
+        '    scenario = load_scenario(path)\n'
+        '    print(path, scenario.controller.robot.nv, collidability_ros.__file__)\n'
+    )
     done = subprocess.run(
-        ['collidability_sim', str(config), '--out', str(tmp_path / 'out'), '--duration', '0.2']
-        + ['--no-figures', '--no-animation', '--quiet'],
+        [str(pip_install / 'bin' / 'python'), '-c', script]
+        + [str(share / 'config' / name) for name in names],
         cwd=tmp_path,
         env=_clean_env(pip_install, 0),
         capture_output=True,
@@ -391,31 +409,13 @@ def test_collidability_sim_runs_from_the_installed_share_config(pip_install, tmp
         timeout=300,
     )
     assert done.returncode == 0, done.stdout + done.stderr
-    assert (tmp_path / 'out' / 'collidability' / 'metrics.json').is_file()
-    assert (tmp_path / 'out' / 'collidability' / 'run.mcap').is_file()
-
-
-@pytest.mark.packaging
-def test_the_installed_run_nodes_script_runs_and_records_the_three_nodes(pip_install, tmp_path):
-    from collidability_ros.recording import inspect_recording
-
-    script = pip_install / 'lib' / PACKAGE / 'run_nodes.sh'
-    config = pip_install / 'share' / PACKAGE / 'config' / 'paper_kinematic.yaml'
-    record = tmp_path / 'run.mcap'
-    done = subprocess.run(
-        ['bash', str(script), str(config), '--mode', 'lockstep', '--duration', '0.3']
-        + ['--record', str(record)],
-        cwd=tmp_path,
-        env=_clean_env(pip_install, domain_ids.new_domain()),
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    out = done.stdout + done.stderr
-    assert done.returncode == 0 and 'finished: 301 ticks' in out, out
-    counts = {c.topic: c.message_count for c in inspect_recording(record).channels}
-    # Every state; the commands but perhaps the first few (before the recorder found the writer).
-    assert counts['/joint_states'] >= 301 and counts['/joint_command'] >= 280, counts
+    lines = done.stdout.splitlines()
+    assert len(lines) == len(names), done.stdout
+    # The package that loaded them is the installed one, not this checkout's.
+    for line in lines:
+        loaded_from = Path(line.split()[-1])
+        assert loaded_from.is_relative_to(pip_install), line
+        assert not loaded_from.is_relative_to(REPO / PACKAGE), line
 
 
 def test_the_license_file_is_the_apache_2_0_text_the_metadata_declare():

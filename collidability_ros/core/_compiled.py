@@ -13,13 +13,14 @@ Compilation and cache: the kernels are compiled at the first import of their mod
 on disk (``cache=True``): in ``__pycache__`` next to the module when that directory is writable
 (a colcon install owned by its user, an editable checkout), else in ``$XDG_CACHE_HOME/numba``
 (``~/.cache/numba``). When neither is writable (a read-only install run by a user without a
-writable home) Numba would silently recompile in every process (~7 s);
+writable home) Numba would silently recompile in every process (see below);
 :func:`lazy_kernels`'s loader then sets ``NUMBA_CACHE_DIR`` to a per-user directory in the
 temporary directory before loading the kernels. An explicit ``NUMBA_CACHE_DIR`` always wins.
-Measured on a 2-core machine: compiling all kernels ~7 s once (per Python and Numba version);
-a fresh process importing the controller and evaluating a first measure from the cache ~0.5 s,
-of which ~0.15 s is importing Numba and ~0.1-0.15 s loading the kernels (``first_use`` in
-``bench/results_controller.json``).
+Measured on a 2-core machine: compiling all kernels takes ~90 s of CPU once per Python and
+Numba version (half of it ``laws/_safety_kernels.py``, the filter's; ~50 s with
+``compile_all(jobs=2)``); a fresh process importing the controller and evaluating a first
+measure from the cache ~0.5 s, of which ~0.15 s is importing Numba and ~0.1-0.15 s loading the
+kernels (``first_use`` in ``bench/results_controller.json``).
 
 Stale caches: Numba checks a cached kernel against its own file only, not against the helpers
 of other files compiled into it (numba/numba#1833): after :mod:`._kernel_math` or
@@ -91,15 +92,25 @@ def _load_file(path: Path) -> str:
     return lazy_kernels(f'{_CORE}.{path.parent.name}', path.stem)().__name__
 
 
-def compile_all(jobs: int = 1) -> list[str]:
+def compile_all(jobs: int = 1, skip: tuple[str, ...] = ()) -> list[str]:
     """Load every kernel module (compiling what the cache lacks); their names, loaded.
 
     For the scripts that fill the cache before many processes would compile at once
-    (``scripts/test.sh``, ``scripts/mutations.py``); the list is the kernel files on disk.
-    ``jobs`` > 1: that many processes, one module each, the largest files first (Numba
-    compiles on one core; the modules do not share compiled code).
+    (``scripts/test.sh``, ``scripts/ci_colcon.sh``, ``scripts/mutations.py``); the list is the
+    kernel files on disk. ``jobs`` > 1: that many processes, one module each, the largest files
+    first (Numba compiles on one core; the modules do not share compiled code). ``skip``: kernel
+    modules left to compile at their first use, named from the core (``'laws._safety_kernels'``).
+
+    Raises:
+        ValueError: ``skip`` names a module that is not a kernel module of the core.
     """
     files = _kernel_files()
+    names = {f'{p.parent.name}.{p.stem}': p for p in files}
+    unknown = sorted(set(skip) - set(names))
+    if unknown:
+        known = sorted(names)
+        raise ValueError(f'compile_all skip={unknown}: not kernel modules; they are {known}')
+    files = [p for name, p in names.items() if name not in skip]
     if jobs <= 1:
         return [_load_file(p) for p in files]
     import concurrent.futures  # noqa: PLC0415 (only the cache-filling scripts need it)

@@ -141,3 +141,11 @@ def test_compile_all_loads_every_kernel_module():
 
 def test_compile_all_in_processes_names_the_same_modules_in_the_same_order():
     assert _compiled.compile_all(jobs=2) == _compiled.compile_all()
+
+
+def test_compile_all_leaves_the_skipped_modules_and_refuses_unknown_names():
+    every = _compiled.compile_all()
+    names = _compiled.compile_all(skip=('laws._safety_kernels',))
+    assert names == [name for name in every if name != f'{CORE}.laws._safety_kernels']
+    with pytest.raises(ValueError, match=r"skip=\['laws._nope'\]: not kernel modules"):
+        _compiled.compile_all(skip=('laws._nope',))

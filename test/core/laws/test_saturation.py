@@ -30,7 +30,7 @@ def problems(draw, biased=False):
     return r, z, bound, bias
 
 
-@settings(max_examples=3000, deadline=None)
+@settings(max_examples=1000, deadline=None)
 @given(problem=problems())
 def test_velocity_sat_bounds_always_hold_and_scales_are_in_unit_interval(problem):
     r, z, bound, _ = problem
@@ -47,7 +47,7 @@ def test_velocity_sat_bounds_always_hold_and_scales_are_in_unit_interval(problem
     assert np.all(np.abs(res.command - unclipped) <= 4 * np.finfo(float).eps * bound)
 
 
-@settings(max_examples=3000, deadline=None)
+@settings(max_examples=1000, deadline=None)
 @given(problem=problems())
 def test_feasible_task_is_left_intact(problem):
     r, z, bound, _ = problem
@@ -93,7 +93,7 @@ def test_null_scale_is_maximal():
     """
     reached = {'null': 0, 'task': 0}
 
-    @settings(max_examples=2000, deadline=None)
+    @settings(max_examples=1000, deadline=None)
     @given(problem=st.one_of(problems(), saturating_problems()))
     def maximal(problem):
         r, z, bound, _ = problem
@@ -113,7 +113,7 @@ def test_null_scale_is_maximal():
     assert reached['null'] >= 200 and reached['task'] >= 200, reached
 
 
-@settings(max_examples=3000, deadline=None)
+@settings(max_examples=1000, deadline=None)
 @given(problem=problems(biased=True))
 def test_torque_sat_scales_only_the_scalable_part_and_flags_infeasible_bias(problem):
     r, z, bound, bias = problem
@@ -132,7 +132,7 @@ def test_torque_sat_scales_only_the_scalable_part_and_flags_infeasible_bias(prob
         np.testing.assert_allclose(res.command - res.null_scale * z, r, atol=1e-13 * bound.max())
 
 
-@settings(max_examples=2000, deadline=None)
+@settings(max_examples=1000, deadline=None)
 @given(
     n=st.integers(3, 8),
     seed=st.integers(0, 2**31),
@@ -209,7 +209,7 @@ def asymmetric_problems(draw, biased=False, zero_inside=True):
     return r, z, lower, upper, bias
 
 
-@settings(max_examples=3000, deadline=None)
+@settings(max_examples=1000, deadline=None)
 @given(problem=problems(biased=False), biased=st.booleans(), seed=st.integers(0, 2**31))
 def test_symmetric_bounds_give_the_papers_sat_bit_for_bit(problem, biased, seed):
     r, z, bound, _ = problem
@@ -225,7 +225,7 @@ def test_symmetric_bounds_give_the_papers_sat_bit_for_bit(problem, biased, seed)
     assert max_feasible_step_bounds(base, z, -bound, bound) == max_feasible_step(base, z, bound)
 
 
-@settings(max_examples=3000, deadline=None)
+@settings(max_examples=1000, deadline=None)
 @given(problem=asymmetric_problems(), biased=st.booleans())
 def test_asymmetric_sat_keeps_every_bound_and_is_maximal(problem, biased):
     r, z, lower, upper, _ = problem

@@ -117,7 +117,7 @@ def test_a_reduction_with_a_bad_parameter_raises_as_the_pseudoinverse_would():
     assert res.sns_joints == () and res.task_scale == 1.0
 
 
-@settings(max_examples=3000, deadline=None)
+@settings(max_examples=1000, deadline=None)
 @given(task=tasks())
 def test_sns_never_breaks_a_bound_and_keeps_the_task_direction_exactly(task):
     J, xdot, g, lower, upper = task

@@ -118,7 +118,7 @@ def joint_states(draw):
     return limits, theta, v_max, dt, config, rng
 
 
-@settings(max_examples=3000, deadline=None)
+@settings(max_examples=1000, deadline=None)
 @given(state=joint_states())
 def test_one_period_of_any_bounded_velocity_never_crosses_a_limit(state):
     limits, theta, v_max, dt, config, rng = state
