@@ -36,9 +36,9 @@ settings.register_profile('explore', deadline=None)
 settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'repeatable'))
 
 # The longest test files, longest first (measured with --durations). The suite runs each file
-# on one pytest-xdist worker (--dist loadfile) in collection order; collected last, the
-# packaging test (a fresh virtual environment) ran alone on one worker while the others idled.
-# Started first, the long files leave the short ones to fill the workers at the end.
+# on one pytest-xdist worker (--dist loadfile), handed out in collection order; collected last,
+# the packaging test (a fresh virtual environment, minutes) could run alone on one worker while
+# the others idle. Started first, the long files leave the short ones to fill the end.
 LONGEST_FIRST = (
     'test/closed_loop/test_shipped_setups.py',
     'test/test_packaging.py',
