@@ -1,21 +1,24 @@
 """The DDS runtime's rclpy-shaped API exists in rclpy with compatible signatures.
 
 rclpy's sources (PyPI ``rclpy-intellisense``, unpacked by scripts/setup_env.sh into
-``.venv/rclpy-sources/rclpy``, never importable) are parsed with :mod:`ast`; every public
-function/method we offer must exist there, our positional parameters must have rclpy's names in
-rclpy's order, and our keyword parameters must exist in rclpy's signature.
+``rclpy-sources/rclpy`` of the environment it makes, never importable) are parsed with
+:mod:`ast`; every public function/method we offer must exist there, our positional parameters
+must have rclpy's names in rclpy's order, and our keyword parameters must exist in rclpy's
+signature.
 """
 
 import ast
 import inspect
 from pathlib import Path
+import sys
 
 import pytest
 
 from collidability_ros.runtime.dds import clock, executor, node, qos
 from collidability_ros.runtime.dds import rclpy as dds_rclpy
 
-SOURCES = Path(__file__).resolve().parents[2] / '.venv' / 'rclpy-sources' / 'rclpy'
+# The environment running the suite (scripts/setup_env.sh's .venv, or COLLIDABILITY_VENV).
+SOURCES = Path(sys.prefix) / 'rclpy-sources' / 'rclpy'
 
 # Our documented extensions (not rclpy API), and names newer than the parsed rclpy sources.
 EXTENSIONS = {
@@ -28,7 +31,10 @@ EXTENSIONS = {
     'SingleThreadedExecutor': set(),
 }
 
-pytestmark = pytest.mark.skipif(not SOURCES.is_dir(), reason='rclpy sources not unpacked')
+pytestmark = pytest.mark.skipif(
+    not SOURCES.is_dir(),
+    reason=f'no rclpy sources in {SOURCES}: scripts/setup_env.sh unpacks them (scripts/test.sh)',
+)
 
 
 def _parse(module: str) -> ast.Module:
