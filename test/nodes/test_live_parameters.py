@@ -52,10 +52,18 @@ def system():
         yield participant, ParamClient(participant, f'/{NODE}'), observer, procs
     finally:
         observer.close()
-        for proc in procs:
-            if proc.proc.poll() is None:
-                proc.signal(signal.SIGINT)
-            proc.kill()
+        # SIGINT to every node, then SIGKILL to any left, before a slow exit is reported: a
+        # failed wait must not leave the others running (a plant left so published on its
+        # domain for hours and disturbed a later run's test that drew the same domain).
+        running = [proc for proc in procs if proc.proc.poll() is None]
+        for proc in running:
+            proc.proc.send_signal(signal.SIGINT)
+        try:
+            for proc in running:
+                proc.wait()
+        finally:
+            for proc in procs:
+                proc.kill()
 
 
 def _diagnostics(observer, store, key: str, wanted: str) -> dict:
