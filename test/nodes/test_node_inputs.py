@@ -239,8 +239,19 @@ def test_plant_and_tracker_ignore_malformed_input_and_keep_publishing():
             'in the future': lambda t: command(t + 10**9, [0.1, 0.0, 0.0, 0.0]),
         }
         for expected, make in bad_commands.items():
-            command_pub.publish(make(now()))
-            observer.spin_until(lambda e=expected: e in plant.text, 10.0, expected)
+            sent_s = [-1.0]
+
+            def logged(expected=expected, make=make, sent_s=sent_s):
+                # Sent again every half second until the plant logs it: the writer matching the
+                # plant's reader does not mean the reader has matched the writer yet.
+                if expected in plant.text:
+                    return True
+                if time.monotonic() - sent_s[0] > 0.5:
+                    command_pub.publish(make(now()))
+                    sent_s[0] = time.monotonic()
+                return False
+
+            observer.spin_until(logged, 30.0, expected)
         bad_wrench = WrenchStamped()
         bad_wrench.header.frame_id = 'camera'
         wrench_pub.publish(bad_wrench)
