@@ -13,7 +13,6 @@ in the tests discover the nodes). Tests give each process a ROS_DOMAIN_ID.
 import os
 
 from hypothesis import HealthCheck, settings
-import pytest
 
 # = collidability_ros.runtime.dds.discovery.LOOPBACK_CONFIG (written out: importing the package
 # here would load the ROS runtime for every test; test/runtime/test_discovery.py checks it)
@@ -34,31 +33,3 @@ settings.register_profile(
 )
 settings.register_profile('explore', deadline=None)
 settings.load_profile(os.environ.get('HYPOTHESIS_PROFILE', 'repeatable'))
-
-# The longest test files, longest first (measured with --durations). The suite runs each file
-# on one pytest-xdist worker (--dist loadfile), handed out in collection order; collected last,
-# the packaging test (a fresh virtual environment, minutes) could run alone on one worker while
-# the others idle. Started first, the long files leave the short ones to fill the end.
-LONGEST_FIRST = (
-    'test/closed_loop/test_shipped_setups.py',
-    'test/test_packaging.py',
-    'test/nodes/test_recorder.py',
-    'test/nodes/test_node_recording.py',
-    'test/nodes/test_lockstep.py',
-    'test/nodes/test_replay.py',
-)
-
-
-def pytest_collection_modifyitems(config, items):
-    """Put the files of LONGEST_FIRST first, in that order; the rest keep theirs."""
-    root = config.rootpath
-    missing = [name for name in LONGEST_FIRST if not (root / name).is_file()]
-    if missing:
-        raise pytest.UsageError(f'test/conftest.py LONGEST_FIRST names no file: {missing}')
-    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
-
-    def key(item):
-        path = item.path.relative_to(root).as_posix() if item.path.is_relative_to(root) else ''
-        return rank.get(path, len(rank))
-
-    items.sort(key=key)  # stable: the order within a file and among the others is kept
