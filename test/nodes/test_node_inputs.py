@@ -251,7 +251,10 @@ def test_plant_and_tracker_ignore_malformed_input_and_keep_publishing():
                     sent_s[0] = time.monotonic()
                 return False
 
-            observer.spin_until(logged, 30.0, expected)
+            try:
+                observer.spin_until(logged, 30.0, expected)
+            except AssertionError as error:  # say what the plant printed instead
+                raise AssertionError(f'{error}; plant:\n{plant.text[-3000:]}') from None
         bad_wrench = WrenchStamped()
         bad_wrench.header.frame_id = 'camera'
         wrench_pub.publish(bad_wrench)
