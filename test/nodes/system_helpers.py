@@ -171,16 +171,24 @@ class Observer:
         return self.node.create_publisher(msg_type, topic, qos)
 
     def spin_until(
-        self, condition: Callable[[], Any], timeout: float = 30.0, what: str = 'condition'
+        self,
+        condition: Callable[[], Any],
+        timeout: float = 30.0,
+        what: str = 'condition',
+        seen: Callable[[], str] | None = None,
     ):
-        """Spin until ``condition()`` is truthy; return its value (AssertionError on timeout)."""
+        """Spin until ``condition()`` is truthy; return its value (AssertionError on timeout).
+
+        ``seen``: what the timeout's message should add (a node's output, a count).
+        """
         deadline = time.monotonic() + timeout
         while True:
             value = condition()
             if value:
                 return value
             if time.monotonic() > deadline:
-                raise AssertionError(f'timed out after {timeout} s waiting for {what}')
+                extra = f'; {seen()}' if seen is not None else ''
+                raise AssertionError(f'timed out after {timeout} s waiting for {what}{extra}')
             rclpy.spin_once(self.node, timeout_sec=0.02)
 
     def spin_until_stamps(self, topics: list[str], count: int, timeout: float = 10.0) -> None:

@@ -251,10 +251,7 @@ def test_plant_and_tracker_ignore_malformed_input_and_keep_publishing():
                     sent_s[0] = time.monotonic()
                 return False
 
-            try:
-                observer.spin_until(logged, 30.0, expected)
-            except AssertionError as error:  # say what the plant printed instead
-                raise AssertionError(f'{error}; plant:\n{plant.text[-3000:]}') from None
+            observer.spin_until(logged, 30.0, expected, lambda: f'plant:\n{plant.text[-3000:]}')
         bad_wrench = WrenchStamped()
         bad_wrench.header.frame_id = 'camera'
         wrench_pub.publish(bad_wrench)

@@ -97,10 +97,12 @@ def test_torque_watchdog_compensates_gravity_with_damping():
         f'robot.gravity_m_s2:={gravity}',
     )
     try:
-        try:
-            observer.spin_until(lambda: len(states) >= 300, 60.0, '0.3 s of states')
-        except AssertionError as error:  # failed twice here, unexplained: say what was seen
-            raise AssertionError(f'{error}: {len(states)} states; plant:\n{plant.text}') from None
+        observer.spin_until(
+            lambda: len(states) >= 300,
+            60.0,
+            '0.3 s of states',
+            lambda: f'{len(states)} states; plant:\n{plant.text}',
+        )
         observer.spin_until(lambda: 'no command yet' in plant.text, 10.0, 'the watchdog warning')
         q = np.array([s.position for s in states])
         effort = np.array([s.effort for s in states[1:]])
