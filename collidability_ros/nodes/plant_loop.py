@@ -13,8 +13,8 @@ and ROS time are integer nanoseconds [ns], wall time is monotonic seconds [s].
   a command and integrates at once when it answers the pending state. A command older than
   ``command_timeout_s`` (or none) is replaced by the safe command, reported once per episode.
 
-A bounded run (``duration_s`` > 0: simulated time in lockstep, wall time in realtime) logs a
-summary and raises :class:`~.common.RunComplete` when done. Counts and latencies:
+A bounded run (``duration_s`` > 0: simulated time in lockstep, wall time from the first tick in
+realtime) logs a summary and raises :class:`~.common.RunComplete` when done. Counts and latencies:
 :class:`~.timing.PlantAccounting`; ticks and the safe command:
 :class:`~collidability_ros.core.simulation.plant_ticks.PlantTicks`.
 """
@@ -73,7 +73,7 @@ class PlantLoop:
         self.warnings = Warnings(logger)
         self._logger = logger
         self._errors: list[str] = []  # reported since the last diagnostics
-        self._start_wall = time.monotonic()
+        self._start_wall: float | None = None  # [s]: the first tick (a run counts from it)
 
     # -- lockstep --------------------------------------------------------------------------------
 
@@ -109,7 +109,7 @@ class PlantLoop:
         return event
 
     def _advance(self, command: np.ndarray) -> None:
-        if self.ticks.k == 0:
+        if self._start_wall is None:
             self._start_wall = time.monotonic()  # the real-time factor counts from here
         self._step(command)
         if self.ticks.finished:
@@ -119,6 +119,8 @@ class PlantLoop:
 
     def realtime_tick(self, now_ns: int) -> None:
         """A tick begins at ``now_ns`` [ns]: integrate now if the last state went unanswered."""
+        if self._start_wall is None:
+            self._start_wall = time.monotonic()  # a bounded run's wall time counts from here
         if self.account.tick():
             self._realtime_step(now_ns)
 
@@ -182,7 +184,7 @@ class PlantLoop:
         return PlantStatus(level, message, values)
 
     def _finish(self, sim_s: float) -> None:
-        wall_s = time.monotonic() - self._start_wall
+        wall_s = time.monotonic() - (self._start_wall or time.monotonic())
         summary = ', '.join(f'{k}={format_value(v)}' for k, v in self.values().items())
         self._logger.info(
             f'finished: {self.ticks.k} ticks, {sim_s:.3f} s simulated in {wall_s:.3f} s wall '

@@ -72,6 +72,8 @@ class SimulatedPlant(Node):
         self._links = tuple(e.name for e in s.robot.ellipsoids)
         self._draw = s.robot.create_data()
         self._loop = PlantLoop(s, self.get_logger())
+        # Loads the compiled kernels now: in the first tick they would delay it by a second or so
+        s.robot.ellipsoid_kinematics(self._draw, self._loop.ticks.plant.state.q)
         self._published = 0  # realtime: ticks (states published) so far
         self._tuning = LiveParameters(self, PLANT, s, build_plant_settings, PLANT_TUNABLE)
 

@@ -208,7 +208,10 @@ def test_plant_and_tracker_ignore_malformed_input_and_keep_publishing():
     observer = Observer(domain)
     states = observer.record(JointState, 'joint_states', 10)
     obstacles = observer.record(MarkerArray, 'obstacles', 10)
-    plant = NodeProc('simulated_plant', domain, '--params-file', KINEMATIC, *REALTIME)
+    # Unbounded: the test stops it (a bounded run could end before the last bad input).
+    plant = NodeProc(
+        'simulated_plant', domain, '--params-file', KINEMATIC, *REALTIME, '-p', 'duration_s:=0.0'
+    )
     tracker = NodeProc(
         'obstacle_tracker', domain, '--params-file', KINEMATIC, '-p', 'source:=detections'
     )

@@ -95,6 +95,8 @@ def test_torque_watchdog_compensates_gravity_with_damping():
         *REALTIME,
         '-p',
         f'robot.gravity_m_s2:={gravity}',
+        '-p',
+        'duration_s:=0.0',  # unbounded: the test stops it
     )
     try:
         observer.spin_until(

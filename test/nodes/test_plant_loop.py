@@ -117,3 +117,23 @@ def test_a_late_command_is_timed_but_integrated_at_the_next_tick():
     assert loop.ticks.k == 1 and loop.account.latency.count == 1
     loop.realtime_tick(T0 + 2 * TICK_NS)  # missed again, now with that command
     assert loop.ticks.k == 2 and not loop.watchdog.active
+
+
+def test_a_bounded_realtime_run_counts_its_wall_time_from_the_first_tick(monkeypatch):
+    # A node's start-up (loading kernels, a loaded machine) must not eat into the run: a plant
+    # whose first tick came late finished at that tick, after 0 ticks (seen in CI).
+    wall_s = [100.0]
+    monkeypatch.setattr('collidability_ros.nodes.plant_loop.time.monotonic', lambda: wall_s[0])
+    loop, logger = loop_of(timing_mode='realtime', duration_s=0.5)
+    wall_s[0] += 10.0  # the start-up
+    loop.realtime_tick(T0)
+    loop.realtime_published(T0)
+    wall_s[0] += 0.4
+    loop.realtime_tick(T0 + TICK_NS)
+    loop.realtime_published(T0 + TICK_NS)  # 0.4 s after the first tick: still running
+    wall_s[0] += 0.1
+    loop.realtime_tick(T0 + 2 * TICK_NS)
+    with pytest.raises(RunComplete):
+        loop.realtime_published(T0 + 2 * TICK_NS)
+    level, text = logger.lines[-1]
+    assert level == 'info' and text.startswith('finished: 2 ticks') and 'in 0.500 s wall' in text
