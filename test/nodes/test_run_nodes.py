@@ -9,6 +9,7 @@ rmw_cyclonedds_cpp configures itself with nothing set (``check_create_domain()``
 ``collidability_ros.runtime.dds.discovery.rmw_cyclonedds_config(DiscoveryOptions())``).
 """
 
+import contextlib
 import os
 import re
 import signal
@@ -71,7 +72,7 @@ class Script:
         return self.proc.returncode, ''.join(self.lines) + out
 
     def kill(self) -> None:
-        """SIGINT (the script stops its nodes), then SIGKILL if it is still there."""
+        """SIGINT (the script stops its nodes), then SIGKILL to it and the nodes it started."""
         if self.proc.poll() is None:
             self.proc.send_signal(signal.SIGINT)
             try:
@@ -79,6 +80,10 @@ class Script:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
                 self.proc.wait()
+                # Each node is in a session of its own: no signal to the script reaches it.
+                for pid in re.findall(r'started \S+ \(pid (\d+)\)', ''.join(self.lines)):
+                    with contextlib.suppress(ProcessLookupError):
+                        os.kill(int(pid), signal.SIGKILL)
 
 
 def test_lockstep_run_finishes_and_stops_every_node_cleanly():
