@@ -867,7 +867,12 @@ PLANT = NodeSchema(
             "Joint order of a float64_multi_array command (unset: the model's order).",
         ),
         ParamSpec(
-            'duration_s', 'double', 0.0, 'Run length [s]; 0 runs until stopped.', min_value=0.0
+            'duration_s',
+            'double',
+            0.0,
+            'Run length [s]: simulated time in lockstep, wall time from the first state in '
+            'realtime; 0 runs until stopped.',
+            min_value=0.0,
         ),
         _TIMING,
         _BUSY_WAIT,
