@@ -32,3 +32,8 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
 fi
 export PATH="$venv/bin:$PATH"
 export VIRTUAL_ENV="$venv"
+# Python writes the .pyc of what it imports (the install above skips byte-compiling it all). A
+# PYTHONDONTWRITEBYTECODE from the caller (this machine's environment sets it) would make each
+# of the suite's hundreds of processes compile numpy, numba and the rest again: clean-clone
+# pytest 988 s with it, 604 s in a checkout whose venv had its .pyc.
+unset PYTHONDONTWRITEBYTECODE
