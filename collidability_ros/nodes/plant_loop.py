@@ -129,7 +129,7 @@ class PlantLoop:
         self.account.published(t_ns)
         elapsed_s = time.monotonic() - self._start_wall
         if self.settings.duration_s > 0.0 and elapsed_s >= self.settings.duration_s:
-            self._finish(elapsed_s)
+            self._finish(self.ticks.t_ns * 1e-9)  # integrated: below the wall time if ticks lag
 
     def realtime_command(self, t_ns: int, command: np.ndarray, now_ns: int) -> None:
         """A command stamped ``t_ns`` arrived at ``now_ns`` [ns].

@@ -136,4 +136,5 @@ def test_a_bounded_realtime_run_counts_its_wall_time_from_the_first_tick(monkeyp
     with pytest.raises(RunComplete):
         loop.realtime_published(T0 + 2 * TICK_NS)
     level, text = logger.lines[-1]
-    assert level == 'info' and text.startswith('finished: 2 ticks') and 'in 0.500 s wall' in text
+    assert level == 'info' and text.startswith('finished: 2 ticks, 0.002 s simulated in 0.500 s')
+    assert 'real-time factor 0.004' in text  # what was integrated, against the wall time
