@@ -24,7 +24,8 @@ in lockstep, ``/clock``.
   safe command is applied instead. Then ``steps_per_joint_state`` plant steps, next tick. The
   arithmetic is that of :func:`collidability_ros.core.simulation.simulator.simulate`.
 
-With ``duration_s`` > 0 the node exits 0 after that much (simulated or wall) time.
+With ``duration_s`` > 0 the node exits 0 after that much simulated time (lockstep) or wall time
+from its first tick (realtime).
 """
 
 from __future__ import annotations
