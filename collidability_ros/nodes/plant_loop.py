@@ -184,7 +184,7 @@ class PlantLoop:
         return PlantStatus(level, message, values)
 
     def _finish(self, sim_s: float) -> None:
-        wall_s = time.monotonic() - (self._start_wall or time.monotonic())
+        wall_s = time.monotonic() - self._start_wall  # set by the first tick, always before
         summary = ', '.join(f'{k}={format_value(v)}' for k, v in self.values().items())
         self._logger.info(
             f'finished: {self.ticks.k} ticks, {sim_s:.3f} s simulated in {wall_s:.3f} s wall '
