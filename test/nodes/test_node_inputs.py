@@ -221,8 +221,9 @@ def test_plant_and_tracker_ignore_malformed_input_and_keep_publishing():
     order = conv.JointOrder(scenario.plant.robot.joint_names)
     try:
         observer.spin_until(lambda: states and obstacles, 60.0, 'both nodes publishing')
-        # Each bad input is sent once: only after the nodes' readers have matched our writers
-        # (a sample written before the match is lost; seen on a loaded machine).
+        # Bad input only after the nodes' readers have matched our writers (a sample written
+        # before the match is lost; seen on a loaded machine): the bad wrench and detections
+        # are sent once, the bad commands again until the plant logs them (below).
         for pub in (command_pub, wrench_pub, detection_pub):
             observer.spin_until(lambda p=pub: p.get_subscription_count() > 0, 30.0, pub.topic)
 

@@ -56,15 +56,18 @@ class Script:
             text=True,
         )
         self.lines: list[str] = []
+        self.pids: dict[str, int] = {}  # node -> pid, as the script printed them so far
 
     def pid_of(self, node: str) -> int:
         """The pid the script printed for ``node`` (reads lines until it comes)."""
-        for line in self.proc.stdout:
+        while node not in self.pids:
+            line = self.proc.stdout.readline()
+            if not line:  # the script's output ended
+                raise AssertionError(''.join(self.lines))
             self.lines.append(line)
-            found = re.search(rf'started {node} \(pid (\d+)\)', line)
-            if found:
-                return int(found.group(1))
-        raise AssertionError(''.join(self.lines))
+            if found := re.search(r'started (\S+) \(pid (\d+)\)', line):
+                self.pids[found.group(1)] = int(found.group(2))
+        return self.pids[node]
 
     def finish(self, timeout: float = 60.0) -> tuple[int, str]:
         """Exit status and all output."""
@@ -81,9 +84,9 @@ class Script:
                 self.proc.kill()
                 self.proc.wait()
                 # Each node is in a session of its own: no signal to the script reaches it.
-                for pid in re.findall(r'started \S+ \(pid (\d+)\)', ''.join(self.lines)):
+                for pid in self.pids.values():
                     with contextlib.suppress(ProcessLookupError):
-                        os.kill(int(pid), signal.SIGKILL)
+                        os.kill(pid, signal.SIGKILL)
 
 
 def test_lockstep_run_finishes_and_stops_every_node_cleanly():
