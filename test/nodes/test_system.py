@@ -301,7 +301,7 @@ def test_intra_process_delivery_gives_the_same_run_bit_for_bit(lockstep_runs):
 
 def test_intra_process_is_refused_on_rclpy_by_name():
     """The option is the DDS runtime's: under COLLIDABILITY_RUNTIME=rclpy it is an error."""
-    pytest.importorskip('rclpy')
+    pytest.importorskip('rclpy', reason='needs rclpy, from a ROS 2 Jazzy install (not on PyPI)')
     system = NodeProc(
         'collidability_system',
         system_domain(),
