@@ -93,7 +93,13 @@ ROW_PLANE, ROW_SELF, ROW_JOINT_LIMIT = -1, -2, -3
 _ROW_TOLERANCE = 1e-9
 # Regularisation of the cost (relative to the null-space weight 1).
 _EPS = 1e-6
+# DAQP's exit flags (its include/constants.h): optimal, infeasible, and the two with which it
+# stops unfinished on a hard problem (cycling, its iteration limit), seen with near-parallel
+# rows of very different scales: such a problem is solved the relaxed way, which also finds
+# whether it was feasible.
 _DAQP_OK, _DAQP_INFEASIBLE = 1, -1
+_DAQP_UNFINISHED = (-2, -4)
+_DAQP_PRIMAL_TOLERANCE = 1e-6  # its default: a row broken by less is held [m/s]
 # Weight of the shared slack's square against the cost's largest diagonal entry.
 _SLACK_WEIGHT = 1e4
 _DAQP_ACTIVE_LOWER = 3  # a constraint's sense: in the working set, at its lower bound
@@ -1011,8 +1017,8 @@ def _solve(kernels, H, f, C, hi, lo, m, relaxed) -> tuple[np.ndarray, bool]:
     """``min 1/2 x^T H x + f^T x`` s.t. ``lo <= [x; C x] <= hi``, by DAQP: (x, infeasible).
 
     The simple bounds on x and the rows after the first ``m`` (the law's own) stay hard. When
-    the hard problem has no solution, two steps, the first one's worst excess kept by the
-    second:
+    the hard problem has no solution (or DAQP stops on it unfinished), two steps, the first
+    one's worst excess kept by the second:
 
     1. the first m rows share one slack t >= 0, ``C x - t <= hi``, whose square is weighted far
        above the cost: the least worst excess ``t*`` within the bounds
@@ -1030,13 +1036,15 @@ def _solve(kernels, H, f, C, hi, lo, m, relaxed) -> tuple[np.ndarray, bool]:
     ``relaxed``: the problem given is step 1's already (the hard one is infeasible for certain,
     :func:`._safety_kernels.filter_problem`).
     """
+    unfinished = False
     if relaxed:
         shared, n = (H, f, C, hi, lo), len(f) - 1
     else:
         x, _, flag, _ = daqp.solve(H, f, C, hi, lo)
         if flag == _DAQP_OK:
             return np.ascontiguousarray(x, dtype=np.float64), False
-        if flag != _DAQP_INFEASIBLE:
+        unfinished = flag in _DAQP_UNFINISHED
+        if flag != _DAQP_INFEASIBLE and not unfinished:
             raise NumericalError(
                 f'safety filter: the QP solver (DAQP) failed with exit flag {flag}'
             )
@@ -1056,4 +1064,7 @@ def _solve(kernels, H, f, C, hi, lo, m, relaxed) -> tuple[np.ndarray, bool]:
         x, _, flag, _ = daqp.solve(*own)
         if flag == _DAQP_OK:
             x_t = x
-    return np.ascontiguousarray(x_t[:n], dtype=np.float64), True
+    x = np.ascontiguousarray(x_t[:n], dtype=np.float64)
+    if unfinished:  # infeasible only if the relaxed command still breaks a row
+        return x, m > 0 and bool(np.max(C[:m] @ x - hi[n : n + m]) > _DAQP_PRIMAL_TOLERANCE)
+    return x, True

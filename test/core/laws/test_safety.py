@@ -376,3 +376,69 @@ def test_the_controller_without_a_sphere_near_is_the_law_bit_for_bit():
         assert np.array_equal(a.command, b.command)
         assert a.safety is None and b.safety.status == STATUS_NONE
         q = pin.integrate(robot.model, q, a.command * 0.004)
+
+
+# A hard problem on which DAQP stops cycling (exit flag -2), captured from the Panda sweep's
+# dynamic scene 12 with the conventional measure and the filter: 21 sphere and self rows, some
+# near parallel and three orders of magnitude apart in scale, then the law's 7 two-sided rows.
+_CYCLING = Path(__file__).parent / 'data' / 'daqp_cycles.npz'
+_CYCLING_ROWS = 21
+
+
+def test_a_problem_daqp_cycles_on_is_solved_the_relaxed_way_within_the_bounds():
+    import daqp
+
+    from collidability_ros.core.laws import safety
+
+    p = np.load(_CYCLING)
+    H, f, C, hi, lo = (p[k] for k in ('H', 'f', 'C', 'hi', 'lo'))
+    n = len(f)
+    assert daqp.solve(H, f, C, hi, lo)[2] == -2  # the case this test is about
+    # proxsuite (independent) finds the hard problem infeasible.
+    rows = np.vstack([np.eye(n), C])
+    qp = proxsuite.proxqp.dense.QP(n, 0, len(lo))
+    qp.init(H, f, None, None, rows, np.maximum(lo, -1e20), np.minimum(hi, 1e20))
+    qp.solve()
+    assert qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE
+    x, infeasible = safety._solve(safety._safety_kernels(), H, f, C, hi, lo, _CYCLING_ROWS, False)
+    assert infeasible
+    assert np.all(x >= lo[:n] - 1e-9) and np.all(x <= hi[:n] + 1e-9)
+    law_rows = C[_CYCLING_ROWS:] @ x
+    assert np.all(law_rows >= lo[n + _CYCLING_ROWS :] - 1e-6)
+    assert np.all(law_rows <= hi[n + _CYCLING_ROWS :] + 1e-6)
+
+
+@pytest.mark.parametrize('flag', [-2, -4])
+def test_a_feasible_problem_daqp_stops_on_unfinished_is_still_solved_exactly(monkeypatch, flag):
+    """DAQP cycling or at its iteration limit on a problem that has a solution: the optimum."""
+    import daqp
+
+    from collidability_ros.core.laws import safety
+
+    robot, filt = _filter()
+    q = _panda().plant.q0
+    nv = robot.nv
+    v_max = np.full(nv, 1.0)
+    # Two rows the law's command breaks and a command within the bounds can hold.
+    A = np.zeros((2, nv))
+    A[0, 1], A[1, 2], A[1, 3] = 1.0, 1.0, 1.0
+    b = np.array([-0.3, 0.4])
+    rows = SafetyRows(A, b, np.full(2, 0.01), np.arange(2), np.zeros(2, int), 0.01)
+    nominal = np.array([0.2, 0.5, 0.6, 0.5, -0.1, 0.0, 0.3])
+    J, P = _law_inputs(robot, q)
+    calls = []
+
+    def first_unfinished(*args):
+        calls.append(len(args[1]))
+        out = daqp.solve(*args)
+        return (out[0], out[1], flag, out[3]) if len(calls) == 1 else out
+
+    solver = type('Daqp', (), {'solve': staticmethod(first_unfinished)})
+    monkeypatch.setattr(safety, 'daqp', solver)
+    out = filt.filter_velocity(rows, nominal, -v_max, v_max, J, P)
+    assert len(calls) >= 2 and calls[0] == nv  # the hard problem first, then the relaxed one
+    assert not out.infeasible and out.status == STATUS_DECELERATE
+    assert np.all(A @ out.command - b <= 1e-7)
+    H = filt.config.task_weight * J.T @ J + P.T @ P + 1e-6 * np.eye(nv)
+    x, _ = _proxsuite(H, -H @ nominal, A, b, -v_max, v_max)
+    assert np.allclose(out.command, x, atol=1e-5)
