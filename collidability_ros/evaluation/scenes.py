@@ -9,7 +9,10 @@ parameter file per law, the measures and gain factors to run, and the distributi
   task-only motion, no link-obstacle clearance below ``start.clearance_min_m`` at t = 0,
   (optionally) no two link ellipsoids that may collide closer than
   ``start.self_clearance_min_m`` (exact distances, :mod:`~collidability_ros.core.
-  measures.self_collision`), and no link below the base file's keep-out plane, if it has one;
+  measures.self_collision`), (optionally) no two collision objects of the robot's real
+  geometry closer than ``start.geometry_self_clearance_min_m`` (the convex hulls and pairs the
+  run's metrics judge, :mod:`~collidability_ros.core.model.geometry`), and no link below the
+  base file's keep-out plane, if it has one;
 - a feasible path: the task-only motion (the roll-out below) ends on the path's end, keeps
   every bounded joint ``start.joint_margin_rad`` inside its limits, needs at most
   ``start.task_speed_max_fraction`` of the kinematic law's joint speed bound (at the path's
@@ -52,6 +55,7 @@ from ..core.exceptions import ConfigError
 from ..core.measures.conventional import clearances
 from ..core.measures.plane import ellipsoid_plane_distance
 from ..core.measures.self_collision import ellipsoid_pair_distances, self_collision_pairs
+from ..core.model.geometry import RobotGeometry, geometry_of
 from ..core.model.obstacles import SphereObstacles
 from ..core.model.robot import RobotModel
 
@@ -150,6 +154,9 @@ class SweepSpec:
         self_clearance_min_m: Lowest distance between two link ellipsoids that may collide
             (the base file's self-collision pairs, else links not on adjacent joints) [m];
             ``None`` disables the check.
+        geometry_self_clearance_min_m: Lowest self-clearance of the robot's real collision
+            geometry at t = 0: the convex hulls and object pairs of the base file's plant robot
+            that the run's metrics judge (``min_self_clearance_m``) [m]; ``None`` disables it.
         max_draws: Draws per scene before giving up.
         task_speed_max_fraction: Largest |qdot_i| / qdot_max_i of the task-only motion at the
             path's constant velocity (the kinematic base file's bound); ``None``: no check.
@@ -179,6 +186,7 @@ class SweepSpec:
     clearance_min_m: float
     joint_margin_rad: float
     self_clearance_min_m: float | None
+    geometry_self_clearance_min_m: float | None
     max_draws: int
     task_speed_max_fraction: float | None
     task_torque_max_fraction: float | None
@@ -306,6 +314,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     path_section = _get(s, 'path', 'sweep')
     obstacles = _get(s, 'obstacles', 'sweep')
     self_clearance = start.get('self_clearance_min_m', None)
+    geometry_self_clearance = start.get('geometry_self_clearance_min_m', None)
     max_draws = start.get('max_draws', 200)
     if not isinstance(max_draws, int) or max_draws < 1:
         raise ConfigError('sweep.start.max_draws', max_draws, 'a whole number >= 1')
@@ -354,6 +363,9 @@ def load_sweep(path: str | Path) -> SweepSpec:
         self_clearance_min_m=None
         if self_clearance is None
         else _positive(self_clearance, 'sweep.start.self_clearance_min_m', True),
+        geometry_self_clearance_min_m=None
+        if geometry_self_clearance is None
+        else _positive(geometry_self_clearance, 'sweep.start.geometry_self_clearance_min_m', True),
         max_draws=max_draws,
         **fractions,
         path_direction=_choice(path_section, 'direction', 'sweep.path', DIRECTIONS, 'sphere'),
@@ -633,12 +645,35 @@ def _self_pairs(spec: SweepSpec) -> tuple[tuple[int, int], ...]:
     return self_collision_pairs(robot.model, robot.ellipsoids)
 
 
-def _start_clear(spec: SweepSpec, kin, obstacles: SphereObstacles, pairs) -> bool:
-    """Spheres, other links and the keep-out plane (if the base file has one) clear at t = 0."""
+def _real_geometry(spec: SweepSpec) -> RobotGeometry | None:
+    """The geometry the start's real self-clearance is checked on, if the sweep asks for it."""
+    if spec.geometry_self_clearance_min_m is None:
+        return None
+    geometry = geometry_of(base_scenario(spec.base[0]).plant.robot)
+    if geometry is None:
+        raise ConfigError(
+            'sweep.start.geometry_self_clearance_min_m',
+            spec.geometry_self_clearance_min_m,
+            'null for a robot without collision geometry',
+            str(spec.path),
+        )
+    return geometry
+
+
+def _start_clear(spec: SweepSpec, kin, obstacles: SphereObstacles, pairs, real=None) -> bool:
+    """Spheres, other links and the keep-out plane (if the base file has one) clear at t = 0.
+
+    ``real``: ``(geometry, q0)`` to check the real geometry's self-clearance on.
+    """
     if np.min(clearances(kin, obstacles).distance_m) < spec.clearance_min_m:
         return False
     if spec.self_clearance_min_m is not None and pairs:
         if np.min(ellipsoid_pair_distances(kin, pairs)[0]) < spec.self_clearance_min_m:
+            return False
+    if real is not None and real[0].self_pairs:
+        geometry, q0 = real
+        distances = geometry.self_clearances(geometry.placements(q0))
+        if np.min(distances) < spec.geometry_self_clearance_min_m:
             return False
     plane = getattr(base_scenario(spec.base[0]).controller.controller, 'plane', None)
     if plane is not None:
@@ -658,6 +693,7 @@ def sample_scene(spec: SweepSpec, seed: int, index: int) -> Scene:
     data = robot.create_data()
     low, high = _joint_bounds(robot, spec.joint_margin_rad)
     pairs = _self_pairs(spec)
+    real = _real_geometry(spec)
     aim = _aim_indices(spec, robot)
     redraws = {'collision': 0, 'singular': 0, 'limit': 0}
     for _ in range(spec.max_draws):
@@ -704,7 +740,7 @@ def sample_scene(spec: SweepSpec, seed: int, index: int) -> Scene:
             misses.append(float(miss))
         obstacles = SphereObstacles(p_WO, v_WO, radius)
         kin0 = robot.ellipsoid_kinematics(data, q0)
-        if not _start_clear(spec, kin0, obstacles, pairs):
+        if not _start_clear(spec, kin0, obstacles, pairs, None if real is None else (real, q0)):
             redraws['collision'] += 1
             continue
         return Scene(

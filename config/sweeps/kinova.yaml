@@ -20,6 +20,7 @@ sweep:
     clearance_min_m: 0.1         # spheres start clear of every link (time to react)
     joint_margin_rad: 0.2        # start and task-only path this far inside the limits
     self_clearance_min_m: 0.0    # the base file's SRDF pairs
+    geometry_self_clearance_min_m: 0.0  # and on the real geometry (what the metrics judge)
     task_speed_max_fraction: 0.5   # task-only max |qdot_i| / URDF speed bound along the path
     task_torque_max_fraction: 0.6  # task-only rest-to-rest max |tau_i| / URDF effort
     max_draws: 1000

@@ -21,6 +21,9 @@ sweep:
     # The base start already has SRDF-enabled wrist ellipsoids overlapping (up to 5 cm, a fit
     # artefact), so a start check would reject every draw: off.
     self_clearance_min_m: null
+    # On the real geometry instead (the hulls and SRDF pairs the run's metrics judge): no start
+    # already in self-collision (without it 8 of the first 188 scenes were).
+    geometry_self_clearance_min_m: 0.0
     task_speed_max_fraction: 0.5   # task-only max |qdot_i| / URDF speed bound along the path
     task_torque_max_fraction: 0.6  # task-only rest-to-rest max |tau_i| / URDF effort
     max_draws: 1000

@@ -20,6 +20,7 @@ from collidability_ros.core.measures.self_collision import (
     ellipsoid_pair_distances,
     self_collision_pairs,
 )
+from collidability_ros.core.model.geometry import geometry_of
 from collidability_ros.evaluation.runner import RunKey, build_scenario, planned_runs, run_one
 from collidability_ros.evaluation.scenes import (
     base_scenario,
@@ -187,11 +188,43 @@ def test_spheres_are_aimed_at_the_named_links_only(tmp_path):
         {'obstacles': {'aim_links': ['link1', 'link1']}},
         {'start': {'task_speed_max_fraction': -0.5}},
         {'start': {'task_torque_max_fraction': 0}},
+        {'start': {'geometry_self_clearance_min_m': -0.01}},
     ],
 )
 def test_invalid_sweep_files_are_rejected(tmp_path, change):
     with pytest.raises(ConfigError):
         load_sweep(write_sweep(tmp_path, **change))
+
+
+_UR5_SWEEP = Path(__file__).resolve().parents[2] / 'config' / 'sweeps' / 'ur5.yaml'
+
+
+def _real_self_clearance(spec, scene) -> float:
+    """The start's self-clearance on the metrics' geometry (hulls, SRDF pairs) [m]."""
+    geometry = geometry_of(base_scenario(spec.base[0]).plant.robot)
+    return float(np.min(geometry.self_clearances(geometry.placements(np.array(scene.q0)))))
+
+
+def test_starts_in_self_collision_on_the_real_geometry_are_redrawn():
+    """UR5 scene 53 drew a start whose hulls overlap; with the check its start is clear."""
+    spec = load_sweep(_UR5_SWEEP)
+    assert spec.geometry_self_clearance_min_m == 0.0
+    unchecked = sample_scene(dataclasses.replace(spec, geometry_self_clearance_min_m=None), 0, 53)
+    assert _real_self_clearance(spec, unchecked) < 0.0  # what the check is for
+    checked = sample_scene(spec, 0, 53)
+    assert _real_self_clearance(spec, checked) >= 0.0
+    assert checked.redraws['collision'] > unchecked.redraws['collision']
+    # A start that passes is the same scene with or without the check.
+    assert sample_scene(spec, 0, 0) == sample_scene(
+        dataclasses.replace(spec, geometry_self_clearance_min_m=None), 0, 0
+    )
+
+
+@settings(max_examples=5, deadline=None)
+@given(index=st.integers(0, 10_000), level=st.floats(0.0, 0.01))
+def test_every_start_keeps_the_real_self_clearance_asked(index, level):
+    spec = dataclasses.replace(load_sweep(_UR5_SWEEP), geometry_self_clearance_min_m=level)
+    assert _real_self_clearance(spec, sample_scene(spec, 1, index)) >= level
 
 
 def test_impossible_start_conditions_name_the_sweep(tmp_path):
