@@ -26,6 +26,7 @@ from pathlib import Path
 import shutil
 import subprocess
 import sys
+import sysconfig
 import tempfile
 import time
 
@@ -88,6 +89,20 @@ def _check_imports_the_copy(tree: Path, env: dict[str, str]) -> None:
     where = Path(out.stdout.strip() or '/nowhere').resolve()
     if not where.is_relative_to(tree.resolve()):
         raise SystemExit(f'error: the copy imports {where}, not itself: {out.stderr}')
+
+
+def _compile_site_packages() -> None:
+    """Byte-compile the environment's packages once (the runs below write no ``.pyc``).
+
+    The copies run with PYTHONDONTWRITEBYTECODE (a mutated file copied with its old
+    modification time and size would load its stale ``.pyc``); without the environment's own
+    ``.pyc`` every process of every mutation would compile numpy, numba and the rest again.
+    """
+    env = {k: v for k, v in os.environ.items() if k != 'PYTHONDONTWRITEBYTECODE'}
+    purelib, platlib = sysconfig.get_paths()['purelib'], sysconfig.get_paths()['platlib']
+    for path in dict.fromkeys((purelib, platlib)):
+        command = [sys.executable, '-m', 'compileall', '-q', '-j', '0', path]
+        subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL)
 
 
 def _compile_kernels(tree: Path, env: dict[str, str]) -> None:
@@ -172,6 +187,7 @@ def main(argv: list[str] | None = None) -> int:
         _copy_tree(REPO, base)
         env = _environment(base)
         _check_imports_the_copy(base, env)
+        _compile_site_packages()
         _compile_kernels(base, env)
         broken: set[tuple[str, ...]] = set()
         if not args.no_baseline:
