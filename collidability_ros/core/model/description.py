@@ -43,6 +43,10 @@ __all__ = [
     'paper_arm_urdf_path',
 ]
 
+# Loaded geometry models by URDF text, geometry kind and model (build_geometry).
+_GEOMETRIES: dict[tuple, pin.GeometryModel] = {}
+_GEOMETRIES_MAX = 16
+
 
 def paper_arm_urdf_path() -> Path:
     """Path of the shipped URDF of the paper's four-link spatial arm."""
@@ -275,8 +279,20 @@ class RobotDescription:
     def build_geometry(
         self, model: pin.Model, kind: pin.GeometryType = pin.GeometryType.COLLISION
     ) -> pin.GeometryModel:
-        """The collision (or visual) geometry of :meth:`build_model`'s model."""
-        try:
-            return pin.buildGeomFromUrdfString(model, self.urdf_xml, kind)
-        except (RuntimeError, ValueError) as err:
-            raise ModelError(f'cannot load the geometry of {self.urdf_path}: {err}') from err
+        """The collision (or visual) geometry of :meth:`build_model`'s model.
+
+        Each URDF's meshes are loaded once per process (a controller and its plant load the
+        same ones; 0.6 s for the Kinova's): later calls get a copy of the loaded model (its
+        objects and placements are the copy's own; the meshes, never modified, are shared).
+        """
+        key = (self.urdf_xml, int(kind), tuple(model.names), tuple(f.name for f in model.frames))
+        loaded = _GEOMETRIES.get(key)
+        if loaded is None:
+            try:
+                loaded = pin.buildGeomFromUrdfString(model, self.urdf_xml, kind)
+            except (RuntimeError, ValueError) as err:
+                raise ModelError(f'cannot load the geometry of {self.urdf_path}: {err}') from err
+            if len(_GEOMETRIES) >= _GEOMETRIES_MAX:
+                _GEOMETRIES.clear()
+            _GEOMETRIES[key] = loaded
+        return loaded.copy()

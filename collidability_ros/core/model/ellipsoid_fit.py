@@ -35,6 +35,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from .._compiled import lazy_kernels
 from ..exceptions import ConfigError, ModelError
 from .ellipsoid import LinkEllipsoid
 
@@ -50,6 +51,8 @@ __all__ = [
     'enclosing_prolate',
     'fit_link_ellipsoids',
 ]
+
+kernels = lazy_kernels(__package__)
 
 GROUPINGS = ('link', 'joint', 'object')
 _RING = 32  # sides of the polygon that replaces a circle (circumscribed, so it contains it)
@@ -243,31 +246,9 @@ def mvee(points: np.ndarray, tolerance: float = 3e-3, max_iterations: int = 2000
     if n <= d:
         raise ModelError(f'an enclosing ellipsoid needs at least {d + 1} points, got {n}')
     Qt = np.column_stack((P, np.ones(n)))  # lifted points as rows, (n, d + 1)
-    u = np.full(n, 1.0 / n)
-    for _ in range(max_iterations):
-        X = (Qt.T * u) @ Qt
-        try:
-            X_inv = np.linalg.inv(X)
-        except np.linalg.LinAlgError as err:
-            raise ModelError(f'points are degenerate (flat) for an ellipsoid: {err}') from err
-        M = np.sum((Qt @ X_inv) * Qt, axis=1)  # q_i^T X^-1 q_i
-        j = int(np.argmax(M))
-        forward = M[j] / (d + 1.0) - 1.0
-        # Away step (Todd and Yildirim): take weight off the support point deepest inside.
-        support = np.flatnonzero(u > 0.0)
-        k = int(support[np.argmin(M[support])])
-        away = 1.0 - M[k] / (d + 1.0)
-        if forward <= tolerance and away <= tolerance:
-            break
-        if away > forward and M[k] > 1.0 and u[k] < 1.0:
-            step = min((d + 1.0 - M[k]) / ((d + 1.0) * (M[k] - 1.0)), u[k] / (1.0 - u[k]))
-            u = (1.0 + step) * u
-            u[k] -= step
-            u[k] = max(u[k], 0.0)
-        else:
-            step = (M[j] - d - 1.0) / ((d + 1.0) * (M[j] - 1.0))
-            u = (1.0 - step) * u
-            u[j] += step
+    u = np.empty(n)
+    if kernels().khachiyan_weights(Qt, float(tolerance), int(max_iterations), u) < 0:
+        raise ModelError('points are degenerate (flat) for an ellipsoid')
     c = P.T @ u
     cov = (P.T * u) @ P - np.outer(c, c)
     A = np.linalg.inv(cov) / d

@@ -154,3 +154,21 @@ def test_description_builds_the_same_model_as_pinocchio():
     theirs = pin.buildModelFromUrdf(str(path))
     assert list(ours.names) == list(theirs.names)
     assert (ours.nq, ours.nv) == (theirs.nq, theirs.nv)
+
+
+def test_geometry_loaded_once_is_given_out_as_copies_equal_to_a_fresh_load():
+    path = NAMED_ROBOTS['ur5'].urdf_path()
+    description = RobotDescription.load(path)
+    model = description.build_model()
+    first = description.build_geometry(model)
+    first.geometryObjects[1].placement.translation[:] += 1.0  # a caller's change stays its own
+    second = description.build_geometry(model)
+    fresh = pin.buildGeomFromUrdfString(model, description.urdf_xml, pin.GeometryType.COLLISION)
+    assert [o.name for o in second.geometryObjects] == [o.name for o in fresh.geometryObjects]
+    for ours, theirs in zip(second.geometryObjects, fresh.geometryObjects, strict=True):
+        assert ours.placement.isApprox(theirs.placement)
+        assert ours.parentJoint == theirs.parentJoint and ours.parentFrame == theirs.parentFrame
+    assert not first.geometryObjects[1].placement.isApprox(second.geometryObjects[1].placement)
+    # The visual geometry is another load.
+    visual = description.build_geometry(model, pin.GeometryType.VISUAL)
+    assert visual.ngeoms > 0

@@ -5,12 +5,14 @@ from pathlib import Path
 import coal
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from khachiyan_reference import khachiyan_weights_reference
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.core.model.ellipsoid_fit import (
+    convex_hull_points,
     convex_hull_volume,
     enclosing_prolate,
     fit_link_ellipsoids,
@@ -69,6 +71,19 @@ def test_mvee_contains_every_point_and_is_no_bigger_than_the_box_ellipsoid(point
     half = 0.5 * (local.max(axis=0) - local.min(axis=0))
     # (Khachiyan stops at a (1 + 3e-3)-approximation: volume within 1.003^(3/2) of optimal.)
     assert e.volume_m3 <= 4 / 3 * np.pi * np.prod(np.sqrt(3) * half) * 1.003**1.5
+
+
+@settings(max_examples=40, deadline=None)
+@given(clouds())
+def test_mvee_is_the_plain_numpy_iterations(points):
+    """The compiled iteration against khachiyan_reference.py's, written out with numpy."""
+    e = mvee(points)
+    P = convex_hull_points(points)
+    center, A = khachiyan_weights_reference(P)
+    diff = points - center
+    A = A / np.max(np.einsum('ij,jk,ik->i', diff, A, diff))
+    assert np.allclose(e.center, center, rtol=0, atol=1e-9 * np.abs(points).max())
+    assert np.allclose(e.shape_matrix, A, rtol=1e-8, atol=0)
 
 
 @settings(max_examples=60, deadline=None)
