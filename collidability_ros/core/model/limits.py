@@ -45,6 +45,7 @@ so a joint can always stop before its limit if the torques can produce that dece
 from __future__ import annotations
 
 from dataclasses import dataclass
+import weakref
 
 import numpy as np
 import pinocchio as pin
@@ -175,8 +176,15 @@ def _scalar(name: str, value) -> float:
         raise ConfigError(name, value, 'a number') from None
 
 
-def _joint_kinds(model: pin.Model) -> list[tuple[int, int, int]]:
-    """(idx_q, idx_v, nq) per actuated joint; ModelError for an unsupported joint kind."""
+def _joint_kinds(model: pin.Model) -> tuple[tuple[int, int, int], ...]:
+    """(idx_q, idx_v, nq) per actuated joint; ModelError for an unsupported joint kind.
+
+    Read once per model object (its joints do not change) and kept while the model lives: the
+    control loop asks for them every tick.
+    """
+    cached = _KINDS.get(id(model))
+    if cached is not None and cached[0]() is model:
+        return cached[1]
     kinds = []
     for joint in model.joints[1:]:
         if joint.nv == 1 and joint.nq in (1, 2):
@@ -186,7 +194,13 @@ def _joint_kinds(model: pin.Model) -> list[tuple[int, int, int]]:
                 f'unsupported joint kind {joint.shortname()} (nq={joint.nq}, nv={joint.nv}): '
                 'joint limits support 1-DoF revolute/prismatic and continuous joints'
             )
-    return kinds
+    key = id(model)
+    _KINDS[key] = (weakref.ref(model, lambda _ref: _KINDS.pop(key, None)), tuple(kinds))
+    return _KINDS[key][1]
+
+
+# Joint kinds by model object (id, with a weak reference that drops the entry with the model).
+_KINDS: dict[int, tuple[weakref.ref, tuple[tuple[int, int, int], ...]]] = {}
 
 
 def continuous_joint_mask(model: pin.Model) -> np.ndarray:

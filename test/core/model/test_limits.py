@@ -41,6 +41,23 @@ def test_kinova_continuous_joints_are_angles_and_unbounded():
     np.testing.assert_array_equal(limits.position_bounded, ~mask)
 
 
+def test_joint_coordinates_follow_each_model_object_even_when_its_memory_is_reused():
+    """Joint kinds are read once per model object: a new model never gets an old one's."""
+    kinova = ROBOTS / 'kinova_description/robots/kinova.urdf'
+    ur5 = ROBOTS / 'ur_description/urdf/ur5_robot.urdf'
+    expected = {kinova: [True, False, False, True, False, True], ur5: [False] * 6}
+    ids = set()
+    for k in range(12):  # models dropped at once: their ids are soon given out again
+        path = (kinova, ur5)[k % 2]
+        model = pin.buildModelFromUrdf(str(path))
+        ids.add(id(model))
+        np.testing.assert_array_equal(continuous_joint_mask(model), expected[path])
+        q = pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq))
+        assert joint_positions(model, q).shape == (model.nv,)
+        del model
+    assert len(ids) < 12  # the case this test is about did happen
+
+
 def test_panda_limits_match_the_urdf_text():
     model = _model('panda_description/urdf/panda.urdf')
     limits = limits_from_model(model)
