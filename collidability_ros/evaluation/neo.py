@@ -559,7 +559,7 @@ def simulate_neo(scenario: Scenario, minimum_only: bool = False) -> tuple[RunRes
             R_WE=H_WE[:, :3, :3].copy(),
             controller_step_us=step_us,
         )
-    put_ellipsoid_clearances(rec, robot, radii, minimum_only)
+    put_ellipsoid_clearances(rec, robot, radii)
     stats = {
         'neo_qp_failed_ticks': failed,
         'neo_active_ticks': active,

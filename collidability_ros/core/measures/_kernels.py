@@ -24,6 +24,7 @@ from .._kernel_math import (
     _IV,
     _M,
     _OPTIONS,
+    _T3,
     _V,
     _add,
     _col,
@@ -61,6 +62,7 @@ __all__ = [
     'capsule_gaps',
     'pair_distance_rows',
     'barrier_sum',
+    'ellipsoid_sphere_distances',
 ]
 
 # Region codes (must equal collidability.Region).
@@ -646,3 +648,94 @@ def barrier_sum(d, rows, eps, h0, gradient):
         for q in range(gradient.shape[0]):
             gradient[q] += dc * rows[k, q]
     return total
+
+
+# --- exact ellipsoid-sphere distances (conventional.clearances) ---------------------------------
+
+# Bisection steps of the ellipse root: enough to reach adjacent doubles from any bracket.
+_ROOT_STEPS = 1100
+
+
+@_helper
+def _ellipse_root(r0, z0, z1, g):
+    """Root s of ``(r0 z0 / (s + r0))^2 + (z1 / (s + 1))^2 = 1`` by bisection (Eberly)."""
+    n0 = r0 * z0
+    s0 = z1 - 1.0
+    s1 = 0.0 if g < 0.0 else math.sqrt(n0 * n0 + z1 * z1) - 1.0
+    s = 0.0
+    for _ in range(_ROOT_STEPS):
+        s = 0.5 * (s0 + s1)
+        if s == s0 or s == s1:
+            break
+        ratio0 = n0 / (s + r0)
+        ratio1 = z1 / (s + 1.0)
+        g = ratio0 * ratio0 + ratio1 * ratio1 - 1.0
+        if g > 0.0:
+            s0 = s
+        elif g < 0.0:
+            s1 = s
+        else:
+            break
+    return s
+
+
+@_helper
+def _nearest_on_ellipse(e0, e1, y0, y1):
+    """Nearest point of the ellipse ``(x0/e0)^2 + (x1/e1)^2 = 1`` to ``(y0, y1)``.
+
+    ``e0 >= e1 > 0``, ``y0, y1 >= 0``, inside or outside (D. Eberly, "Distance from a point to
+    an ellipse, an ellipsoid, or a hyperellipsoid", Geometric Tools, 2013).
+    """
+    if y1 > 0.0:
+        if y0 > 0.0:
+            z0, z1 = y0 / e0, y1 / e1
+            g = z0 * z0 + z1 * z1 - 1.0
+            if g != 0.0:
+                r0 = (e0 / e1) * (e0 / e1)
+                s = _ellipse_root(r0, z0, z1, g)
+                return r0 * y0 / (s + r0), y1 / (s + 1.0)
+            return y0, y1
+        return 0.0, e1
+    numer0, denom0 = e0 * y0, e0 * e0 - e1 * e1
+    if numer0 < denom0:
+        xde0 = numer0 / denom0
+        return e0 * xde0, e1 * math.sqrt(1.0 - xde0 * xde0)
+    return e0, 0.0
+
+
+@njit(types.void(_IM, _IT3, _IV, _IV, _IM, _IV, _M, _T3, _T3), **_OPTIONS)
+def ellipsoid_sphere_distances(p_WC, R_WE, a, b, p_WO, radius, distance, normal, nearest):
+    """Signed distance of each link spheroid ``(a, b, b)`` to each sphere, exact.
+
+    Writes ``distance`` (L, N) [m] (negative in penetration), ``normal`` (L, N, 3): the
+    spheroid's outward unit normal at ``nearest`` (L, N, 3), its surface point nearest to the
+    sphere's centre (outside, the direction from it to the centre; inside, from the centre to
+    it). The spheroid's axis of revolution is its frame's x axis; the centre's distance to the
+    surface reduces to a point and an ellipse in the plane of that axis.
+    """
+    for i in range(p_WC.shape[0]):
+        R = R_WE[i]
+        ai, bi = a[i], b[i]
+        for j in range(p_WO.shape[0]):
+            local = _rot_t(R, (p_WO[j, 0] - p_WC[i, 0], p_WO[j, 1] - p_WC[i, 1],
+                               p_WO[j, 2] - p_WC[i, 2]))  # fmt: skip
+            u, v, w = local[0], local[1], local[2]
+            rho = math.sqrt(v * v + w * w)
+            cy, cz = (v / rho, w / rho) if rho > 0.0 else (1.0, 0.0)
+            if ai >= bi:
+                axial, radial = _nearest_on_ellipse(ai, bi, abs(u), rho)
+            else:
+                radial, axial = _nearest_on_ellipse(bi, ai, rho, abs(u))
+            if u < 0.0:
+                axial = -axial
+            gap = math.sqrt((axial - u) * (axial - u) + (radial - rho) * (radial - rho))
+            if (u / ai) * (u / ai) + (rho / bi) * (rho / bi) < 1.0:
+                gap = -gap
+            distance[i, j] = gap - radius[j]
+            n0, n1 = axial / (ai * ai), radial / (bi * bi)
+            scale = 1.0 / math.sqrt(n0 * n0 + n1 * n1)
+            n_W = _rot(R, (n0 * scale, n1 * scale * cy, n1 * scale * cz))
+            p_W = _rot(R, (axial, radial * cy, radial * cz))
+            for k in range(3):
+                normal[i, j, k] = n_W[k]
+                nearest[i, j, k] = p_WC[i, k] + p_W[k]

@@ -1,23 +1,29 @@
 """The conventional measure: sum over pairs of the inverse exact minimum distance.
 
-Distances between each link ellipsoid and each obstacle sphere are exact, from coal (the
-collision library that ships with Pinocchio). :func:`clearances` is also what safety checks and
-metrics use: the expanded-ellipsoid test of the collidability measure is not conservative.
+Distances between each link ellipsoid and each obstacle sphere are exact (closed form up to a
+bisection, compiled). :func:`clearances` is also what safety checks and metrics use: the
+expanded-ellipsoid test of the collidability measure is not conservative.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import coal
 import numpy as np
 
-from ..model.geometry import _REQUEST
+from .._compiled import as_kernel_array, call_kernel, lazy_kernels
 from ..model.obstacles import SphereObstacles
 from ..model.robot import EllipsoidKinematics
 from .collidability import MeasureResult, PairDetails, Region
 
-__all__ = ['ConventionalParams', 'Clearances', 'clearances', 'conventional']
+__all__ = ['ConventionalParams', 'Clearances', 'clearances', 'clearance_series', 'conventional']
+
+kernels = lazy_kernels(__package__)
+
+# The permutation symbol: (a x b)_i = eps_ijk a_j b_k (one einsum instead of np.cross's moves).
+_LEVI_CIVITA = np.zeros((3, 3, 3))
+for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _LEVI_CIVITA[_i, _j, _k], _LEVI_CIVITA[_i, _k, _j] = 1.0, -1.0
 
 
 @dataclass(frozen=True)
@@ -46,50 +52,58 @@ class Clearances:
     p_W_link: np.ndarray
 
 
-_REQUEST.gjk_max_iterations = 512
-
-
 def clearances(kin: EllipsoidKinematics, obstacles: SphereObstacles) -> Clearances:
-    """Exact ellipsoid-sphere distances for every pair (coal, one call a pair)."""
+    """Exact ellipsoid-sphere distances for every pair.
+
+    Each sphere's centre against each link's spheroid, in closed form up to one root found by
+    bisection (:func:`._kernels.ellipsoid_sphere_distances`): distances agree with coal's GJK
+    to 2e-10 m when apart and are exact in penetration, where coal's EPA was off by up to
+    10 cm on the Panda's link ellipsoids (checked against a dense surface sampling).
+    """
     n_links, n_obs = len(kin.a), obstacles.count
     distance = np.empty((n_links, n_obs))
-    normal = np.zeros((n_links, n_obs, 3))
-    nearest = np.zeros((n_links, n_obs, 3))
-    spheres = [coal.Sphere(float(r)) for r in obstacles.radius]
-    sphere_poses = [coal.Transform3s(np.eye(3), p) for p in obstacles.p_WO]
-    result = coal.DistanceResult()
-    for i in range(n_links):
-        ellipsoid = coal.Ellipsoid(float(kin.a[i]), float(kin.b[i]), float(kin.b[i]))
-        pose = coal.Transform3s(kin.R_WE[i], kin.p_WC[i])
-        for j in range(n_obs):
-            result.clear()
-            distance[i, j] = coal.distance(
-                ellipsoid, pose, spheres[j], sphere_poses[j], _REQUEST, result
-            )
-            normal[i, j] = result.normal
-            nearest[i, j] = result.getNearestPoint1()
-    _replace_failed_penetrations(kin, obstacles, distance, normal, nearest)
+    normal = np.empty((n_links, n_obs, 3))
+    nearest = np.empty((n_links, n_obs, 3))
+    if n_links and n_obs:
+        arrays = (kin.p_WC, kin.R_WE, kin.a, kin.b, obstacles.p_WO, obstacles.radius)
+        call_kernel(kernels().ellipsoid_sphere_distances, arrays, distance, normal, nearest)
     return Clearances(distance, normal, nearest)
 
 
-def _replace_failed_penetrations(kin, obstacles, distance, normal, nearest) -> None:
-    """Deep penetrations where coal's EPA gives up (-DBL_MAX): estimate from the centres.
+def clearance_series(
+    p_WC: np.ndarray,
+    R_WE: np.ndarray,
+    a: np.ndarray,
+    b: np.ndarray,
+    p_WO: np.ndarray,
+    radius_m: np.ndarray,
+) -> np.ndarray:
+    """Exact link-ellipsoid to sphere distances along a run [m], shape (T, L, N).
 
-    The estimate is ``(|Q x_c| - 1) (b + r)``, negative inside the expanded ellipsoid, with the
-    normal along the centre line; only the sign matters that deep.
+    Tick by tick the numbers of :func:`clearances` (the same compiled distances,
+    about a microsecond a tick for the Panda's links and two spheres).
+
+    Args:
+        p_WC: Ellipsoid centres per tick [m], (T, L, 3).
+        R_WE: Ellipsoid axes per tick, (T, L, 3, 3).
+        a: Semi-axes along [m], (L,).
+        b: Semi-axes across [m], (L,).
+        p_WO: Sphere centres per tick [m], (T, N, 3).
+        radius_m: Sphere radii per tick [m], (T, N).
     """
-    failed = ~np.isfinite(distance) | (distance < -1e3)
-    if not np.any(failed):
-        return
-    for i, j in zip(*np.nonzero(failed), strict=True):
-        x_c = obstacles.p_WO[j] - kin.p_WC[i]
-        r = obstacles.radius[j]
-        semi = np.array([kin.a[i] + r, kin.b[i] + r, kin.b[i] + r])
-        depth = np.linalg.norm(kin.R_WE[i].T @ x_c / semi)
-        distance[i, j] = (depth - 1.0) * (kin.b[i] + r)
-        norm = np.linalg.norm(x_c)
-        normal[i, j] = x_c / norm if norm > 0.0 else np.array([0.0, 0.0, 1.0])
-        nearest[i, j] = kin.p_WC[i]
+    T, L = p_WC.shape[:2]
+    N = radius_m.shape[1] if radius_m.ndim == 2 else 0
+    distance = np.empty((T, L, N))
+    if not (T and L and N):
+        return distance
+    p_WC, R_WE = as_kernel_array(p_WC), as_kernel_array(R_WE)
+    p_WO, radius_m = as_kernel_array(p_WO), as_kernel_array(radius_m)
+    a, b = as_kernel_array(a), as_kernel_array(b)
+    normal, nearest = np.empty((L, N, 3)), np.empty((L, N, 3))
+    kernel = kernels().ellipsoid_sphere_distances
+    for k in range(T):
+        kernel(p_WC[k], R_WE[k], a, b, p_WO[k], radius_m[k], distance[k], normal, nearest)
+    return distance
 
 
 def conventional(
@@ -112,7 +126,7 @@ def conventional(
     g_point = -(dc_dd[..., None] * cl.normal_W)  # dC/d(link point), world
     r_point = cl.p_W_link - kin.p_WC[:, None, :]
     G = g_point.sum(axis=1)
-    T = np.cross(r_point, g_point).sum(axis=1)
+    T = np.einsum('abc,lnb,lnc->la', _LEVI_CIVITA, r_point, g_point)  # sum_n r x g
     gradient = np.einsum('lrk,lr->k', kin.J_lin, G) + np.einsum('lrk,lr->k', kin.J_ang, T)
     if obstacles.count == 0:
         gradient = np.zeros(nv)

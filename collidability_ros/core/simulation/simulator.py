@@ -11,17 +11,15 @@ from __future__ import annotations
 from collections.abc import Callable
 import time
 
-import coal
 import numpy as np
 import pinocchio as pin
 
 from ..config.scenario import Scenario
 from ..control.controller import ControllerOutput, RedundancyController
 from ..exceptions import ConfigError
-from ..measures.conventional import _replace_failed_penetrations
-from ..model.geometry import _REQUEST, clearance_series, geometry_of
+from ..measures.conventional import clearance_series as ellipsoid_clearance_series
+from ..model.geometry import clearance_series, geometry_of
 from ..model.obstacles import SphereObstacles
-from ..model.robot import EllipsoidKinematics
 from ..model.tracking import ScriptedSource
 from ..plant.plant import Plant, PlantState
 from .run_result import RunInfo, RunResult
@@ -29,8 +27,6 @@ from .run_result import RunInfo, RunResult
 __all__ = [
     'simulate',
     'chain_points',
-    'ellipsoid_clearance_series',
-    'ellipsoid_clearance_bounds',
     'period_ns',
     'TickRecorder',
     'build_run_result',
@@ -69,136 +65,6 @@ def _ellipsoid_poses(robot, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
     return H_WE[:, :3, 3].copy(), H_WE[:, :3, :3].copy()
 
 
-# Margin [m] between the capsule bound of a pair and the smallest distance found, below which
-# the pair is queried in any case (coal's distances are exact far below it).
-_BOUND_MARGIN_M = 1e-6
-
-
-def ellipsoid_clearance_series(
-    p_WC: np.ndarray,
-    R_WE: np.ndarray,
-    a: np.ndarray,
-    b: np.ndarray,
-    p_WO: np.ndarray,
-    radius_m: np.ndarray,
-    minimum_only: bool = False,
-) -> np.ndarray:
-    """Exact link-ellipsoid to sphere distances along a run [m], shape (T, L, N).
-
-    Pair by pair the same numbers as :func:`.conventional.clearances` (the same coal query,
-    and its estimate of the deep penetrations where coal's EPA gives up), with the coal shapes
-    built once for the run and without the normals and nearest points.
-
-    ``minimum_only``: query only the pairs that can hold the run's minimum, NaN elsewhere. Every
-    pair has a lower bound, :func:`ellipsoid_clearance_bounds`; the pairs are queried in
-    increasing bound until the next bound exceeds the smallest distance found by a margin
-    far above coal's tolerance. The minimum, and every (tick, pair) where it is reached (so the
-    first tick of the minimum), are then those of the full series.
-
-    Args:
-        p_WC: Ellipsoid centres per tick [m], (T, L, 3).
-        R_WE: Ellipsoid axes per tick, (T, L, 3, 3).
-        a: Semi-axes along [m], (L,).
-        b: Semi-axes across [m], (L,).
-        p_WO: Sphere centres per tick [m], (T, N, 3).
-        radius_m: Sphere radii per tick [m], (T, N).
-        minimum_only: Resolve only what the minimum needs (see above).
-    """
-    T, L = p_WC.shape[:2]
-    N = radius_m.shape[1] if radius_m.ndim == 2 else 0
-    ellipsoids = [coal.Ellipsoid(float(a[i]), float(b[i]), float(b[i])) for i in range(L)]
-    spheres: dict[float, coal.Sphere] = {}
-    result = coal.DistanceResult()
-    eye = np.eye(3)
-
-    def sphere(r: float) -> coal.Sphere:
-        if r not in spheres:
-            spheres[r] = coal.Sphere(r)
-        return spheres[r]
-
-    if minimum_only:
-        distance = np.full((T, L, N), np.nan)
-        bounds = ellipsoid_clearance_bounds(p_WC, R_WE, a, b, p_WO, radius_m)
-        best = np.inf
-        for flat in np.argsort(bounds, axis=None, kind='stable'):
-            k, i, j = np.unravel_index(flat, bounds.shape)
-            if not bounds[k, i, j] < best + _BOUND_MARGIN_M:
-                break
-            result.clear()
-            d = coal.distance(
-                ellipsoids[i],
-                coal.Transform3s(R_WE[k, i], p_WC[k, i]),
-                sphere(float(radius_m[k, j])),
-                coal.Transform3s(eye, p_WO[k, j]),
-                _REQUEST,
-                result,
-            )
-            distance[k, i, j] = d
-            if not np.isfinite(d) or d < -1e3:
-                _replace_failed(p_WC, R_WE, a, b, p_WO, radius_m, distance, k, [i], [j])
-            best = min(best, distance[k, i, j])
-        return distance
-
-    distance = np.empty((T, L, N))
-    for k in range(T):
-        targets = [
-            (sphere(float(r)), coal.Transform3s(eye, p))
-            for r, p in zip(radius_m[k], p_WO[k], strict=True)
-        ]
-        row = distance[k]
-        for i, ellipsoid in enumerate(ellipsoids):
-            pose = coal.Transform3s(R_WE[k, i], p_WC[k, i])
-            for j, (shape, shape_pose) in enumerate(targets):
-                result.clear()
-                row[i, j] = coal.distance(ellipsoid, pose, shape, shape_pose, _REQUEST, result)
-    failed = ~np.isfinite(distance) | (distance < -1e3)
-    for k in np.flatnonzero(np.any(failed, axis=(1, 2))):
-        _replace_failed(p_WC, R_WE, a, b, p_WO, radius_m, distance, k, range(L), range(N))
-    return distance
-
-
-def _replace_failed(p_WC, R_WE, a, b, p_WO, radius_m, distance, k, links, spheres) -> None:
-    """Where coal gave up: conventional.clearances' estimate (these pairs of tick k, in place)."""
-    links, spheres = list(links), list(spheres)
-    none = np.zeros((len(links), 3, 0))
-    kin = EllipsoidKinematics(p_WC[k, links], R_WE[k, links], none, none, a[links], b[links])
-    obstacles = SphereObstacles(
-        p_WO[k, spheres], np.zeros((len(spheres), 3)), radius_m[k, spheres]
-    )
-    block = distance[k][np.ix_(links, spheres)]
-    unused = np.zeros((*block.shape, 3))
-    _replace_failed_penetrations(kin, obstacles, block, unused, unused.copy())
-    distance[k][np.ix_(links, spheres)] = block
-
-
-def ellipsoid_clearance_bounds(
-    p_WC: np.ndarray,
-    R_WE: np.ndarray,
-    a: np.ndarray,
-    b: np.ndarray,
-    p_WO: np.ndarray,
-    radius_m: np.ndarray,
-) -> np.ndarray:
-    """Lower bounds of :func:`ellipsoid_clearance_series` [m], (T, L, N) (same arguments).
-
-    The capsule of radius ``b`` around the long axis' segment ``|x| <= max(a - b, 0)``
-    contains the ellipsoid, so a sphere clear of the capsule, ``|p - segment| - b - r > 0``,
-    is at least that far from the ellipsoid, and coal's distance of separated shapes (GJK) is
-    no smaller than the true one beyond rounding. Pairs that may touch get no bound (-inf):
-    coal's penetration depths (EPA) can exceed the geometric one (a depth beyond ``b + r``
-    has been seen), and its estimate where EPA gives up is no distance either.
-    """
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    r = np.asarray(radius_m, dtype=float)[:, None, :]  # (T, 1, N)
-    # Sphere centres in each ellipsoid's frame: x_E = R_WE^T (p_WO - p_WC), (T, L, N, 3).
-    x_W = p_WO[:, None, :, :] - p_WC[:, :, None, :]
-    x_E = np.einsum('tlji,tlnj->tlni', R_WE, x_W)
-    half = np.maximum(a - b, 0.0)[None, :, None]
-    along = np.maximum(np.abs(x_E[..., 0]) - half, 0.0)
-    capsule = np.sqrt(along**2 + x_E[..., 1] ** 2 + x_E[..., 2] ** 2) - b[None, :, None] - r
-    return np.where(capsule > _BOUND_MARGIN_M, capsule, -np.inf)
-
-
 class TickRecorder:
     """Accumulates the per-tick arrays of a :class:`RunResult` (simulator and rebuild share it)."""
 
@@ -231,10 +97,11 @@ def simulate(
         on_tick: Called after every controller step with the output, the plant state it saw,
             the obstacles predicted to the tick and the step's wall time [us] (e.g. by the
             MCAP recorder).
-        minimum_only: Resolve the exact clearances (the ellipsoids' ``clearance_m`` and the
-            robot geometry's ``robot_clearance_m``) only where the run's minima need them, NaN
-            elsewhere (:func:`ellipsoid_clearance_series`, :func:`.geometry.clearance_series`):
-            for sweeps, whose rows keep the minima alone. The metrics are the same.
+        minimum_only: Resolve the robot geometry's exact clearances (``robot_clearance_m``)
+            only where the run's minima need them, NaN elsewhere
+            (:func:`.geometry.clearance_series`): for sweeps, whose rows keep the minima
+            alone. The metrics are the same. (The ellipsoids' ``clearance_m`` are cheap and
+            always complete.)
     """
     ps, cs, ts = scenario.plant, scenario.controller, scenario.tracker
     duration_s = ps.duration_s if duration_s is None else duration_s
@@ -303,11 +170,11 @@ def simulate(
             )
         if on_tick is not None:
             on_tick(out, state, obstacles, step_us)
-    put_ellipsoid_clearances(rec, robot, radii, minimum_only)
+    put_ellipsoid_clearances(rec, robot, radii)
     return build_run_result(scenario, rec, minimum_only)
 
 
-def put_ellipsoid_clearances(rec: TickRecorder, robot, radii, minimum_only: bool) -> None:
+def put_ellipsoid_clearances(rec: TickRecorder, robot, radii) -> None:
     """``clearance_m`` of every recorded tick, in one pass over the recorded poses."""
     rec.put(
         'clearance_m',
@@ -318,7 +185,6 @@ def put_ellipsoid_clearances(rec: TickRecorder, robot, radii, minimum_only: bool
             robot.b,
             rec.array('obstacle_p_W'),
             np.array(radii),
-            minimum_only,
         ),
     )
 

@@ -8,14 +8,12 @@ import numpy as np
 import pytest
 
 from collidability_ros.core.config.scenario import load_scenario
-from collidability_ros.core.measures.conventional import clearances
+from collidability_ros.core.measures.conventional import clearance_series, clearances
 from collidability_ros.core.model.obstacles import SphereObstacles
 from collidability_ros.core.model.robot import RobotModel, paper_arm_urdf_path
 from collidability_ros.core.simulation.metrics import compute_metrics
 from collidability_ros.core.simulation.simulator import (
     chain_points,
-    ellipsoid_clearance_bounds,
-    ellipsoid_clearance_series,
     simulate,
 )
 
@@ -140,7 +138,7 @@ def test_clearance_series_is_the_conventional_clearances_tick_by_tick(
         obstacles.append(
             SphereObstacles(p, np.zeros((spheres, 3)), rng.uniform(0.05, 0.5, spheres))
         )
-    series = ellipsoid_clearance_series(*_run_arrays(kins, obstacles))
+    series = clearance_series(*_run_arrays(kins, obstacles))
     expected = [clearances(k, o).distance_m for k, o in zip(kins, obstacles, strict=True)]
     assert np.array_equal(series, np.array(expected).reshape(ticks, len(ARM.a), spheres))
 
@@ -156,43 +154,6 @@ def _run_arrays(kins, obstacles):
         np.array([o.p_WO for o in obstacles]).reshape(T, N, 3),
         np.array([o.radius for o in obstacles]).reshape(T, N),
     )
-
-
-def _random_run(rng, ticks, spheres, speed):
-    """A random joint path and spheres in uniform motion near the arm, some crossing it."""
-    data = ARM.create_data()
-    q0, dq = rng.uniform(-np.pi, np.pi, ARM.nq), rng.normal(scale=0.05, size=ARM.nq)
-    p0 = rng.uniform(-3.0, 3.0, (spheres, 3))
-    v = rng.normal(scale=speed, size=(spheres, 3))
-    radius = rng.uniform(0.05, 0.5, spheres)
-    kins = [ARM.ellipsoid_kinematics(data, q0 + k * dq) for k in range(ticks)]
-    obstacles = [SphereObstacles(p0 + k * v, v, radius) for k in range(ticks)]
-    return kins, obstacles
-
-
-@settings(max_examples=40, deadline=None)
-@given(
-    seed=st.integers(0, 2**32 - 1),
-    ticks=st.integers(1, 60),
-    spheres=st.integers(1, 3),
-    speed=st.floats(0.0, 0.2),
-)
-def test_minimum_only_keeps_the_minimum_and_where_it_is_reached(seed, ticks, spheres, speed):
-    """Against the full series: the same minimum, at the same (tick, pair) entries.
-
-    Every resolved entry is the full one; the bounds bound the full series.
-    """
-    kins, obstacles = _random_run(np.random.default_rng(seed), ticks, spheres, speed)
-    arrays = _run_arrays(kins, obstacles)
-    full = ellipsoid_clearance_series(*arrays)
-    pruned = ellipsoid_clearance_series(*arrays, minimum_only=True)
-    assert np.all(ellipsoid_clearance_bounds(*arrays) <= full + 1e-9)
-    resolved = ~np.isnan(pruned)
-    assert np.array_equal(pruned[resolved], full[resolved])
-    assert np.nanmin(pruned) == full.min()
-    assert np.all(resolved[full == full.min()])
-    per_tick = np.fmin.reduce(pruned.reshape(ticks, -1), axis=1)
-    assert int(np.nanargmin(per_tick)) == int(np.argmin(full.reshape(ticks, -1).min(axis=1)))
 
 
 def test_recorded_poses_and_clearances_are_those_of_the_recorded_configuration():
@@ -212,34 +173,3 @@ def test_recorded_poses_and_clearances_are_those_of_the_recorded_configuration()
         assert np.array_equal(result.chain_W[k], chain_points(robot, draw, q))
         obstacles = SphereObstacles(result.obstacle_p_W[k], result.obstacle_v_W[k], radius)
         assert np.array_equal(result.clearance_m[k], clearances(kin, obstacles).distance_m)
-
-
-def test_minimum_only_finds_a_penetration_deeper_than_the_geometry_allows():
-    """Pairs that may touch are queried in any case: coal's EPA depths need not be geometric.
-
-    A pair of a paper-arm sweep run where coal reports -0.288 m, beyond the deepest
-    geometric penetration -(b + r) = -0.256 m, next to a shallower penetration (-0.236 m)
-    whose capsule bound is below the deep pair's.
-    """
-    p_WC = np.array([-0.10078962794174401, -0.10337441181795637, -0.9900291997011379])
-    R_WE = np.array(
-        [
-            [-0.6968119488145558, -0.29704409182811975, 0.652853670817028],
-            [-0.29511834043424856, 0.9483322052419481, 0.11649546617906918],
-            [-0.6537264512994682, -0.11149365906163114, -0.7484723714743604],
-        ]
-    )
-    deep = np.array([-0.1712567055531471, -0.1441925507714566, -1.1239782302563397])
-    shallow = p_WC + 0.02 * R_WE[:, 1]  # across the long axis, 0.02 m from the centre
-    arrays = (
-        np.tile(p_WC, (2, 1, 1)),
-        np.tile(R_WE, (2, 1, 1, 1)),
-        np.array([0.6]),
-        np.array([0.1]),
-        np.array([[shallow], [deep]]),
-        np.full((2, 1), 0.15559637364038262),
-    )
-    full = ellipsoid_clearance_series(*arrays)
-    pruned = ellipsoid_clearance_series(*arrays, minimum_only=True)
-    assert np.nanmin(pruned) == full.min()
-    assert np.all(ellipsoid_clearance_bounds(*arrays) <= full)
