@@ -4,13 +4,13 @@
 law, the scenes, the collision rate per measure with and without the safety filter and for
 NEO, the share of runs that failed in any way (a sphere, a self-collision, the keep-out plane, a
 joint limit), the filtered runs' collisions (and other failures) where the filter never
-reported infeasible, the avoidable
-collisions (a contact the arm could have outrun, from ``contacts.csv``, where the sweep has
-one) without avoidance, with the collidability measure and the filter, and for NEO, the
-filter's price (lost path), and the collidability/conventional joint-motion ratio with its 95 %
-interval. Each row links to its summary, relative to ``--link-base`` (the repository root by
-default; ``docs`` for a table pasted into docs/). Nothing is typed by hand: rerun it after the
-sweeps grow.
+reported infeasible, the avoidable collisions (a contact the arm could have outrun, from
+``contacts.csv``, where the sweep has one) without avoidance, with the collidability measure
+and the filter, and for NEO, the filter's price (lost path), and the collidability/conventional
+ratios with their 95 % intervals: joint motion, null-space motion and (dynamic law) torque.
+Each row links to its summary, relative to ``--link-base`` (the repository root by default;
+``docs`` for a table pasted into docs/). Nothing is typed by hand: rerun it after the sweeps
+grow.
 """
 
 from __future__ import annotations
@@ -24,6 +24,11 @@ __all__ = ['table', 'main']
 
 REPO = Path(__file__).resolve().parents[1]
 MEASURES = ('none', 'collidability', 'conventional')
+# The ratio columns per law (the kinematic law's torque is no command: a dash).
+_RATIOS = {
+    'kinematic': ('joint_speed_integral', 'nullspace_speed_integral', 'no torque'),
+    'dynamic': ('joint_speed_integral', 'nullspace_speed_integral', 'torque_norm_integral'),
+}
 
 
 def _pct(x) -> str:
@@ -51,8 +56,8 @@ def _feasible(name: str, record: dict) -> str:
     return text + (f' (+{other} other failures)' if other else '')
 
 
-def _ratio(pairs: dict, name: str) -> str:
-    r = pairs.get(name, {}).get('joint_speed_integral')
+def _ratio(pairs: dict, name: str, metric: str = 'joint_speed_integral') -> str:
+    r = pairs.get(name, {}).get(metric)
     if r is None:
         return '-'
     lo, hi = r['ci95']
@@ -78,7 +83,8 @@ def table(root: Path | None = None, link_base: Path | None = None) -> str:
         'where the filter was never infeasible | '
         'avoidable collisions: none / collidability+filter / NEO | '
         'lost path with the filter (collidability) | joint motion collidability/conventional '
-        '(95 % CI): alone / with the filter |\n|---|---|---|---|---|---|---|---|---|---|---|'
+        '(95 % CI): alone / with the filter | null-space motion, the same | torque (dynamic '
+        'law), the same |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|'
     )
     rows = [head]
     for summary in sorted(root.glob('*/summary.json')):
@@ -94,8 +100,12 @@ def table(root: Path | None = None, link_base: Path | None = None) -> str:
                 + ' | '.join(f'{_rate(m, k)} / {_rate(m, k + "_safe")}' for k in MEASURES)
                 + f' | {_rate(m, "neo")} | {_failed(m)} | {", ".join(feasible) or "-"} '
                 f'| {_avoidable(s.get("contacts", {}))} | {_pct(lost)} | '
-                f'{_ratio(p, "collidability/conventional")} / '
-                f'{_ratio(p, "collidability_safe/conventional_safe")} |'
+                + ' | '.join(
+                    f'{_ratio(p, "collidability/conventional", metric)} / '
+                    f'{_ratio(p, "collidability_safe/conventional_safe", metric)}'
+                    for metric in _RATIOS[law]
+                )
+                + ' |'
             )
     return '\n'.join(rows)
 

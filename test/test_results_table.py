@@ -105,3 +105,40 @@ def test_failures_of_every_kind_have_their_column_and_join_the_feasible_record(
     row = results_table.table().splitlines()[2]
     assert '| 64 % / 9 % / - / 30 % |' in row
     assert 'collidability 0 of 50 (+3 other failures), conventional 0 of 50 |' in row
+
+
+def test_null_space_and_torque_ratios_have_columns_and_the_kinematic_law_no_torque(
+    tmp_path, monkeypatch
+):
+    monkeypatch.setattr(results_table, 'REPO', tmp_path)
+    arm = tmp_path / 'results' / 'sweeps' / 'panda'
+    arm.mkdir(parents=True)
+
+    def ratios(joint, null, torque):
+        return {
+            'joint_speed_integral': {'median': joint, 'ci95': [joint - 0.01, joint + 0.01]},
+            'nullspace_speed_integral': {'median': null, 'ci95': [null - 0.02, null + 0.02]},
+            'torque_norm_integral': {'median': torque, 'ci95': [torque - 0.03, torque + 0.03]},
+        }
+
+    laws = {
+        law: {
+            'scenes': 5,
+            'measures': {'none': _measure(0.5)},
+            'pairs': {
+                'collidability/conventional': ratios(0.7, 0.6, 1.2),
+                'collidability_safe/conventional_safe': ratios(0.8, 0.65, 1.1),
+            },
+        }
+        for law in ('dynamic', 'kinematic')
+    }
+    (arm / 'summary.json').write_text(json.dumps({'laws': laws}))
+    header, _, dynamic, kinematic = results_table.table().splitlines()
+    assert header.count('|') == dynamic.count('|') == kinematic.count('|')
+    cells = [c.strip() for c in dynamic.split('|')]
+    assert cells[-4:-1] == [
+        '0.70 [0.69, 0.71] / 0.80 [0.79, 0.81]',
+        '0.60 [0.58, 0.62] / 0.65 [0.63, 0.67]',
+        '1.20 [1.17, 1.23] / 1.10 [1.07, 1.13]',
+    ]
+    assert [c.strip() for c in kinematic.split('|')][-2] == '- / -'
