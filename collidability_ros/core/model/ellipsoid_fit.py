@@ -52,7 +52,7 @@ __all__ = [
     'fit_link_ellipsoids',
 ]
 
-kernels = lazy_kernels(__package__)
+kernels = lazy_kernels(__package__, '_fit_kernels')
 
 GROUPINGS = ('link', 'joint', 'object')
 _RING = 32  # sides of the polygon that replaces a circle (circumscribed, so it contains it)

@@ -1,6 +1,6 @@
 """Khachiyan's iteration with Todd and Yildirim's away steps, written out with numpy.
 
-The reference for the compiled ``khachiyan_weights`` (core/model/_kernels.py): each
+The reference for the compiled ``khachiyan_weights`` (core/model/_fit_kernels.py): each
 iteration forms ``X = sum_i u_i q_i q_i^T`` of the lifted points and inverts it with
 ``numpy.linalg.inv`` (the kernel factors it), then takes the same forward or away step.
 Reference: M. J. Todd and E. A. Yildirim, "On Khachiyan's algorithm for the computation of
