@@ -24,11 +24,8 @@ __all__ = ['table', 'main']
 
 REPO = Path(__file__).resolve().parents[1]
 MEASURES = ('none', 'collidability', 'conventional')
-# The ratio columns per law (the kinematic law's torque is no command: a dash).
-_RATIOS = {
-    'kinematic': ('joint_speed_integral', 'nullspace_speed_integral', 'no torque'),
-    'dynamic': ('joint_speed_integral', 'nullspace_speed_integral', 'torque_norm_integral'),
-}
+# The ratio columns; torque for the dynamic law only (the kinematic law commands velocities).
+_RATIOS = ('joint_speed_integral', 'nullspace_speed_integral', 'torque_norm_integral')
 
 
 def _pct(x) -> str:
@@ -103,7 +100,9 @@ def table(root: Path | None = None, link_base: Path | None = None) -> str:
                 + ' | '.join(
                     f'{_ratio(p, "collidability/conventional", metric)} / '
                     f'{_ratio(p, "collidability_safe/conventional_safe", metric)}'
-                    for metric in _RATIOS[law]
+                    if law == 'dynamic' or metric != 'torque_norm_integral'
+                    else '- / -'
+                    for metric in _RATIOS
                 )
                 + ' |'
             )

@@ -660,19 +660,19 @@ def _real_geometry(spec: SweepSpec) -> RobotGeometry | None:
     return geometry
 
 
-def _start_clear(spec: SweepSpec, kin, obstacles: SphereObstacles, pairs, real=None) -> bool:
+def _start_clear(spec: SweepSpec, kin, obstacles: SphereObstacles, pairs, real, q0) -> bool:
     """Spheres, other links and the keep-out plane (if the base file has one) clear at t = 0.
 
-    ``real``: ``(geometry, q0)`` to check the real geometry's self-clearance on.
+    ``real``: the geometry whose self-clearance at ``q0`` is checked (:func:`_real_geometry`),
+    or None.
     """
     if np.min(clearances(kin, obstacles).distance_m) < spec.clearance_min_m:
         return False
     if spec.self_clearance_min_m is not None and pairs:
         if np.min(ellipsoid_pair_distances(kin, pairs)[0]) < spec.self_clearance_min_m:
             return False
-    if real is not None and real[0].self_pairs:
-        geometry, q0 = real
-        distances = geometry.self_clearances(geometry.placements(q0))
+    if real is not None and real.self_pairs:
+        distances = real.self_clearances(real.placements(q0))
         if np.min(distances) < spec.geometry_self_clearance_min_m:
             return False
     plane = getattr(base_scenario(spec.base[0]).controller.controller, 'plane', None)
@@ -740,7 +740,7 @@ def sample_scene(spec: SweepSpec, seed: int, index: int) -> Scene:
             misses.append(float(miss))
         obstacles = SphereObstacles(p_WO, v_WO, radius)
         kin0 = robot.ellipsoid_kinematics(data, q0)
-        if not _start_clear(spec, kin0, obstacles, pairs, None if real is None else (real, q0)):
+        if not _start_clear(spec, kin0, obstacles, pairs, real, q0):
             redraws['collision'] += 1
             continue
         return Scene(
