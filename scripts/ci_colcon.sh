@@ -36,7 +36,7 @@ want="$(cat "$repo/constraints.txt" "$repo/requirements-colcon.txt" <(echo "$dep
   sha256sum | cut -d' ' -f1)"
 stamp="$venv/.collidability_colcon_stamp"
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
-  echo "[ci_colcon] creating $venv (colcon from PyPI, pinned in constraints.txt)"
+  echo "[ci_colcon ${SECONDS}s] creating $venv (colcon from PyPI, pinned in constraints.txt)"
   rm -rf "$venv"
   python3 -m venv "$venv"
   "$venv/bin/python" -m pip install -q --no-compile --disable-pip-version-check \
@@ -50,7 +50,7 @@ colcon="$venv/bin/colcon"
 
 ws="$(mktemp -d -t collidability_colcon.XXXXXX)"
 if [ -n "$keep" ]; then
-  echo "[ci_colcon] workspace kept in $ws"
+  echo "[ci_colcon ${SECONDS}s] workspace kept in $ws"
 else
   trap 'rm -rf "$ws"' EXIT
 fi
@@ -61,13 +61,13 @@ mkdir -p "$ws/src/$package"
   tar --null -T - -cf -) | tar -C "$ws/src/$package" -xf -
 
 mapfile -t scripts < <(sed -n "s/^ *'\([a-z_]*\) = $package\..*/\1/p" "$repo/setup.py")
-[ "${#scripts[@]}" -ge 7 ] || { echo "[ci_colcon] no console scripts found in setup.py" >&2; exit 1; }
+[ "${#scripts[@]}" -ge 7 ] || { echo "[ci_colcon ${SECONDS}s] no console scripts found in setup.py" >&2; exit 1; }
 export PYTHONWARNINGS='ignore:::setuptools.command.install,ignore:::setuptools.command.develop'
 cd "$ws"
 for variant in install install-symlink; do
   flags=()
   [ "$variant" = install-symlink ] && flags=(--symlink-install)
-  echo "[ci_colcon] colcon build ${flags[*]:-} -> $variant"
+  echo "[ci_colcon ${SECONDS}s] colcon build ${flags[*]:-} -> $variant"
   "$colcon" build "${flags[@]}" --base-paths src --build-base "build-$variant" \
     --install-base "$variant" > "$ws/$variant.log" 2>&1 ||
     { cat "$ws/$variant.log" >&2; exit 1; }
@@ -75,14 +75,14 @@ for variant in install install-symlink; do
   for path in "share/ament_index/resource_index/packages/$package" "share/$package/package.xml" \
     "share/$package/config/paper_kinematic.yaml" "share/$package/config/paper_dynamic.yaml" \
     "share/$package/urdf/paper_arm.urdf"; do
-    [ -e "$prefix/$path" ] || { echo "[ci_colcon] $variant: missing $path" >&2; exit 1; }
+    [ -e "$prefix/$path" ] || { echo "[ci_colcon ${SECONDS}s] $variant: missing $path" >&2; exit 1; }
   done
   for exe in "${scripts[@]}" run_nodes.sh; do
     [ -x "$prefix/lib/$package/$exe" ] ||
-      { echo "[ci_colcon] $variant: lib/$package/$exe missing or not executable" >&2; exit 1; }
+      { echo "[ci_colcon ${SECONDS}s] $variant: lib/$package/$exe missing or not executable" >&2; exit 1; }
   done
 done
-echo "[ci_colcon] layout of both installs: marker, share/, ${#scripts[@]} executables + run_nodes.sh"
+echo "[ci_colcon ${SECONDS}s] layout of both installs: marker, share/, ${#scripts[@]} executables + run_nodes.sh"
 
 # From here on as a user of the (plain) install: sourced, nothing of the checkout.
 set +u  # colcon's setup scripts read unset variables
@@ -101,30 +101,37 @@ ros2_run_path() {  # ros2_run_path PACKAGE EXE: what `ros2 run PACKAGE EXE` woul
 }
 for exe in "${scripts[@]}"; do
   path="$(ros2_run_path "$package" "$exe")" ||
-    { echo "[ci_colcon] ros2 run would not find $exe" >&2; exit 1; }
+    { echo "[ci_colcon ${SECONDS}s] ros2 run would not find $exe" >&2; exit 1; }
   [ "$path" = "$ws/install/$package/lib/$package/$exe" ] ||
-    { echo "[ci_colcon] $exe resolves to $path, not to the install" >&2; exit 1; }
+    { echo "[ci_colcon ${SECONDS}s] $exe resolves to $path, not to the install" >&2; exit 1; }
   case "$exe" in
     collidability_system) ;;  # a node executable (--ros-args), as the other nodes
     replay|collidability_*)
       (cd "$ws" && "$path" --help | head -n 1 | grep -q '^usage: ') ||
-        { echo "[ci_colcon] $exe --help failed" >&2; exit 1; } ;;
+        { echo "[ci_colcon ${SECONDS}s] $exe --help failed" >&2; exit 1; } ;;
   esac
 done
-echo "[ci_colcon] every executable found as ros2 run finds it; --help of the argparse ones"
+echo "[ci_colcon ${SECONDS}s] every executable found as ros2 run finds it; --help of the argparse ones"
 
 share="$ws/install/$package/share/$package"
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ * 3) % 190 + 30 ))}"
 run_log="$ws/run_nodes.log"
 python_exe="$(sed -n '1s/^#!//p' "$(ros2_run_path "$package" simulated_plant)")"
 # The install is a fresh copy: fill its kernel cache once, in parallel, before three nodes
-# would each compile the same kernels. The runs below use the paper files, whose safety filter
-# is off: its kernels (half of the compile time) are left to a first use.
+# would each compile the same kernels. Numba keys a cache entry on its module's content (a
+# hash; older Numba on modification time and size), not on its path: the checkout's cache
+# (scripts/test.sh filled it) is copied in, and only what it lacks or what no longer matches
+# its module is compiled. The runs below use the paper files, whose safety filter is off: its
+# kernels are left to a first use.
+installed="$(cd "$ws" && $python_exe -c 'import collidability_ros, os
+print(os.path.dirname(os.path.dirname(collidability_ros.__file__)))')"
+(cd "$repo" && find "$package" -path '*/__pycache__/*.nb[ic]' -print0 | tar --null -T - -cf -) |
+  tar -C "$installed" -xf -
 (cd "$ws" && $python_exe -c "from collidability_ros.core import _compiled
 _compiled.compile_all(jobs=$(nproc), skip=('laws._safety_kernels',))")
 "$(ros2_run_path "$package" run_nodes.sh)" "$share/config/paper_kinematic.yaml" \
   --mode lockstep --duration 0.3 --record "$ws/run.mcap" > "$run_log" 2>&1 ||
-  { cat "$run_log" >&2; echo "[ci_colcon] run_nodes.sh from the install failed" >&2; exit 1; }
+  { cat "$run_log" >&2; echo "[ci_colcon ${SECONDS}s] run_nodes.sh from the install failed" >&2; exit 1; }
 grep -q 'finished: 301 ticks' "$run_log" || { cat "$run_log" >&2; exit 1; }
 (cd "$ws" && $python_exe - "$ws/run.mcap" <<'PY'
 import sys
@@ -147,10 +154,10 @@ COLCON_TESTS=(
   test/test_packaging.py ' -m' 'not packaging'  # colcon: a leading space keeps '-m' an argument
   test/nodes/test_run_nodes.py::test_default_run_is_seen_by_a_default_ros2_participant
 )
-echo "[ci_colcon] colcon test: ${COLCON_TESTS[*]}"
+echo "[ci_colcon ${SECONDS}s] colcon test: ${COLCON_TESTS[*]}"
 "$colcon" test --base-paths src --build-base build-install --install-base install \
   --return-code-on-test-failure --pytest-args "${COLCON_TESTS[@]}" > "$ws/test.log" 2>&1 ||
   { cat "$ws/test.log" >&2; "$colcon" test-result --test-result-base build-install --verbose >&2 || true
-    echo "[ci_colcon] colcon test failed" >&2; exit 1; }
+    echo "[ci_colcon ${SECONDS}s] colcon test failed" >&2; exit 1; }
 "$colcon" test-result --test-result-base build-install --all | tail -n 1
-echo "[ci_colcon] ok"
+echo "[ci_colcon ${SECONDS}s] ok"
