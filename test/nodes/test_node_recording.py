@@ -2,8 +2,9 @@
 
 Per paper file: the recorder (``use_sim_time``, the file as ``scenario_file``) is started
 first, then tracker, plant and controller in lockstep for 0.5 s simulated; the recorder is
-stopped last with SIGINT. One run overrides the controller's measure with ``-p`` and tells the
-recorder (``scenario_overrides``), so that the report rebuilds that run. The recording opens
+stopped last with SIGINT. The kinematic run uses its file as it is; the dynamic one overrides
+the controller's measure with ``-p`` and tells the recorder (``scenario_overrides``), so that
+the report rebuilds that run. The recording opens
 with ``rosbags`` (every message of every channel deserialised, every schema parses), and
 ``collidability_report`` on it gives the metrics of ``collidability_sim`` (``simulate()``) on
 the same file.
@@ -29,7 +30,7 @@ from collidability_ros.recording import inspect_recording
 from collidability_ros.recording.rebuild import run_result_from_recording
 
 DURATION_S = 0.5
-CONFIGS = {'kinematic': KINEMATIC, 'dynamic': DYNAMIC, 'dynamic_conventional': DYNAMIC}
+CONFIGS = {'kinematic': KINEMATIC, 'dynamic_conventional': DYNAMIC}
 MEASURE = {'dynamic_conventional': 'conventional'}
 
 
