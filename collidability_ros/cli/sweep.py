@@ -93,7 +93,9 @@ def main(argv: list[str] | None = None) -> int:
         out = args.report
         if out is None and args.contacts:
             out = args.out
-            sweep_contacts(load_sweep(args.sweep), out, seed=args.seed, log=_notice)
+            sweep_contacts(
+                load_sweep(args.sweep), out, seed=args.seed, log=_notice, workers=args.workers
+            )
         elif out is None:
             out = args.out
             run_sweep(

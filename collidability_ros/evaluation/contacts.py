@@ -261,35 +261,69 @@ def sweep_contacts(
     out: Path,
     seed: int = 0,
     log: Callable[[str], None] | None = None,
+    workers: int = 1,
 ) -> Path:
     """Add to ``out/contacts.csv`` the contacts of every collided run of ``out/results.csv``.
 
-    Resumable: runs already in the file are skipped. A run whose label cannot run in this
-    process (``neo`` without roboticstoolbox) is skipped with one line to ``log``.
+    Resumable: runs already in the file are skipped; rows are written as runs finish, so with
+    ``workers`` > 1 (that many spawned processes) their order is the order of finishing. A run
+    whose label cannot run here (``neo`` without roboticstoolbox) is skipped, with one line per
+    measure to ``log``.
     """
+    if not isinstance(workers, int) or workers < 1:
+        raise ConfigError('--workers', workers, 'a whole number >= 1')
     out = Path(out)
     rows = read_rows(out / RESULTS_FILE)
     path = out / CONTACTS_FILE
     done = {tuple(r[c] for c in CONTACT_COLUMNS[:4]) for r in read_rows(path)}
-    todo = [
-        r
+    keys = [
+        RunKey(int(r['scene']), r['law'], r['measure'], float(r['alpha_factor']))
         for r in rows
         if r.get('status') == 'ok'
         and r.get('collided') == 'True'
         and tuple(r[c] for c in CONTACT_COLUMNS[:4]) not in done
     ]
     new = not path.is_file() or path.stat().st_size == 0
+    skipped: set[str] = set()
     with path.open('a', newline='') as stream:
         writer = csv.DictWriter(stream, CONTACT_COLUMNS, extrasaction='ignore')
         if new:
             writer.writeheader()
-        for r in todo:
-            key = RunKey(int(r['scene']), r['law'], r['measure'], float(r['alpha_factor']))
-            try:
-                found = contacts_of_run(spec, seed, key)
-            except ImportError as err:
-                (log or print)(f'contacts: {key.measure} runs skipped: {err}')
+        for key, found, error in _contacts_in_turn(spec, seed, keys, workers):
+            if error is not None:
+                if key.measure not in skipped:
+                    skipped.add(key.measure)
+                    (log or print)(f'contacts: {key.measure} runs skipped: {error}')
                 continue
             writer.writerows(found)
             stream.flush()
     return path
+
+
+def _contacts_or_error(spec: SweepSpec, seed: int, key: RunKey):
+    """``(key, rows, None)``, or ``(key, None, reason)`` when the run's peer cannot run here."""
+    try:
+        return key, contacts_of_run(spec, seed, key), None
+    except ImportError as err:
+        return key, None, str(err)
+
+
+def _contacts_in_turn(spec: SweepSpec, seed: int, keys: list[RunKey], workers: int):
+    """The runs' results as they finish: in this process, or in ``workers`` spawned ones."""
+    if workers == 1 or len(keys) < 2:
+        for key in keys:
+            yield _contacts_or_error(spec, seed, key)
+        return
+    import concurrent.futures as cf  # noqa: PLC0415 (only a parallel locate needs it)
+    import multiprocessing  # noqa: PLC0415
+
+    context = multiprocessing.get_context('spawn')
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = [pool.submit(_contacts_or_error, spec, seed, key) for key in keys]
+        try:
+            for future in cf.as_completed(futures):
+                yield future.result()
+        finally:
+            # Interrupted: drop the queued runs; what was written stays (the next call resumes).
+            for future in futures:
+                future.cancel()

@@ -4,7 +4,8 @@ The retreat margin is checked against what it claims: the rate of the object-sph
 under the fastest retreat within the bounds, by central differences of coal distances through
 ``pin.integrate``; the fixed base has no retreat at all. The contacts of a run are checked on a
 box of known size on a sample manipulator, where the first contact and the depth are
-analytic.
+analytic. Locating a sweep's collided runs in worker processes gives the rows of locating them
+in this one.
 """
 
 from __future__ import annotations
@@ -18,11 +19,18 @@ from hypothesis import strategies as st
 import numpy as np
 import pinocchio as pin
 import pytest
+from sweep_helpers import write_sweep
 
 from collidability_ros.core.model.geometry import RobotGeometry
 from collidability_ros.evaluation.analysis import format_markdown, summarise
-from collidability_ros.evaluation.contacts import CONTACTS_FILE, retreat_margin, run_contacts
-from collidability_ros.evaluation.runner import RESULTS_FILE
+from collidability_ros.evaluation.contacts import (
+    CONTACTS_FILE,
+    retreat_margin,
+    run_contacts,
+    sweep_contacts,
+)
+from collidability_ros.evaluation.runner import RESULTS_FILE, read_rows
+from collidability_ros.evaluation.scenes import load_sweep
 
 BOX_HALF_M = np.array([0.05, 0.04, 0.03])
 PER_SPHERE = "(('s0', 0.2), ('s1', -0.01))"
@@ -172,3 +180,28 @@ def test_the_summary_splits_collisions_into_outrun_and_avoidable(tmp_path):
     assert c['none']['links_hit'] == {'base': 6, 'hand': 6}
     assert c['none']['rerun_clearance_mismatch_m_max'] == pytest.approx(0.0)
     assert '| none_safe | 2 | 2 | 2 | 0 | 0.0 % |' in format_markdown(summarise(tmp_path))
+
+
+def test_two_workers_locate_the_same_contacts_as_one_and_a_second_call_adds_none(tmp_path):
+    spec = load_sweep(write_sweep(tmp_path))
+    # Runs marked collided whether they are or not: each gets its rows, an empty one if none.
+    rows = [
+        {'scene': k, 'law': 'kinematic', 'measure': 'none', 'alpha_factor': 1.0,
+         'status': 'ok', 'collided': 'True'}
+        for k in range(4)
+    ]  # fmt: skip
+    found = {}
+    for workers in (1, 2):
+        out = tmp_path / f'workers_{workers}'
+        out.mkdir()
+        with (out / RESULTS_FILE).open('w', newline='') as f:
+            writer = csv.DictWriter(f, list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+        sweep_contacts(spec, out, seed=3, workers=workers)
+        found[workers] = read_rows(out / CONTACTS_FILE)
+        sweep_contacts(spec, out, seed=3, workers=workers)
+        assert read_rows(out / CONTACTS_FILE) == found[workers]
+    assert {r['scene'] for r in found[1]} == {'0', '1', '2', '3'}
+    key = lambda r: tuple(sorted(r.items()))  # noqa: E731
+    assert sorted(found[2], key=key) == sorted(found[1], key=key)
