@@ -39,7 +39,9 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   echo "[ci_colcon ${SECONDS}s] creating $venv (colcon from PyPI, pinned in constraints.txt)"
   rm -rf "$venv"
   python3 -m venv "$venv"
-  "$venv/bin/python" -m pip install -q --no-compile --disable-pip-version-check \
+  # Installed by the pip of .venv (recent: it resolves several times faster than the one a new
+  # venv bundles) into the new venv (--python).
+  python -m pip --python "$venv/bin/python" install -q --no-compile --disable-pip-version-check \
     -c "$repo/constraints.txt" -r "$repo/requirements-colcon.txt"
   # The package's dependencies, as a site directory (its .pth files run: pin's cmeel prefix).
   own_site="$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_path("purelib"))')"

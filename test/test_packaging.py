@@ -286,8 +286,13 @@ def _venv_key() -> str:
 
 
 def _pip(python: Path, *args: str, timeout: float = 1200.0) -> None:
+    """Run this environment's pip on the environment of ``python`` (``--python``, pip >= 22.3).
+
+    A recent pip resolves several times faster than the one a new venv bundles.
+    """
     done = subprocess.run(
-        [str(python), '-m', 'pip', '--disable-pip-version-check', '-q', *args],
+        [sys.executable, '-m', 'pip', '--python', str(python), '--disable-pip-version-check']
+        + ['-q', *args],
         capture_output=True,
         text=True,
         timeout=timeout,
@@ -304,7 +309,11 @@ def installed_venv(wheel: Path) -> Path:
     constraints = str(REPO / 'constraints.txt')
     if not stamp.is_file() or stamp.read_text() != key:
         shutil.rmtree(venv, ignore_errors=True)
-        subprocess.run([sys.executable, '-m', 'venv', str(venv)], check=True, timeout=300)
+        # No pip of its own (_pip installs into it from outside): a pip user's environment
+        # after the install, less pip itself.
+        subprocess.run(
+            [sys.executable, '-m', 'venv', '--without-pip', str(venv)], check=True, timeout=300
+        )
         # --no-compile: no .pyc of the whole environment up front (Python writes those of what
         # it imports); the install is what it checks, not byte-compilation.
         _pip(python, 'install', '--no-compile', '-c', constraints, str(wheel))
