@@ -39,7 +39,7 @@ from ..core.model.joint_space import configuration
 from ..core.simulation.metrics import compute_metrics
 from ..core.simulation.run_result import RunResult
 from ..core.simulation.simulator import simulate
-from .runner import RESULTS_FILE, RunKey, build_scenario, read_rows
+from .runner import RESULTS_FILE, RunKey, _executor, build_scenario, read_rows
 from .scenes import MEASURE_VARIANTS, SweepSpec, sample_scene
 
 __all__ = [
@@ -315,10 +315,9 @@ def _contacts_in_turn(spec: SweepSpec, seed: int, keys: list[RunKey], workers: i
             yield _contacts_or_error(spec, seed, key)
         return
     import concurrent.futures as cf  # noqa: PLC0415 (only a parallel locate needs it)
-    import multiprocessing  # noqa: PLC0415
 
-    context = multiprocessing.get_context('spawn')
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    pool, _ = _executor(workers, None)  # the sweep's spawn pool
+    with pool:
         futures = [pool.submit(_contacts_or_error, spec, seed, key) for key in keys]
         try:
             for future in cf.as_completed(futures):
