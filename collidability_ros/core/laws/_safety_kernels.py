@@ -116,6 +116,15 @@ def _row(J, support, p_W, n_W, out):
 
 
 @nb.njit(cache=True, nogil=True, inline='always')
+def _any(flags):
+    """Whether any of the booleans ``flags`` is set."""
+    for flag in flags:
+        if flag:
+            return True
+    return False
+
+
+@nb.njit(cache=True, nogil=True, inline='always')
 def _supports(p, w, distance, vertices, adjacency, adjacency_start, start):
     """Whether the plane through ``w`` normal to ``p - w`` has every vertex on w's side.
 
@@ -269,7 +278,7 @@ def point_polytope(
 
 
 @nb.njit(
-    nb.types.Tuple((_f8[:, ::1], _f8[::1], _f8[::1], _i8[::1], _i8[::1], _f8, _i8[:, ::1]))(
+    nb.types.Tuple((_f8[:, ::1], _f8[::1], _f8[::1], _i8[::1], _i8[::1], _f8, _f8, _i8[:, ::1]))(
         _f8[:, :, ::1], _i8[::1], _f8[:, :, ::1], _f8[:, ::1], _f8[::1], nb.boolean[::1],
         _f8[:, ::1], _i8[::1], _f8[:, ::1], _i8[::1], _i8[::1], _f8[:, ::1], _i8[::1], _i8[::1],
         _i8[::1], _f8[:, ::1], _f8[:, ::1], _f8[:, ::1], nb.boolean[:, ::1], _f8[:, ::1],
@@ -323,10 +332,15 @@ def safety_rows(
         d_i: The influence distance [m].
 
     Returns:
-        ``(A, b, d, object, obstacle, min_distance, pending)``: the movable rows (sphere rows
-        in object-then-sphere order, then the plane rows; obstacle -1 for the plane), the
-        smallest distance of any pair within ``d_i`` (inf when none) and the (object, sphere)
-        pairs of non-polytope objects that passed the broad phase, for the caller to measure.
+        ``(A, b, d, object, obstacle, min_distance, unheld, pending)``: the movable rows
+        (sphere rows in object-then-sphere order, then the plane rows; obstacle -1 for the
+        plane), the smallest distance of any sphere pair within ``d_i`` and plane pair of a
+        movable object (inf when none), the largest excess ``-b`` of a sphere pair no joint
+        moves (an object fixed to the world, a normal no joint changes: no command holds its
+        barrier; 0 when none) [m/s], and the (object, sphere) pairs of non-polytope objects
+        that passed the broad phase, for the caller to measure. An object whose ``support``
+        row is empty (fixed to the world) has no plane pair: where the base stands is the
+        mounting's, not the filter's.
     """
     polytope_arrays = (
         vertices,
@@ -346,7 +360,7 @@ def safety_rows(
     k_of = np.empty(cap, dtype=np.int64)
     j_of = np.empty(cap, dtype=np.int64)
     pending = np.empty((K * N, 2), dtype=np.int64)
-    m, n_pending, min_d = 0, 0, np.inf
+    m, n_pending, min_d, unheld = 0, 0, np.inf, 0.0
     heights = np.empty(max(1, np.max(plane_start[1:] - plane_start[:-1])))
     R = np.empty((3, 3))
     t = np.empty(3)
@@ -395,8 +409,12 @@ def safety_rows(
             if _row(J, support[k], p_W, n_W, A[m]):
                 b[m], d_of[m], k_of[m], j_of[m] = gamma * (d - d_s) + v_n, d, k, j
                 m += 1
+            else:  # the row 0 <= b: broken by the sphere alone when b < 0
+                unheld = max(unheld, -(gamma * (d - d_s) + v_n))
     if with_plane:
         for k in range(K):
+            if not _any(support[k]):
+                continue  # fixed to the world: no plane pair
             H = H_WJ[joint_row[k]]
             G = H_JG[k]
             for r in range(3):
@@ -427,7 +445,9 @@ def safety_rows(
             if _row(J, support[k], p_W, n_W, A[m]):
                 b[m], d_of[m], k_of[m], j_of[m] = gamma * (d - d_s), d, k, -1
                 m += 1
-    return A[:m], b[:m], d_of[:m], k_of[:m], j_of[:m], min_d, pending[:n_pending]
+    return (
+        A[:m], b[:m], d_of[:m], k_of[:m], j_of[:m], min_d, unheld, pending[:n_pending]
+    )  # fmt: skip
 
 
 @nb.njit(cache=True, nogil=True, inline='always')

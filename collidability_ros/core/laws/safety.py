@@ -47,9 +47,15 @@ filter built); coal measures only shapes that are not polytopes (round primitive
 solves the QP only when the law's command breaks a row, and the relaxed problem directly when
 one row alone cannot be held within the bounds.
 
+Objects fixed to the world (the base) and pairs whose normal no joint changes are measured but
+are no rows: no command changes their distance. When a sphere breaks such a pair's barrier on
+its own (``gamma (d - d_s) + n^T v_O < 0``) the step is reported infeasible with the command
+otherwise filtered as usual, so a sphere driven into the base is never a silent collision.
+
 What it does not guarantee: a sphere that approaches faster than the arm can retreat
-(bounded speed or torque), a sphere the tracker sees late, and the linearisation error of
-one control period (keep ``d_s`` above the distance a point moves in one period).
+(bounded speed or torque), a sphere driven into the fixed base (reported, not prevented), a
+sphere the tracker sees late, and the linearisation error of one control period (keep ``d_s``
+above the distance a point moves in one period).
 """
 
 from __future__ import annotations
@@ -247,13 +253,18 @@ class SafetyRows:
             a self pair, the velocity DoF i of a joint-limit row, shape (m,).
         obstacle_index: Sphere of each row; :data:`ROW_PLANE` (-1) for the plane,
             :data:`ROW_SELF` (-2) for a self pair, :data:`ROW_JOINT_LIMIT` (-3), shape (m,).
-        min_distance_m: Smallest signed distance of any robot/sphere or robot/plane pair
-            within the influence distance, rows or not (a pair the joints cannot move is not a
-            row) [m]; inf when none.
+        min_distance_m: Smallest signed distance of any robot/sphere pair within the
+            influence distance, rows or not (a pair the joints cannot move, such as the fixed
+            base and a sphere, is not a row), and of a moving object and the plane [m]; inf
+            when none.
         partner_index: Object b of each self row, -1 for the other rows, shape (m,); None when
             there is no self row.
         min_self_distance_m: Smallest signed distance of a self pair within the self influence
             distance [m]; inf when none (or ``self_collision`` off).
+        unheld_m_s: Largest excess of the barrier of a robot/sphere pair no joint moves (an
+            object fixed to the world, or a normal no joint changes), ``-(gamma (d - d_s) + n^T
+            v_O)`` when positive: the sphere breaks it alone and no command can hold it [m/s];
+            0 when none. Such a pair is no row, but it makes the step infeasible.
     """
 
     A: np.ndarray
@@ -264,6 +275,7 @@ class SafetyRows:
     min_distance_m: float
     partner_index: np.ndarray | None = None
     min_self_distance_m: float = np.inf
+    unheld_m_s: float = 0.0
 
     @property
     def count(self) -> int:
@@ -281,10 +293,12 @@ class SafetyResult:
         nominal: The law's command, shape (nv,).
         rows: The barrier rows it held.
         changed: The command differs from the nominal.
-        infeasible: No command within the bounds holds every row; ``command`` is the one
+        infeasible: No command within the bounds holds every row, or a sphere breaks the
+            barrier of a pair no joint moves (``rows.unheld_m_s``); ``command`` is the one
             within the bounds whose worst row is broken least.
         max_violation_m_s: Largest excess of a row's ``n^T J_p v+`` over its bound at the
-            command [m/s] (0 unless infeasible, up to the solver's tolerance).
+            command, or of an unheld pair's (``rows.unheld_m_s``) [m/s] (0 unless infeasible,
+            up to the solver's tolerance).
         command_change: ``|command - nominal|`` [rad/s] or [N m].
         task_change: How much of the task the change costs: ``|J dqdot|`` [m/s] (kinematic)
             or ``|J M^-1 dtau|`` [m/s^2] (dynamic).
@@ -348,8 +362,10 @@ class SafetyFilter:
         self.geometry = geometry
         self.model = geometry.model
         objects = geometry.geom_model.geometryObjects
-        # Objects fixed to the world cannot move: no joint velocity changes their distance.
-        self._objects = tuple(i for i, o in enumerate(objects) if o.parentJoint != 0)
+        # Every object, those fixed to the world too (the base): no joint changes their
+        # distance, so they make no row, but a sphere that breaks their barrier on its own makes
+        # the step infeasible (``SafetyRows.unheld_m_s``).
+        self._objects = tuple(range(len(objects)))
         self._joints = tuple(int(objects[i].parentJoint) for i in self._objects)
         self._joint_ids = tuple(sorted(set(self._joints)))
         self._joint_row = np.array([self._joint_ids.index(j) for j in self._joints], dtype=int)
@@ -550,7 +566,7 @@ class SafetyFilter:
             radius = np.empty(0)
         if self._hints.shape[1] != len(radius):
             self._hints = np.full((len(self._objects), len(radius)), -1, dtype=np.int64)
-        A, b, d, k, j, min_d, pending = self._kernel(
+        A, b, d, k, j, min_d, unheld, pending = self._kernel(
             H_WJ,
             self._joint_row,
             self._H_JG,
@@ -570,19 +586,21 @@ class SafetyFilter:
             cfg.influence_distance_m,
         )
         if len(pending):
-            A, b, d, k, j, min_d = self._with_coal_pairs(
-                pending, H_WJ, J, p_WO, v_WO, radius, (A, b, d, k, j, min_d)
+            A, b, d, k, j, min_d, unheld = self._with_coal_pairs(
+                pending, H_WJ, J, p_WO, v_WO, radius, (A, b, d, k, j, min_d, unheld)
             )
         k = self._object_ids[k]
         with_limits = cfg.joint_limits and q is not None and self._limited
         if not (with_self or with_limits):
-            return SafetyRows(A, b, d, k, j, float(min_d))
+            return SafetyRows(A, b, d, k, j, float(min_d), unheld_m_s=float(unheld))
         return self._with_self_and_limit_rows(
-            (A, b, d, k, j), float(min_d), H_WJ, J, q, v, with_self, with_limits
+            (A, b, d, k, j), (float(min_d), float(unheld)), H_WJ, J, q, v, with_self, with_limits
         )
 
-    def _with_self_and_limit_rows(self, rows, min_d, H_WJ, J, q, v, with_self, with_limits):
+    def _with_self_and_limit_rows(self, rows, sphere_facts, H_WJ, J, q, v, with_self, with_limits):
         """:class:`SafetyRows` of ``rows`` (sphere and plane rows) with the self and limit rows.
+
+        ``sphere_facts``: ``(min_distance_m, unheld_m_s)`` of the sphere and plane pairs.
 
         One compiled call (:func:`._safety_kernels.self_and_limit_rows`) does the self pairs'
         broad phase and appends the joint-limit rows; coal measures the self pairs that pass,
@@ -607,10 +625,11 @@ class SafetyFilter:
         min_self = np.inf
         if len(candidates):
             merged, min_self = self._self_rows(candidates, H_WG, J, merged, len(rows[1]))
+        min_d, unheld = sphere_facts
         if len(merged[1]) == len(rows[1]):  # no self or joint-limit row
-            return SafetyRows(*rows, min_d, None, float(min_self))
+            return SafetyRows(*rows, min_d, None, float(min_self), unheld)
         A, b, d, k, j, partner = merged
-        return SafetyRows(A, b, d, k, j, min_d, partner, float(min_self))
+        return SafetyRows(A, b, d, k, j, min_d, partner, float(min_self), unheld)
 
     def _self_rows(self, candidates, H_WG, J, rows, at):
         """``rows`` (A, b, d, object, obstacle, partner) with the candidates' self rows at ``at``.
@@ -660,10 +679,13 @@ class SafetyFilter:
     def _with_coal_pairs(self, pending, H_WJ, J, p_WO, v_WO, radius, rows):
         """``rows`` with the pairs ``pending`` (object, sphere) of non-polytopes, by coal.
 
+        ``rows``: ``(A, b, d, object, obstacle, min_distance, unheld)`` as the kernel gives
+        them; returned in the same form.
+
         Same rows as the kernel's (``n^T J_lin + (p x n)^T J_ang`` over the object's DoFs), in
         the same order: sphere rows by object then sphere, then the plane rows.
         """
-        A, b, d, k, j, min_d = rows
+        A, b, d, k, j, min_d, unheld = rows
         cfg = self.config
         gamma, d_s, d_i = cfg.gain_per_s, cfg.margin_m, cfg.influence_distance_m
         result, request = self._result, self._request
@@ -685,22 +707,25 @@ class SafetyFilter:
             min_d = min(min_d, d_)
             p, n = np.array(result.getNearestPoint1()), np.array(result.normal)
             row = (n @ J[:3] + np.cross(p, n) @ J[3:]) * self._support[k_]
+            bound = gamma * (d_ - d_s) + n @ v_WO[j_]
             if not np.any(np.abs(row) > 1e-12):
-                continue  # no joint changes this distance: measured, not a row
+                # No joint changes this distance: measured, not a row; broken if bound < 0.
+                unheld = max(unheld, -bound)
+                continue
             new['A'].append(row)
-            new['b'].append(gamma * (d_ - d_s) + n @ v_WO[j_])
+            new['b'].append(bound)
             new['d'].append(d_)
             new['k'].append(k_)
             new['j'].append(j_)
         if not new['k']:
-            return A, b, d, k, j, min_d
+            return A, b, d, k, j, min_d, unheld
         A = np.vstack([A, np.array(new['A']).reshape(-1, A.shape[1])])
         b = np.concatenate([b, new['b']])
         d = np.concatenate([d, new['d']])
         k = np.concatenate([k, np.array(new['k'], dtype=np.int64)])
         j = np.concatenate([j, np.array(new['j'], dtype=np.int64)])
         order = np.lexsort((j, k, j < 0))
-        return A[order], b[order], d[order], k[order], j[order], min_d
+        return A[order], b[order], d[order], k[order], j[order], min_d, unheld
 
     def filter_velocity(
         self,
@@ -722,7 +747,7 @@ class SafetyFilter:
             null_projector: ``I - J^+ J`` of the law, for the cost's null-space part.
         """
         if rows.count == 0:
-            return SafetyResult(qdot, qdot, rows)
+            return _unfiltered(qdot, rows)
         return self._filtered(rows, qdot, lower, upper, J, null_projector, None)
 
     def filter_torque(
@@ -755,7 +780,7 @@ class SafetyFilter:
                 (joint limits), kept as rows on ``M^-1 (tau - N)``; None for none.
         """
         if rows.count == 0:
-            return SafetyResult(tau, tau, rows)
+            return _unfiltered(tau, rows)
         dynamics = (M, nle, v, float(period_s), accel_bounds)
         return self._filtered(rows, tau, -torque_limit, torque_limit, J, null_projector, dynamics)
 
@@ -798,7 +823,7 @@ class SafetyFilter:
             _SLACK_WEIGHT,
         )
         if status == 0:
-            return SafetyResult(nominal, nominal, rows)
+            return _unfiltered(nominal, rows)
         if status < 0:
             raise NumericalError('safety filter: the inertia matrix is not positive definite')
         m, relaxed = rows.count, status == 2
@@ -806,13 +831,14 @@ class SafetyFilter:
         x, worst, change, task = kernels.filter_result(
             x, nominal_c, C, hi, m, int(relaxed), lower, upper, J_c, torque, M_inv
         )
+        unheld = rows.unheld_m_s > _DAQP_PRIMAL_TOLERANCE
         return SafetyResult(
             command=x,
             nominal=nominal,
             rows=rows,
             changed=True,
-            infeasible=infeasible,
-            max_violation_m_s=worst,
+            infeasible=infeasible or unheld,
+            max_violation_m_s=max(worst, rows.unheld_m_s) if unheld else worst,
             command_change=change,
             task_change=task,
         )
@@ -845,6 +871,20 @@ def _bounding_sphere(points: np.ndarray) -> tuple[np.ndarray, float]:
     """A bounding sphere of an object's support points: its box's centre and radius [m]."""
     c = 0.5 * (points.min(axis=0) + points.max(axis=0))
     return c, float(np.max(np.linalg.norm(points - c, axis=1)))
+
+
+def _unfiltered(nominal: np.ndarray, rows: SafetyRows) -> SafetyResult:
+    """The law's command unchanged: no row it breaks; infeasible if a pair is unheld.
+
+    A pair no joint moves that the sphere breaks alone (``rows.unheld_m_s`` above the
+    solver's tolerance) is broken by every command equally: the command stays, the step is
+    reported infeasible.
+    """
+    if rows.unheld_m_s > _DAQP_PRIMAL_TOLERANCE:
+        return SafetyResult(
+            nominal, nominal, rows, infeasible=True, max_violation_m_s=rows.unheld_m_s
+        )
+    return SafetyResult(nominal, nominal, rows)
 
 
 def _no_rows(nv: int) -> SafetyRows:

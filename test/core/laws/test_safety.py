@@ -317,6 +317,71 @@ def test_filtered_torque_holds_the_rows_of_the_next_velocity_and_the_bounds(
         assert out.command is tau
 
 
+@settings(max_examples=25)
+@given(
+    st.floats(0.0, 0.1),
+    st.floats(-0.05, 0.05),
+    st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+    st.lists(st.floats(-1, 1), min_size=7, max_size=7),
+)
+def test_a_sphere_driven_into_the_fixed_base_makes_the_step_infeasible(gap, y, velocity, draws):
+    """The base moves with no joint: never a row, but a sphere breaking its barrier is reported.
+
+    Expected from coal here: the hull's distance ``d`` and normal ``n`` (from the base towards
+    the sphere), the barrier's excess ``-(gamma (d - d_s) + n^T v_O)``; both filters report
+    infeasible (Servo's halt) exactly when it is positive, and leave the command as the law's
+    when no other row binds.
+    """
+    scenario = _panda('dynamic')
+    robot = scenario.controller.robot
+    filt = SafetyFilter(robot, _SPHERES)
+    cfg = filt.config
+    q = scenario.plant.q0
+    objects = filt.geometry.geom_model.geometryObjects
+    base = next(i for i, o in enumerate(objects) if o.parentJoint == 0)
+    radius = 0.05
+    lowest_x = float(filt.geometry.support_points(base)[:, 0].min())  # its back, at q's pose
+    p_WO = np.array([lowest_x - radius - gap - 0.005, y, 0.05])
+    v_WO = 0.5 * np.array(velocity)
+    result = coal.DistanceResult()
+    M = pin.SE3.Identity()
+    d = coal.distance(
+        filt.geometry.hull(base),
+        coal.Transform3s(M.rotation, M.translation),
+        coal.Sphere(radius),
+        coal.Transform3s(np.eye(3), p_WO),
+        _REQUEST,
+        result,
+    )
+    excess = -(cfg.gain_per_s * (d - cfg.margin_m) + np.asarray(result.normal) @ v_WO)
+    obstacles = SphereObstacles(p_WO[None, :], v_WO[None, :], np.array([radius]))
+    data = robot.create_data()
+    v = np.zeros(robot.nv)
+    pin.computeAllTerms(robot.model, data, q, v)
+    rows = filt.rows(data, obstacles)
+    assert not np.any(rows.object_index == base)
+    assert rows.min_distance_m <= d + 1e-9
+    assert rows.unheld_m_s == pytest.approx(max(excess, 0.0), abs=1e-9)
+    if abs(excess) < 1e-5:
+        return  # at the threshold: either report is right
+    J, P = _law_inputs(robot, q)
+    v_max = robot.limits.velocity_rad_s
+    nominal = 0.2 * np.array(draws)
+    tau_max = robot.limits.effort_nm
+    tau = np.clip(data.nle + 5.0 * np.array(draws), -tau_max, tau_max)
+    T = scenario.controller.controller.control_period_s
+    for out in (
+        filt.filter_velocity(rows, nominal, -v_max, v_max, J, P),
+        filt.filter_torque(rows, tau, tau_max, data.M, data.nle, v, T, J, P),
+    ):
+        assert out.infeasible is bool(excess > 0)
+        if excess > 0:
+            assert out.status == STATUS_HALT
+            assert out.max_violation_m_s >= excess - 1e-9
+        if rows.count == 0:
+            assert out.command is out.nominal
+
+
 def test_a_sphere_faster_than_the_bounds_allow_gives_the_least_violation_within_them():
     robot, filt = _filter()
     q = _panda().plant.q0
