@@ -188,7 +188,14 @@ def test_switch_from_twist_to_pose_and_back_and_the_status_in_diagnostics():
         observer.spin_until(
             lambda: 7 in [m.data for m in status[n_status:]], 30.0, 'the stale status again'
         )
-        observer.spin_until(diagnosed('status', '7', n_diag), 30.0, 'the stale status diagnosed')
+
+        def stale_at_last() -> bool:
+            # (a gap in the stream on a loaded machine makes a stale status that a late twist
+            # ends: the last status and the controller's last diagnostics must both be 7)
+            last = _controller_values(diagnostics[n_diag:])
+            return status[-1].data == 7 and bool(last) and last[-1].get('status') == '7'
+
+        observer.spin_until(stale_at_last, 30.0, 'the stale status diagnosed')
     finally:
         for proc in procs:
             proc.kill()
