@@ -834,6 +834,31 @@ def filter_result(x, nominal, C, hi, m, slack, lower, upper, J, torque, M_inv):
     return out, worst, math.sqrt(change), math.sqrt(task)
 
 
+@nb.njit(cache=True, nogil=True)
+def _slab_gap(H_a, H_b, n_W, points, point_start, a, b):
+    """``min_{x in b} n.x - max_{y in a} n.y`` over the two objects' support points in world.
+
+    ``H_a``, ``H_b``: the objects' world placements (3, 4) ``[R | t]``; their support points are
+    ``points[point_start[k]:point_start[k + 1]]`` in their own frames. Positive: the width of
+    a slab normal to ``n_W`` between the two hulls, a lower bound of their distance [m].
+    """
+    high = -np.inf
+    n0 = H_a[0, 0] * n_W[0] + H_a[1, 0] * n_W[1] + H_a[2, 0] * n_W[2]  # R_a^T n
+    n1 = H_a[0, 1] * n_W[0] + H_a[1, 1] * n_W[1] + H_a[2, 1] * n_W[2]
+    n2 = H_a[0, 2] * n_W[0] + H_a[1, 2] * n_W[1] + H_a[2, 2] * n_W[2]
+    for v in range(point_start[a], point_start[a + 1]):
+        high = max(high, n0 * points[v, 0] + n1 * points[v, 1] + n2 * points[v, 2])
+    high += H_a[0, 3] * n_W[0] + H_a[1, 3] * n_W[1] + H_a[2, 3] * n_W[2]
+    low = np.inf
+    n0 = H_b[0, 0] * n_W[0] + H_b[1, 0] * n_W[1] + H_b[2, 0] * n_W[2]
+    n1 = H_b[0, 1] * n_W[0] + H_b[1, 1] * n_W[1] + H_b[2, 1] * n_W[2]
+    n2 = H_b[0, 2] * n_W[0] + H_b[1, 2] * n_W[1] + H_b[2, 2] * n_W[2]
+    for v in range(point_start[b], point_start[b + 1]):
+        low = min(low, n0 * points[v, 0] + n1 * points[v, 1] + n2 * points[v, 2])
+    low += H_b[0, 3] * n_W[0] + H_b[1, 3] * n_W[1] + H_b[2, 3] * n_W[2]
+    return low - high
+
+
 @nb.njit(
     nb.types.Tuple((_i8[::1], _f8[:, :, ::1], _f8[:, ::1], _f8[::1], _f8[::1], _i8[::1],
                     _i8[::1], _i8[::1]))(
@@ -854,7 +879,13 @@ def self_and_limit_rows(
     ``d_i`` apart since it was last measured: each object's points moved by at most ``|t -
     t_last| + |R - R_last|_F r_origin`` (``r_origin`` the largest distance of its points from
     its frame's origin), so the pair's distance is at least its last distance minus the two
-    motions. The caller measures the pairs that pass and records them in ``last``.
+    motions. Failing that, the last measurement's unit normal ``n`` (from a towards b) still
+    bounds the distance now from below: ``min_{x in b} n.x - max_{y in a} n.y`` over the
+    objects' support points at their current placements (the width of a slab between them; any
+    direction gives a bound, the last normal a tight one while the pair moves little). A pair
+    that bound keeps ``d_i`` apart is not measured either; the bound is recorded in ``last``
+    as its distance, with the current placements. The caller measures the pairs that pass and
+    records them in ``last``.
 
     Joint-limit rows: for each velocity DoF i with ``theta_i = q[q_index[i]]``, the row ``e_i``
     with bound ``gamma (q_max_i - margin - theta_i)`` and ``-e_i`` with ``gamma (theta_i -
@@ -868,11 +899,15 @@ def self_and_limit_rows(
         H_WJ: Placements of the joints the sphere rows read (J, 4, 4).
         statics: ``K * 16`` the objects' fixed placements in their joints ``H_JG``, ``K * 5``
             per object its bounding sphere's centre (in its frame) and radius and
-            ``r_origin`` [m], ``3 * nv`` ``q_max``, ``q_min`` and the velocity limit per DoF.
+            ``r_origin`` [m], ``3 * nv`` ``q_max``, ``q_min`` and the velocity limit per DoF,
+            then the objects' support points one after the other (3 per point, in the
+            object's frame) [m].
         indices: ``[K, P, nv]``, each object's row of ``H_WJ`` (K; -1: fixed to the world),
-            the pairs (2 P, object indices), each DoF's coordinate in q (nv).
-        last: Per pair (P, 25): its two objects' placements ``[R | t]`` (2 x 12, row-major)
-            and its distance (minus coal's tolerance) when last measured; ``-inf``: never.
+            the pairs (2 P, object indices), each DoF's coordinate in q (nv), where each
+            object's support points start (K + 1).
+        last: Per pair (P, 28): its two objects' placements ``[R | t]`` (2 x 12, row-major),
+            its distance (minus coal's tolerance) when last measured (``-inf``: never), and
+            that measurement's unit normal from a towards b (3).
         q: The configuration (nq,) (empty without the limits).
         v: The joint velocity (nv,) [rad/s].
         scalars: ``[d_i, gamma, margin]``: the self influence distance [m], the barrier's gain
@@ -901,6 +936,8 @@ def self_and_limit_rows(
     joint_row = indices[3 : 3 + K]
     pairs = indices[3 + K : 3 + K + 2 * P].reshape((P, 2))
     q_index = indices[3 + K + 2 * P : 3 + K + 2 * P + nv]
+    point_start = indices[3 + K + 2 * P + nv : 4 + 2 * K + 2 * P + nv]
+    points = statics[21 * K + 3 * nv :].reshape((-1, 3))
     H_WG = np.empty((K, 3, 4))
     out = np.empty(P, dtype=np.int64)
     m = 0
@@ -941,6 +978,16 @@ def self_and_limit_rows(
                 moved += math.sqrt(trans) + math.sqrt(rot) * objects[k, 4]
             if last[p, 24] - moved >= d_i:
                 continue  # d_i apart when last measured, and neither moved enough since
+            if last[p, 24] > -np.inf:
+                gap = _slab_gap(H_WG[a], H_WG[b], last[p, 25:28], points, point_start, a, b)
+                if gap >= d_i:  # a lower bound of the distance now: record it as measured
+                    for s in range(2):
+                        k = pairs[p, s]
+                        for r in range(3):
+                            for c in range(4):
+                                last[p, 12 * s + 4 * r + c] = H_WG[k, r, c]
+                    last[p, 24] = gap
+                    continue
             out[m] = p
             m += 1
     rows = 0
@@ -1005,15 +1052,17 @@ def self_rows(
     Args:
         candidates: The pairs measured (C,), as :func:`self_and_limit_rows` returned them.
         measured: Per candidate (C, 10): coal's distance [m] (NaN: coal found none, the pair
-            is measured again next step), the unit normal from a towards b, ``p_a`` and
-            ``p_b`` in the world frame [m] (read only when the distance is below ``d_i``).
+            is measured again next step), the unit normal from a towards b (recorded in
+            ``last``), ``p_a`` and ``p_b`` in the world frame [m] (read only when the distance
+            is below ``d_i``).
         H_WG: Every self object's world placement (K, 3, 4) ``[R | t]``.
         J: The joint Jacobians in the world frame (6, nv), ``data.J``.
         support: The velocity DoFs that move each self object (K, nv).
         pairs: The pairs' objects (P, 2).
         object_ids: Each self object's index in the robot geometry (K,).
-        last: Per pair (P, 25), as in :func:`self_and_limit_rows`; each measured pair's
-            placements and distance minus ``tolerance`` are written, ``-inf`` when NaN.
+        last: Per pair (P, 28), as in :func:`self_and_limit_rows`; each measured pair's
+            placements, distance minus ``tolerance`` (``-inf`` when NaN) and normal are
+            written.
         scalars: ``[d_i, gamma, d_s, tolerance]``: the self influence distance [m], the
             barrier's gain [1/s], the self margin [m], coal's tolerance kept off a recorded
             distance [m].
@@ -1054,6 +1103,8 @@ def self_rows(
                 for col in range(4):
                     last[c, 12 * s + 4 * r + col] = H_WG[k, r, col]
         last[c, 24] = d - tolerance
+        for r in range(3):
+            last[c, 25 + r] = measured[i, 1 + r]
         if d >= d_i:
             continue
         min_self = min(min_self, d)

@@ -472,8 +472,14 @@ class SafetyFilter:
         # Per pair, the placements [R | t] of its two objects and its distance (minus coal's
         # tolerance) when coal last measured it; -inf: never (the broad phase's memory: a pair
         # still d_i apart by that bound is not measured again; the rows do not depend on it).
-        self._self_last = np.zeros((len(pairs), 25))
+        # (and, after the distance, its unit normal from a towards b: the broad phase's second
+        # bound, the slab between the hulls along it)
+        self._self_last = np.zeros((len(pairs), 28))
         self._self_last[:, 24] = -np.inf
+        self._self_points, self._self_point_start = _stacked(
+            [self.geometry.support_points(k) for k in ids] or [np.empty((0, 3))], 3
+        )
+        self._self_point_start = self._self_point_start[: len(ids) + 1]
         self._self_objects = np.ascontiguousarray(
             np.column_stack([self._self_c_G, self._self_R, self._self_r_origin]).reshape(-1, 5)
         )
@@ -508,6 +514,7 @@ class SafetyFilter:
                 self._q_max,
                 self._q_min,
                 self._v_max,
+                self._self_points.reshape(-1),
             ]
         )
         self._indices = np.concatenate(
@@ -516,6 +523,7 @@ class SafetyFilter:
                 self._self_joint_row,
                 self._self_pairs.reshape(-1),
                 self._q_index,
+                self._self_point_start,
             ]
         ).astype(np.int64)
         self._scalars = np.zeros(3)
@@ -664,8 +672,8 @@ class SafetyFilter:
                     d = np.nan  # no distance to linearise: measured nowhere, not a row
             row = measured[i]
             row[0] = d
+            row[1:4] = result.normal  # unit, from a towards b (kept for the broad phase)
             if d < d_i:
-                row[1:4] = result.normal  # unit, from a towards b
                 row[4:7] = result.getNearestPoint1()
                 row[7:10] = result.getNearestPoint2()
         scalars = self._self_row_scalars

@@ -277,9 +277,61 @@ def test_self_rows_do_not_depend_on_the_broad_phases_memory(fraction, step):
     for k in range(8):
         data = _kinematics(robot, q)
         a = carried.rows(data, SphereObstacles.empty())
-        fresh._self_last[:, -1] = -np.inf  # forgets every measurement: each pair measured
+        fresh._self_last[:, 24] = -np.inf  # forgets every measurement: each pair measured
         b = fresh.rows(data, SphereObstacles.empty())
         assert np.array_equal(a.A, b.A) and np.array_equal(a.b, b.b)
         assert np.array_equal(a.distance_m, b.distance_m)
         assert a.min_self_distance_m == b.min_self_distance_m
         q = pin.integrate(robot.model, q, 0.02 * step * (1 + k % 3))
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    fractions,
+    st.lists(st.floats(-1, 1), min_size=7, max_size=7).map(np.array),
+    st.integers(0, 10_000),
+)
+def test_the_slab_along_the_last_normal_bounds_the_distance_and_is_it_where_measured(
+    fraction, step, pick
+):
+    """The broad phase's second bound (``_safety_kernels._slab_gap``), against coal.
+
+    At the placements coal measured, the slab between the two hulls along coal's normal is as
+    wide as their distance (meshes and boxes: the support points are the hulls' vertices);
+    after the arm moves, it is still below the distance coal measures there.
+    """
+    from collidability_ros.core.laws import _safety_kernels as kernels
+
+    robot = _panda().controller.robot
+    filt = SafetyFilter(robot, SafetyConfig())
+    a, b = filt._self_pair_list[pick % len(filt._self_pair_list)]
+    ka, kb = (int(filt._self_object_ids[k]) for k in (a, b))
+    geometry = filt.geometry
+
+    def measured(q):
+        geom_data = geometry.geom_model.createData()
+        data = robot.create_data()
+        pin.updateGeometryPlacements(robot.model, data, geometry.geom_model, geom_data, q)
+        Ma, Mb = geom_data.oMg[ka], geom_data.oMg[kb]
+        result = coal.DistanceResult()
+        d = coal.distance(
+            geometry.hull(ka),
+            coal.Transform3s(Ma.rotation, Ma.translation),
+            geometry.hull(kb),
+            coal.Transform3s(Mb.rotation, Mb.translation),
+            _REQUEST,
+            result,
+        )
+        placements = [np.ascontiguousarray(M.homogeneous[:3]) for M in (Ma, Mb)]
+        return d, np.array(result.normal), placements
+
+    def gap(placements, n_W):
+        return kernels._slab_gap(*placements, n_W, filt._self_points, filt._self_point_start, a, b)
+
+    q = _state(robot, 0.1 + 0.8 * fraction)
+    d, n_W, placements = measured(q)
+    if d <= 1e-6:
+        return  # touching or overlapping: no separating direction to keep
+    assert gap(placements, n_W) == pytest.approx(d, abs=1e-8)
+    d_moved, _, moved = measured(pin.integrate(robot.model, q, 0.05 * step))
+    assert gap(moved, n_W) <= d_moved + 1e-9
