@@ -11,6 +11,11 @@ ratios with their 95 % intervals: joint motion, null-space motion and (dynamic l
 Each row links to its summary, relative to ``--link-base`` (the repository root by default;
 ``docs`` for a table pasted into docs/). Nothing is typed by hand: rerun it after the sweeps
 grow.
+
+An effort sweep (its measures run at several ``alpha_factors``,
+``config/sweeps/<arm>_effort.yaml``) is not a row of that table; ``--effort`` prints its own:
+per alpha factor and measure, the collision rate and the median joint motion, so that the
+measures are compared at matched avoidance.
 """
 
 from __future__ import annotations
@@ -20,10 +25,12 @@ import json
 import os
 from pathlib import Path
 
-__all__ = ['table', 'main']
+__all__ = ['table', 'effort_table', 'main']
 
 REPO = Path(__file__).resolve().parents[1]
 MEASURES = ('none', 'collidability', 'conventional')
+# The effort table's columns: the measures that run at every alpha factor.
+EFFORT_MEASURES = ('collidability', 'conventional', 'collidability_safe', 'conventional_safe')
 # The ratio columns; torque for the dynamic law only (the kinematic law commands velocities).
 _RATIOS = ('joint_speed_integral', 'nullspace_speed_integral', 'torque_norm_integral')
 
@@ -69,6 +76,65 @@ def _avoidable(contacts: dict) -> str:
     return ' / '.join(cells) if contacts else '-'
 
 
+def _is_effort(law_summary: dict) -> bool:
+    """Whether a law's summary is an effort sweep's (a measure at more than one alpha factor)."""
+    return any(len(curve) > 1 for curve in law_summary.get('effort_curve', {}).values())
+
+
+def effort_table(root: Path | None = None, link_base: Path | None = None) -> str:
+    """Markdown: each effort sweep's collision rate and median joint motion per alpha factor.
+
+    One row per sweep, law and alpha factor; a cell is ``rate, median int |qdot| dt [rad]`` of
+    that measure at that factor. The measures that do not take the gain (``none``,
+    ``none_safe``) run once; they follow each sweep's rows.
+    """
+    root = REPO / 'results' / 'sweeps' if root is None else root
+    link_base = REPO if link_base is None else link_base
+    names = ' | '.join(m.replace('_safe', '+filter') for m in EFFORT_MEASURES)
+    rows = [
+        f'| sweep, law | scenes | alpha factor | {names} |',
+        '|---|---|---|' + '---|' * len(EFFORT_MEASURES),
+    ]
+    for summary in sorted(root.glob('*/summary.json')):
+        link = Path(os.path.relpath(summary.with_suffix('.md'), link_base)).as_posix()
+        for law, s in sorted(json.loads(summary.read_text())['laws'].items()):
+            if not _is_effort(s):
+                continue
+            curves = s['effort_curve']
+            factors = sorted(
+                {p['alpha_factor'] for m in EFFORT_MEASURES for p in curves.get(m, [])}
+            )
+            for factor in factors:
+                cells = []
+                for m in EFFORT_MEASURES:
+                    point = next(
+                        (p for p in curves.get(m, []) if p['alpha_factor'] == factor), None
+                    )
+                    cells.append(
+                        '-'
+                        if point is None
+                        else f'{_pct(point["collision_rate"])}, '
+                        f'{point["joint_speed_integral_median"]:.2f}'
+                    )
+                rows.append(
+                    f'| [{summary.parent.name}, {law}]({link}) | {s["scenes"]} | {factor:g} | '
+                    + ' | '.join(cells)
+                    + ' |'
+                )
+            once = [
+                f'{m.replace("_safe", "+filter")} {_pct(c[0]["collision_rate"])}, '
+                f'{c[0]["joint_speed_integral_median"]:.2f}'
+                for m in ('none', 'none_safe')
+                if len(c := curves.get(m, [])) == 1
+            ]
+            if once:
+                rows.append(
+                    f'| [{summary.parent.name}, {law}]({link}) | {s["scenes"]} | '
+                    f'(no gain) | {"; ".join(once)} |' + ' |' * (len(EFFORT_MEASURES) - 1)
+                )
+    return '\n'.join(rows)
+
+
 def table(root: Path | None = None, link_base: Path | None = None) -> str:
     """The Markdown table of every summary under ``root``, links relative to ``link_base``."""
     root = REPO / 'results' / 'sweeps' if root is None else root
@@ -88,6 +154,8 @@ def table(root: Path | None = None, link_base: Path | None = None) -> str:
         laws = json.loads(summary.read_text())['laws']
         link = Path(os.path.relpath(summary.with_suffix('.md'), link_base)).as_posix()
         for law, s in sorted(laws.items()):
+            if _is_effort(s):
+                continue  # an effort sweep: effort_table
             m, f, p = s['measures'], s.get('filter', {}), s.get('pairs', {})
             feasible = [_feasible(k.removesuffix('_safe'), v) for k, v in sorted(f.items())]
             price = f.get('collidability_safe', {}).get('price', {})
@@ -117,8 +185,12 @@ def main(argv: list[str] | None = None) -> int:
         default=REPO,
         help='directory the summary links are relative to (default: the repository root)',
     )
+    parser.add_argument(
+        '--effort', action='store_true', help="the effort sweeps' table instead of the headline"
+    )
     args = parser.parse_args(argv)
-    print(table(link_base=args.link_base.resolve()))
+    make = effort_table if args.effort else table
+    print(make(link_base=args.link_base.resolve()))
     return 0
 
 

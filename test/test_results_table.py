@@ -142,3 +142,31 @@ def test_null_space_and_torque_ratios_have_columns_and_the_kinematic_law_no_torq
         '1.20 [1.17, 1.23] / 1.10 [1.07, 1.13]',
     ]
     assert [c.strip() for c in kinematic.split('|')][-2] == '- / -'
+
+
+def _point(factor, rate, motion):
+    return {'alpha_factor': factor, 'collision_rate': rate, 'joint_speed_integral_median': motion}
+
+
+def test_an_effort_sweep_is_its_own_table_by_alpha_factor_and_not_a_headline_row(
+    tmp_path, monkeypatch
+):
+    monkeypatch.setattr(results_table, 'REPO', tmp_path)
+    sweep = tmp_path / 'results' / 'sweeps' / 'ur5_effort'
+    sweep.mkdir(parents=True)
+    curves = {
+        'collidability': [_point(0.5, 0.4, 1.85), _point(2.0, 0.3, 2.25)],
+        'conventional': [_point(0.5, 0.35, 2.9), _point(2.0, 0.32, 3.5)],
+        'collidability_safe': [_point(0.5, 0.08, 2.0), _point(2.0, 0.09, 2.7)],
+        'none': [_point(1.0, 0.5, 1.03)],
+        'none_safe': [_point(1.0, 0.09, 1.9)],
+    }
+    law = {'scenes': 100, 'measures': {'none': _measure(0.5)}, 'effort_curve': curves}
+    (sweep / 'summary.json').write_text(json.dumps({'laws': {'kinematic': law}}))
+    assert len(results_table.table().splitlines()) == 2  # header and rule only
+    lines = results_table.effort_table().splitlines()
+    assert len(lines) == 2 + 2 + 1  # header, rule, two factors, the gain-free measures
+    link = '| [ur5_effort, kinematic](results/sweeps/ur5_effort/summary.md) | 100 |'
+    assert lines[2] == f'{link} 0.5 | 40 %, 1.85 | 35 %, 2.90 | 8 %, 2.00 | - |'
+    assert lines[3] == f'{link} 2 | 30 %, 2.25 | 32 %, 3.50 | 9 %, 2.70 | - |'
+    assert lines[4].startswith(f'{link} (no gain) | none 50 %, 1.03; none+filter 9 %, 1.90 |')
