@@ -834,6 +834,18 @@ def filter_result(x, nominal, C, hi, m, slack, lower, upper, J, torque, M_inv):
     return out, worst, math.sqrt(change), math.sqrt(task)
 
 
+@nb.njit(cache=True, nogil=True, inline='always')
+def _highest(H, n_W, sign, points, v0, v1):
+    """``max sign n.x`` over ``points[v0:v1]`` (in the object's frame) placed at ``H`` (3, 4)."""
+    n0 = sign * (H[0, 0] * n_W[0] + H[1, 0] * n_W[1] + H[2, 0] * n_W[2])  # sign R^T n
+    n1 = sign * (H[0, 1] * n_W[0] + H[1, 1] * n_W[1] + H[2, 1] * n_W[2])
+    n2 = sign * (H[0, 2] * n_W[0] + H[1, 2] * n_W[1] + H[2, 2] * n_W[2])
+    high = -np.inf
+    for v in range(v0, v1):
+        high = max(high, n0 * points[v, 0] + n1 * points[v, 1] + n2 * points[v, 2])
+    return high + sign * (H[0, 3] * n_W[0] + H[1, 3] * n_W[1] + H[2, 3] * n_W[2])
+
+
 @nb.njit(cache=True, nogil=True)
 def _slab_gap(H_a, H_b, n_W, points, point_start, a, b):
     """``min_{x in b} n.x - max_{y in a} n.y`` over the two objects' support points in world.
@@ -842,21 +854,18 @@ def _slab_gap(H_a, H_b, n_W, points, point_start, a, b):
     ``points[point_start[k]:point_start[k + 1]]`` in their own frames. Positive: the width of
     a slab normal to ``n_W`` between the two hulls, a lower bound of their distance [m].
     """
-    high = -np.inf
-    n0 = H_a[0, 0] * n_W[0] + H_a[1, 0] * n_W[1] + H_a[2, 0] * n_W[2]  # R_a^T n
-    n1 = H_a[0, 1] * n_W[0] + H_a[1, 1] * n_W[1] + H_a[2, 1] * n_W[2]
-    n2 = H_a[0, 2] * n_W[0] + H_a[1, 2] * n_W[1] + H_a[2, 2] * n_W[2]
-    for v in range(point_start[a], point_start[a + 1]):
-        high = max(high, n0 * points[v, 0] + n1 * points[v, 1] + n2 * points[v, 2])
-    high += H_a[0, 3] * n_W[0] + H_a[1, 3] * n_W[1] + H_a[2, 3] * n_W[2]
-    low = np.inf
-    n0 = H_b[0, 0] * n_W[0] + H_b[1, 0] * n_W[1] + H_b[2, 0] * n_W[2]
-    n1 = H_b[0, 1] * n_W[0] + H_b[1, 1] * n_W[1] + H_b[2, 1] * n_W[2]
-    n2 = H_b[0, 2] * n_W[0] + H_b[1, 2] * n_W[1] + H_b[2, 2] * n_W[2]
-    for v in range(point_start[b], point_start[b + 1]):
-        low = min(low, n0 * points[v, 0] + n1 * points[v, 1] + n2 * points[v, 2])
-    low += H_b[0, 3] * n_W[0] + H_b[1, 3] * n_W[1] + H_b[2, 3] * n_W[2]
-    return low - high
+    low = -_highest(H_b, n_W, -1.0, points, point_start[b], point_start[b + 1])
+    return low - _highest(H_a, n_W, 1.0, points, point_start[a], point_start[a + 1])
+
+
+@nb.njit(cache=True, nogil=True, inline='always')
+def _record_placements(last, p, pairs, H_WG):
+    """Pair p's two objects' world placements into ``last[p, :24]`` (the broad phase's memory)."""
+    for s in range(2):
+        k = pairs[p, s]
+        for r in range(3):
+            for c in range(4):
+                last[p, 12 * s + 4 * r + c] = H_WG[k, r, c]
 
 
 @nb.njit(
@@ -981,11 +990,7 @@ def self_and_limit_rows(
             if last[p, 24] > -np.inf:
                 gap = _slab_gap(H_WG[a], H_WG[b], last[p, 25:28], points, point_start, a, b)
                 if gap >= d_i:  # a lower bound of the distance now: record it as measured
-                    for s in range(2):
-                        k = pairs[p, s]
-                        for r in range(3):
-                            for c in range(4):
-                                last[p, 12 * s + 4 * r + c] = H_WG[k, r, c]
+                    _record_placements(last, p, pairs, H_WG)
                     last[p, 24] = gap
                     continue
             out[m] = p
@@ -1097,11 +1102,7 @@ def self_rows(
         if math.isnan(d):
             last[c, 24] = -np.inf  # no distance: measured again next step
             continue
-        for s in range(2):
-            k = pairs[c, s]
-            for r in range(3):
-                for col in range(4):
-                    last[c, 12 * s + 4 * r + col] = H_WG[k, r, col]
+        _record_placements(last, c, pairs, H_WG)
         last[c, 24] = d - tolerance
         for r in range(3):
             last[c, 25 + r] = measured[i, 1 + r]
