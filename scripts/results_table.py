@@ -76,6 +76,20 @@ def _avoidable(contacts: dict) -> str:
     return ' / '.join(cells) if contacts else '-'
 
 
+def _laws(root: Path | None, link_base: Path | None):
+    """``(cell, law, law summary)`` of each law of each summary under ``root``, sorted.
+
+    ``cell`` is ``[<sweep>, <law>](<summary.md relative to link_base>)``; the defaults are the
+    repository's ``results/sweeps`` and root.
+    """
+    root = REPO / 'results' / 'sweeps' if root is None else root
+    link_base = REPO if link_base is None else link_base
+    for summary in sorted(root.glob('*/summary.json')):
+        link = Path(os.path.relpath(summary.with_suffix('.md'), link_base)).as_posix()
+        for law, s in sorted(json.loads(summary.read_text())['laws'].items()):
+            yield f'[{summary.parent.name}, {law}]({link})', law, s
+
+
 def _is_effort(law_summary: dict) -> bool:
     """Whether a law's summary is an effort sweep's (a measure at more than one alpha factor)."""
     return any(len(curve) > 1 for curve in law_summary.get('effort_curve', {}).values())
@@ -88,57 +102,43 @@ def effort_table(root: Path | None = None, link_base: Path | None = None) -> str
     that measure at that factor. The measures that do not take the gain (``none``,
     ``none_safe``) run once; they follow each sweep's rows.
     """
-    root = REPO / 'results' / 'sweeps' if root is None else root
-    link_base = REPO if link_base is None else link_base
     names = ' | '.join(m.replace('_safe', '+filter') for m in EFFORT_MEASURES)
     rows = [
         f'| sweep, law | scenes | alpha factor | {names} |',
         '|---|---|---|' + '---|' * len(EFFORT_MEASURES),
     ]
-    for summary in sorted(root.glob('*/summary.json')):
-        link = Path(os.path.relpath(summary.with_suffix('.md'), link_base)).as_posix()
-        for law, s in sorted(json.loads(summary.read_text())['laws'].items()):
-            if not _is_effort(s):
-                continue
-            curves = s['effort_curve']
-            factors = sorted(
-                {p['alpha_factor'] for m in EFFORT_MEASURES for p in curves.get(m, [])}
+    for cell, _, s in _laws(root, link_base):
+        if not _is_effort(s):
+            continue
+        curves = s['effort_curve']
+        factors = sorted({p['alpha_factor'] for m in EFFORT_MEASURES for p in curves.get(m, [])})
+        for factor in factors:
+            cells = []
+            for m in EFFORT_MEASURES:
+                point = next((p for p in curves.get(m, []) if p['alpha_factor'] == factor), None)
+                cells.append(
+                    '-'
+                    if point is None
+                    else f'{_pct(point["collision_rate"])}, '
+                    f'{point["joint_speed_integral_median"]:.2f}'
+                )
+            rows.append(f'| {cell} | {s["scenes"]} | {factor:g} | ' + ' | '.join(cells) + ' |')
+        once = [
+            f'{m.replace("_safe", "+filter")} {_pct(c[0]["collision_rate"])}, '
+            f'{c[0]["joint_speed_integral_median"]:.2f}'
+            for m in ('none', 'none_safe')
+            if len(c := curves.get(m, [])) == 1
+        ]
+        if once:
+            rows.append(
+                f'| {cell} | {s["scenes"]} | (no gain) | {"; ".join(once)} |'
+                + ' |' * (len(EFFORT_MEASURES) - 1)
             )
-            for factor in factors:
-                cells = []
-                for m in EFFORT_MEASURES:
-                    point = next(
-                        (p for p in curves.get(m, []) if p['alpha_factor'] == factor), None
-                    )
-                    cells.append(
-                        '-'
-                        if point is None
-                        else f'{_pct(point["collision_rate"])}, '
-                        f'{point["joint_speed_integral_median"]:.2f}'
-                    )
-                rows.append(
-                    f'| [{summary.parent.name}, {law}]({link}) | {s["scenes"]} | {factor:g} | '
-                    + ' | '.join(cells)
-                    + ' |'
-                )
-            once = [
-                f'{m.replace("_safe", "+filter")} {_pct(c[0]["collision_rate"])}, '
-                f'{c[0]["joint_speed_integral_median"]:.2f}'
-                for m in ('none', 'none_safe')
-                if len(c := curves.get(m, [])) == 1
-            ]
-            if once:
-                rows.append(
-                    f'| [{summary.parent.name}, {law}]({link}) | {s["scenes"]} | '
-                    f'(no gain) | {"; ".join(once)} |' + ' |' * (len(EFFORT_MEASURES) - 1)
-                )
     return '\n'.join(rows)
 
 
 def table(root: Path | None = None, link_base: Path | None = None) -> str:
     """The Markdown table of every summary under ``root``, links relative to ``link_base``."""
-    root = REPO / 'results' / 'sweeps' if root is None else root
-    link_base = REPO if link_base is None else link_base
     head = (
         '| arm, law | scenes | collisions: none / +filter | collidability / +filter | '
         'conventional / +filter | NEO | runs failed in any way (a sphere, itself, the plane, a '
@@ -150,30 +150,27 @@ def table(root: Path | None = None, link_base: Path | None = None) -> str:
         'law), the same |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|'
     )
     rows = [head]
-    for summary in sorted(root.glob('*/summary.json')):
-        laws = json.loads(summary.read_text())['laws']
-        link = Path(os.path.relpath(summary.with_suffix('.md'), link_base)).as_posix()
-        for law, s in sorted(laws.items()):
-            if _is_effort(s):
-                continue  # an effort sweep: effort_table
-            m, f, p = s['measures'], s.get('filter', {}), s.get('pairs', {})
-            feasible = [_feasible(k.removesuffix('_safe'), v) for k, v in sorted(f.items())]
-            price = f.get('collidability_safe', {}).get('price', {})
-            lost = price.get('lost_path_share')
-            rows.append(
-                f'| [{summary.parent.name}, {law}]({link}) | {s["scenes"]} | '
-                + ' | '.join(f'{_rate(m, k)} / {_rate(m, k + "_safe")}' for k in MEASURES)
-                + f' | {_rate(m, "neo")} | {_failed(m)} | {", ".join(feasible) or "-"} '
-                f'| {_avoidable(s.get("contacts", {}))} | {_pct(lost)} | '
-                + ' | '.join(
-                    f'{_ratio(p, "collidability/conventional", metric)} / '
-                    f'{_ratio(p, "collidability_safe/conventional_safe", metric)}'
-                    if law == 'dynamic' or metric != 'torque_norm_integral'
-                    else '- / -'
-                    for metric in _RATIOS
-                )
-                + ' |'
+    for cell, law, s in _laws(root, link_base):
+        if _is_effort(s):
+            continue  # an effort sweep: effort_table
+        m, f, p = s['measures'], s.get('filter', {}), s.get('pairs', {})
+        feasible = [_feasible(k.removesuffix('_safe'), v) for k, v in sorted(f.items())]
+        price = f.get('collidability_safe', {}).get('price', {})
+        lost = price.get('lost_path_share')
+        rows.append(
+            f'| {cell} | {s["scenes"]} | '
+            + ' | '.join(f'{_rate(m, k)} / {_rate(m, k + "_safe")}' for k in MEASURES)
+            + f' | {_rate(m, "neo")} | {_failed(m)} | {", ".join(feasible) or "-"} '
+            f'| {_avoidable(s.get("contacts", {}))} | {_pct(lost)} | '
+            + ' | '.join(
+                f'{_ratio(p, "collidability/conventional", metric)} / '
+                f'{_ratio(p, "collidability_safe/conventional_safe", metric)}'
+                if law == 'dynamic' or metric != 'torque_norm_integral'
+                else '- / -'
+                for metric in _RATIOS
             )
+            + ' |'
+        )
     return '\n'.join(rows)
 
 
