@@ -121,7 +121,7 @@ def build_scenario(spec: SweepSpec, scene: Scene, key: RunKey) -> Scenario:
     defaults) and off otherwise, whatever the base file says. A peer's scenario is the
     ``none`` one (plant, bounds, rates and spheres; the peer replaces the controller).
     """
-    base = base_scenario(spec.base_for(key.law))
+    base = base_scenario(spec.base_for(key.law), spec.parameters)
     variant = MEASURE_VARIANTS[key.measure]
     measure, transition = variant.measure, variant.transition
     cfg = base.controller.controller
@@ -427,7 +427,9 @@ def _peer_runs(spec: SweepSpec, todo: list[RunKey], log: Callable[[str], None]) 
     for peer in peers:
         from . import neo
 
-        neo.check_panda(base_scenario(spec.base_for('kinematic')).controller.robot)
+        neo.check_panda(
+            base_scenario(spec.base_for('kinematic'), spec.parameters).controller.robot
+        )
         reason = neo.unavailable_reason()
         if reason is None:
             continue

@@ -49,7 +49,7 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
-from ..core.config.scenario import Scenario, load_scenario
+from ..core.config.scenario import SCHEMAS, Scenario, anchor_file_parameters, load_scenario
 from ..core.control.controller import TrajectorySpec
 from ..core.exceptions import ConfigError
 from ..core.measures.conventional import clearances
@@ -113,6 +113,11 @@ MEASURE_VARIANTS = {
 }
 LAWS = ('kinematic', 'dynamic')
 DIRECTIONS = ('sphere', 'horizontal')
+# The keys of a sweep file's sweep: section.
+SWEEP_KEYS = (
+    'name', 'extends', 'base', 'laws', 'measures', 'alpha_factors', 'transition_band_rad',
+    'tail_s', 'start', 'path', 'obstacles', 'parameters',
+)  # fmt: skip
 # Task-only roll-out used to aim the spheres and to check the path: step [s] and gain [1/s].
 _ROLLOUT_STEP_S = 0.01
 _ROLLOUT_GAIN_PER_S = 20.0
@@ -172,6 +177,7 @@ class SweepSpec:
         aim_time_fraction: Aim time as a fraction of the path duration.
         aim_links: Names of the link ellipsoids the spheres are aimed at; ``None``: every one.
         miss_distance_m: Offset of the sphere's centre from the aimed point [m].
+        parameters: Node -> parameter name -> value, applied over every base file.
     """
 
     name: str
@@ -200,6 +206,7 @@ class SweepSpec:
     aim_time_fraction: Range
     miss_distance_m: Range
     aim_links: tuple[str, ...] | None
+    parameters: dict = field(default_factory=dict, hash=False)
     raw: dict = field(default_factory=dict, compare=False, hash=False, repr=False)
 
     def base_for(self, law: str) -> Path:
@@ -283,6 +290,35 @@ def _sweep_document(path: Path, seen: tuple[Path, ...] = ()) -> dict:
     return {**document, 'sweep': merged}
 
 
+def _parameters(section: Any, path: Path, base: tuple[Path, ...]) -> dict:
+    """``sweep.parameters``: node -> parameter -> value, applied over every base file.
+
+    Checked here by loading each base file with them (an error names the sweep file's key);
+    file parameters are relative to the sweep file.
+    """
+    if section is None or section == {}:
+        return {}
+    nodes = ', '.join(SCHEMAS)
+    if not isinstance(section, dict) or not all(
+        node in SCHEMAS and isinstance(group, dict) for node, group in section.items()
+    ):
+        raise ConfigError(
+            'sweep.parameters', section, f'a mapping node -> parameters; nodes {nodes}'
+        )
+    parameters = {
+        node: anchor_file_parameters(group, path.parent.resolve())
+        for node, group in section.items()
+    }
+    for file in base:
+        try:
+            base_scenario(file, parameters)
+        except ConfigError as err:
+            raise ConfigError(
+                f'sweep.parameters.{err.name}', err.value, err.allowed, str(path)
+            ) from err
+    return parameters
+
+
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and validate a sweep file (base file paths are relative to it).
 
@@ -292,6 +328,11 @@ def load_sweep(path: str | Path) -> SweepSpec:
     path = Path(path)
     document = _sweep_document(path)
     s = document['sweep']
+    unknown = sorted(set(s) - set(SWEEP_KEYS))
+    if unknown:
+        raise ConfigError(
+            f'sweep.{unknown[0]}', s[unknown[0]], 'keys among ' + ', '.join(SWEEP_KEYS)
+        )
     base_section = _get(s, 'base', 'sweep')
     if not isinstance(base_section, dict) or not base_section:
         raise ConfigError('sweep.base', base_section, 'a mapping law -> parameter file')
@@ -303,6 +344,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
     for law, file in zip(laws, base, strict=True):
         if not file.is_file():
             raise ConfigError(f'sweep.base.{law}', str(file), 'an existing parameter file')
+    parameters = _parameters(s.get('parameters', {}), path, base)
     measures = tuple(s.get('measures', ['collidability', 'conventional', 'none']))
     for m in measures:
         if m not in MEASURE_VARIANTS:
@@ -380,6 +422,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
         aim_time_fraction=aim,
         miss_distance_m=_range(obstacles, 'miss_distance_m', 'sweep.obstacles'),
         aim_links=aim_links,
+        parameters=parameters,
         raw=document,
     )
 
@@ -445,15 +488,15 @@ class Scene:
         }
 
 
-_BASES: dict[Path, Scenario] = {}
+_BASES: dict[tuple[Path, str], Scenario] = {}
 
 
-def base_scenario(path: Path) -> Scenario:
-    """The base parameter file, loaded once per process."""
-    path = Path(path)
-    if path not in _BASES:
-        _BASES[path] = load_scenario(path)
-    return _BASES[path]
+def base_scenario(path: Path, parameters: dict | None = None) -> Scenario:
+    """The base parameter file with the sweep's ``parameters`` over it, loaded once per process."""
+    key = (Path(path), repr(sorted((parameters or {}).items())))
+    if key not in _BASES:
+        _BASES[key] = load_scenario(key[0], parameters or None)
+    return _BASES[key]
 
 
 def scene_rng(seed: int, index: int) -> np.random.Generator:
@@ -598,7 +641,7 @@ def _path_within_limits(spec: SweepSpec, robot: RobotModel, qs, dt, T, low, high
         if np.max(np.abs(qdot) / limit) > spec.task_speed_max_fraction:
             return False
     if spec.task_torque_max_fraction is not None and 'dynamic' in spec.laws:
-        dynamic = base_scenario(spec.base_for('dynamic')).controller
+        dynamic = base_scenario(spec.base_for('dynamic'), spec.parameters).controller
         if dynamic.robot.model.nq != robot.model.nq:
             raise ConfigError(
                 'sweep.base.dynamic',
@@ -615,10 +658,12 @@ def _path_within_limits(spec: SweepSpec, robot: RobotModel, qs, dt, T, low, high
 def _speed_limit(spec: SweepSpec) -> np.ndarray:
     """The joint speed bound: the kinematic base file's, else the robot's limits."""
     if 'kinematic' in spec.laws:
-        controller = base_scenario(spec.base_for('kinematic')).controller
+        controller = base_scenario(spec.base_for('kinematic'), spec.parameters).controller
         bound = controller.controller.kinematic.velocity_limit_rad_s
         return np.broadcast_to(bound, controller.robot.nv)
-    return np.asarray(base_scenario(spec.base[0]).controller.robot.limits.velocity_rad_s)
+    return np.asarray(
+        base_scenario(spec.base[0], spec.parameters).controller.robot.limits.velocity_rad_s
+    )
 
 
 def _aim_indices(spec: SweepSpec, robot: RobotModel) -> tuple[int, ...]:
@@ -637,7 +682,7 @@ def _self_pairs(spec: SweepSpec) -> tuple[tuple[int, int], ...]:
 
     The default: pairs whose links are neither on the same joint nor on a parent and child joint.
     """
-    controller = base_scenario(spec.base[0]).controller
+    controller = base_scenario(spec.base[0], spec.parameters).controller
     configured = getattr(controller.controller, 'self_collision', None)
     if configured is not None:
         return configured.pairs
@@ -649,7 +694,7 @@ def _real_geometry(spec: SweepSpec) -> RobotGeometry | None:
     """The geometry the start's real self-clearance is checked on, if the sweep asks for it."""
     if spec.geometry_self_clearance_min_m is None:
         return None
-    geometry = geometry_of(base_scenario(spec.base[0]).plant.robot)
+    geometry = geometry_of(base_scenario(spec.base[0], spec.parameters).plant.robot)
     if geometry is None:
         raise ConfigError(
             'sweep.start.geometry_self_clearance_min_m',
@@ -675,7 +720,9 @@ def _start_clear(spec: SweepSpec, kin, obstacles: SphereObstacles, pairs, real, 
         distances = real.self_clearances(real.placements(q0))
         if np.min(distances) < spec.geometry_self_clearance_min_m:
             return False
-    plane = getattr(base_scenario(spec.base[0]).controller.controller, 'plane', None)
+    plane = getattr(
+        base_scenario(spec.base[0], spec.parameters).controller.controller, 'plane', None
+    )
     if plane is not None:
         if np.min(ellipsoid_plane_distance(kin, np.array(plane.normal), plane.offset_m)[0]) < 0:
             return False
@@ -689,7 +736,7 @@ def sample_scene(spec: SweepSpec, seed: int, index: int) -> Scene:
         ConfigError: No draw met the start conditions within ``start.max_draws``.
     """
     rng = scene_rng(seed, index)
-    robot = base_scenario(spec.base[0]).controller.robot
+    robot = base_scenario(spec.base[0], spec.parameters).controller.robot
     data = robot.create_data()
     low, high = _joint_bounds(robot, spec.joint_margin_rad)
     pairs = _self_pairs(spec)

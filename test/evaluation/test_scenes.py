@@ -189,10 +189,13 @@ def test_spheres_are_aimed_at_the_named_links_only(tmp_path):
         {'start': {'task_speed_max_fraction': -0.5}},
         {'start': {'task_torque_max_fraction': 0}},
         {'start': {'geometry_self_clearance_min_m': -0.01}},
+        {'parameter': {'redundancy_controller': {'alpha_collidability': 2.0}}},
+        {'parameters': {'redundancy_controler': {'alpha_collidability': 2.0}}},
+        {'parameters': {'redundancy_controller': [1.0]}},
     ],
 )
 def test_invalid_sweep_files_are_rejected(tmp_path, change):
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match=f"'sweep.{next(iter(change))}"):
         load_sweep(write_sweep(tmp_path, **change))
 
 
@@ -260,6 +263,27 @@ def test_safe_labels_turn_the_filter_on_and_the_others_off(tmp_path):
         assert cfg.safety is None, label
     smooth = build_scenario(spec, scene, RunKey(0, 'kinematic', 'collidability_smooth_safe', 1.0))
     assert smooth.controller.controller.collidability.transition == 'smooth'
+
+
+def test_sweep_parameters_apply_over_every_base_file_and_bad_ones_name_the_sweep_key(tmp_path):
+    # The filter's gain of a sweep's own (config/sweeps/filter_gain/): over the base file's.
+    base = write_base_with_safety(tmp_path, margin_m=0.03, gain_per_s=7.0)
+    gain = {'redundancy_controller': {'safety.gain_per_s': 2.0}}
+    kinematic = {'base': {'kinematic': str(base)}, 'laws': ['kinematic']}
+    plain = load_sweep(write_sweep(tmp_path, **kinematic))
+    spec = load_sweep(write_sweep(tmp_path, **kinematic, parameters=gain))
+    assert spec.parameters == gain and plain.parameters == {}
+    scene = sample_scene(spec, 0, 0)
+    assert scene == sample_scene(plain, 0, 0)  # a controller setting: the same scenes
+    for s, expected in ((spec, 2.0), (plain, 7.0)):
+        run = build_scenario(s, scene, RunKey(0, 'kinematic', 'collidability_safe', 1.0))
+        assert run.controller.controller.safety == SafetyConfig(margin_m=0.03, gain_per_s=expected)
+    gain['redundancy_controller']['safety.gain_per_s'] = -1.0
+    bad = write_sweep(tmp_path, **kinematic, parameters=gain)
+    with pytest.raises(ConfigError) as err:
+        load_sweep(bad)
+    assert err.value.name == 'sweep.parameters.redundancy_controller.safety.gain_per_s'
+    assert err.value.value == -1.0 and str(bad) in str(err.value)
 
 
 def test_safe_label_on_a_base_file_without_a_filter_gets_the_defaults(spec):
