@@ -1,8 +1,9 @@
 """Every committed sweep summary is the analysis of its own results file.
 
-For each ``results/sweeps/<arm>/summary.json`` in the repository the analysis is rerun on the
-``results.csv`` next to it and compared field by field, so a summary can never drift from its
-data (nor from the analysis code: change the analysis, rerun ``collidability_sweep --report``).
+For each ``summary.json`` under ``results/sweeps/`` (``<arm>/``, and nested experiments such
+as ``filter_gain/g5/``) the analysis is rerun on the ``results.csv`` next to it and compared
+field by field, so a summary can never drift from its data (nor from the analysis code: change
+the analysis, rerun ``collidability_sweep --report``).
 The same check runs on a small sweep made here, and is shown to catch a drift.
 """
 
@@ -20,7 +21,8 @@ from collidability_ros.evaluation.analysis import summary_document
 from collidability_ros.evaluation.runner import MANIFEST_FILE, RESULTS_FILE
 
 REPO = Path(__file__).resolve().parents[2]
-COMMITTED = sorted(p.parent for p in (REPO / 'results' / 'sweeps').glob('*/summary.json'))
+SWEEPS = REPO / 'results' / 'sweeps'
+COMMITTED = sorted(p.parent for p in SWEEPS.rglob('summary.json'))
 
 
 def assert_same(committed, rerun, where='laws'):
@@ -62,7 +64,9 @@ def check_summary(directory: Path, committed_in_repo: bool = True) -> None:
             assert str(REPO) not in (directory / name).read_text(), name
 
 
-@pytest.mark.parametrize('directory', COMMITTED, ids=[p.name for p in COMMITTED])
+@pytest.mark.parametrize(
+    'directory', COMMITTED, ids=[p.relative_to(SWEEPS).as_posix() for p in COMMITTED]
+)
 def test_committed_summary_is_the_analysis_of_its_results(directory):
     check_summary(directory)
 
