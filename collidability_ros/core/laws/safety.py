@@ -1061,6 +1061,47 @@ def _bounds(triangles: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.column_stack([centre, radius]).reshape(-1, 4))
 
 
+def _unit_cost(problem: tuple) -> tuple:
+    """``problem`` with its cost divided by its largest diagonal entry (the same minimiser)."""
+    H, f, C, hi, lo = problem
+    scale = 1.0 / float(np.max(np.diag(H)))
+    return H * scale, f * scale, C, hi, lo
+
+
+def _law_rows_within_bounds(problem: tuple, m: int) -> tuple:
+    """``problem`` with the law's rows (after the first ``m``) widened to the simple bounds.
+
+    The least excess ``t`` shared by those rows, ``lo_r - t <= C_r x <= hi_r + t`` with x
+    within its simple bounds, by DAQP; each row is then widened to hold that command (with
+    DAQP's tolerance to spare), so a row the bounds let hold stays as it was and the others
+    are broken no more than the bounds force. The command stays within the simple bounds.
+    """
+    H, f, C, hi, lo = problem
+    n = len(f)
+    C_law, hi_law, lo_law = C[m:], hi[n + m :], lo[n + m :]
+    k = C_law.shape[0]
+    H0 = np.zeros((n + 1, n + 1))
+    H0[np.arange(n), np.arange(n)] = _EPS
+    H0[n, n] = 1.0
+    C0 = np.zeros((2 * k, n + 1))
+    C0[:k, :n], C0[k:, :n] = C_law, C_law
+    C0[:k, n], C0[k:, n] = -1.0, 1.0
+    hi0 = np.concatenate([hi[:n], [_INF], hi_law, np.full(k, _INF)])
+    lo0 = np.concatenate([lo[:n], [0.0], np.full(k, -_INF), lo_law])
+    z, _, flag, _ = daqp.solve(H0, np.zeros(n + 1), C0, hi0, lo0)
+    if flag != _DAQP_OK:
+        raise NumericalError(
+            f"safety filter: the QP solver (DAQP) failed on the law's own rows with exit "
+            f'flag {flag}'
+        )
+    held = C_law @ np.asarray(z)[:n]
+    spare = 10.0 * _DAQP_PRIMAL_TOLERANCE
+    hi_w, lo_w = hi.copy(), lo.copy()
+    hi_w[n + m :] = np.maximum(hi_law, held + spare)
+    lo_w[n + m :] = np.minimum(lo_law, held - spare)
+    return H, f, C, hi_w, lo_w
+
+
 def _solve(kernels, H, f, C, hi, lo, m, relaxed) -> tuple[np.ndarray, bool]:
     """``min 1/2 x^T H x + f^T x`` s.t. ``lo <= [x; C x] <= hi``, by DAQP: (x, infeasible).
 
@@ -1081,6 +1122,13 @@ def _solve(kernels, H, f, C, hi, lo, m, relaxed) -> tuple[np.ndarray, bool]:
        broken rows only (a few of tens) keep it small: with a slack on every row DAQP took
        one iteration per slack.
 
+    When DAQP finds no solution of step 1, the problem is solved again with its cost scaled
+    (:func:`_unit_cost`: DAQP misjudged a feasible step 1 with a cost diagonal of ~1e11 as
+    infeasible), and if still none, the law's own rows cannot be held within the simple bounds
+    (the torque law's joint-limit braking asking for more than the torque bound gives): they
+    are widened first to the least excess the bounds allow (:func:`_law_rows_within_bounds`).
+    The simple bounds are never broken.
+
     ``relaxed``: the problem given is step 1's already (the hard one is infeasible for certain,
     :func:`._safety_kernels.filter_problem`).
     """
@@ -1098,6 +1146,19 @@ def _solve(kernels, H, f, C, hi, lo, m, relaxed) -> tuple[np.ndarray, bool]:
             )
         shared, n = kernels.relaxed_arrays(H, f, C, hi, lo, m, _SLACK_WEIGHT, _INF), len(f)
     x_t, _, flag, _ = daqp.solve(*shared)
+    if flag == _DAQP_INFEASIBLE:
+        # Step 1's slack is unbounded, so it has a solution whenever the law's own rows can be
+        # held within the simple bounds. DAQP's verdict comes from the cost's scale (the
+        # torque law's cost on M^-1 dtau, its diagonal up to ~1e11 on the Kinova's light
+        # wrist, with the slack's weight above it): the same problem with the cost scaled to
+        # a unit diagonal, the same optimum.
+        shared = _unit_cost(shared)
+        x_t, _, flag, _ = daqp.solve(*shared)
+        if flag == _DAQP_INFEASIBLE and len(shared[3]) > len(shared[1]) + m:
+            # The law's own rows cannot all be held within the simple bounds (a joint asked
+            # to brake towards its limit harder than its torque allows): widen them first.
+            shared = _law_rows_within_bounds(shared, m)
+            x_t, _, flag, _ = daqp.solve(*shared)
     if flag != _DAQP_OK:
         raise NumericalError(
             f'safety filter: the QP solver (DAQP) failed on the relaxed rows with exit flag {flag}'

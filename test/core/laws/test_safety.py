@@ -507,3 +507,75 @@ def test_a_feasible_problem_daqp_stops_on_unfinished_is_still_solved_exactly(mon
     H = filt.config.task_weight * J.T @ J + P.T @ P + 1e-6 * np.eye(nv)
     x, _ = _proxsuite(H, -H @ nominal, A, b, -v_max, v_max)
     assert np.allclose(out.command, x, atol=1e-5)
+
+
+# A relaxed problem (step 1) that DAQP calls infeasible though it has a solution, captured from
+# the Kinova sweep's dynamic scene 113 with the filter alone: the torque law's cost on
+# M^-1 dtau has a diagonal up to ~2e11 (the light wrist) with the slack's weight above it;
+# 3 sphere rows sharing the slack, then the law's 6 acceleration rows.
+_COST_SCALE = Path(__file__).parent / 'data' / 'daqp_cost_scale.npz'
+_COST_SCALE_ROWS = 3
+
+
+def test_a_relaxed_problem_daqp_misjudges_by_its_cost_scale_is_still_solved():
+    import daqp
+
+    from collidability_ros.core.laws import safety
+
+    p = np.load(_COST_SCALE)
+    H, f, C, hi, lo = (p[k] for k in ('H', 'f', 'C', 'hi', 'lo'))
+    n_t, m = len(f), _COST_SCALE_ROWS  # the variables with the shared slack, the sphere rows
+    n = n_t - 1
+    assert daqp.solve(H, f, C, hi, lo)[2] == -1  # the case this test is about
+    # proxsuite (independent) solves the same step 1.
+    qp = proxsuite.proxqp.dense.QP(n_t, 0, len(lo))
+    qp.settings.eps_abs = 1e-9
+    qp.init(H, f, None, None, np.vstack([np.eye(n_t), C]), np.maximum(lo, -1e20), hi)
+    qp.solve()
+    assert qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+    t_star = qp.results.x[n]
+    x, infeasible = safety._solve(safety._safety_kernels(), H, f, C, hi, lo, m, True)
+    assert infeasible and x.shape == (n,)
+    assert np.all(x >= lo[:n] - 1e-9) and np.all(x <= hi[:n] + 1e-9)  # the torque bound
+    law_rows = C[m:, :n] @ x
+    assert np.all(law_rows >= lo[n_t + m :] - 1e-6) and np.all(law_rows <= hi[n_t + m :] + 1e-6)
+    # The sphere rows broken no more than step 1's least worst excess.
+    excess = C[:m, :n] @ x - hi[n_t : n_t + m]
+    assert np.max(excess) <= t_star + 1e-6
+
+
+@settings(max_examples=20)
+@given(fractions, st.lists(st.floats(-1, 1), min_size=7, max_size=7), st.floats(1.5, 10.0))
+def test_a_braking_row_the_torque_bound_cannot_meet_is_met_as_closely_as_it_allows(
+    fraction, draws, beyond
+):
+    """The law's acceleration rows past what the torque bound gives: broken least, no error.
+
+    Joint 1 is asked to accelerate ``beyond`` times more than any torque within the bound can
+    make it (a joint braking towards its limit too late); a sphere row on joint 2 breaks too.
+    Expected, in closed form: the largest ``(M^-1 (tau - N))_0`` over the torque box has every
+    ``tau_j`` at ``tau_max_j sign((M^-1)_0j)``.
+    """
+    scenario = _panda('dynamic')
+    robot = scenario.controller.robot
+    filt = SafetyFilter(robot, _SPHERES)
+    q = _state(robot, fraction)
+    v = 0.3 * np.array(draws)
+    data = robot.create_data()
+    pin.computeAllTerms(robot.model, data, q, v)
+    M, nle = data.M.copy(), data.nle.copy()
+    M_inv = np.linalg.inv(M)
+    tau_max = robot.limits.effort_nm
+    a0_max = M_inv[0] @ (tau_max * np.sign(M_inv[0]) - nle)
+    a_lo, a_hi = np.full(robot.nv, -1e4), np.full(robot.nv, 1e4)
+    a_lo[0] = beyond * abs(a0_max) + 1.0
+    A = np.zeros((1, robot.nv))
+    A[0, 1] = 1.0
+    rows = SafetyRows(A, np.array([-0.5]), np.full(1, 0.01), np.arange(1), np.zeros(1, int), 0.01)
+    T = scenario.controller.controller.control_period_s
+    J, P = _law_inputs(robot, q)
+    out = filt.filter_torque(rows, np.zeros(robot.nv), tau_max, M, nle, v, T, J, P, (a_lo, a_hi))
+    assert out.infeasible
+    assert np.all(np.abs(out.command) <= tau_max + 1e-9)
+    a = M_inv @ (out.command - nle)
+    assert a[0] == pytest.approx(a0_max, rel=1e-6, abs=1e-6)
