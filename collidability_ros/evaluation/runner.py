@@ -409,9 +409,15 @@ def _check_manifest(out: Path, spec: SweepSpec, seed: int) -> None:
                     f'a directory of the same sweep (its {name} differs from {MANIFEST_FILE}); '
                     'use a new --out',
                 )
+        # A sweep run one law at a time (--law) records each law's base file as it comes.
+        recorded = previous.setdefault('base_files', {})
+        changed = not manifest['base_files'].items() <= recorded.items()
+        recorded.update(manifest['base_files'])
         commits = previous.setdefault('commits', [])
         if version not in commits:
             commits.append(version)
+            changed = True
+        if changed:
             path.write_text(json.dumps(previous, indent=2, default=str) + '\n')
         return
     path.write_text(json.dumps(manifest, indent=2, default=str) + '\n')

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 import os
 from pathlib import Path
 
@@ -15,6 +16,7 @@ from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.evaluation.cluster import process_cluster, worker_environment
 from collidability_ros.evaluation.runner import (
     KEY_COLUMNS,
+    MANIFEST_FILE,
     RESULTS_FILE,
     TIMING_COLUMNS,
     WORKER_DASK_CONFIG,
@@ -151,6 +153,16 @@ def test_interrupted_sweep_resumes_where_it_stopped(sweep_file, serial, tmp_path
     # Complete: a third call runs nothing.
     run_sweep(sweep_file, tmp_path, SCENES, seed=5, progress=False, on_row=new.append)
     assert len(new) == len(serial) - half
+
+
+def test_a_sweep_run_one_law_at_a_time_records_both_base_files(sweep_file, tmp_path):
+    spec = load_sweep(sweep_file)
+    for law in ('kinematic', 'dynamic'):
+        run_sweep(sweep_file, tmp_path, 1, seed=5, progress=False, limit=1, laws=(law,))
+    manifest = json.loads((tmp_path / MANIFEST_FILE).read_text())
+    assert set(manifest['base_files']) == {'kinematic', 'dynamic'}
+    for law, file in manifest['base_files'].items():
+        assert Path(file).name == spec.base_for(law).name
 
 
 def test_resume_with_another_seed_is_refused(sweep_file, tmp_path):
