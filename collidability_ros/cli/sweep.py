@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
+import signal
 import sys
 
 from ..core.exceptions import CollidabilityError, ConfigError
@@ -89,6 +90,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.report is None and (args.sweep is None or args.out is None):
         parser.error('give SWEEP.yaml and --out DIR, or --report DIR')
+    # A stop by SIGTERM (kill, timeout, a service manager) ends the sweep as Ctrl-C does:
+    # queued runs dropped, the worker processes stopped, every written run kept.
+    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         out = args.report
         if out is None and args.contacts:
@@ -118,7 +122,13 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print('collidability_sweep: interrupted; run again to resume', file=sys.stderr)
         return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     return 0
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 if __name__ == '__main__':

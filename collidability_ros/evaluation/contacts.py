@@ -39,7 +39,15 @@ from ..core.model.joint_space import configuration
 from ..core.simulation.metrics import compute_metrics
 from ..core.simulation.run_result import RunResult
 from ..core.simulation.simulator import simulate
-from .runner import RESULTS_FILE, RunKey, _executor, build_scenario, read_rows
+from .runner import (
+    RESULTS_FILE,
+    RunKey,
+    _children,
+    _executor,
+    _stop_new_workers,
+    build_scenario,
+    read_rows,
+)
 from .scenes import MEASURE_VARIANTS, SweepSpec, sample_scene
 
 __all__ = [
@@ -316,13 +324,17 @@ def _contacts_in_turn(spec: SweepSpec, seed: int, keys: list[RunKey], workers: i
         return
     import concurrent.futures as cf  # noqa: PLC0415 (only a parallel locate needs it)
 
+    before = _children()
     pool, _ = _executor(workers, None)  # the sweep's spawn pool
-    with pool:
-        futures = [pool.submit(_contacts_or_error, spec, seed, key) for key in keys]
-        try:
-            for future in cf.as_completed(futures):
-                yield future.result()
-        finally:
-            # Interrupted: drop the queued runs; what was written stays (the next call resumes).
-            for future in futures:
-                future.cancel()
+    finished = False
+    futures = [pool.submit(_contacts_or_error, spec, seed, key) for key in keys]
+    try:
+        for future in cf.as_completed(futures):
+            yield future.result()
+        finished = True
+    finally:
+        # Interrupted: drop the queued runs and stop the workers; what was written stays (the
+        # next call resumes).
+        pool.shutdown(wait=finished, cancel_futures=not finished)
+        if not finished:
+            _stop_new_workers(before)

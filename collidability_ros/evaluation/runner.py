@@ -39,6 +39,7 @@ import dataclasses
 import functools
 import json
 import math
+import multiprocessing
 from pathlib import Path
 import subprocess
 import sys
@@ -532,11 +533,27 @@ def local_cluster(workers: int, **kwargs: Any):
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, **options)
 
 
+def _stop_new_workers(before: set) -> None:
+    """Terminate this process's worker processes started since ``before`` was taken.
+
+    ``ProcessPoolExecutor.shutdown(wait=False)`` leaves a worker that is running a task to
+    finish it (and, when the parent was stopped by a signal, to go on with the queued ones):
+    an interrupted sweep would keep both cores busy for runs it never writes.
+    """
+    for child in set(multiprocessing.active_children()) - before:
+        child.terminate()
+    for child in set(multiprocessing.active_children()) - before:
+        child.join(timeout=5.0)
+
+
+def _children() -> set:
+    """The live worker processes of this process (see :func:`_stop_new_workers`)."""
+    return set(multiprocessing.active_children())
+
+
 def _executor(workers: int, scheduler: str | None):
     """ProcessPoolExecutor, or a dask.distributed client's executor (and the client)."""
     if scheduler is None:
-        import multiprocessing
-
         context = multiprocessing.get_context('spawn')
         return cf.ProcessPoolExecutor(max_workers=workers, mp_context=context), None
     try:
@@ -630,6 +647,7 @@ def _execute(spec, seed, todo: Iterable[RunKey], workers, scheduler, stream, wri
         for task in tasks:
             write(_run_task(task))
         return
+    before = _children()
     executor, client = _executor(workers, scheduler)
     finished, futures = False, []
     try:
@@ -644,6 +662,8 @@ def _execute(spec, seed, todo: Iterable[RunKey], workers, scheduler, stream, wri
             future.cancel()
         if isinstance(executor, cf.ProcessPoolExecutor):
             executor.shutdown(wait=finished, cancel_futures=not finished)
+            if not finished:
+                _stop_new_workers(before)
         else:
             executor.shutdown(wait=finished)
         if client is not None:

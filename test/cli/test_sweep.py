@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 from pathlib import Path
+import signal
+import subprocess
 import sys
+import time
 
 import pytest
 
@@ -62,3 +65,65 @@ def test_neo_on_an_arm_other_than_the_panda_is_a_one_line_error(tmp_path, capsys
     err = capsys.readouterr().err
     assert err.startswith('collidability_sweep: error:') and 'Panda' in err
     assert err.count('\n') == 1
+
+
+def _children_of(pid: int) -> list[int]:
+    """Processes whose parent is ``pid`` (Linux /proc)."""
+    children = []
+    for stat in Path('/proc').glob('[0-9]*/stat'):
+        try:
+            fields = stat.read_text().rsplit(')', 1)[1].split()
+        except OSError:  # gone while read
+            continue
+        if int(fields[1]) == pid:
+            children.append(int(stat.parent.name))
+    return children
+
+
+def _command(pid: int) -> str:
+    try:
+        return Path(f'/proc/{pid}/cmdline').read_text().replace('\0', ' ')
+    except OSError:
+        return ''
+
+
+def _running(pid: int) -> bool:
+    """Alive and not a zombie (an exited child not yet reaped by its new parent)."""
+    try:
+        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != 'Z'
+
+
+@pytest.mark.skipif(not Path('/proc/self/stat').is_file(), reason='reads /proc (Linux)')
+def test_sigterm_stops_the_workers_and_keeps_every_written_run(tmp_path):
+    """``kill`` on a parallel sweep ends it as Ctrl-C does: exit 130, no worker left running.
+
+    Before, SIGTERM ended the parent at once and its pool's workers went on with the queued
+    runs, whose rows nobody wrote.
+    """
+    sweep = write_sweep(tmp_path)
+    out = tmp_path / 'out'
+    command = [sys.executable, '-m', 'collidability_ros.cli.sweep', str(sweep), '--out']
+    command += [str(out), '--scenes', '50', '--workers', '2', '--quiet', '--no-figures']
+    proc = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
+    results = out / 'results.csv'
+    deadline = time.monotonic() + 300.0
+    # Wait for the first run written: the pool is up and busy.
+    while not (results.is_file() and len(results.read_text().splitlines()) >= 2):
+        assert proc.poll() is None, proc.stderr.read()
+        assert time.monotonic() < deadline, 'no run written'
+        time.sleep(0.05)
+    # The pool's workers (multiprocessing's resource tracker, also a child, ends on its own
+    # once the parent has gone).
+    workers = [pid for pid in _children_of(proc.pid) if 'spawn_main' in _command(pid)]
+    assert workers, 'no worker processes'
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert 'interrupted; run again to resume' in err
+    assert not [(pid, _command(pid)) for pid in workers if _running(pid)]
+    rows = read_rows(results)
+    assert rows and all(r['status'] == 'ok' for r in rows)
+    assert len(rows) < 2 * 3 * 50  # stopped before the end
