@@ -2,15 +2,16 @@
 
 ``python scripts/results_table.py [--link-base DIR]`` prints one Markdown table: per arm and
 law, the scenes, the collision rate per measure with and without the safety filter and for
-NEO, the share of runs that failed in any way (a sphere, a self-collision, the keep-out plane, a
-joint limit), the filtered runs' collisions (and other failures) where the filter never
-reported infeasible, the avoidable collisions (a contact the arm could have outrun, from
-``contacts.csv``, where the sweep has one) without avoidance, with the collidability measure
-and the filter, and for NEO, the filter's price (lost path), and the collidability/conventional
-ratios with their 95 % intervals: joint motion, null-space motion and (dynamic law) torque.
-Each row links to its summary, relative to ``--link-base`` (the repository root by default;
-``docs`` for a table pasted into docs/). Nothing is typed by hand: rerun it after the sweeps
-grow.
+NEO, the same in the scenes where ``none`` collides, the share of runs that failed in any way
+(a sphere, a self-collision, the keep-out plane, a joint limit), the filtered runs' collisions
+(and other failures) where the filter never reported infeasible, the avoidable collisions (a
+contact the arm could have outrun, from ``contacts.csv``, where the sweep has one) without
+avoidance, with the collidability measure and the filter, and for NEO, the filter's price
+(lost path, median tracking error increase), and the collidability/conventional ratios with
+their 95 % intervals: joint motion, null-space motion and (dynamic law) torque, marked where
+the paper's claim of less torque fails (the interval reaches 1). Each row links to its summary,
+relative to ``--link-base`` (the repository root by default; ``docs`` for a table pasted into
+docs/). Nothing is typed by hand: rerun it after the sweeps grow.
 
 An effort sweep (its measures run at several ``alpha_factors``,
 ``config/sweeps/<arm>_effort.yaml``) is not a row of that table; ``--effort`` prints its own:
@@ -66,6 +67,35 @@ def _ratio(pairs: dict, name: str, metric: str = 'joint_speed_integral') -> str:
         return '-'
     lo, hi = r['ci95']
     return f'{r["median"]:.2f} [{lo:.2f}, {hi:.2f}]'
+
+
+def _where_none_collides(measures: dict) -> str:
+    """Collision rate in the scenes where ``none`` collides, per measure alone / +filter."""
+    cells = []
+    for name in MEASURES[1:]:
+        pair = [
+            measures.get(k, {}).get('collision_rate_where_none_collides')
+            for k in (name, name + '_safe')
+        ]
+        cells.append(f'{name} {_pct(pair[0])} / {_pct(pair[1])}')
+    return ', '.join(cells)
+
+
+def _price(price: dict) -> str:
+    """The filter's price: share of runs that lose the path, median tracking error increase."""
+    increase = price.get('tracking_error_increase_m_median')
+    mm = '-' if increase is None else f'{1000 * increase:.1f} mm'
+    return f'{_pct(price.get("lost_path_share"))}, {mm}'
+
+
+def _torque(pairs: dict) -> str:
+    """The torque ratios; the paper's claim (less torque) fails where the interval reaches 1."""
+    text = (
+        f'{_ratio(pairs, "collidability/conventional", "torque_norm_integral")} / '
+        f'{_ratio(pairs, "collidability_safe/conventional_safe", "torque_norm_integral")}'
+    )
+    r = pairs.get('collidability/conventional', {}).get('torque_norm_integral')
+    return text + (' (not below 1)' if r is not None and r['ci95'][1] >= 1.0 else '')
 
 
 def _avoidable(contacts: dict) -> str:
@@ -141,13 +171,15 @@ def table(root: Path | None = None, link_base: Path | None = None) -> str:
     """The Markdown table of every summary under ``root``, links relative to ``link_base``."""
     head = (
         '| arm, law | scenes | collisions: none / +filter | collidability / +filter | '
-        'conventional / +filter | NEO | runs failed in any way (a sphere, itself, the plane, a '
+        'conventional / +filter | NEO | where none collides: collidability / +filter, '
+        'conventional / +filter | runs failed in any way (a sphere, itself, the plane, a '
         'joint limit): none / collidability+filter / conventional+filter / NEO | collisions '
         'where the filter was never infeasible | '
         'avoidable collisions: none / collidability+filter / NEO | '
-        'lost path with the filter (collidability) | joint motion collidability/conventional '
-        '(95 % CI): alone / with the filter | null-space motion, the same | torque (dynamic '
-        'law), the same |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|'
+        "the filter's price (collidability): lost path, tracking error increase (median) | "
+        'joint motion collidability/conventional (95 % CI): alone / with the filter | '
+        "null-space motion, the same | torque (dynamic law), the same; the paper's claim: "
+        'below 1 |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|'
     )
     rows = [head]
     for cell, law, s in _laws(root, link_base):
@@ -156,20 +188,18 @@ def table(root: Path | None = None, link_base: Path | None = None) -> str:
         m, f, p = s['measures'], s.get('filter', {}), s.get('pairs', {})
         feasible = [_feasible(k.removesuffix('_safe'), v) for k, v in sorted(f.items())]
         price = f.get('collidability_safe', {}).get('price', {})
-        lost = price.get('lost_path_share')
         rows.append(
             f'| {cell} | {s["scenes"]} | '
             + ' | '.join(f'{_rate(m, k)} / {_rate(m, k + "_safe")}' for k in MEASURES)
-            + f' | {_rate(m, "neo")} | {_failed(m)} | {", ".join(feasible) or "-"} '
-            f'| {_avoidable(s.get("contacts", {}))} | {_pct(lost)} | '
+            + f' | {_rate(m, "neo")} | {_where_none_collides(m)} | {_failed(m)} '
+            f'| {", ".join(feasible) or "-"} '
+            f'| {_avoidable(s.get("contacts", {}))} | {_price(price)} | '
             + ' | '.join(
                 f'{_ratio(p, "collidability/conventional", metric)} / '
                 f'{_ratio(p, "collidability_safe/conventional_safe", metric)}'
-                if law == 'dynamic' or metric != 'torque_norm_integral'
-                else '- / -'
-                for metric in _RATIOS
+                for metric in _RATIOS[:2]
             )
-            + ' |'
+            + f' | {_torque(p) if law == "dynamic" else "- / -"} |'
         )
     return '\n'.join(rows)
 

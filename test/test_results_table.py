@@ -51,7 +51,7 @@ def test_each_law_of_each_summary_is_one_row_with_its_rates_and_link(tmp_path, m
     for text in ('68 % / 14 %', '27 % / 9 %', '32 % / -', '| 21 % |', 'collidability 0 of 36'):
         assert text in row, (text, row)
     assert 'collidability 0 of 36 | - |' in row  # no contacts.csv: no avoidable rates
-    assert '| 19 % |' in row and '0.75 [0.68, 0.82] / -' in row
+    assert '| 19 %, - |' in row and '0.75 [0.68, 0.82] / -' in row
 
 
 def test_avoidable_rates_come_from_the_contacts_and_links_follow_the_base(tmp_path, monkeypatch):
@@ -139,7 +139,7 @@ def test_null_space_and_torque_ratios_have_columns_and_the_kinematic_law_no_torq
     assert cells[-4:-1] == [
         '0.70 [0.69, 0.71] / 0.80 [0.79, 0.81]',
         '0.60 [0.58, 0.62] / 0.65 [0.63, 0.67]',
-        '1.20 [1.17, 1.23] / 1.10 [1.07, 1.13]',
+        '1.20 [1.17, 1.23] / 1.10 [1.07, 1.13] (not below 1)',  # the paper's claim fails
     ]
     assert [c.strip() for c in kinematic.split('|')][-2] == '- / -'
 
@@ -170,3 +170,43 @@ def test_an_effort_sweep_is_its_own_table_by_alpha_factor_and_not_a_headline_row
     assert lines[2] == f'{link} 0.5 | 40 %, 1.85 | 35 %, 2.90 | 8 %, 2.00 | - |'
     assert lines[3] == f'{link} 2 | 30 %, 2.25 | 32 %, 3.50 | 9 %, 2.70 | - |'
     assert lines[4].startswith(f'{link} (no gain) | none 50 %, 1.03; none+filter 9 %, 1.90 |')
+
+
+def test_rates_where_none_collides_the_price_and_a_torque_claim_that_holds(tmp_path, monkeypatch):
+    monkeypatch.setattr(results_table, 'REPO', tmp_path)
+    arm = tmp_path / 'results' / 'sweeps' / 'ur5'
+    arm.mkdir(parents=True)
+
+    def where(rate, where_none):
+        return {'collision_rate': rate, 'collision_rate_where_none_collides': where_none}
+
+    torque = {'median': 0.9, 'ci95': [0.85, 0.99]}  # below 1: the claim holds, no mark
+    summary = {
+        'laws': {
+            'dynamic': {
+                'scenes': 9,
+                'measures': {
+                    'none': where(0.5, 1.0),
+                    'collidability': where(0.3, 0.6),
+                    'collidability_safe': where(0.05, 0.1),
+                    'conventional': where(0.35, 0.7),
+                },
+                'filter': {
+                    'collidability_safe': {
+                        'collisions_in_feasible_runs': 0,
+                        'feasible_runs': 8,
+                        'price': {
+                            'lost_path_share': 0.25,
+                            'tracking_error_increase_m_median': 0.0042,
+                        },
+                    }
+                },
+                'pairs': {'collidability/conventional': {'torque_norm_integral': torque}},
+            }
+        }
+    }
+    (arm / 'summary.json').write_text(json.dumps(summary))
+    row = results_table.table().splitlines()[2]
+    assert '| collidability 60 % / 10 %, conventional 70 % / - |' in row
+    assert '| 25 %, 4.2 mm |' in row
+    assert row.endswith('| 0.90 [0.85, 0.99] / - |')
