@@ -53,7 +53,7 @@ from ..core.exceptions import CollidabilityError, ConfigError
 from ..core.laws.safety import SafetyConfig
 from ..core.simulation.metrics import RunMetrics, compute_metrics
 from ..core.simulation.simulator import simulate
-from .scenes import MEASURE_VARIANTS, Scene, SweepSpec, base_scenario, load_sweep, sample_scene
+from .scenes import MEASURE_VARIANTS, Scene, SweepSpec, load_sweep, sample_scene
 
 __all__ = [
     'RESULTS_FILE',
@@ -122,7 +122,7 @@ def build_scenario(spec: SweepSpec, scene: Scene, key: RunKey) -> Scenario:
     defaults) and off otherwise, whatever the base file says. A peer's scenario is the
     ``none`` one (plant, bounds, rates and spheres; the peer replaces the controller).
     """
-    base = base_scenario(spec.base_for(key.law), spec.parameters)
+    base = spec.base_scenario(key.law)
     variant = MEASURE_VARIANTS[key.measure]
     measure, transition = variant.measure, variant.transition
     cfg = base.controller.controller
@@ -434,9 +434,7 @@ def _peer_runs(spec: SweepSpec, todo: list[RunKey], log: Callable[[str], None]) 
     for peer in peers:
         from . import neo
 
-        neo.check_panda(
-            base_scenario(spec.base_for('kinematic'), spec.parameters).controller.robot
-        )
+        neo.check_panda(spec.base_scenario('kinematic').controller.robot)
         reason = neo.unavailable_reason()
         if reason is None:
             continue

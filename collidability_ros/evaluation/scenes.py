@@ -213,6 +213,10 @@ class SweepSpec:
         """The base parameter file of ``law``."""
         return self.base[self.laws.index(law)]
 
+    def base_scenario(self, law: str | None = None) -> Scenario:
+        """The base file of ``law`` (default: the first) with :attr:`parameters` over it."""
+        return base_scenario(self.base[0] if law is None else self.base_for(law), self.parameters)
+
 
 def _get(section: dict, key: str, where: str, default: Any = ...) -> Any:
     if key in section:
@@ -641,7 +645,7 @@ def _path_within_limits(spec: SweepSpec, robot: RobotModel, qs, dt, T, low, high
         if np.max(np.abs(qdot) / limit) > spec.task_speed_max_fraction:
             return False
     if spec.task_torque_max_fraction is not None and 'dynamic' in spec.laws:
-        dynamic = base_scenario(spec.base_for('dynamic'), spec.parameters).controller
+        dynamic = spec.base_scenario('dynamic').controller
         if dynamic.robot.model.nq != robot.model.nq:
             raise ConfigError(
                 'sweep.base.dynamic',
@@ -658,12 +662,10 @@ def _path_within_limits(spec: SweepSpec, robot: RobotModel, qs, dt, T, low, high
 def _speed_limit(spec: SweepSpec) -> np.ndarray:
     """The joint speed bound: the kinematic base file's, else the robot's limits."""
     if 'kinematic' in spec.laws:
-        controller = base_scenario(spec.base_for('kinematic'), spec.parameters).controller
+        controller = spec.base_scenario('kinematic').controller
         bound = controller.controller.kinematic.velocity_limit_rad_s
         return np.broadcast_to(bound, controller.robot.nv)
-    return np.asarray(
-        base_scenario(spec.base[0], spec.parameters).controller.robot.limits.velocity_rad_s
-    )
+    return np.asarray(spec.base_scenario().controller.robot.limits.velocity_rad_s)
 
 
 def _aim_indices(spec: SweepSpec, robot: RobotModel) -> tuple[int, ...]:
@@ -682,7 +684,7 @@ def _self_pairs(spec: SweepSpec) -> tuple[tuple[int, int], ...]:
 
     The default: pairs whose links are neither on the same joint nor on a parent and child joint.
     """
-    controller = base_scenario(spec.base[0], spec.parameters).controller
+    controller = spec.base_scenario().controller
     configured = getattr(controller.controller, 'self_collision', None)
     if configured is not None:
         return configured.pairs
@@ -694,7 +696,7 @@ def _real_geometry(spec: SweepSpec) -> RobotGeometry | None:
     """The geometry the start's real self-clearance is checked on, if the sweep asks for it."""
     if spec.geometry_self_clearance_min_m is None:
         return None
-    geometry = geometry_of(base_scenario(spec.base[0], spec.parameters).plant.robot)
+    geometry = geometry_of(spec.base_scenario().plant.robot)
     if geometry is None:
         raise ConfigError(
             'sweep.start.geometry_self_clearance_min_m',
@@ -720,9 +722,7 @@ def _start_clear(spec: SweepSpec, kin, obstacles: SphereObstacles, pairs, real, 
         distances = real.self_clearances(real.placements(q0))
         if np.min(distances) < spec.geometry_self_clearance_min_m:
             return False
-    plane = getattr(
-        base_scenario(spec.base[0], spec.parameters).controller.controller, 'plane', None
-    )
+    plane = getattr(spec.base_scenario().controller.controller, 'plane', None)
     if plane is not None:
         if np.min(ellipsoid_plane_distance(kin, np.array(plane.normal), plane.offset_m)[0]) < 0:
             return False
@@ -736,7 +736,7 @@ def sample_scene(spec: SweepSpec, seed: int, index: int) -> Scene:
         ConfigError: No draw met the start conditions within ``start.max_draws``.
     """
     rng = scene_rng(seed, index)
-    robot = base_scenario(spec.base[0], spec.parameters).controller.robot
+    robot = spec.base_scenario().controller.robot
     data = robot.create_data()
     low, high = _joint_bounds(robot, spec.joint_margin_rad)
     pairs = _self_pairs(spec)
