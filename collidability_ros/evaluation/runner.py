@@ -538,9 +538,9 @@ def _stop_new_workers(before: set) -> None:
     finish it (and, when the parent was stopped by a signal, to go on with the queued ones):
     an interrupted sweep would keep both cores busy for runs it never writes.
     """
-    for child in set(multiprocessing.active_children()) - before:
+    for child in _children() - before:
         child.terminate()
-    for child in set(multiprocessing.active_children()) - before:
+    for child in _children() - before:
         child.join(timeout=5.0)
 
 

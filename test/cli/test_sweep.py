@@ -96,7 +96,10 @@ def _running(pid: int) -> bool:
     return state != 'Z'
 
 
-@pytest.mark.skipif(not Path('/proc/self/stat').is_file(), reason='reads /proc (Linux)')
+@pytest.mark.skipif(
+    not Path('/proc/self/stat').is_file(),
+    reason='finds the worker processes in /proc, which only Linux has (as CI and Jazzy on Ubuntu)',
+)
 def test_sigterm_stops_the_workers_and_keeps_every_written_run(tmp_path):
     """``kill`` on a parallel sweep ends it as Ctrl-C does: exit 130, no worker left running.
 
