@@ -120,6 +120,14 @@ _ON_FACE_M = 1e-10
 _KERNELS: ModuleType | None = None
 
 
+def _hull_kernels() -> ModuleType:
+    """The compiled hull distance of :mod:`._hull_kernels`, imported on first use."""
+    lazy_kernels(__package__)()  # Numba's cache directory set up as for the laws' kernels
+    from . import _hull_kernels as module
+
+    return module
+
+
 def _safety_kernels() -> ModuleType:
     """The compiled rows of :mod:`._safety_kernels`, imported (and cached) on first use.
 
@@ -484,6 +492,25 @@ class SafetyFilter:
             np.column_stack([self._self_c_G, self._self_R, self._self_r_origin]).reshape(-1, 5)
         )
         self._self_kernel = _safety_kernels().self_and_limit_rows
+        # The polytopes' vertices and edge graphs for the compiled hull distance; other shapes
+        # (no vertex graph) go to coal.
+        graphs = [_vertex_graph(h) for h in self._self_hulls]
+        vertices, vertex_start = _stacked(
+            [g[0] if g else np.empty((0, 3)) for g in graphs] or [np.empty((0, 3))], 3
+        )
+        neighbours, neighbour_start = [], [0]
+        for g, first in zip(graphs, vertex_start[:-1].tolist(), strict=True):
+            for around in g[1] if g else ():
+                neighbours.extend(first + u for u in around)
+                neighbour_start.append(len(neighbours))
+        self._self_graph = (
+            vertices,
+            vertex_start[: len(graphs) + 1],
+            np.array(neighbours, dtype=np.int64),
+            np.array(neighbour_start, dtype=np.int64),
+            np.array([g is not None for g in graphs], dtype=bool),
+        )
+        self._hull_kernel = _hull_kernels().hull_pairs
         self._self_row_kernel = _safety_kernels().self_rows
         # [d_i, gamma, d_s, coal's tolerance] of the self rows (the first three set each step).
         self._self_row_scalars = np.array([0.0, 0.0, 0.0, _SELF_TOLERANCE_M])
@@ -642,10 +669,11 @@ class SafetyFilter:
     def _self_rows(self, candidates, H_WG, J, rows, at):
         """``rows`` (A, b, d, object, obstacle, partner) with the candidates' self rows at ``at``.
 
-        coal measures each candidate, hull against hull (the tight tolerance, then coal's
-        default on a failed deep penetration); the rows, their insertion and the record of
-        each measurement for the next step's broad phase are compiled
-        (:func:`._safety_kernels.self_rows`). Returns ``(rows, min_self)``.
+        Hulls apart are measured by compiled GJK (:func:`._hull_kernels.hull_pairs`); coal
+        measures the rest, hull against hull (touching or overlapping hulls, round primitives:
+        the tight tolerance, then coal's default on a failed deep penetration). The rows, their
+        insertion and the record of each measurement for the next step's broad phase are
+        compiled (:func:`._safety_kernels.self_rows`). Returns ``(rows, min_self)``.
         """
         cfg = self.config
         d_i = cfg.self_influence_distance_m
@@ -653,8 +681,12 @@ class SafetyFilter:
         deepest = self._self_deepest
         # Per candidate: the distance (NaN: none), the normal from a towards b, p_a, p_b.
         measured = np.empty((len(candidates), 10))
+        to_coal = self._hull_kernel(
+            candidates, self._self_pairs, H_WG, *self._self_graph, measured
+        )
         poses = {}  # an object's coal placement, made once a step
-        for i, c in enumerate(candidates.tolist()):
+        for i in np.flatnonzero(to_coal).tolist():
+            c = int(candidates[i])
             a, b = self._self_pair_list[c]
             for k in (a, b):
                 if k not in poses:
@@ -923,6 +955,24 @@ class _Polytope:
     face_vertex: np.ndarray
 
 
+def _vertex_graph(shape) -> tuple[np.ndarray, tuple[tuple[int, ...], ...]] | None:
+    """A coal convex's (a mesh's hull's) or box's vertices (V, 3) [m] and edge graph.
+
+    None for other shapes (round primitives, an inflated convex): their vertices are not the
+    shape.
+    """
+    if isinstance(shape, coal.Box):
+        h = np.asarray(shape.halfSide, dtype=float)
+        vertices = np.array(list(itertools.product(*[(-x, x) for x in h])))
+        # Corner i has coordinate bits (4, 2, 1): its neighbours differ in one.
+        return vertices, tuple(tuple(i ^ bit for bit in (4, 2, 1)) for i in range(8))
+    if isinstance(shape, coal.ConvexBase) and shape.getSweptSphereRadius() == 0.0:
+        vertices = np.asarray(shape.points(), dtype=float).reshape(-1, 3)
+        neighbours = tuple(tuple(int(u) for u in shape.neighbors(v)) for v in range(len(vertices)))
+        return vertices, neighbours
+    return None
+
+
 def _polytope(shape) -> _Polytope | None:
     """A coal convex (a mesh's hull) or box as a :class:`_Polytope`; None for other shapes.
 
@@ -933,20 +983,17 @@ def _polytope(shape) -> _Polytope | None:
     Raises:
         ModelError: a face plane holds fewer than 3 vertices (not a closed convex hull).
     """
+    graph = _vertex_graph(shape)
+    if graph is None:
+        return None
+    vertices, neighbours = graph
     if isinstance(shape, coal.Box):
         h = np.asarray(shape.halfSide, dtype=float)
-        vertices = np.array(list(itertools.product(*[(-x, x) for x in h])))
-        # Corner i has coordinate bits (4, 2, 1): its neighbours differ in one.
-        neighbours = tuple(tuple(i ^ bit for bit in (4, 2, 1)) for i in range(8))
         normals = np.vstack([_EYE3, -_EYE3])
         offsets = -np.concatenate([h, h])
-    elif isinstance(shape, coal.ConvexBase) and shape.getSweptSphereRadius() == 0.0:
-        vertices = np.asarray(shape.points(), dtype=float).reshape(-1, 3)
-        neighbours = tuple(tuple(int(u) for u in shape.neighbors(v)) for v in range(len(vertices)))
+    else:
         normals = np.asarray(shape.normals(), dtype=float).reshape(-1, 3)
         offsets = np.asarray(shape.offsets(), dtype=float).reshape(-1)
-    else:
-        return None
     on = np.abs(vertices @ normals.T + offsets) <= _ON_FACE_M  # (V, F): vertex on plane
     counts = on.sum(axis=0)
     if len(counts) == 0 or counts.min() < 3:
