@@ -23,6 +23,7 @@ independent of the safety filter's rows; it runs after the fact on the runs that
 from __future__ import annotations
 
 from collections.abc import Callable
+import contextlib
 import csv
 from dataclasses import dataclass
 import math
@@ -39,14 +40,14 @@ from ..core.model.joint_space import configuration
 from ..core.simulation.metrics import compute_metrics
 from ..core.simulation.run_result import RunResult
 from ..core.simulation.simulator import simulate
+from .out_lock import writing
 from .runner import (
     RESULTS_FILE,
     RunKey,
-    _children,
-    _executor,
-    _stop_new_workers,
     build_scenario,
     read_rows,
+    record_commit,
+    results_as_completed,
 )
 from .scenes import MEASURE_VARIANTS, SweepSpec, sample_scene
 
@@ -281,30 +282,35 @@ def sweep_contacts(
     if not isinstance(workers, int) or workers < 1:
         raise ConfigError('--workers', workers, 'a whole number >= 1')
     out = Path(out)
-    rows = read_rows(out / RESULTS_FILE)
-    path = out / CONTACTS_FILE
-    done = {tuple(r[c] for c in CONTACT_COLUMNS[:4]) for r in read_rows(path)}
-    keys = [
-        RunKey(int(r['scene']), r['law'], r['measure'], float(r['alpha_factor']))
-        for r in rows
-        if r.get('status') == 'ok'
-        and r.get('collided') == 'True'
-        and tuple(r[c] for c in CONTACT_COLUMNS[:4]) not in done
-    ]
-    new = not path.is_file() or path.stat().st_size == 0
-    skipped: set[str] = set()
-    with path.open('a', newline='') as stream:
-        writer = csv.DictWriter(stream, CONTACT_COLUMNS, extrasaction='ignore')
-        if new:
-            writer.writeheader()
-        for key, found, error in _contacts_in_turn(spec, seed, keys, workers):
-            if error is not None:
-                if key.measure not in skipped:
-                    skipped.add(key.measure)
-                    (log or print)(f'contacts: {key.measure} runs skipped: {error}')
-                continue
-            writer.writerows(found)
-            stream.flush()
+    with writing(out):
+        rows = read_rows(out / RESULTS_FILE)
+        path = out / CONTACTS_FILE
+        done = {tuple(r[c] for c in CONTACT_COLUMNS[:4]) for r in read_rows(path)}
+        keys = [
+            RunKey(int(r['scene']), r['law'], r['measure'], float(r['alpha_factor']))
+            for r in rows
+            if r.get('status') == 'ok'
+            and r.get('collided') == 'True'
+            and tuple(r[c] for c in CONTACT_COLUMNS[:4]) not in done
+        ]
+        if keys:
+            record_commit(out, 'contacts_commits')
+        new = not path.is_file() or path.stat().st_size == 0
+        skipped: set[str] = set()
+        calls = [(spec, seed, key) for key in keys]
+        found_rows = results_as_completed(_contacts_or_error, calls, workers)
+        with path.open('a', newline='') as stream, contextlib.closing(found_rows):
+            writer = csv.DictWriter(stream, CONTACT_COLUMNS, extrasaction='ignore')
+            if new:
+                writer.writeheader()
+            for key, found, error in found_rows:
+                if error is not None:
+                    if key.measure not in skipped:
+                        skipped.add(key.measure)
+                        (log or print)(f'contacts: {key.measure} runs skipped: {error}')
+                    continue
+                writer.writerows(found)
+                stream.flush()
     return path
 
 
@@ -314,27 +320,3 @@ def _contacts_or_error(spec: SweepSpec, seed: int, key: RunKey):
         return key, contacts_of_run(spec, seed, key), None
     except ImportError as err:
         return key, None, str(err)
-
-
-def _contacts_in_turn(spec: SweepSpec, seed: int, keys: list[RunKey], workers: int):
-    """The runs' results as they finish: in this process, or in ``workers`` spawned ones."""
-    if workers == 1 or len(keys) < 2:
-        for key in keys:
-            yield _contacts_or_error(spec, seed, key)
-        return
-    import concurrent.futures as cf  # noqa: PLC0415 (only a parallel locate needs it)
-
-    before = _children()
-    pool, _ = _executor(workers, None)  # the sweep's spawn pool
-    finished = False
-    futures = [pool.submit(_contacts_or_error, spec, seed, key) for key in keys]
-    try:
-        for future in cf.as_completed(futures):
-            yield future.result()
-        finished = True
-    finally:
-        # Interrupted: drop the queued runs and stop the workers; what was written stays (the
-        # next call resumes).
-        pool.shutdown(wait=finished, cancel_futures=not finished)
-        if not finished:
-            _stop_new_workers(before)

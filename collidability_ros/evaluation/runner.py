@@ -32,8 +32,9 @@ of (sweep file, seed, scene, law, measure, factor) alone.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 import concurrent.futures as cf
+import contextlib
 import csv
 import dataclasses
 import functools
@@ -53,6 +54,7 @@ from ..core.exceptions import CollidabilityError, ConfigError
 from ..core.laws.safety import SafetyConfig
 from ..core.simulation.metrics import RunMetrics, compute_metrics
 from ..core.simulation.simulator import simulate
+from .out_lock import writing
 from .scenes import MEASURE_VARIANTS, Scene, SweepSpec, load_sweep, sample_scene
 
 __all__ = [
@@ -68,6 +70,8 @@ __all__ = [
     'planned_runs',
     'build_scenario',
     'run_one',
+    'record_commit',
+    'results_as_completed',
     'read_rows',
     'Progress',
     'WORKER_DASK_CONFIG',
@@ -389,15 +393,15 @@ def _check_manifest(out: Path, spec: SweepSpec, seed: int) -> None:
 
     ``sweep.json``: the sweep file's (merged) content, its repository-relative path, the
     seed, the base files, and ``commits``: every repository version that added runs (with
-    ``modified``: the package or config/ differed from that commit).
+    ``modified``: the package or config/ differed from that commit; :func:`record_commit`
+    adds them).
     """
-    version = source_version()
     manifest = {
         'sweep': spec.raw,
         'sweep_file': repo_relative(spec.path),
         'seed': seed,
         'base_files': {law: repo_relative(spec.base_for(law)) for law in spec.laws},
-        'commits': [version],
+        'commits': [],
     }
     path = out / MANIFEST_FILE
     if path.is_file():
@@ -414,14 +418,27 @@ def _check_manifest(out: Path, spec: SweepSpec, seed: int) -> None:
         recorded = previous.setdefault('base_files', {})
         changed = not manifest['base_files'].items() <= recorded.items()
         recorded.update(manifest['base_files'])
-        commits = previous.setdefault('commits', [])
-        if version not in commits:
-            commits.append(version)
-            changed = True
         if changed:
             path.write_text(json.dumps(previous, indent=2, default=str) + '\n')
         return
     path.write_text(json.dumps(manifest, indent=2, default=str) + '\n')
+
+
+def record_commit(out: Path, field: str = 'commits') -> None:
+    """Add this repository version to ``field`` of ``out``'s ``sweep.json`` (if not there).
+
+    Called by a call that adds rows: ``commits`` for runs, ``contacts_commits`` for located
+    contacts (:func:`.contacts.sweep_contacts`). Nothing happens without a ``sweep.json``.
+    """
+    path = Path(out) / MANIFEST_FILE
+    if not path.is_file():
+        return
+    manifest = json.loads(path.read_text())
+    versions = manifest.setdefault(field, [])
+    version = source_version()
+    if version not in versions:
+        versions.append(version)
+        path.write_text(json.dumps(manifest, indent=2, default=str) + '\n')
 
 
 def _peer_runs(spec: SweepSpec, todo: list[RunKey], log: Callable[[str], None]) -> list[RunKey]:
@@ -610,52 +627,64 @@ def run_sweep(
         raise ConfigError('--workers', workers, 'a whole number >= 1')
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    _check_manifest(out, spec, seed)
-    path = out / RESULTS_FILE
-    stream, writer, done = _open_results(path, spec)
-    todo = [k for k in planned_runs(spec, scenes) if k.as_strings() not in done]
-    try:
-        todo = _peer_runs(spec, todo, log or _stderr_line)
-    except CollidabilityError:
-        stream.close()
-        raise
-    if limit is not None:
-        todo = todo[:limit]
-    bar = Progress(len(todo)) if progress else None
-    try:
-        _execute(spec, seed, todo, workers, scheduler, stream, writer, bar, on_row)
-    finally:
-        stream.close()
+    with writing(out):
+        _check_manifest(out, spec, seed)
+        path = out / RESULTS_FILE
+        stream, writer, done = _open_results(path, spec)
+        todo = [k for k in planned_runs(spec, scenes) if k.as_strings() not in done]
+        try:
+            todo = _peer_runs(spec, todo, log or _stderr_line)
+        except CollidabilityError:
+            stream.close()
+            raise
+        if limit is not None:
+            todo = todo[:limit]
+        if todo:
+            record_commit(out)
+        bar = Progress(len(todo)) if progress else None
+        try:
+            _execute(spec, seed, todo, workers, scheduler, stream, writer, bar, on_row)
+        finally:
+            stream.close()
     return path
 
 
 def _execute(spec, seed, todo: Iterable[RunKey], workers, scheduler, stream, writer, bar, on_row):
-    def write(row: dict[str, Any]) -> None:
-        writer.writerow({k: _format(v) for k, v in row.items()})
-        stream.flush()
-        if bar is not None:
-            bar.update()
-        if on_row is not None:
-            on_row(row)
+    calls = [((spec, seed, key),) for key in todo]
+    with contextlib.closing(results_as_completed(_run_task, calls, workers, scheduler)) as rows:
+        for row in rows:
+            writer.writerow({k: _format(v) for k, v in row.items()})
+            stream.flush()
+            if bar is not None:
+                bar.update()
+            if on_row is not None:
+                on_row(row)
 
-    tasks = [(spec, seed, key) for key in todo]
-    if not tasks:
-        return
-    if scheduler is None and workers == 1:
-        for task in tasks:
-            write(_run_task(task))
+
+def results_as_completed(
+    fn: Callable, calls: list[tuple], workers: int = 1, scheduler=None
+) -> Iterator[Any]:
+    """``fn(*args)`` for each ``args`` of ``calls``, yielded as they finish.
+
+    In this process, in order, when ``workers`` is 1 (or there is one call) and no
+    ``scheduler``; else in :func:`_executor`'s pool. Interrupted (Ctrl-C, SIGTERM, a failed
+    call, or the caller's loop raising; close the generator, e.g. ``contextlib.closing``): the
+    queued calls are dropped and the pool's workers stopped at once; the calls in flight are
+    lost, whatever the caller wrote stays (a sweep's next call resumes).
+    """
+    if scheduler is None and (workers == 1 or len(calls) < 2):
+        for args in calls:
+            yield fn(*args)
         return
     before = _children()
     executor, client = _executor(workers, scheduler)
     finished, futures = False, []
     try:
-        futures = [executor.submit(_run_task, task) for task in tasks]
+        futures = [executor.submit(fn, *args) for args in calls]
         for future in cf.as_completed(futures):
-            write(future.result())
+            yield future.result()
         finished = True
     finally:
-        # Interrupted (Ctrl-C, a failed run): drop the queued runs and return at once; the
-        # runs in flight are lost, everything written stays (the next call resumes).
         for future in futures if not finished else ():
             future.cancel()
         if isinstance(executor, cf.ProcessPoolExecutor):

@@ -11,6 +11,7 @@ in this one.
 from __future__ import annotations
 
 import csv
+import json
 from types import SimpleNamespace
 
 import coal
@@ -29,7 +30,12 @@ from collidability_ros.evaluation.contacts import (
     run_contacts,
     sweep_contacts,
 )
-from collidability_ros.evaluation.runner import RESULTS_FILE, read_rows
+from collidability_ros.evaluation.runner import (
+    MANIFEST_FILE,
+    RESULTS_FILE,
+    read_rows,
+    source_version,
+)
 from collidability_ros.evaluation.scenes import load_sweep
 
 BOX_HALF_M = np.array([0.05, 0.04, 0.03])
@@ -205,3 +211,24 @@ def test_two_workers_locate_the_same_contacts_as_one_and_a_second_call_adds_none
     assert {r['scene'] for r in found[1]} == {'0', '1', '2', '3'}
     key = lambda r: tuple(sorted(r.items()))  # noqa: E731
     assert sorted(found[2], key=key) == sorted(found[1], key=key)
+
+
+def test_a_call_that_locates_contacts_records_its_commit(tmp_path):
+    """``contacts_commits`` in sweep.json: the versions that added located contacts."""
+    spec = load_sweep(write_sweep(tmp_path))
+    row = {'scene': 0, 'law': 'kinematic', 'measure': 'none', 'alpha_factor': 1.0,
+           'status': 'ok', 'collided': 'True'}  # fmt: skip
+    with (tmp_path / RESULTS_FILE).open('w', newline='') as f:
+        writer = csv.DictWriter(f, list(row))
+        writer.writeheader()
+        writer.writerow(row)
+    manifest = tmp_path / MANIFEST_FILE
+    manifest.write_text(json.dumps({'commits': [{'commit': 'another', 'modified': False}]}))
+    sweep_contacts(spec, tmp_path, seed=3)
+    recorded = json.loads(manifest.read_text())
+    assert recorded['contacts_commits'] == [source_version()]
+    assert recorded['commits'] == [{'commit': 'another', 'modified': False}]
+    # Nothing left to locate: a second call records nothing.
+    manifest.write_text(json.dumps({'commits': []}))
+    sweep_contacts(spec, tmp_path, seed=3)
+    assert 'contacts_commits' not in json.loads(manifest.read_text())

@@ -6,6 +6,8 @@ import io
 import json
 import os
 from pathlib import Path
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -25,6 +27,7 @@ from collidability_ros.evaluation.runner import (
     planned_runs,
     read_rows,
     run_sweep,
+    source_version,
 )
 from collidability_ros.evaluation.scenes import load_sweep
 
@@ -201,3 +204,50 @@ def test_progress_line_shows_count_rate_and_time_left():
     text = stream.getvalue()
     assert '4/4 runs' in text and 'runs/s' in text and 'left' in text
     assert text.endswith('\n')
+
+
+def test_only_a_call_that_adds_runs_records_its_commit(sweep_file, tmp_path):
+    run_sweep(sweep_file, tmp_path, 1, seed=5, progress=False, limit=1)
+    path = tmp_path / MANIFEST_FILE
+    manifest = json.loads(path.read_text())
+    assert manifest['commits'] == [source_version()]
+    # Stand in for another commit's runs: a call that runs nothing must not add this one.
+    manifest['commits'] = [{'commit': 'another', 'modified': False}]
+    path.write_text(json.dumps(manifest))
+    run_sweep(sweep_file, tmp_path, 1, seed=5, progress=False, limit=0)
+    assert json.loads(path.read_text())['commits'] == manifest['commits']
+    run_sweep(sweep_file, tmp_path, 1, seed=5, progress=False, limit=1)
+    assert json.loads(path.read_text())['commits'] == [*manifest['commits'], source_version()]
+
+
+def test_a_second_writer_of_the_same_directory_is_refused_at_once(sweep_file, tmp_path):
+    """Another process holds the directory (flock on DIR/.lock, out_lock.py): a one-line error.
+
+    The holder prints its line only once it holds the lock, and waits on its stdin: no sleep.
+    """
+    holder = subprocess.Popen(
+        [sys.executable, '-c', HOLD_LOCK, str(tmp_path)],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == 'held'
+        with pytest.raises(ConfigError, match=rf"'--out'.*process {holder.pid} is"):
+            run_sweep(sweep_file, tmp_path, 1, seed=5, progress=False, limit=1)
+        assert not (tmp_path / RESULTS_FILE).exists()
+    finally:
+        holder.communicate('')
+    assert holder.returncode == 0
+    # Released when the holder ends: the directory is writable again.
+    run_sweep(sweep_file, tmp_path, 1, seed=5, progress=False, limit=1)
+    assert (tmp_path / RESULTS_FILE).is_file()
+
+
+HOLD_LOCK = """
+import sys
+from collidability_ros.evaluation.out_lock import writing
+with writing(sys.argv[1]):
+    print('held', flush=True)
+    sys.stdin.read()
+"""
