@@ -6,8 +6,6 @@ import io
 import json
 import os
 from pathlib import Path
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -16,6 +14,7 @@ from sweep_helpers import write_sweep
 from collidability_ros.cli.sweep import main
 from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.evaluation.cluster import process_cluster, worker_environment
+from collidability_ros.evaluation.out_lock import writing
 from collidability_ros.evaluation.runner import (
     KEY_COLUMNS,
     MANIFEST_FILE,
@@ -220,34 +219,11 @@ def test_only_a_call_that_adds_runs_records_its_commit(sweep_file, tmp_path):
     assert json.loads(path.read_text())['commits'] == [*manifest['commits'], source_version()]
 
 
-def test_a_second_writer_of_the_same_directory_is_refused_at_once(sweep_file, tmp_path):
-    """Another process holds the directory (flock on DIR/.lock, out_lock.py): a one-line error.
-
-    The holder prints its line only once it holds the lock, and waits on its stdin: no sleep.
-    """
-    holder = subprocess.Popen(
-        [sys.executable, '-c', HOLD_LOCK, str(tmp_path)],
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        assert holder.stdout.readline().strip() == 'held'
-        with pytest.raises(ConfigError, match=rf"'--out'.*process {holder.pid} is"):
+def test_a_sweep_does_not_write_a_directory_another_writer_holds(sweep_file, tmp_path):
+    """The lock held in this process stops a sweep too (across processes: test_out_lock.py)."""
+    with writing(tmp_path):  # another open file description: flock refuses it as another's
+        with pytest.raises(ConfigError, match="'--out'"):
             run_sweep(sweep_file, tmp_path, 1, seed=5, progress=False, limit=1)
-        assert not (tmp_path / RESULTS_FILE).exists()
-    finally:
-        holder.communicate('')
-    assert holder.returncode == 0
-    # Released when the holder ends: the directory is writable again.
+    assert not (tmp_path / RESULTS_FILE).exists()
     run_sweep(sweep_file, tmp_path, 1, seed=5, progress=False, limit=1)
     assert (tmp_path / RESULTS_FILE).is_file()
-
-
-HOLD_LOCK = """
-import sys
-from collidability_ros.evaluation.out_lock import writing
-with writing(sys.argv[1]):
-    print('held', flush=True)
-    sys.stdin.read()
-"""
