@@ -31,6 +31,7 @@ import sys
 from ..core.exceptions import CollidabilityError, ConfigError
 from ..evaluation.analysis import format_markdown, write_report
 from ..evaluation.contacts import sweep_contacts
+from ..evaluation.out_lock import writing
 from ..evaluation.runner import RESULTS_FILE, run_sweep
 from ..evaluation.scenes import load_sweep
 
@@ -94,27 +95,31 @@ def main(argv: list[str] | None = None) -> int:
     # queued runs dropped, the worker processes stopped, every written run kept.
     previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
-        out = args.report
-        if out is None and args.contacts:
-            out = args.out
-            sweep_contacts(
-                load_sweep(args.sweep), out, seed=args.seed, log=_notice, workers=args.workers
-            )
-        elif out is None:
-            out = args.out
-            run_sweep(
-                args.sweep,
-                out,
-                scenes=args.scenes,
-                seed=args.seed,
-                workers=args.workers,
-                scheduler=args.scheduler,
-                progress=not args.quiet,
-                laws=tuple(args.law) if args.law else None,
-            )
-        if not (out / RESULTS_FILE).is_file():
-            raise ConfigError('--report', str(out), f'a sweep directory with {RESULTS_FILE}')
-        summary = write_report(out, figures=not args.no_figures)
+        out = args.out if args.report is None else args.report
+        if args.report is None and not args.contacts:
+            out.mkdir(parents=True, exist_ok=True)
+        if not out.is_dir():
+            flag = '--out' if args.report is None else '--report'
+            raise ConfigError(flag, str(out), f'a sweep directory with {RESULTS_FILE}')
+        with writing(out):  # the runs or contacts and the report, with no other writer
+            if args.report is None and args.contacts:
+                sweep_contacts(
+                    load_sweep(args.sweep), out, seed=args.seed, log=_notice, workers=args.workers
+                )
+            elif args.report is None:
+                run_sweep(
+                    args.sweep,
+                    out,
+                    scenes=args.scenes,
+                    seed=args.seed,
+                    workers=args.workers,
+                    scheduler=args.scheduler,
+                    progress=not args.quiet,
+                    laws=tuple(args.law) if args.law else None,
+                )
+            if not (out / RESULTS_FILE).is_file():
+                raise ConfigError('--report', str(out), f'a sweep directory with {RESULTS_FILE}')
+            summary = write_report(out, figures=not args.no_figures)
         print(format_markdown(summary))
     except CollidabilityError as err:
         print(f'collidability_sweep: error: {err}', file=sys.stderr)

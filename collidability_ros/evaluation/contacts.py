@@ -293,10 +293,9 @@ def sweep_contacts(
             and r.get('collided') == 'True'
             and tuple(r[c] for c in CONTACT_COLUMNS[:4]) not in done
         ]
-        if keys:
-            record_commit(out, 'contacts_commits')
         new = not path.is_file() or path.stat().st_size == 0
         skipped: set[str] = set()
+        recorded = False  # the commit, with the first run located
         calls = [(spec, seed, key) for key in keys]
         found_rows = results_as_completed(_contacts_or_error, calls, workers)
         with path.open('a', newline='') as stream, contextlib.closing(found_rows):
@@ -311,6 +310,9 @@ def sweep_contacts(
                     continue
                 writer.writerows(found)
                 stream.flush()
+                if not recorded:
+                    record_commit(out, 'contacts_commits')
+                    recorded = True
     return path
 
 

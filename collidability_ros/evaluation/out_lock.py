@@ -3,8 +3,9 @@
 Two ``collidability_sweep`` calls on the same ``--out`` would both append the same runs to
 ``results.csv`` (or ``contacts.csv``): each resumes from what the files held at its start. The
 lock (``fcntl.flock``, which the kernel releases when the process ends, even when it is killed)
-makes the second call stop at once with a one-line error. Where ``fcntl`` is missing (not
-POSIX) no lock is taken.
+makes the second call stop at once with a one-line error. The lock is re-entrant within a
+process (the CLI holds it over a run and its report, :func:`.runner.run_sweep` takes it again).
+Where ``fcntl`` is missing (not POSIX) no lock is taken.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from ..core.exceptions import ConfigError
 __all__ = ['LOCK_FILE', 'writing']
 
 LOCK_FILE = '.lock'
+_HELD: set[Path] = set()  # the directories this process holds
 
 
 @contextmanager
@@ -28,12 +30,15 @@ def writing(out: Path) -> Iterator[None]:
     Raises:
         ConfigError: another process holds it (``--out``, with that process's id).
     """
+    directory = Path(out).resolve()
     try:
         import fcntl  # noqa: PLC0415 (POSIX only)
     except ImportError:
+        fcntl = None
+    if fcntl is None or directory in _HELD:
         yield
         return
-    with (Path(out) / LOCK_FILE).open('a+') as stream:
+    with (directory / LOCK_FILE).open('a+') as stream:
         try:
             fcntl.flock(stream.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -49,7 +54,9 @@ def writing(out: Path) -> Iterator[None]:
         stream.truncate()
         stream.write(f'{os.getpid()}\n')
         stream.flush()
+        _HELD.add(directory)
         try:
             yield
         finally:
+            _HELD.discard(directory)
             fcntl.flock(stream.fileno(), fcntl.LOCK_UN)

@@ -631,30 +631,29 @@ def run_sweep(
         _check_manifest(out, spec, seed)
         path = out / RESULTS_FILE
         stream, writer, done = _open_results(path, spec)
-        todo = [k for k in planned_runs(spec, scenes) if k.as_strings() not in done]
         try:
+            todo = [k for k in planned_runs(spec, scenes) if k.as_strings() not in done]
             todo = _peer_runs(spec, todo, log or _stderr_line)
-        except CollidabilityError:
-            stream.close()
-            raise
-        if limit is not None:
-            todo = todo[:limit]
-        if todo:
-            record_commit(out)
-        bar = Progress(len(todo)) if progress else None
-        try:
-            _execute(spec, seed, todo, workers, scheduler, stream, writer, bar, on_row)
+            if limit is not None:
+                todo = todo[:limit]
+            bar = Progress(len(todo)) if progress else None
+            _execute(spec, seed, todo, workers, scheduler, stream, writer, bar, on_row, out)
         finally:
             stream.close()
     return path
 
 
-def _execute(spec, seed, todo: Iterable[RunKey], workers, scheduler, stream, writer, bar, on_row):
+def _execute(
+    spec, seed, todo: Iterable[RunKey], workers, scheduler, stream, writer, bar, on_row, out
+):  # fmt: skip
+    """Run ``todo``, each row written as it comes; the first one records the commit."""
     calls = [((spec, seed, key),) for key in todo]
     with contextlib.closing(results_as_completed(_run_task, calls, workers, scheduler)) as rows:
-        for row in rows:
+        for count, row in enumerate(rows):
             writer.writerow({k: _format(v) for k, v in row.items()})
             stream.flush()
+            if count == 0:
+                record_commit(out)
             if bar is not None:
                 bar.update()
             if on_row is not None:
@@ -672,6 +671,8 @@ def results_as_completed(
     queued calls are dropped and the pool's workers stopped at once; the calls in flight are
     lost, whatever the caller wrote stays (a sweep's next call resumes).
     """
+    if not calls:
+        return
     if scheduler is None and (workers == 1 or len(calls) < 2):
         for args in calls:
             yield fn(*args)

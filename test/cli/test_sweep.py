@@ -13,7 +13,7 @@ import pytest
 from collidability_ros.cli.sweep import main
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'evaluation'))
-from sweep_helpers import write_panda_sweep, write_sweep  # noqa: E402
+from sweep_helpers import directory_held, write_panda_sweep, write_sweep  # noqa: E402
 
 from collidability_ros.evaluation.runner import read_rows  # noqa: E402
 
@@ -35,6 +35,15 @@ def test_report_of_a_directory_without_results_is_a_one_line_error(tmp_path, cap
     assert main(['--report', str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.startswith('collidability_sweep: error:') and 'results.csv' in err
+    assert err.count('\n') == 1
+
+
+def test_report_of_a_directory_another_process_writes_is_a_one_line_error(tmp_path, capsys):
+    """The report waits for no writer: it refuses while another holds the directory."""
+    with directory_held(tmp_path) as holder:
+        assert main(['--report', str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('collidability_sweep: error:') and f'process {holder.pid}' in err
     assert err.count('\n') == 1
 
 

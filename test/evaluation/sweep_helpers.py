@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+import subprocess
+import sys
 
 import yaml
 
@@ -73,3 +77,35 @@ def write_base_with_safety(tmp_path: Path, law: str = 'kinematic', **safety) -> 
     path = tmp_path / f'paper_{law}_safe.yaml'
     path.write_text(yaml.safe_dump(document))
     return path
+
+
+_HOLD = """
+import sys
+from collidability_ros.evaluation.out_lock import writing
+with writing(sys.argv[1]):
+    print('held', flush=True)
+    sys.stdin.read()
+"""
+
+
+@contextmanager
+def directory_held(directory: Path) -> Iterator[subprocess.Popen]:
+    """Another process holding ``directory``'s sweep lock for the block (out_lock.py).
+
+    It prints its line only once it holds the lock, then waits on its stdin: no sleep orders
+    the two processes. It ends (exit status 0 checked) when the block does.
+    """
+    holder = subprocess.Popen(
+        [sys.executable, '-c', _HOLD, str(directory)],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        if holder.stdout.readline().strip() != 'held':
+            raise RuntimeError(f'the lock holder did not take {directory}')
+        yield holder
+    finally:
+        holder.communicate('')
+    if holder.returncode != 0:
+        raise RuntimeError(f'the lock holder ended with {holder.returncode}')

@@ -9,12 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from sweep_helpers import write_sweep
+from sweep_helpers import directory_held, write_sweep
 
 from collidability_ros.cli.sweep import main
 from collidability_ros.core.exceptions import ConfigError
 from collidability_ros.evaluation.cluster import process_cluster, worker_environment
-from collidability_ros.evaluation.out_lock import writing
 from collidability_ros.evaluation.runner import (
     KEY_COLUMNS,
     MANIFEST_FILE,
@@ -219,10 +218,9 @@ def test_only_a_call_that_adds_runs_records_its_commit(sweep_file, tmp_path):
     assert json.loads(path.read_text())['commits'] == [*manifest['commits'], source_version()]
 
 
-def test_a_sweep_does_not_write_a_directory_another_writer_holds(sweep_file, tmp_path):
-    """The lock held in this process stops a sweep too (across processes: test_out_lock.py)."""
-    with writing(tmp_path):  # another open file description: flock refuses it as another's
-        with pytest.raises(ConfigError, match="'--out'"):
+def test_a_sweep_does_not_write_a_directory_another_process_holds(sweep_file, tmp_path):
+    with directory_held(tmp_path) as holder:
+        with pytest.raises(ConfigError, match=rf"'--out'.*process {holder.pid} is"):
             run_sweep(sweep_file, tmp_path, 1, seed=5, progress=False, limit=1)
     assert not (tmp_path / RESULTS_FILE).exists()
     run_sweep(sweep_file, tmp_path, 1, seed=5, progress=False, limit=1)

@@ -10,9 +10,11 @@ climb the hull's edge graph (on a convex polytope a vertex no neighbour improves
 maximiser) from the same object's previous support, the first from the object's first vertex:
 the result is a function of the placements alone, not of earlier calls. Each iteration gives
 an upper bound ``|v|`` and a lower bound ``v . w / |v|`` of the distance; the distance is
-returned when they are within :data:`GAP_M`. Hulls that touch or overlap (GJK reaches the
-origin), a non-polytope object and a run that stops without that certificate are left to the
-caller (coal's GJK/EPA), which then also gives the penetration depth.
+returned when they are within :data:`GAP_M`, or within :data:`STALL_GAP_M` where rounding stops
+GJK first (a support already in the simplex, or no decrease of ``|v|``). Hulls that touch or
+overlap (GJK reaches the origin), a non-polytope object and a run that stops without that
+certificate are left to the caller (coal's GJK/EPA), which then also gives the penetration
+depth.
 """
 
 from __future__ import annotations
@@ -22,11 +24,13 @@ import math
 import numba as nb
 import numpy as np
 
-__all__ = ['GAP_M', 'hull_pairs']
+__all__ = ['GAP_M', 'STALL_GAP_M', 'hull_pairs']
 
 _f8, _i8 = nb.float64, nb.int64
 GAP_M = 1e-11
-"""Largest gap between the upper and lower bound of a distance returned [m]."""
+"""Gap between the upper and lower bound of a distance at which GJK stops [m]."""
+STALL_GAP_M = 100.0 * GAP_M
+"""Largest gap of a distance returned when rounding stops GJK before :data:`GAP_M` [m]."""
 # A distance below this goes to the caller: the normal is not defined near contact [m].
 _TOUCH_M = 1e-9
 _MAX_ITERATIONS = 64
@@ -230,7 +234,7 @@ def _hull_pair(vertices, neighbours, neighbour_start, a_first, b_first, R_a, t_a
             if IA[s] == ia and IB[s] == ib:
                 repeated = True
         if gap <= GAP_M or repeated:
-            if gap > 100.0 * GAP_M:
+            if gap > STALL_GAP_M:
                 return False  # stalled without the certificate
             break
         W[n, 0], W[n, 1], W[n, 2] = pb[0] - pa[0], pb[1] - pa[1], pb[2] - pa[2]
@@ -262,9 +266,11 @@ def _hull_pair(vertices, neighbours, neighbour_start, a_first, b_first, R_a, t_a
                 v[r] += lam[s] * W[s, r]
         new_vv = _dot(v, v)
         if new_vv >= vv:
-            # No progress (rounding): accept only with the certificate of the last bound.
-            if (vv - vw) / norm > 100.0 * GAP_M:
+            # No progress (rounding): accept only with the certificate of the last bound; the
+            # distance of the new simplex's point, which the nearest points below are.
+            if gap > STALL_GAP_M:
                 return False
+            vv = new_vv
             break
         vv = new_vv
     else:

@@ -1,9 +1,11 @@
 """The compiled hull-to-hull distance (core/laws/_hull_kernels.py), judged without it.
 
-Two judges that do not use the code under test: coal's GJK/EPA (run to 1e-12 m) on the same
-coal hulls, and the certificate of a polytope distance itself: the nearest points lie on their
-hulls, their distance is the one returned, and the plane through each, normal to the line
-between them, has its whole hull on one side (so no two points of the hulls are closer). The
+Two judges that do not use the code under test. First the certificate of a polytope distance
+itself: the nearest points lie on their hulls (so the distance returned, theirs, is an upper
+bound) and the slab between the two hulls along the normal, over all their vertices, is as wide
+(a lower bound), so no two points of the hulls are closer. Then coal's GJK/EPA (run to 1e-12
+m) on the same coal hulls, away from contact: within 1e-8 m (coal's own error on two boxes
+face to face reaches ~7e-9 m, and next to contact it may call hulls 3e-8 m apart touching). The
 hulls are the Panda's self-collision objects in random placements (hypothesis); hulls that
 touch or overlap, and shapes that are not polytopes, must be left to coal.
 """
@@ -19,6 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from collidability_ros.core.config.scenario import load_scenario
+from collidability_ros.core.laws._hull_kernels import STALL_GAP_M
 from collidability_ros.core.laws.safety import SafetyConfig, SafetyFilter
 
 CONFIG = Path(__file__).resolve().parents[3] / 'config'
@@ -104,8 +107,6 @@ def test_hulls_apart_get_coals_distance_and_a_certificate(pair, place_a, place_b
     if to_coal:
         assert d_coal < 1e-6, f'hulls {d_coal} m apart left to coal'
         return
-    assert d_coal > 0.0
-    assert abs(d - d_coal) <= 1e-9
     assert abs(np.linalg.norm(p_b - p_a) - d) <= 1e-12
     np.testing.assert_allclose(n, (p_b - p_a) / d, atol=1e-9)
     a, b = f._self_pair_list[pair]
@@ -120,9 +121,14 @@ def test_hulls_apart_get_coals_distance_and_a_certificate(pair, place_a, place_b
             normals = np.asarray(shape.normals()).reshape(-1, 3)
             offsets = np.asarray(shape.offsets()).reshape(-1)
             assert np.all(normals @ local + offsets <= 1e-9)
-    # The separating slab: no vertex of a beyond p_a's plane, none of b before p_b's.
+    # The separating slab: no vertex of a beyond p_a's plane, none of b before p_b's; its
+    # width bounds the distance from below, to within the kernel's stall certificate.
     assert np.max(x_a @ n) <= n @ p_a + 1e-9
     assert np.min(x_b @ n) >= n @ p_b - 1e-9
+    slab = np.min(x_b @ n) - np.max(x_a @ n)
+    assert 0.0 < slab and d - slab <= STALL_GAP_M + 1e-12
+    if d_coal > 1e-6:
+        assert abs(d - d_coal) <= 1e-8
     if d_coal > 1e-3:
         np.testing.assert_allclose(n, result.normal, atol=1e-6)
 
@@ -138,10 +144,10 @@ def test_touching_or_overlapping_hulls_go_to_coal(pair, place, nudge):
     H_b[:, 3] += nudge * np.array([1.0, 0.0, 0.0])
     d_coal, _ = _coal(f, pair, H_a, H_b)
     to_coal, measured = _measure(f, pair, H_a, H_b)
-    if d_coal <= 0.0:
+    if d_coal < -1e-6:  # overlapping (coal's verdict, away from its uncertainty at contact)
         assert to_coal
-    else:  # b pushed clear of a: then the distance must be right
-        assert to_coal or abs(measured[0] - d_coal) <= 1e-9
+    elif d_coal > 1e-6:  # b pushed clear of a: then the distance must be right
+        assert to_coal or abs(measured[0] - d_coal) <= 1e-8
 
 
 def test_shapes_without_vertices_go_to_coal():
