@@ -43,7 +43,9 @@ the step reports ``infeasible``; the bounds are never broken.
 How it is computed: the rows (broad phase on bounding spheres, the exact sphere-to-hull
 distances with their witness points and normals, ``n^T J_p`` from Pinocchio's joint Jacobians)
 and the QP's data in compiled kernels (:mod:`._safety_kernels`, Numba, loaded at the first
-filter built); coal measures only shapes that are not polytopes (round primitives). DAQP
+filter built), the self pairs' hull-to-hull distances by compiled GJK (:mod:`._hull_kernels`)
+where the hulls are apart; coal measures only shapes that are not polytopes (round primitives)
+and hulls in contact (their penetration, by EPA). DAQP
 solves the QP only when the law's command breaks a row, and the relaxed problem directly when
 one row alone cannot be held within the bounds.
 
@@ -570,9 +572,9 @@ class SafetyFilter:
         phase, the exact distances of the polytopes and the rows; the pairs of other shapes
         (round primitives) that pass the broad phase are measured by coal. The self pairs
         (``config.self_collision``) pass a compiled broad phase on bounding spheres and on how
-        far each pair's objects moved since coal last measured it
+        far each pair's objects moved since it was last measured
         (:func:`._safety_kernels.self_and_limit_rows`, which also makes the joint-limit rows),
-        then coal measures hull against hull.
+        then hull against hull: compiled GJK for hulls apart, coal for hulls in contact.
 
         Args:
             data: The state's kinematics (read only).
@@ -638,8 +640,8 @@ class SafetyFilter:
         ``sphere_facts``: ``(min_distance_m, unheld_m_s)`` of the sphere and plane pairs.
 
         One compiled call (:func:`._safety_kernels.self_and_limit_rows`) does the self pairs'
-        broad phase and appends the joint-limit rows; coal measures the self pairs that pass,
-        whose rows go between the two (:meth:`_self_rows`).
+        broad phase and appends the joint-limit rows; the self pairs that pass are measured
+        (:meth:`_self_rows`), their rows going between the two.
         Self rows: a pair (a, b) within the self influence distance with hull witness points
         ``p_a``, ``p_b`` and unit normal ``n`` from a towards b has ``ddot = n^T (J_b(p_b) -
         J_a(p_a)) v``; the row ``-ddot <= gamma (d - d_s)`` is ``n^T (J_a - J_b) v <= ...``.
