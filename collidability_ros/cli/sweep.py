@@ -98,10 +98,10 @@ def main(argv: list[str] | None = None) -> int:
         out = args.out if args.report is None else args.report
         if args.report is None and not args.contacts:
             out.mkdir(parents=True, exist_ok=True)
+        flag = '--out' if args.report is None else '--report'
         if not out.is_dir():
-            flag = '--out' if args.report is None else '--report'
             raise ConfigError(flag, str(out), f'a sweep directory with {RESULTS_FILE}')
-        with writing(out):  # the runs or contacts and the report, with no other writer
+        with writing(out, flag):  # the runs or contacts and the report, with no other writer
             if args.report is None and args.contacts:
                 sweep_contacts(
                     load_sweep(args.sweep), out, seed=args.seed, log=_notice, workers=args.workers

@@ -24,11 +24,12 @@ _HELD: set[Path] = set()  # the directories this process holds
 
 
 @contextmanager
-def writing(out: Path) -> Iterator[None]:
+def writing(out: Path, flag: str = '--out') -> Iterator[None]:
     """Hold ``out``'s lock for the block (``out`` must exist); it holds this process's id.
 
     Raises:
-        ConfigError: another process holds it (``--out``, with that process's id).
+        ConfigError: another process holds it (named ``flag``, the option that gave ``out``,
+            with that process's id).
     """
     directory = Path(out).resolve()
     try:
@@ -45,10 +46,10 @@ def writing(out: Path) -> Iterator[None]:
             stream.seek(0)
             holder = stream.read().strip() or '?'
             raise ConfigError(
-                '--out',
+                flag,
                 str(out),
                 f'a directory no other collidability_sweep is writing (process {holder} is); '
-                'wait for it to end or use another --out',
+                f'wait for it to end or use another {flag}',
             ) from None
         stream.seek(0)
         stream.truncate()

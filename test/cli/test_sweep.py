@@ -44,6 +44,7 @@ def test_report_of_a_directory_another_process_writes_is_a_one_line_error(tmp_pa
         assert main(['--report', str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.startswith('collidability_sweep: error:') and f'process {holder.pid}' in err
+    assert "'--report'" in err
     assert err.count('\n') == 1
 
 
