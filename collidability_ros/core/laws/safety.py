@@ -64,7 +64,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import itertools
-from types import ModuleType
 
 import coal
 import daqp
@@ -119,30 +118,10 @@ _EYE3 = np.eye(3)
 # Vertices this close to a face plane lie on that face [m].
 _ON_FACE_M = 1e-10
 
-_KERNELS: ModuleType | None = None
-
-
-def _hull_kernels() -> ModuleType:
-    """The compiled hull distance of :mod:`._hull_kernels`, imported on first use."""
-    lazy_kernels(__package__)()  # Numba's cache directory set up as for the laws' kernels
-    from . import _hull_kernels as module
-
-    return module
-
-
-def _safety_kernels() -> ModuleType:
-    """The compiled rows of :mod:`._safety_kernels`, imported (and cached) on first use.
-
-    Importing the core does not import Numba; the first filter built does (~0.1 s from the
-    cache, a few seconds the first time it compiles).
-    """
-    global _KERNELS
-    if _KERNELS is None:
-        lazy_kernels(__package__)()  # Numba's cache directory set up as for the laws' kernels
-        from . import _safety_kernels as module
-
-        _KERNELS = module
-    return _KERNELS
+# The compiled kernels, imported on first use: importing the core does not import Numba; the
+# first filter built does (~0.1 s from the cache, a few seconds the first time it compiles).
+_safety_kernels = lazy_kernels(__package__, '_safety_kernels')
+_hull_kernels = lazy_kernels(__package__, '_hull_kernels')
 
 
 @dataclass(frozen=True)
