@@ -88,12 +88,17 @@ def _price(price: dict) -> str:
     return f'{_pct(price.get("lost_path_share"))}, {mm}'
 
 
+def _alone_and_filtered(pairs: dict, metric: str) -> str:
+    """collidability/conventional of ``metric``: alone / with the filter."""
+    return (
+        f'{_ratio(pairs, "collidability/conventional", metric)} / '
+        f'{_ratio(pairs, "collidability_safe/conventional_safe", metric)}'
+    )
+
+
 def _torque(pairs: dict) -> str:
     """The torque ratios; the paper's claim (less torque) fails where the interval reaches 1."""
-    text = (
-        f'{_ratio(pairs, "collidability/conventional", "torque_norm_integral")} / '
-        f'{_ratio(pairs, "collidability_safe/conventional_safe", "torque_norm_integral")}'
-    )
+    text = _alone_and_filtered(pairs, 'torque_norm_integral')
     r = pairs.get('collidability/conventional', {}).get('torque_norm_integral')
     return text + (' (not below 1)' if r is not None and r['ci95'][1] >= 1.0 else '')
 
@@ -194,11 +199,7 @@ def table(root: Path | None = None, link_base: Path | None = None) -> str:
             + f' | {_rate(m, "neo")} | {_where_none_collides(m)} | {_failed(m)} '
             f'| {", ".join(feasible) or "-"} '
             f'| {_avoidable(s.get("contacts", {}))} | {_price(price)} | '
-            + ' | '.join(
-                f'{_ratio(p, "collidability/conventional", metric)} / '
-                f'{_ratio(p, "collidability_safe/conventional_safe", metric)}'
-                for metric in _RATIOS[:2]
-            )
+            + ' | '.join(_alone_and_filtered(p, metric) for metric in _RATIOS[:2])
             + f' | {_torque(p) if law == "dynamic" else "- / -"} |'
         )
     return '\n'.join(rows)
