@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from collidability_ros.core.config.scenario import load_scenario
-from collidability_ros.core.laws._hull_kernels import STALL_GAP_M
+from collidability_ros.core.laws._hull_kernels import STALL_GAP_M, hull_pairs
 from collidability_ros.core.laws.safety import SafetyConfig, SafetyFilter
 
 CONFIG = Path(__file__).resolve().parents[3] / 'config'
@@ -36,12 +36,6 @@ def _filter() -> SafetyFilter:
         robot = load_scenario(CONFIG / 'panda_kinematic.yaml').controller.robot
         _CACHE['filter'] = SafetyFilter(robot, SafetyConfig(self_collision=True))
     return _CACHE['filter']
-
-
-def _kernel():
-    from collidability_ros.core.laws import _hull_kernels
-
-    return _hull_kernels.hull_pairs
 
 
 def _vertices(shape) -> np.ndarray:
@@ -75,7 +69,7 @@ def _measure(f, pair: int, H_a, H_b):
     H_WG = np.zeros((len(f._self_hulls), 3, 4))
     H_WG[a], H_WG[b] = H_a, H_b
     measured = np.full((1, 10), np.nan)
-    to_coal = _kernel()(
+    to_coal = hull_pairs(
         np.array([pair], dtype=np.int64), f._self_pairs, H_WG, *f._self_graph, measured
     )
     return bool(to_coal[0]), measured[0]
@@ -163,5 +157,5 @@ def test_shapes_without_vertices_go_to_coal():
     graph = (vertices, vertex_start, neighbours, neighbour_start)
     candidates = np.array([0], dtype=np.int64)
     args = (candidates, f._self_pairs, H_WG, *graph)
-    assert not _kernel()(*args, exact, measured)[0]
-    assert _kernel()(*args, not_exact, measured)[0]
+    assert not hull_pairs(*args, exact, measured)[0]
+    assert hull_pairs(*args, not_exact, measured)[0]
