@@ -479,16 +479,11 @@ class SafetyFilter:
         vertices, vertex_start = _stacked(
             [g[0] if g else np.empty((0, 3)) for g in graphs] or [np.empty((0, 3))], 3
         )
-        neighbours, neighbour_start = [], [0]
-        for g, first in zip(graphs, vertex_start[:-1].tolist(), strict=True):
-            for around in g[1] if g else ():
-                neighbours.extend(first + u for u in around)
-                neighbour_start.append(len(neighbours))
+        vertex_start = vertex_start[: len(graphs) + 1]
         self._self_graph = (
             vertices,
-            vertex_start[: len(graphs) + 1],
-            np.array(neighbours, dtype=np.int64),
-            np.array(neighbour_start, dtype=np.int64),
+            vertex_start,
+            *_joined_edges([g[1] if g else () for g in graphs], vertex_start[:-1]),
             np.array([g is not None for g in graphs], dtype=bool),
         )
         self._hull_kernel = _hull_kernels().hull_pairs
@@ -1039,14 +1034,7 @@ def _polytope_arrays(polytopes: list[_Polytope | None]) -> tuple[np.ndarray, ...
     plane_start = np.zeros(len(polytopes) + 1, dtype=np.int64)
     plane_start[1:] = np.cumsum(plane_count)
     plane_base = np.cumsum([0] + [len(p.planes) for p in parts])
-    neighbours = [
-        [u + base for u in adjacent]
-        for p, base in zip(parts, vertex_base, strict=False)
-        for adjacent in p.neighbours
-    ]
-    adjacency_start = np.zeros(len(neighbours) + 1, dtype=np.int64)
-    adjacency_start[1:] = np.cumsum([len(a) for a in neighbours])
-    adjacency = np.array([u for a in neighbours for u in a], dtype=np.int64)
+    adjacency, adjacency_start = _joined_edges([p.neighbours for p in parts], vertex_base[:-1])
     cat = np.concatenate
 
     def joined(name: str, width: int) -> np.ndarray:
@@ -1071,6 +1059,23 @@ def _polytope_arrays(polytopes: list[_Polytope | None]) -> tuple[np.ndarray, ...
         triangles,
         np.ascontiguousarray(_bounds(triangles).T),
     )
+
+
+def _joined_edges(neighbours: list, vertex_base) -> tuple[np.ndarray, np.ndarray]:
+    """Objects' edge graphs over their stacked vertices: ``(adjacency (E,), start (V + 1,))``.
+
+    ``neighbours``: per object, each of its vertices' neighbours (its own vertex numbers);
+    ``vertex_base``: where each object's vertices start in the stack. Vertex u's neighbours
+    (stack rows) are ``adjacency[start[u]:start[u + 1]]``.
+    """
+    rows = [
+        [u + base for u in around]
+        for graph, base in zip(neighbours, vertex_base, strict=True)
+        for around in graph
+    ]
+    start = np.zeros(len(rows) + 1, dtype=np.int64)
+    start[1:] = np.cumsum([len(r) for r in rows])
+    return np.array([u for r in rows for u in r], dtype=np.int64), start
 
 
 def _stacked(parts: list[np.ndarray], width: int) -> tuple[np.ndarray, np.ndarray]:
